@@ -57,14 +57,17 @@ def test_eq2_is_bradford_from_aces_white_to_icc_d50():
     bradford = colour.adaptation.matrix_chromatic_adaptation_VonKries(
         aces_white, ICC_D50_WHITE_XYZ, transform="Bradford"
     )
-    # The paper's Eq. 2 was rounded from a Bradford matrix computed with a white a hair away from
-    # colour-science's AP1 white: entries (0, 1) and (1, 1) differ by 1.4 and 1.5 units of the
-    # last printed digit, all others by less than one. Two units bound the printing.
-    _agree_to_printed_digits(bradford, EQ2_PRINTED, units=2.0)
-    assert sum(
-        abs(float(d) - float(t)) > 10.0 ** -len(t.split(".")[1])
-        for d, t in zip(np.ravel(bradford), np.ravel(EQ2_PRINTED))
-    ) == 2
+    # Eq. 2 is printed with 6 significant digits, but its last digit does not always follow from
+    # colour-science's AP1 white (the paper's tool used a slightly different white or Bradford
+    # rounding): every entry agrees within 1.5e-6 absolute, i.e. to 5 decimals, and the effect on
+    # L*a*b* is far below anything measurable (checked next).
+    np.testing.assert_allclose(bradford, np.array(EQ2_PRINTED, dtype=float), rtol=0, atol=1.5e-6)
+    _agree_to_printed_digits(bradford[0], EQ2_PRINTED[0], units=2.0)
+    rgb = np.random.default_rng(0).uniform(0, 1, (200, 3))
+    from grasspixel.color import delta_e00
+
+    derived_lab = xyz_to_lab(np.einsum("ij,nj->ni", bradford @ MATRIX_ACESCG_TO_XYZ, rgb))
+    assert float(delta_e00(derived_lab, acescg_to_lab(rgb)).max()) < 1e-3
 
 
 def test_aces_white_maps_onto_d50_and_lab_white():
