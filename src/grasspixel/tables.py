@@ -1,0 +1,595 @@
+"""Measurement files: the tidy CSV tables that carry Lab series and reference charts.
+
+Two tables travel between the stages (and between labs: real data can be typed in by hand):
+
+- the **Lab table**, one row per observation of the grass pixel,
+  ``environment, distance_m, angle_deg, length_mm, L, a, b`` (CIE 1976 L*a*b*, ICC D50 white), read
+  into one :class:`LabSeries` per environment and viewpoint (``environment, distance_m,
+  angle_deg``) with its lengths sorted;
+- the **reference chart table**, one row per chart patch,
+  ``environment, distance_m, angle_deg, patch_id, R, G, B`` (linear ACEScg means of the chart in the
+  0 mm photo at that viewpoint), read into one :class:`ChartMeasurement` per viewpoint.
+
+Readers validate everything and raise :class:`~grasspixel.errors.DataFileError` with one line that
+names the file, the row (the header is row 1, as in a spreadsheet) and the column. Extra columns are
+ignored, so a hand-written file may carry notes. Writers go through :mod:`grasspixel.fileio`, so a
+failed write never leaves a partial file, and write floats with ``repr`` so that a write followed by a
+read gives back exactly the same numbers.
+
+Viewpoints are matched on the numbers, not their spelling: ``3``, ``3.0`` and ``3.00`` are the same
+distance.
+
+References
+----------
+Section 3.3 (measuring the Lab of a crop) and Section 5.2 (Lab per green-grass length, per camera
+position and environment) of the paper in ``shared/seed``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from grasspixel.errors import DataFileError, InputError
+from grasspixel.fileio import atomic_path
+
+__all__ = [
+    "LAB_COLUMNS",
+    "CHART_COLUMNS",
+    "L_RANGE",
+    "AB_LIMIT",
+    "LabSeries",
+    "ChartMeasurement",
+    "read_lab_table",
+    "write_lab_table",
+    "read_chart_table",
+    "write_chart_table",
+]
+
+#: Columns of the Lab table, in the order the writer uses.
+LAB_COLUMNS = ("environment", "distance_m", "angle_deg", "length_mm", "L", "a", "b")
+#: Columns of the reference chart table, in the order the writer uses.
+CHART_COLUMNS = ("environment", "distance_m", "angle_deg", "patch_id", "R", "G", "B")
+
+#: Plausible range of L* in a measurement file. Reflective surfaces stay within [0, 100]; the
+#: headroom admits specular highlights and renders slightly brighter than the chart white.
+L_RANGE = (0.0, 120.0)
+#: Plausible bound on |a*| and |b*| (real surface colours stay well inside +-130).
+AB_LIMIT = 200.0
+
+_VIEWPOINT_COLUMNS = ("environment", "distance_m", "angle_deg")
+
+
+def _readonly(array: NDArray[np.float64]) -> NDArray[np.float64]:
+    array = np.array(array, dtype=np.float64, copy=True)
+    array.setflags(write=False)
+    return array
+
+
+def _check_viewpoint(environment: object, distance_m: object, angle_deg: object) -> tuple[str, float, float]:
+    if not isinstance(environment, str) or not environment.strip():
+        raise InputError(f"environment must be a non-empty name, got {environment!r}")
+    environment = environment.strip()  # readers strip cells, so a stored name never has edge spaces
+    try:
+        distance = float(distance_m)  # type: ignore[arg-type]
+        angle = float(angle_deg)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as error:
+        raise InputError(f"distance_m and angle_deg must be numbers, got {distance_m!r}, {angle_deg!r}") from error
+    if not math.isfinite(distance) or distance <= 0:
+        raise InputError(f"distance_m must be a finite number > 0, got {distance_m!r}")
+    if not math.isfinite(angle):
+        raise InputError(f"angle_deg must be a finite number, got {angle_deg!r}")
+    return environment, distance, angle
+
+
+@dataclass(frozen=True, eq=False)
+class LabSeries:
+    """Lab of the grass pixel per green-grass length, for one environment and one viewpoint.
+
+    Parameters
+    ----------
+    environment
+        Name of the lighting environment (``"iso3664"``, ``"classroom"``, a file name, ...).
+    distance_m
+        Horizontal camera distance from the pixel axis in metres (> 0).
+    angle_deg
+        Camera azimuth in degrees (0: across the slits, 90: along them).
+    lengths_mm
+        Green-grass lengths in mm, shape (n,), distinct and >= 0. Stored sorted.
+    labs
+        CIE 1976 L*a*b* (ICC D50 white) per length, shape (n, 3), in the order of ``lengths_mm``;
+        reordered together with the lengths.
+
+    Arrays are stored as read-only copies. Equality compares the viewpoint and the numbers.
+
+    Examples
+    --------
+    >>> s = LabSeries("classroom", 3.0, 0.0, [15.0, 0.0], [[40.0, -20.0, 30.0], [60.0, 0.0, 45.0]])
+    >>> s.lengths_mm.tolist(), s.labs[0].tolist()
+    ([0.0, 15.0], [60.0, 0.0, 45.0])
+    """
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    lengths_mm: NDArray[np.float64]
+    labs: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        environment, distance, angle = _check_viewpoint(self.environment, self.distance_m, self.angle_deg)
+        lengths = np.asarray(self.lengths_mm, dtype=np.float64)
+        labs = np.asarray(self.labs, dtype=np.float64)
+        if lengths.ndim != 1 or lengths.size == 0:
+            raise InputError(f"lengths_mm must be a non-empty 1-D array, got shape {lengths.shape}")
+        if labs.shape != (lengths.size, 3):
+            raise InputError(
+                f"labs must have shape ({lengths.size}, 3) to match lengths_mm, got {labs.shape}"
+            )
+        if not np.all(np.isfinite(lengths)) or np.any(lengths < 0):
+            raise InputError(f"lengths_mm must be finite and >= 0, got {lengths.tolist()}")
+        if not np.all(np.isfinite(labs)):
+            raise InputError("labs must be finite (no NaN or inf)")
+        order = np.argsort(lengths, kind="stable")
+        lengths, labs = lengths[order], labs[order]
+        repeated = lengths[1:][np.diff(lengths) == 0]
+        if repeated.size:
+            raise InputError(f"lengths_mm must be distinct, {repeated[0]!r} mm appears more than once")
+        object.__setattr__(self, "environment", environment)
+        object.__setattr__(self, "distance_m", distance)
+        object.__setattr__(self, "angle_deg", angle)
+        object.__setattr__(self, "lengths_mm", _readonly(lengths))
+        object.__setattr__(self, "labs", _readonly(labs))
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        """``(environment, distance_m, angle_deg)``: what identifies the series in a table."""
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, LabSeries):
+            return NotImplemented
+        return (
+            self.key == other.key
+            and np.array_equal(self.lengths_mm, other.lengths_mm)
+            and np.array_equal(self.labs, other.labs)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class ChartMeasurement:
+    """Linear ACEScg means of the chart patches, for one environment and one viewpoint.
+
+    Parameters
+    ----------
+    environment, distance_m, angle_deg
+        The viewpoint, as in :class:`LabSeries`.
+    patch_ids
+        Patch identifiers (for example ``"A1"`` ... ``"D6"`` of the SpyderCheckr 24), distinct.
+    rgb
+        Linear ACEScg mean per patch, shape (n, 3), in the order of ``patch_ids``.
+
+    Examples
+    --------
+    >>> c = ChartMeasurement("iso3664", 1.0, 0.0, ("A1", "A2"), [[0.8, 0.8, 0.8], [0.5, 0.5, 0.5]])
+    >>> c.patch_ids, c.rgb.shape
+    (('A1', 'A2'), (2, 3))
+    """
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    patch_ids: tuple[str, ...]
+    rgb: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        environment, distance, angle = _check_viewpoint(self.environment, self.distance_m, self.angle_deg)
+        patch_ids = tuple(str(p) for p in self.patch_ids)
+        rgb = np.asarray(self.rgb, dtype=np.float64)
+        if not patch_ids:
+            raise InputError("patch_ids must not be empty")
+        if any(not p.strip() for p in patch_ids):
+            raise InputError(f"patch_ids must be non-empty names, got {patch_ids}")
+        if len(set(patch_ids)) != len(patch_ids):
+            raise InputError(f"patch_ids must be distinct, got {patch_ids}")
+        if rgb.shape != (len(patch_ids), 3):
+            raise InputError(f"rgb must have shape ({len(patch_ids)}, 3) to match patch_ids, got {rgb.shape}")
+        if not np.all(np.isfinite(rgb)):
+            raise InputError("rgb must be finite (no NaN or inf)")
+        object.__setattr__(self, "environment", environment)
+        object.__setattr__(self, "distance_m", distance)
+        object.__setattr__(self, "angle_deg", angle)
+        object.__setattr__(self, "patch_ids", patch_ids)
+        object.__setattr__(self, "rgb", _readonly(rgb))
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        """``(environment, distance_m, angle_deg)``."""
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ChartMeasurement):
+            return NotImplemented
+        return self.key == other.key and self.patch_ids == other.patch_ids and np.array_equal(self.rgb, other.rgb)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+# --------------------------------------------------------------------------------------------------
+# Reading
+
+
+class _Row:
+    """One data row: its line number and its values by column name."""
+
+    __slots__ = ("line", "values")
+
+    def __init__(self, line: int, values: dict[str, str]):
+        self.line = line
+        self.values = values
+
+
+def _read_rows(path: str | os.PathLike, required: Sequence[str]) -> list[_Row]:
+    """Read a CSV file into rows, checking the header and the number of fields per row."""
+    path = Path(path)
+    try:
+        handle = open(path, newline="", encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise DataFileError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise DataFileError(f"{path}: is a folder, expected a CSV file") from None
+    except OSError as error:
+        raise DataFileError(f"{path}: cannot be read ({error.strerror})") from None
+    rows: list[_Row] = []
+    with handle:
+        reader = csv.reader(handle)
+        header: list[str] | None = None
+        try:
+            for fields in reader:
+                if not fields or all(not f.strip() for f in fields):
+                    continue  # blank lines are harmless in a hand-written file
+                if header is None:
+                    header = [f.strip() for f in fields]
+                    missing = [c for c in required if c not in header]
+                    if missing:
+                        raise DataFileError(
+                            f"{path}: row {reader.line_num}: missing column(s) {', '.join(missing)}; "
+                            f"the header must name {', '.join(required)}"
+                        )
+                    repeated = sorted({c for c in header if c and header.count(c) > 1})
+                    if repeated:
+                        raise DataFileError(
+                            f"{path}: row {reader.line_num}: column(s) {', '.join(repeated)} appear more than once"
+                        )
+                    continue
+                if len(fields) != len(header):
+                    raise DataFileError(
+                        f"{path}: row {reader.line_num}: has {len(fields)} values, "
+                        f"the header has {len(header)} columns"
+                    )
+                rows.append(_Row(reader.line_num, {h: f.strip() for h, f in zip(header, fields)}))
+        except csv.Error as error:
+            raise DataFileError(f"{path}: row {reader.line_num}: not valid CSV ({error})") from None
+        except UnicodeDecodeError:
+            raise DataFileError(f"{path}: not a UTF-8 text file") from None
+    if header is None:
+        raise DataFileError(f"{path}: empty file; expected a header with {', '.join(required)}")
+    if not rows:
+        raise DataFileError(f"{path}: has a header but no data rows")
+    return rows
+
+
+def _text(path: Path, row: _Row, column: str) -> str:
+    value = row.values[column]
+    if not value:
+        raise DataFileError(f"{path}: row {row.line}, column {column}: empty; expected a name")
+    return value
+
+
+def _number(
+    path: Path,
+    row: _Row,
+    column: str,
+    low: float | None = None,
+    high: float | None = None,
+    low_inclusive: bool = True,
+    allowed: str = "a finite number",
+) -> float:
+    text = row.values[column]
+    where = f"{path}: row {row.line}, column {column}"
+    try:
+        value = float(text)
+    except ValueError:
+        raise DataFileError(f"{where}: {text!r} is not a number; expected {allowed}") from None
+    if not math.isfinite(value):
+        raise DataFileError(f"{where}: {text!r} is not finite; expected {allowed}")
+    too_low = low is not None and (value < low if low_inclusive else value <= low)
+    too_high = high is not None and value > high
+    if too_low or too_high:
+        raise DataFileError(f"{where}: {text} is out of range; expected {allowed}")
+    return value
+
+
+def _viewpoint(path: Path, row: _Row) -> tuple[str, float, float]:
+    return (
+        _text(path, row, "environment"),
+        _number(path, row, "distance_m", low=0.0, low_inclusive=False, allowed="a distance in metres > 0"),
+        _number(path, row, "angle_deg", allowed="a finite angle in degrees"),
+    )
+
+
+def _describe(key: tuple[str, float, float]) -> str:
+    environment, distance, angle = key
+    return f"environment {environment!r}, distance_m {distance:g}, angle_deg {angle:g}"
+
+
+def read_lab_table(path: str | os.PathLike, min_lengths: int = 3) -> list[LabSeries]:
+    """Read a Lab table into one :class:`LabSeries` per environment and viewpoint.
+
+    Parameters
+    ----------
+    path
+        CSV file with the columns :data:`LAB_COLUMNS` (any order; extra columns are ignored).
+    min_lengths
+        Fewest lengths a series may have (3 by default: the colour-scale mapping needs the two ends
+        and at least one length between them). Pass 1 to read partial files.
+
+    Returns
+    -------
+    list of LabSeries
+        In the order in which each viewpoint first appears in the file, lengths sorted.
+
+    Raises
+    ------
+    DataFileError
+        Missing columns, a value that is not a finite number, a negative length, a distance <= 0,
+        L* outside :data:`L_RANGE` or |a*|, |b*| above :data:`AB_LIMIT`, two rows with the same
+        environment, viewpoint and length, or a series with fewer than ``min_lengths`` lengths.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "lab.csv"
+    >>> _ = p.write_text(
+    ...     "environment,distance_m,angle_deg,length_mm,L,a,b\\n"
+    ...     "room,3,0,15,40,-20,30\\nroom,3,0,0,60,0,45\\nroom,3,0,7.5,52,-8,40\\n"
+    ... )
+    >>> [s] = read_lab_table(p)
+    >>> s.key, s.lengths_mm.tolist(), s.labs[:, 0].tolist()
+    (('room', 3.0, 0.0), [0.0, 7.5, 15.0], [60.0, 52.0, 40.0])
+    """
+    path = Path(path)
+    rows = _read_rows(path, LAB_COLUMNS)
+    groups: dict[tuple[str, float, float], list[tuple[float, tuple[float, float, float], int]]] = {}
+    seen: dict[tuple[str, float, float, float], int] = {}
+    lab_allowed = f"L* within [{L_RANGE[0]:g}, {L_RANGE[1]:g}]"
+    ab_allowed = f"a number within [-{AB_LIMIT:g}, {AB_LIMIT:g}]"
+    for row in rows:
+        key = _viewpoint(path, row)
+        length = _number(path, row, "length_mm", low=0.0, allowed="a length in mm >= 0")
+        lab = (
+            _number(path, row, "L", low=L_RANGE[0], high=L_RANGE[1], allowed=lab_allowed),
+            _number(path, row, "a", low=-AB_LIMIT, high=AB_LIMIT, allowed=ab_allowed),
+            _number(path, row, "b", low=-AB_LIMIT, high=AB_LIMIT, allowed=ab_allowed),
+        )
+        full = (*key, length)
+        if full in seen:
+            raise DataFileError(
+                f"{path}: row {row.line}, column length_mm: duplicate of row {seen[full]} "
+                f"({_describe(key)}, length_mm {length:g}); each length may appear once per viewpoint"
+            )
+        seen[full] = row.line
+        groups.setdefault(key, []).append((length, lab, row.line))
+    series = []
+    for key, entries in groups.items():
+        if len(entries) < min_lengths:
+            lines = ", ".join(str(e[2]) for e in entries)
+            raise DataFileError(
+                f"{path}: row {entries[0][2]}, column length_mm: {_describe(key)} has "
+                f"{len(entries)} length(s) (rows {lines}); at least {min_lengths} are needed"
+            )
+        lengths = [e[0] for e in entries]
+        labs = [e[1] for e in entries]
+        series.append(LabSeries(key[0], key[1], key[2], np.array(lengths), np.array(labs)))
+    return series
+
+
+def _known_charts() -> list[tuple[str, tuple[str, ...]]]:
+    """Names and patch ids of the charts :mod:`grasspixel.color` knows (empty if unavailable)."""
+    try:
+        from grasspixel.color import get_chart  # noqa: PLC0415  (color is upstream; lazy on purpose)
+    except ImportError:
+        return []
+    charts = []
+    for name in ("spydercheckr24", "colorchecker-classic"):
+        try:
+            charts.append((name, tuple(get_chart(name).patch_ids)))
+        except Exception:  # noqa: BLE001 - a chart that cannot be loaded is simply not offered
+            continue
+    return charts
+
+
+def read_chart_table(
+    path: str | os.PathLike, patch_ids: Sequence[str] | None = None
+) -> list[ChartMeasurement]:
+    """Read a reference chart table into one :class:`ChartMeasurement` per environment and viewpoint.
+
+    Parameters
+    ----------
+    path
+        CSV file with the columns :data:`CHART_COLUMNS` (any order; extra columns are ignored).
+    patch_ids
+        The patches every viewpoint must have, in the order to return them. By default the chart is
+        recognised from the ids in the file among the charts :func:`grasspixel.color.get_chart`
+        knows (SpyderCheckr 24, ColorChecker Classic: at least half of the file's ids must be that
+        chart's, and then every other id is an error); when the ids belong to none of them, every
+        viewpoint must list the same set of patches, returned in the order of the first viewpoint.
+
+    Returns
+    -------
+    list of ChartMeasurement
+        In the order in which each viewpoint first appears in the file.
+
+    Raises
+    ------
+    DataFileError
+        Missing columns, non-finite R, G, B, a distance <= 0, a patch listed twice for a viewpoint,
+        an unknown patch id or a viewpoint without all patches.
+    """
+    path = Path(path)
+    rows = _read_rows(path, CHART_COLUMNS)
+    groups: dict[tuple[str, float, float], dict[str, tuple[tuple[float, float, float], int]]] = {}
+    for row in rows:
+        key = _viewpoint(path, row)
+        patch = _text(path, row, "patch_id")
+        rgb = tuple(_number(path, row, c, allowed="a finite linear ACEScg value") for c in ("R", "G", "B"))
+        group = groups.setdefault(key, {})
+        if patch in group:
+            raise DataFileError(
+                f"{path}: row {row.line}, column patch_id: duplicate of row {group[patch][1]} "
+                f"({_describe(key)}, patch_id {patch}); each patch may appear once per viewpoint"
+            )
+        group[patch] = (rgb, row.line)  # type: ignore[assignment]
+
+    all_ids = {p for group in groups.values() for p in group}
+    if patch_ids is not None:
+        expected = tuple(patch_ids)
+        source = "the requested chart"
+    else:
+        expected = ()
+        source = ""
+        # A file whose ids are mostly those of a known chart is that chart with a typo or a gap,
+        # which must be reported, not taken for a custom chart.
+        best_overlap = 0
+        for name, ids in _known_charts():
+            overlap = len(all_ids & set(ids))
+            if overlap > best_overlap and 2 * overlap >= len(all_ids):
+                expected, source, best_overlap = ids, f"the {name} chart", overlap
+        if not expected:
+            first = next(iter(groups.values()))
+            expected, source = tuple(first), "the first viewpoint in the file"
+    expected_set = set(expected)
+    result = []
+    for key, group in groups.items():
+        unknown = [p for p in group if p not in expected_set]
+        if unknown:
+            line = group[unknown[0]][1]
+            raise DataFileError(
+                f"{path}: row {line}, column patch_id: {unknown[0]!r} is not a patch of {source}; "
+                f"allowed: {', '.join(expected)}"
+            )
+        missing = [p for p in expected if p not in group]
+        if missing:
+            line = min(entry[1] for entry in group.values())
+            raise DataFileError(
+                f"{path}: row {line}, column patch_id: {_describe(key)} lacks patch(es) "
+                f"{', '.join(missing)} of {source}; every viewpoint needs all {len(expected)} patches"
+            )
+        rgb = np.array([group[p][0] for p in expected])
+        result.append(ChartMeasurement(key[0], key[1], key[2], expected, rgb))
+    return result
+
+
+# --------------------------------------------------------------------------------------------------
+# Writing
+
+
+def _format(value: float) -> str:
+    # repr is the shortest text that reads back as the same float: exact round trips.
+    return repr(float(value))
+
+
+def _check_unique(items: Iterable[LabSeries | ChartMeasurement], what: str) -> list:
+    items = list(items)
+    keys = set()
+    for item in items:
+        if item.key in keys:
+            raise InputError(f"{what}: two entries for {_describe(item.key)}; merge them into one")
+        keys.add(item.key)
+    if not items:
+        raise InputError(f"{what}: nothing to write")
+    return items
+
+
+def write_lab_table(path: str | os.PathLike, series_list: Iterable[LabSeries]) -> Path:
+    """Write Lab series as a tidy Lab table (columns :data:`LAB_COLUMNS`), atomically.
+
+    Parameters
+    ----------
+    path
+        Destination CSV file (its folder is created).
+    series_list
+        The series, each with a distinct ``(environment, distance_m, angle_deg)``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "lab.csv"
+    >>> s = LabSeries("room", 3.0, 0.0, [0.0, 7.5, 15.0], [[60, 0, 45], [52, -8, 40], [40, -20, 30]])
+    >>> _ = write_lab_table(p, [s])
+    >>> print(p.read_text().splitlines()[1])
+    room,3.0,0.0,0.0,60.0,0.0,45.0
+    >>> read_lab_table(p) == [s]
+    True
+    """
+    series_list = _check_unique(series_list, "write_lab_table")
+    for series in series_list:
+        if not isinstance(series, LabSeries):
+            raise InputError(f"write_lab_table: expected LabSeries, got {type(series).__name__}")
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle, lineterminator="\n")
+            writer.writerow(LAB_COLUMNS)
+            for s in series_list:
+                for length, lab in zip(s.lengths_mm, s.labs):
+                    writer.writerow(
+                        [s.environment, _format(s.distance_m), _format(s.angle_deg), _format(length)]
+                        + [_format(v) for v in lab]
+                    )
+    return Path(path)
+
+
+def write_chart_table(path: str | os.PathLike, charts: Iterable[ChartMeasurement]) -> Path:
+    """Write chart measurements as a tidy reference chart table (:data:`CHART_COLUMNS`), atomically.
+
+    Parameters
+    ----------
+    path
+        Destination CSV file (its folder is created).
+    charts
+        The measurements, each with a distinct ``(environment, distance_m, angle_deg)``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    charts = _check_unique(charts, "write_chart_table")
+    for chart in charts:
+        if not isinstance(chart, ChartMeasurement):
+            raise InputError(f"write_chart_table: expected ChartMeasurement, got {type(chart).__name__}")
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle, lineterminator="\n")
+            writer.writerow(CHART_COLUMNS)
+            for c in charts:
+                for patch, rgb in zip(c.patch_ids, c.rgb):
+                    writer.writerow(
+                        [c.environment, _format(c.distance_m), _format(c.angle_deg), patch]
+                        + [_format(v) for v in rgb]
+                    )
+    return Path(path)
+
