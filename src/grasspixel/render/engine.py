@@ -1,0 +1,434 @@
+"""Rendering windows of a scene with Mitsuba 3, keeping loaded scenes between calls.
+
+Where the time goes (DESIGN.md, "Where speed comes from"): only the measured windows are rendered,
+and a calibration renders the *same geometry* many times with only the grass scattering colors
+changed. :class:`Renderer` therefore keeps each loaded Mitsuba scene, keyed by the geometry part of
+``scene.describe()`` (everything but the materials), and when a later call differs from the loaded
+scene only in numeric material values (an RGB scattering color, a medium albedo), writes the new
+values through ``mi.traverse(scene)`` and ``params.update()`` instead of loading again. The sensor
+(camera, film crop, sampler) is loaded on its own for every call (a fraction of a millisecond) and
+passed to ``mi.render(scene, sensor=...)``, so one loaded scene serves every window of a viewpoint.
+
+Windows are film crops (``crop_offset_x/y``, ``crop_width/height`` of Mitsuba's ``hdrfilm``) of the
+full 2470 x 1636 px frame, so a window's pixels see exactly the rays of the same pixels of a full
+frame. Their *expected* values are identical; their noise is not the same sample for sample,
+because Mitsuba seeds each sample by its index in the wavefront, which depends on the crop size.
+
+The scene object only needs ``to_mitsuba(window_px=None, spp=..., seed=..., max_depth=...) -> dict``
+and ``describe() -> dict`` (the contract of :class:`grasspixel.scene.SceneDescription`).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Any, Iterator, Protocol, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasspixel.errors import InputError, RenderError
+from grasspixel.render.backend import ensure_mitsuba
+
+__all__ = [
+    "FRAME_WIDTH_PX",
+    "FRAME_HEIGHT_PX",
+    "DEFAULT_MAX_DEPTH",
+    "SceneLike",
+    "RenderStats",
+    "Renderer",
+    "default_renderer",
+    "render_window",
+    "render_frame",
+    "validate_window",
+]
+
+logger = logging.getLogger(__name__)
+
+#: Full frame of the paper's renders and photos (Section 5.1.1, 5.1.2), in pixels.
+FRAME_WIDTH_PX = 2470
+FRAME_HEIGHT_PX = 1636
+
+#: Path depth used when none is given: light inside thin translucent blades needs many
+#: scattering events; a too-low depth loses energy and darkens the grass.
+DEFAULT_MAX_DEPTH = 64
+
+_SENSOR_TYPES = {"perspective", "thinlens", "orthographic", "radiancemeter", "irradiancemeter", "batch"}
+# Names under which Mitsuba's traverse() exposes a child given in a dict under another name.
+_TRAVERSE_RENAMES = {"interior": "interior_medium", "exterior": "exterior_medium"}
+
+
+class SceneLike(Protocol):
+    """What :func:`render_window` needs from a scene (satisfied by ``SceneDescription``)."""
+
+    def to_mitsuba(self, window_px: Any = None, spp: int = ..., seed: int = ..., max_depth: int = ...) -> dict:
+        ...
+
+    def describe(self) -> dict:
+        ...
+
+
+@dataclass
+class RenderStats:
+    """Counters of one :class:`Renderer` (for the benchmark and the speed-up report)."""
+
+    loads: int = 0
+    parameter_updates: int = 0
+    reloads_for_unmappable_change: int = 0
+    renders: int = 0
+    samples: int = 0
+    load_seconds: float = 0.0
+    update_seconds: float = 0.0
+    render_seconds: float = 0.0
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class _Entry:
+    scene: Any
+    params: Any
+    leaves: dict[tuple[str, ...], Any]
+    ids: dict[str, str] = field(default_factory=dict)
+
+
+def validate_window(
+    window_px: Sequence[int] | None,
+    frame_width_px: int = FRAME_WIDTH_PX,
+    frame_height_px: int = FRAME_HEIGHT_PX,
+) -> tuple[int, int, int, int]:
+    """Check a window ``(x0, y0, x1, y1)`` (half-open, full-frame px) and return it as ints.
+
+    None means the full frame.
+
+    Examples
+    --------
+    >>> validate_window((10, 20, 74, 68))
+    (10, 20, 74, 68)
+    >>> validate_window(None)
+    (0, 0, 2470, 1636)
+    """
+    if window_px is None:
+        return (0, 0, int(frame_width_px), int(frame_height_px))
+    values = np.asarray(window_px)
+    if values.shape != (4,) or not np.all(np.isfinite(values.astype(float))):
+        raise InputError(f"window_px: expected (x0, y0, x1, y1), got {window_px!r}")
+    if not np.all(values == np.round(values)):
+        raise InputError(f"window_px: pixel bounds must be integers, got {window_px!r}")
+    x0, y0, x1, y1 = (int(v) for v in values)
+    if not (0 <= x0 < x1 <= frame_width_px and 0 <= y0 < y1 <= frame_height_px):
+        raise InputError(
+            f"window_px: {window_px!r} must satisfy 0 <= x0 < x1 <= {frame_width_px} and "
+            f"0 <= y0 < y1 <= {frame_height_px}"
+        )
+    return (x0, y0, x1, y1)
+
+
+def _check_sampling(spp: int, seed: int, max_depth: int) -> None:
+    if int(spp) != spp or spp < 1:
+        raise InputError(f"spp: samples per pixel must be an integer >= 1, got {spp!r}")
+    if int(seed) != seed or not 0 <= seed < 2**32:
+        raise InputError(f"seed: must be an integer in [0, 2**32), got {seed!r}")
+    if int(max_depth) != max_depth or not (max_depth == -1 or max_depth >= 1):
+        raise InputError(f"max_depth: must be an integer >= 1 (or -1 for unlimited), got {max_depth!r}")
+
+
+def _geometry_key(description: dict, integrator: Any) -> str:
+    """Cache key: ``describe()`` without its material entries, plus the integrator."""
+
+    def strip(value: Any) -> Any:
+        if isinstance(value, dict):
+            return {k: strip(v) for k, v in value.items() if "material" not in str(k).lower()}
+        if isinstance(value, (list, tuple)):
+            return [strip(v) for v in value]
+        return value
+
+    return json.dumps([strip(description), _canonical(integrator)], sort_keys=True, default=repr)
+
+
+def _canonical(value: Any) -> Any:
+    """A comparable, JSON-able form of a scene-dict leaf (numbers, arrays, transforms)."""
+    if isinstance(value, dict):
+        return {k: _canonical(v) for k, v in value.items()}
+    if isinstance(value, (str, bool, int, float)) or value is None:
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    matrix = getattr(value, "matrix", None)  # mi.ScalarTransform4f
+    if matrix is not None:
+        return np.asarray(matrix, dtype=float).round(12).tolist()
+    try:
+        return np.asarray(value, dtype=float).tolist()
+    except (TypeError, ValueError):
+        return f"<{type(value).__name__}>"
+
+
+def _flatten(tree: dict, prefix: tuple[str, ...] = ()) -> Iterator[tuple[tuple[str, ...], Any]]:
+    for key, value in tree.items():
+        path = prefix + (str(key),)
+        if isinstance(value, dict):
+            yield from _flatten(value, path)
+        else:
+            yield path, value
+
+
+def _is_mitsuba_object(value: Any) -> bool:
+    mi = ensure_mitsuba()
+    return isinstance(value, mi.Object)
+
+
+def _leaf_value(value: Any) -> Any:
+    # Mitsuba objects (meshes, bitmaps) are part of the geometry the cache key vouches for; two
+    # calls build equal but distinct objects, so they are not compared.
+    if _is_mitsuba_object(value):
+        return None
+    return _canonical(value)
+
+
+def _split(scene_dict: dict) -> tuple[dict, dict, Any]:
+    """Split a complete scene dict into (sensor dict, the rest, integrator dict)."""
+    if not isinstance(scene_dict, dict) or scene_dict.get("type") != "scene":
+        raise RenderError("scene.to_mitsuba(): expected a Mitsuba scene dict with type 'scene'")
+    sensors = [k for k, v in scene_dict.items() if isinstance(v, dict) and v.get("type") in _SENSOR_TYPES]
+    if len(sensors) != 1:
+        raise RenderError(f"scene.to_mitsuba(): expected exactly one sensor, found {len(sensors)}")
+    rest = {k: v for k, v in scene_dict.items() if k != sensors[0]}
+    integrator = next((v for v in rest.values() if isinstance(v, dict) and _is_integrator(v)), None)
+    return scene_dict[sensors[0]], rest, integrator
+
+
+_INTEGRATOR_TYPES = {
+    "path", "volpath", "volpathmis", "direct", "prb", "prbvolpath", "aov", "depth", "moment",
+    "stokes", "ptracer", "prb_projective", "direct_projective",
+}
+
+
+def _is_integrator(entry: dict) -> bool:
+    return str(entry.get("type")) in _INTEGRATOR_TYPES
+
+
+def _film_frame_size(sensor: dict) -> tuple[int, int]:
+    film = sensor.get("film", {})
+    return int(film.get("width", FRAME_WIDTH_PX)), int(film.get("height", FRAME_HEIGHT_PX))
+
+
+def _match_param(params: Any, path: tuple[str, ...], ids: dict[str, str]) -> str | None:
+    """The ``mi.traverse`` key of a dict leaf, or None when it cannot be told for certain.
+
+    Mitsuba names a parameter by the object ids on the way down and the names each plugin gives
+    its children, which mostly are the dict keys (``interior`` becomes ``interior_medium``; a
+    medium's ``albedo`` is a volume holding a texture, hence ``albedo.value.value``). A key
+    matches when the renamed path is an ordered sub-sequence of it with the same first and last
+    names; the shortest match wins.
+    """
+    mapped = [ids.get(path[0], path[0])] + [_TRAVERSE_RENAMES.get(p, p) for p in path[1:]]
+    best: str | None = None
+    for key in params.keys():
+        parts = key.split(".")
+        if parts[0] != mapped[0] or parts[-1] != mapped[-1]:
+            continue
+        position = 0
+        for part in parts:
+            if position < len(mapped) and part == mapped[position]:
+                position += 1
+        if position == len(mapped) and (best is None or len(parts) < len(best.split("."))):
+            best = key
+    return best
+
+
+class Renderer:
+    """Renders windows of scenes, keeping up to ``max_scenes`` loaded Mitsuba scenes.
+
+    Parameters
+    ----------
+    max_scenes
+        Number of loaded scenes kept (least recently used dropped first).
+    variant
+        Mitsuba variant to prefer (see :func:`grasspixel.render.backend.select_variant`).
+    """
+
+    def __init__(self, max_scenes: int = 4, variant: str | None = None) -> None:
+        self.max_scenes = int(max_scenes)
+        self.variant = variant
+        self.stats = RenderStats()
+        self._cache: OrderedDict[str, _Entry] = OrderedDict()
+
+    def clear(self) -> None:
+        """Forget every loaded scene."""
+        self._cache.clear()
+
+    def _load(self, key: str, rest: dict, leaves: dict) -> _Entry:
+        mi = ensure_mitsuba(self.variant)
+        start = time.perf_counter()
+        try:
+            scene = mi.load_dict(rest)
+        except Exception as error:  # Mitsuba raises RuntimeError with its parser's message
+            raise RenderError(f"scene: Mitsuba could not load the scene: {error}") from error
+        params = mi.traverse(scene)
+        ids = {k: str(v["id"]) for k, v in rest.items() if isinstance(v, dict) and "id" in v}
+        self.stats.loads += 1
+        self.stats.load_seconds += time.perf_counter() - start
+        entry = _Entry(scene=scene, params=params, leaves=leaves, ids=ids)
+        self._cache[key] = entry
+        self._cache.move_to_end(key)
+        while len(self._cache) > self.max_scenes:
+            self._cache.popitem(last=False)
+        return entry
+
+    def _update(self, entry: _Entry, leaves: dict) -> bool:
+        """Write changed numeric leaves through traverse(); False when that cannot be done."""
+        mi = ensure_mitsuba(self.variant)
+        if leaves.keys() != entry.leaves.keys():
+            return False
+        changes = []
+        for path, new in leaves.items():
+            old = entry.leaves[path]
+            if new == old:
+                continue
+            if not (_is_numeric(new) and _is_numeric(old)):
+                return False
+            key = _match_param(entry.params, path, entry.ids)
+            if key is None:
+                return False
+            current = np.asarray(entry.params[key], dtype=float).ravel()
+            old_values = np.asarray(old, dtype=float).ravel()
+            # The key must hold the old value: a guard against a wrong match.
+            if old_values.size == 1 and current.size > 1:
+                old_values = np.repeat(old_values, current.size)
+            if current.shape != old_values.shape or not np.allclose(current, old_values, rtol=1e-5, atol=1e-7):
+                return False
+            changes.append((key, new))
+        if not changes:
+            return True
+        start = time.perf_counter()
+        for key, new in changes:
+            current = entry.params[key]
+            values = np.asarray(new, dtype=float).ravel()
+            kind = type(current)
+            if values.size == 1 and getattr(kind, "Size", 1) == 3:
+                values = np.repeat(values, 3)
+            entry.params[key] = kind(*values.tolist()) if values.size > 1 else kind(float(values[0]))
+        entry.params.update()
+        entry.leaves = leaves
+        self.stats.parameter_updates += 1
+        self.stats.update_seconds += time.perf_counter() - start
+        return True
+
+    def prepare(self, scene: SceneLike, window_px: Sequence[int] | None, spp: int, seed: int,
+                max_depth: int) -> tuple[Any, Any, tuple[int, int, int, int]]:
+        """Load or update the Mitsuba scene for ``scene``; return (mi scene, sensor, window)."""
+        mi = ensure_mitsuba(self.variant)
+        _check_sampling(spp, seed, max_depth)
+        scene_dict = scene.to_mitsuba(window_px=window_px, spp=int(spp), seed=int(seed), max_depth=int(max_depth))
+        sensor_dict, rest, integrator = _split(scene_dict)
+        width, height = _film_frame_size(sensor_dict)
+        window = validate_window(window_px, width, height)
+        key = _geometry_key(scene.describe(), integrator)
+        leaves = {path: _leaf_value(value) for path, value in _flatten(rest)}
+        entry = self._cache.get(key)
+        if entry is None:
+            entry = self._load(key, rest, leaves)
+        else:
+            self._cache.move_to_end(key)
+            if not self._update(entry, leaves):
+                logger.debug("material change not expressible as parameter updates; reloading")
+                self.stats.reloads_for_unmappable_change += 1
+                entry = self._load(key, rest, leaves)
+        try:
+            sensor = mi.load_dict(sensor_dict)
+        except Exception as error:
+            raise RenderError(f"scene: Mitsuba could not load the sensor: {error}") from error
+        return entry.scene, sensor, window
+
+    def render_window(self, scene: SceneLike, window_px: Sequence[int] | None, spp: int, seed: int = 0,
+                      max_depth: int = DEFAULT_MAX_DEPTH) -> NDArray[np.float32]:
+        """Render one window; see :func:`render_window`."""
+        mi = ensure_mitsuba(self.variant)
+        mi_scene, sensor, (x0, y0, x1, y1) = self.prepare(scene, window_px, spp, seed, max_depth)
+        start = time.perf_counter()
+        image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)
+        self.stats.render_seconds += time.perf_counter() - start
+        self.stats.renders += 1
+        self.stats.samples += int(spp) * (x1 - x0) * (y1 - y0)
+        image = image[..., :3]
+        if image.shape != (y1 - y0, x1 - x0, 3):
+            raise RenderError(
+                f"window_px {window_px!r}: Mitsuba returned an image of shape {image.shape}; the "
+                "scene's film does not crop to the window (does to_mitsuba honour window_px?)"
+            )
+        return np.ascontiguousarray(image)
+
+
+_default: dict[str, Renderer] = {}
+
+
+def default_renderer() -> Renderer:
+    """The process-wide :class:`Renderer` used by :func:`render_window` and :func:`render_frame`."""
+    if "renderer" not in _default:
+        _default["renderer"] = Renderer()
+    return _default["renderer"]
+
+
+def _is_numeric(value: Any) -> bool:
+    if isinstance(value, bool) or value is None:
+        return False
+    if isinstance(value, (int, float)):
+        return True
+    if isinstance(value, list):
+        return bool(value) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    return False
+
+
+def render_window(
+    scene: SceneLike,
+    window_px: Sequence[int] | None,
+    spp: int,
+    seed: int = 0,
+    max_depth: int = DEFAULT_MAX_DEPTH,
+    renderer: Renderer | None = None,
+) -> NDArray[np.float32]:
+    """Render the pixels of ``window_px`` of the full frame of ``scene``, in linear ACEScg.
+
+    Parameters
+    ----------
+    scene
+        A :class:`grasspixel.scene.SceneDescription` (or anything with ``to_mitsuba`` and
+        ``describe``, see :class:`SceneLike`).
+    window_px
+        ``(x0, y0, x1, y1)``, half-open, full-frame pixels (x = column, y = row); None renders
+        the full frame.
+    spp
+        Samples per pixel.
+    seed
+        Seed of the sampler; the same seed gives the same image, another seed an independent one.
+    max_depth
+        Longest light path (``-1``: unlimited).
+    renderer
+        The :class:`Renderer` whose scene cache is used (default: the process-wide one).
+
+    Returns
+    -------
+    numpy.ndarray
+        float32, shape (y1 - y0, x1 - x0, 3), linear ACEScg (every input is ACEScg).
+
+    Notes
+    -----
+    Calling again with the same geometry and other grass scattering colors updates the loaded
+    scene through ``mi.traverse`` instead of loading it again (see the module docstring).
+    """
+    return (renderer or default_renderer()).render_window(scene, window_px, spp, seed, max_depth)
+
+
+def render_frame(
+    scene: SceneLike,
+    spp: int,
+    seed: int = 0,
+    max_depth: int = DEFAULT_MAX_DEPTH,
+    renderer: Renderer | None = None,
+) -> NDArray[np.float32]:
+    """Render the full 2470 x 1636 px frame (for previews); see :func:`render_window`."""
+    return render_window(scene, None, spp, seed, max_depth, renderer)
