@@ -1,0 +1,438 @@
+"""Experiment files (TOML): one documented schema, validated before anything renders.
+
+An experiment file describes the paper's whole Section 5 for any room and any pixel: design
+overrides, environments, viewpoints, lengths, quality, optional measurements (real or synthetic),
+calibration, mapping and the output directory. Every key is checked: an unknown key is an error, not
+ignored, and each message names the key, the value and what is allowed. The reference of every key
+is in ``docs/experiment.md``; :data:`SCHEMA` is the single source of truth for both.
+
+Example
+-------
+::
+
+    [experiment]
+    name = "iso-booth"
+    output = "results/iso-booth"
+
+    [[environments]]
+    preset = "iso3664"
+
+    [viewpoints]
+    distances_m = [1.0, 2.0, 3.0]
+    angles_deg = [0, 30, 60, 90]
+
+    [lengths]
+    start_mm = 0.0
+    stop_mm = 15.0
+    step_mm = 0.75
+
+    [measurements]
+    lab = "lab.csv"        # paths relative to the experiment file
+    chart = "chart.csv"
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+from grasspixel.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "EnvironmentSpec",
+    "SyntheticReferenceSpec",
+    "ExperimentConfig",
+    "load_experiment",
+    "parse_experiment",
+    "ENVIRONMENT_PRESETS",
+    "SCHEMA",
+]
+
+ENVIRONMENT_PRESETS = ("iso3664", "classroom", "park")
+CALIBRATION_METHODS = ("fast", "ga")
+CALIBRATION_MODES = ("per-viewpoint", "joint")
+QUALITY_PRESETS = ("draft", "default", "final")
+
+
+# --------------------------------------------------------------------------- value checkers
+def _fail(key: str, value: Any, allowed: str) -> ConfigError:
+    return ConfigError(f"{key}: {value!r} is not allowed; expected {allowed}")
+
+
+def _number(key: str, value: Any, low: float | None = None, high: float | None = None,
+            low_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _fail(key, value, "a finite number")
+    lo_ok = low is None or (value > low if low_open else value >= low)
+    hi_ok = high is None or value <= high
+    if not (lo_ok and hi_ok):
+        bound = f"{'>' if low_open else '>='} {low}" if low is not None else ""
+        bound += (" and " if bound and high is not None else "") + (f"<= {high}" if high is not None else "")
+        raise _fail(key, value, f"a number {bound}")
+    return float(value)
+
+
+def _integer(key: str, value: Any, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise _fail(key, value, f"an integer >= {low}")
+    return int(value)
+
+
+def _string(key: str, value: Any, choices: tuple[str, ...] | None = None) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise _fail(key, value, "a non-empty string")
+    if choices is not None and value not in choices:
+        raise _fail(key, value, "one of " + ", ".join(repr(c) for c in choices))
+    return value
+
+
+def _number_list(key: str, value: Any, low: float | None = None, high: float | None = None,
+                 low_open: bool = False, length: int | None = None) -> tuple[float, ...]:
+    if not isinstance(value, list) or not value:
+        raise _fail(key, value, "a non-empty list of numbers")
+    if length is not None and len(value) != length:
+        raise _fail(key, value, f"a list of {length} numbers")
+    numbers = tuple(_number(f"{key}[{i}]", v, low, high, low_open) for i, v in enumerate(value))
+    if length is None and len(set(numbers)) != len(numbers):
+        raise _fail(key, value, "a list without duplicates")
+    return numbers
+
+
+def _check_keys(section: str, table: Any, allowed: Mapping[str, str]) -> dict[str, Any]:
+    if not isinstance(table, dict):
+        raise _fail(section, table, "a table")
+    for key in table:
+        if key not in allowed:
+            raise ConfigError(
+                f"{section}.{key}: unknown key; allowed keys in [{section}]: " + ", ".join(allowed)
+            )
+    return table
+
+
+#: Every section and key of an experiment file with its meaning (rendered into docs/experiment.md).
+SCHEMA: dict[str, dict[str, str]] = {
+    "experiment": {
+        "name": "run name (string; default: the file's stem)",
+        "output": "results directory, relative to the experiment file (default: results/<name>)",
+    },
+    "design": {"*": "any field of grasspixel.pixel.GrassPixelDesign, e.g. foundation_width_mm = 33.5"},
+    "environments": {
+        "preset": "one of iso3664, classroom, park",
+        "hdri": "path of an equirectangular EXR/HDR (instead of preset)",
+        "rotation_deg": "HDRI rotation about the vertical axis (default 0)",
+        "scale": "HDRI radiance scale (default 1)",
+        "name": "label used in tables (default: the preset or the HDRI file stem)",
+    },
+    "viewpoints": {
+        "distances_m": "horizontal camera distances d (m, > 0)",
+        "angles_deg": "camera azimuths theta (deg, 0 = across the slits, 90 = along them)",
+        "camera_height_m": "camera height (default 1.7)",
+    },
+    "lengths": {
+        "start_mm": "shortest green-grass length (default 0)",
+        "stop_mm": "longest green-grass length (default 15)",
+        "step_mm": "step (default 0.75)",
+    },
+    "quality": {
+        "preset": "draft, default or final (noise targets of the renderer)",
+        "spp": "samples per pixel (overrides preset)",
+        "seed": "random seed of the renders (default 0)",
+    },
+    "measurements": {
+        "lab": "Lab table CSV of the reference measurements (relative path)",
+        "chart": "reference chart table CSV (linear ACEScg chart means of the 0 mm photos)",
+    },
+    "synthetic_reference": {
+        "yellow": "hidden yellow scattering color [r, g, b] of the simulated reference",
+        "green": "hidden green scattering color [r, g, b]",
+        "exposure": "camera exposure gain applied to image and chart (default 1)",
+        "white_balance": "per-channel gains [r, g, b] (default [1, 1, 1])",
+        "noise": "relative sensor noise per pixel (default 0.01)",
+        "seed": "seed of the reference renders (default 12345)",
+    },
+    "calibration": {
+        "method": "fast (default) or ga (the paper's genetic algorithm)",
+        "mode": "per-viewpoint (the paper) or joint (one material pair for all viewpoints)",
+        "lengths_mm": "calibration lengths D (default [start_mm, stop_mm])",
+        "holdout": "viewpoints [[d, theta], ...] left out of a joint fit and predicted",
+    },
+    "mapping": {
+        "levels": "number of color-scale levels N (default 5)",
+        "tolerance": "dE00 tolerance (default 3.0, CGATS)",
+    },
+}
+
+
+@dataclass(frozen=True)
+class EnvironmentSpec:
+    """One lighting environment: a preset name or an HDRI file with rotation and scale."""
+
+    name: str
+    preset: str | None = None
+    hdri: Path | None = None
+    rotation_deg: float = 0.0
+    scale: float = 1.0
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-able description."""
+        return {"name": self.name, "preset": self.preset,
+                "hdri": None if self.hdri is None else str(self.hdri),
+                "rotation_deg": self.rotation_deg, "scale": self.scale}
+
+
+@dataclass(frozen=True)
+class SyntheticReferenceSpec:
+    """Settings of a reference made by the simulator (the demo's twin measurements)."""
+
+    yellow: tuple[float, float, float] = (1.12, 0.92, 0.18)
+    green: tuple[float, float, float] = (0.38, 0.86, 0.33)
+    exposure: float = 0.8
+    white_balance: tuple[float, float, float] = (1.06, 1.0, 0.9)
+    noise: float = 0.01
+    seed: int = 12345
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A validated experiment. Paths are absolute."""
+
+    name: str
+    output: Path
+    source: dict[str, Any]
+    design_overrides: dict[str, Any] = field(default_factory=dict)
+    environments: tuple[EnvironmentSpec, ...] = ()
+    distances_m: tuple[float, ...] = (1.0, 2.0, 3.0)
+    angles_deg: tuple[float, ...] = (0.0, 30.0, 60.0, 90.0)
+    camera_height_m: float = 1.7
+    lengths_mm: tuple[float, ...] = ()
+    quality_preset: str = "default"
+    spp: int | None = None
+    seed: int = 0
+    measurements_lab: Path | None = None
+    measurements_chart: Path | None = None
+    synthetic_reference: SyntheticReferenceSpec | None = None
+    calibration_method: str = "fast"
+    calibration_mode: str = "per-viewpoint"
+    calibration_lengths_mm: tuple[float, ...] = ()
+    holdout: tuple[tuple[float, float], ...] = ()
+    levels: int = 5
+    tolerance: float = 3.0
+
+    @property
+    def viewpoints(self) -> tuple[tuple[float, float], ...]:
+        """(distance_m, angle_deg) of every viewpoint, distance-major."""
+        return tuple((d, a) for d in self.distances_m for a in self.angles_deg)
+
+    @property
+    def has_reference(self) -> bool:
+        """Whether the run compares with reference measurements (real or synthetic)."""
+        return self.measurements_lab is not None or self.synthetic_reference is not None
+
+    @property
+    def mode(self) -> str:
+        """``"calibrated"`` with a reference, else ``"prediction"``."""
+        return "calibrated" if self.has_reference else "prediction"
+
+
+def _lengths(table: dict[str, Any]) -> tuple[float, ...]:
+    start = _number("lengths.start_mm", table.get("start_mm", 0.0), 0.0)
+    stop = _number("lengths.stop_mm", table.get("stop_mm", 15.0), 0.0)
+    step = _number("lengths.step_mm", table.get("step_mm", 0.75), 0.0, low_open=True)
+    if stop <= start:
+        raise _fail("lengths.stop_mm", stop, f"a length greater than start_mm = {start}")
+    count = (stop - start) / step
+    if abs(count - round(count)) > 1e-6:
+        raise _fail("lengths.step_mm", step, f"a step that divides stop_mm - start_mm = {stop - start}")
+    if round(count) + 1 < 3:
+        raise _fail("lengths.step_mm", step, "a step giving at least 3 lengths (the mapping needs 3)")
+    return tuple(round(start + i * step, 6) for i in range(int(round(count)) + 1))
+
+
+def _design(table: Any, validate: Callable[[dict[str, Any]], None] | None) -> dict[str, Any]:
+    if not isinstance(table, dict):
+        raise _fail("design", table, "a table of GrassPixelDesign fields")
+    if validate is not None:
+        validate(table)
+    return dict(table)
+
+
+def _validate_design_with_pixel_stage(overrides: dict[str, Any]) -> None:
+    try:
+        import dataclasses
+
+        from grasspixel.pixel import GrassPixelDesign
+    except ImportError:  # pragma: no cover - the pixel stage is part of the package
+        return
+    names = {f.name for f in dataclasses.fields(GrassPixelDesign)}
+    for key in overrides:
+        if key not in names:
+            raise ConfigError(
+                f"design.{key}: unknown key; allowed keys in [design]: " + ", ".join(sorted(names))
+            )
+    try:
+        GrassPixelDesign(**overrides)
+    except ConfigError:
+        raise
+    except Exception as error:  # the design's own message names the field and the value
+        raise ConfigError(f"design: {error}") from None
+
+
+def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "experiment",
+                     validate_design: bool = True) -> ExperimentConfig:
+    """Validate a parsed TOML document and return an :class:`ExperimentConfig`.
+
+    Parameters
+    ----------
+    data
+        The document (``tomllib.loads`` output).
+    base_dir
+        Folder relative paths are resolved against (the experiment file's folder).
+    default_name
+        Run name when ``[experiment] name`` is absent.
+
+    Examples
+    --------
+    >>> import pathlib
+    >>> config = parse_experiment({"environments": [{"preset": "iso3664"}],
+    ...                            "viewpoints": {"distances_m": [1.0], "angles_deg": [0]}},
+    ...                           pathlib.Path("/tmp"), validate_design=False)
+    >>> config.viewpoints, len(config.lengths_mm), config.mode
+    (((1.0, 0.0),), 21, 'prediction')
+    """
+    _check_keys("(top level)", data, {k: "" for k in SCHEMA})
+    experiment = _check_keys("experiment", data.get("experiment", {}), SCHEMA["experiment"])
+    name = _string("experiment.name", experiment.get("name", default_name))
+    output = base_dir / _string("experiment.output", experiment.get("output", f"results/{name}"))
+
+    design = _design(data.get("design", {}),
+                     _validate_design_with_pixel_stage if validate_design else None)
+
+    raw_envs = data.get("environments", [{"preset": "iso3664"}])
+    if not isinstance(raw_envs, list) or not raw_envs:
+        raise _fail("environments", raw_envs, "a non-empty array of tables [[environments]]")
+    environments = []
+    for i, raw in enumerate(raw_envs):
+        key = f"environments[{i}]"
+        table = _check_keys(key, raw, SCHEMA["environments"])
+        if ("preset" in table) == ("hdri" in table):
+            raise ConfigError(f"{key}: give exactly one of 'preset' or 'hdri'")
+        if "preset" in table:
+            preset = _string(f"{key}.preset", table["preset"], ENVIRONMENT_PRESETS)
+            for extra in ("rotation_deg", "scale"):
+                if extra in table:
+                    raise ConfigError(f"{key}.{extra}: only allowed with 'hdri', not with a preset")
+            environments.append(EnvironmentSpec(name=_string(f"{key}.name", table.get("name", preset)),
+                                                preset=preset))
+        else:
+            path = base_dir / _string(f"{key}.hdri", table["hdri"])
+            if not path.is_file():
+                raise ConfigError(f"{key}.hdri: file {str(path)!r} does not exist")
+            environments.append(EnvironmentSpec(
+                name=_string(f"{key}.name", table.get("name", path.stem)), hdri=path,
+                rotation_deg=_number(f"{key}.rotation_deg", table.get("rotation_deg", 0.0), -360.0, 360.0),
+                scale=_number(f"{key}.scale", table.get("scale", 1.0), 0.0, low_open=True)))
+    names = [e.name for e in environments]
+    if len(set(names)) != len(names):
+        raise _fail("environments", names, "environments with distinct names")
+
+    views = _check_keys("viewpoints", data.get("viewpoints", {}), SCHEMA["viewpoints"])
+    distances = _number_list("viewpoints.distances_m", views.get("distances_m", [1.0, 2.0, 3.0]), 0.0,
+                             100.0, low_open=True)
+    angles = _number_list("viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]), -360.0, 360.0)
+    height = _number("viewpoints.camera_height_m", views.get("camera_height_m", 1.7), 0.0, 20.0, low_open=True)
+
+    lengths = _lengths(_check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]))
+
+    quality = _check_keys("quality", data.get("quality", {}), SCHEMA["quality"])
+    preset = _string("quality.preset", quality.get("preset", "default"), QUALITY_PRESETS)
+    spp = _integer("quality.spp", quality["spp"], 1) if "spp" in quality else None
+    seed = _integer("quality.seed", quality.get("seed", 0), 0)
+
+    measurements = _check_keys("measurements", data.get("measurements", {}), SCHEMA["measurements"])
+    lab_path = chart_path = None
+    if measurements:
+        if set(measurements) != {"lab", "chart"}:
+            raise ConfigError("measurements: give both 'lab' (Lab table) and 'chart' (reference chart table)")
+        lab_path = base_dir / _string("measurements.lab", measurements["lab"])
+        chart_path = base_dir / _string("measurements.chart", measurements["chart"])
+        for key, path in (("measurements.lab", lab_path), ("measurements.chart", chart_path)):
+            if not path.is_file():
+                raise ConfigError(f"{key}: file {str(path)!r} does not exist")
+
+    synthetic = None
+    if "synthetic_reference" in data:
+        if measurements:
+            raise ConfigError("synthetic_reference: not allowed together with [measurements]")
+        table = _check_keys("synthetic_reference", data["synthetic_reference"], SCHEMA["synthetic_reference"])
+        defaults = SyntheticReferenceSpec()
+        synthetic = SyntheticReferenceSpec(
+            yellow=_number_list("synthetic_reference.yellow", table.get("yellow", list(defaults.yellow)),
+                                0.0, 2.0, length=3),
+            green=_number_list("synthetic_reference.green", table.get("green", list(defaults.green)),
+                               0.0, 2.0, length=3),
+            exposure=_number("synthetic_reference.exposure", table.get("exposure", defaults.exposure),
+                             0.0, 100.0, low_open=True),
+            white_balance=_number_list("synthetic_reference.white_balance",
+                                       table.get("white_balance", list(defaults.white_balance)),
+                                       0.0, 100.0, low_open=True, length=3),
+            noise=_number("synthetic_reference.noise", table.get("noise", defaults.noise), 0.0, 1.0),
+            seed=_integer("synthetic_reference.seed", table.get("seed", defaults.seed), 0),
+        )
+
+    calibration = _check_keys("calibration", data.get("calibration", {}), SCHEMA["calibration"])
+    method = _string("calibration.method", calibration.get("method", "fast"), CALIBRATION_METHODS)
+    mode = _string("calibration.mode", calibration.get("mode", "per-viewpoint"), CALIBRATION_MODES)
+    cal_lengths = _number_list("calibration.lengths_mm",
+                               calibration.get("lengths_mm", [lengths[0], lengths[-1]]), 0.0)
+    for value in cal_lengths:
+        if not any(abs(value - length) < 1e-6 for length in lengths):
+            raise _fail("calibration.lengths_mm", value, "lengths of the [lengths] sweep")
+    holdout_raw = calibration.get("holdout", [])
+    if not isinstance(holdout_raw, list):
+        raise _fail("calibration.holdout", holdout_raw, "a list of [distance_m, angle_deg] pairs")
+    holdout = tuple(
+        tuple(_number_list(f"calibration.holdout[{i}]", pair, length=2)) for i, pair in enumerate(holdout_raw)
+    )
+    for pair in holdout:
+        if pair not in [(d, a) for d in distances for a in angles]:
+            raise _fail("calibration.holdout", list(pair), "a viewpoint of [viewpoints]")
+    if holdout and mode != "joint":
+        raise ConfigError("calibration.holdout: held-out viewpoints need mode = 'joint'")
+
+    mapping = _check_keys("mapping", data.get("mapping", {}), SCHEMA["mapping"])
+    levels = _integer("mapping.levels", mapping.get("levels", 5), 2)
+    tolerance = _number("mapping.tolerance", mapping.get("tolerance", 3.0), 0.0, low_open=True)
+
+    return ExperimentConfig(
+        name=name, output=output, source=data, design_overrides=design,
+        environments=tuple(environments), distances_m=distances, angles_deg=angles,
+        camera_height_m=height, lengths_mm=lengths, quality_preset=preset, spp=spp, seed=seed,
+        measurements_lab=lab_path, measurements_chart=chart_path, synthetic_reference=synthetic,
+        calibration_method=method, calibration_mode=mode, calibration_lengths_mm=cal_lengths,
+        holdout=holdout, levels=levels, tolerance=tolerance,
+    )
+
+
+def load_experiment(path: str | Path) -> ExperimentConfig:
+    """Read and validate an experiment file; errors name the file, the key and the value."""
+    file = Path(path)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ConfigError(f"{file}: cannot read the experiment file ({error.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{file}: not valid TOML ({error})") from None
+    try:
+        return parse_experiment(data, file.resolve().parent, default_name=file.stem)
+    except ConfigError as error:
+        raise ConfigError(f"{file}: {error}") from None

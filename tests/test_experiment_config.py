@@ -1,0 +1,128 @@
+"""Experiment files: validated before anything renders, errors name key, value and what is allowed."""
+
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from grasspixel.errors import ConfigError
+from grasspixel.experiment.config import load_experiment, parse_experiment
+
+
+def parse(data, tmp_path=Path("/tmp")):
+    return parse_experiment(data, tmp_path, validate_design=False)
+
+
+def test_defaults_are_the_papers_experiment():
+    config = parse({})
+    assert config.distances_m == (1.0, 2.0, 3.0) and config.angles_deg == (0.0, 30.0, 60.0, 90.0)
+    assert config.camera_height_m == 1.7
+    assert len(config.lengths_mm) == 21 and config.lengths_mm[1] == 0.75 and config.lengths_mm[-1] == 15.0
+    assert config.calibration_lengths_mm == (0.0, 15.0)
+    assert (config.levels, config.tolerance) == (5, 3.0)
+    assert config.mode == "prediction" and len(config.viewpoints) == 12
+
+
+def test_full_file(tmp_path):
+    (tmp_path / "lab.csv").write_text("x")
+    (tmp_path / "chart.csv").write_text("x")
+    (tmp_path / "room.exr").write_bytes(b"x")
+    (tmp_path / "exp.toml").write_text(
+        """
+[experiment]
+name = "booth"
+output = "out/booth"
+[[environments]]
+preset = "iso3664"
+[[environments]]
+hdri = "room.exr"
+rotation_deg = 45
+scale = 2.5
+[viewpoints]
+distances_m = [1.5]
+angles_deg = [10, 20]
+[lengths]
+start_mm = 0
+stop_mm = 6
+step_mm = 1.5
+[quality]
+spp = 32
+seed = 7
+[measurements]
+lab = "lab.csv"
+chart = "chart.csv"
+[calibration]
+method = "ga"
+mode = "joint"
+lengths_mm = [0, 6]
+holdout = [[1.5, 20]]
+[mapping]
+levels = 4
+tolerance = 2.0
+"""
+    )
+    config = load_experiment(tmp_path / "exp.toml")
+    assert config.name == "booth" and config.output == tmp_path / "out/booth"
+    assert [e.name for e in config.environments] == ["iso3664", "room"]
+    assert config.environments[1].rotation_deg == 45.0 and config.environments[1].scale == 2.5
+    assert config.lengths_mm == (0.0, 1.5, 3.0, 4.5, 6.0)
+    assert config.spp == 32 and config.seed == 7 and config.mode == "calibrated"
+    assert config.holdout == ((1.5, 20.0),) and config.levels == 4
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"colour": {}}, r"\(top level\)\.colour: unknown key"),
+        ({"viewpoints": {"distance_m": [1]}}, r"viewpoints\.distance_m: unknown key; allowed keys in \[viewpoints\]: distances_m"),
+        ({"viewpoints": {"distances_m": [-1.0]}}, r"viewpoints\.distances_m\[0\]: -1\.0 is not allowed; expected a number > 0"),
+        ({"viewpoints": {"distances_m": [1.0, 1.0]}}, "without duplicates"),
+        ({"lengths": {"step_mm": 0}}, r"lengths\.step_mm: 0 is not allowed"),
+        ({"lengths": {"step_mm": 0.7}}, "a step that divides"),
+        ({"lengths": {"stop_mm": 1.0, "step_mm": 1.0}}, "at least 3 lengths"),
+        ({"environments": [{"preset": "office"}]}, r"environments\[0\]\.preset: 'office' is not allowed; expected one of 'iso3664'"),
+        ({"environments": [{"preset": "park", "hdri": "x.exr"}]}, "exactly one of 'preset' or 'hdri'"),
+        ({"environments": [{"preset": "park", "scale": 2}]}, "only allowed with 'hdri'"),
+        ({"environments": [{"hdri": "missing.exr"}]}, "does not exist"),
+        ({"environments": [{"preset": "park"}, {"preset": "park"}]}, "distinct names"),
+        ({"quality": {"preset": "ultra"}}, r"quality\.preset: 'ultra'"),
+        ({"quality": {"spp": 0}}, r"quality\.spp: 0 is not allowed; expected an integer >= 1"),
+        ({"measurements": {"lab": "a.csv"}}, "give both 'lab'"),
+        ({"calibration": {"method": "bfgs"}}, r"calibration\.method: 'bfgs'"),
+        ({"calibration": {"lengths_mm": [0, 14.9]}}, "lengths of the"),
+        ({"calibration": {"holdout": [[1, 0]]}}, "need mode = 'joint'"),
+        ({"calibration": {"mode": "joint", "holdout": [[5, 0]]}}, "a viewpoint of"),
+        ({"mapping": {"levels": 1}}, r"mapping\.levels: 1 is not allowed; expected an integer >= 2"),
+        ({"mapping": {"tolerance": -3}}, r"mapping\.tolerance: -3"),
+        ({"synthetic_reference": {"yellow": [1, 1]}}, "a list of 3 numbers"),
+        ({"synthetic_reference": {"green": [0.5, 2.5, 0.5]}}, r"green\[1\]: 2\.5"),
+        ({"synthetic_reference": {"gain": 2}}, "unknown key"),
+    ],
+)
+def test_errors_name_key_value_and_allowed(data, message):
+    with pytest.raises(ConfigError, match=message):
+        parse(data)
+
+
+def test_file_errors_name_the_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[viewpoints\n")
+    with pytest.raises(ConfigError, match=r"bad\.toml: not valid TOML"):
+        load_experiment(bad)
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_experiment(tmp_path / "absent.toml")
+    bad.write_text("[mapping]\nlevels = 'five'\n")
+    with pytest.raises(ConfigError, match=r"bad\.toml: mapping\.levels: 'five'"):
+        load_experiment(bad)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    start=st.integers(0, 10), count=st.integers(2, 30), step=st.sampled_from([0.25, 0.5, 0.75, 1.0, 1.5])
+)
+def test_length_sweeps_are_exact_and_evenly_spaced(start, count, step):
+    stop = start + count * step
+    config = parse({"lengths": {"start_mm": start, "stop_mm": stop, "step_mm": step}})
+    assert len(config.lengths_mm) == count + 1
+    assert config.lengths_mm[0] == start and config.lengths_mm[-1] == pytest.approx(stop)
