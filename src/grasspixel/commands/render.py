@@ -1,0 +1,147 @@
+"""``grasspixel render``: one view of the grass pixel, full frame or its measured windows.
+
+Writes, for each rendered image (``frame``, or the ``pixel`` and ``chart`` windows), an OpenEXR
+(float32 linear ACEScg), a 16-bit TIFF (linear ACEScg, 1.0 -> 65535, the paper's format) and a PNG
+preview (display sRGB, for looking only), plus ``render.json`` (what was rendered and how).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from grasspixel.errors import InputError
+
+__all__ = ["register", "run", "add_view_arguments", "add_sampling_arguments", "materials_from_args"]
+
+
+def add_view_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments shared by ``render`` and ``sweep``: environment, viewpoint, materials."""
+    parser.add_argument("--environment", default="iso3664",
+                        help="iso3664 | classroom | park | PATH of an HDRI (default iso3664)")
+    parser.add_argument("--distance-m", type=float, default=1.0, help="horizontal distance d in m (default 1)")
+    parser.add_argument("--angle-deg", type=float, default=0.0,
+                        help="azimuth theta in deg: 0 across the slits, 90 along them (default 0)")
+    parser.add_argument("--yellow", default="1,1,0",
+                        help="yellow grass scattering color R,G,B in [0, 2] (default 1,1,0)")
+    parser.add_argument("--green", default="0.5,1,0.5",
+                        help="green grass scattering color R,G,B in [0, 2] (default 0.5,1,0.5)")
+
+
+def add_sampling_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--spp``, ``--quality``, ``--seed``, ``--max-depth``."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--spp", type=int, default=None, help="samples per pixel (default: from --quality)")
+    group.add_argument("--quality", default="default", help="draft | default | final (noise target)")
+    parser.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
+    parser.add_argument("--max-depth", type=int, default=None, help="path depth (default: the quality's)")
+
+
+def materials_from_args(args: argparse.Namespace):
+    """GrassMaterials from ``--yellow`` and ``--green`` (validated to [0, 2])."""
+    from grasspixel.render.sweep import parse_rgb
+    from grasspixel.scene import GrassMaterials
+
+    yellow = parse_rgb(args.yellow, "--yellow")
+    green = parse_rgb(args.green, "--green")
+    return GrassMaterials(yellow_scattering_color=yellow, green_scattering_color=green)
+
+
+def check_viewpoint_args(args: argparse.Namespace):
+    """A Viewpoint from ``--distance-m`` and ``--angle-deg`` (distance > 0)."""
+    from grasspixel.scene import Viewpoint
+
+    if not args.distance_m > 0:
+        raise InputError(f"--distance-m: {args.distance_m!r} must be > 0 (metres from the pixel axis)")
+    return Viewpoint(args.distance_m, args.angle_deg)
+
+
+def check_sampling_args(args: argparse.Namespace):
+    """The Quality, and checks of ``--spp``, ``--seed``, ``--max-depth``."""
+    from grasspixel.render.quality import get_quality
+
+    quality = get_quality(args.quality)
+    if args.spp is not None and args.spp < 1:
+        raise InputError(f"--spp: {args.spp!r} must be >= 1")
+    if not 0 <= args.seed < 2**32:
+        raise InputError(f"--seed: {args.seed!r} must be in [0, 2**32)")
+    if args.max_depth is not None and not (args.max_depth >= 1 or args.max_depth == -1):
+        raise InputError(f"--max-depth: {args.max_depth!r} must be >= 1 (or -1 for unlimited)")
+    return quality
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "render", help="render one view (full frame or the pixel and chart windows) to EXR, TIFF, PNG",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_view_arguments(parser)
+    parser.add_argument("--length-mm", type=float, default=0.0, help="green grass length in mm (default 0)")
+    parser.add_argument("--full-frame", action="store_true", help="render the whole 2470 x 1636 frame")
+    parser.add_argument("--windows", default="pixel,chart",
+                        help="windows to render without --full-frame: pixel, chart or both (default pixel,chart)")
+    add_sampling_arguments(parser)
+    parser.add_argument("--exposure", default="auto",
+                        help="PNG preview exposure in stops, or auto (mean luminance to 18 %%) (default auto)")
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from grasspixel.fileio import write_json
+    from grasspixel.pixel import GrassPixelDesign
+    from grasspixel.render.backend import active_variant, ensure_mitsuba
+    from grasspixel.render.engine import default_renderer
+    from grasspixel.render.output import write_exr, write_png_preview, write_tiff16
+    from grasspixel.scene import build_scene, environment_from_name
+
+    # Everything is validated and built before any rendering or writing.
+    viewpoint = check_viewpoint_args(args)
+    quality = check_sampling_args(args)
+    materials = materials_from_args(args)
+    windows = [w.strip() for w in args.windows.split(",") if w.strip()]
+    if not args.full_frame and (not windows or any(w not in ("pixel", "chart") for w in windows)):
+        raise InputError(f"--windows: {args.windows!r}; allowed: pixel, chart, or pixel,chart")
+    exposure = None
+    if args.exposure != "auto":
+        try:
+            exposure = float(args.exposure)
+        except ValueError:
+            raise InputError(f"--exposure: {args.exposure!r} is not a number of stops or auto") from None
+    ensure_mitsuba()
+    environment = environment_from_name(args.environment)
+    design = GrassPixelDesign()
+    scene = build_scene(design, args.length_mm, viewpoint, environment, materials)
+    depth = quality.max_depth if args.max_depth is None else args.max_depth
+
+    jobs: list[tuple[str, tuple[int, int, int, int] | None]] = []
+    if args.full_frame:
+        jobs.append(("frame", None))
+    else:
+        if "pixel" in windows:
+            jobs.append(("pixel", tuple(int(v) for v in scene.pixel_window_px)))
+        if "chart" in windows:
+            jobs.append(("chart", tuple(int(v) for v in scene.chart_window_px)))
+    renderer = default_renderer()
+    images, record = {}, []
+    for name, window in jobs:
+        size = window or (0, 0, 2470, 1636)
+        spp = args.spp if args.spp is not None else quality.spp_for(size)
+        start = time.perf_counter()
+        images[name] = renderer.render_window(scene, window, spp, args.seed, depth)
+        record.append({"name": name, "window_px": list(size), "spp": spp,
+                       "seconds": round(time.perf_counter() - start, 3)})
+    out = Path(args.out)
+    for name, image in images.items():
+        write_exr(out / f"{name}.exr", image)
+        write_tiff16(out / f"{name}.tif", image)
+        write_png_preview(out / f"{name}.png", image, exposure)
+    write_json(out / "render.json", {
+        "command": "render", "variant": active_variant(), "seed": args.seed, "max_depth": depth,
+        "length_mm": args.length_mm, "images": record, "scene": scene.describe(),
+        "tiff_scale": 1.0, "preview_exposure_stops": exposure if exposure is not None else "auto",
+    })
+    for item in record:
+        print(f"{item['name']}: {item['window_px']} at {item['spp']} spp in {item['seconds']} s -> {out / item['name']}.exr")
+    return 0

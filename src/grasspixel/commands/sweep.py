@@ -1,0 +1,89 @@
+"""``grasspixel sweep``: Lab of the grass pixel over green lengths at one viewpoint (Section 4.2).
+
+Renders the chart once and the pixel window for every length, corrects each window with the
+chart (to the datasheet chart, or to the reference chart of ``--chart``), and writes ``lab.csv``
+(the Lab table), ``chart.csv`` (the rendered chart's patch means), the window images
+(``windows/pixel_<length>mm.exr`` and ``.png``, ``windows/chart.exr`` and ``.png``) and
+``sweep.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from grasspixel.commands.render import (
+    add_sampling_arguments,
+    add_view_arguments,
+    check_sampling_args,
+    check_viewpoint_args,
+    materials_from_args,
+)
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "sweep", help="render and measure one viewpoint over green lengths -> lab.csv, chart.csv",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_view_arguments(parser)
+    parser.add_argument("--lengths", default="0:15:0.75",
+                        help="START:STOP:STEP (inclusive) or a comma list, mm (default 0:15:0.75)")
+    add_sampling_arguments(parser)
+    parser.add_argument("--chart", default=None,
+                        help="reference chart table (CSV) to correct to; default: the datasheet chart")
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from grasspixel.fileio import write_json
+    from grasspixel.pixel import GrassPixelDesign
+    from grasspixel.render.backend import active_variant, ensure_mitsuba
+    from grasspixel.render.output import write_exr, write_png_preview
+    from grasspixel.render.sweep import parse_lengths, reference_chart_rgb, sweep
+    from grasspixel.scene import environment_from_name
+    from grasspixel.tables import write_chart_table, write_lab_table
+
+    viewpoint = check_viewpoint_args(args)
+    quality = check_sampling_args(args)
+    materials = materials_from_args(args)
+    design = GrassPixelDesign()
+    lengths = parse_lengths(args.lengths, design.max_green_length_mm)
+    ensure_mitsuba()
+    environment = environment_from_name(args.environment)
+    target = None
+    if args.chart is not None:
+        target = reference_chart_rgb(args.chart, environment.name, viewpoint.distance_m, viewpoint.angle_deg)
+
+    result = sweep(environment, viewpoint, lengths, materials=materials, design=design, spp=args.spp,
+                   quality=quality, seed=args.seed, max_depth=args.max_depth, target_chart_rgb=target,
+                   progress=not args.no_progress)
+
+    out = Path(args.out)
+    write_lab_table(out / "lab.csv", [result.series])
+    write_chart_table(out / "chart.csv", [result.chart])
+    for length, image in zip(lengths, result.windows):
+        stem = out / "windows" / f"pixel_{length:05.2f}mm"
+        write_exr(stem.with_suffix(".exr"), image)
+        write_png_preview(stem.with_suffix(".png"), image, None)
+    write_exr(out / "windows" / "chart.exr", result.chart_image)
+    write_png_preview(out / "windows" / "chart.png", result.chart_image, None)
+    write_json(out / "sweep.json", {
+        "command": "sweep", "variant": active_variant(), "environment": environment.describe(),
+        "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
+        "lengths_mm": list(lengths), "spp": result.spp, "chart_spp": result.chart_spp,
+        "seed": result.seed, "max_depth": result.max_depth, "quality": quality.name,
+        "window_px": [list(w) for w in result.window_px], "chart_window_px": list(result.chart_window_px),
+        "correction": {"method": result.correction.method, "target": args.chart or "datasheet",
+                       "residual_delta_e_mean": float(result.correction.residual_delta_e.mean())},
+        "seconds": {k: (round(v, 3) if isinstance(v, float) else [round(x, 3) for x in v])
+                    for k, v in result.seconds.items()},
+    })
+    total = result.seconds["total"]
+    print(f"{environment.name} d={viewpoint.distance_m:g} m theta={viewpoint.angle_deg:g} deg: "
+          f"{len(lengths)} lengths at {result.spp} spp in {total:.1f} s -> {out / 'lab.csv'}")
+    return 0
