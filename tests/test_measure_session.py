@@ -1,0 +1,294 @@
+"""Photo sessions: validation, measurement (drift correction, crop Lab) and ``grasspixel measure``."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tifffile
+
+from grasspixel.cli import main
+from grasspixel.color import acescg_to_lab, delta_e00, get_chart
+from grasspixel.errors import ConfigError, DataFileError
+from grasspixel.measure.chart import apply_homography, chart_homography, chart_patches
+from grasspixel.measure.images import load_image
+from grasspixel.measure.session import load_session, measure_photo, measure_session, parse_session
+from grasspixel.measure.window import image_to_lab
+from grasspixel.tables import read_chart_table, read_lab_table
+
+PHOTO = Path(__file__).parent / "data" / "colorchecker-classic-daylight.jpg"
+PHOTO_CORNERS = [(237.5, 281.0), (531.0, 281.5), (536.5, 465.5), (237.0, 475.0)]
+
+SHAPE = (300, 420)
+CORNERS = [(30.0, 40.0), (250.0, 55.0), (245.0, 200.0), (25.0, 190.0)]
+CROP = [300, 100, 360, 160]
+YELLOW = np.array([0.55, 0.45, 0.04])
+GREEN = np.array([0.08, 0.30, 0.06])
+
+
+def synthetic_photo(length_mm: float, gains=(1.0, 1.0, 1.0), seed: int = 0) -> np.ndarray:
+    """A linear ACEScg 'photo': a SpyderCheckr in perspective, a textured pixel whose green share
+    grows with the length, everything lit with per-channel ``gains`` (the light's drift)."""
+    chart = get_chart("spydercheckr24")
+    height, width = SHAPE
+    image = np.full((height, width, 3), 0.05)
+    h_inv = np.linalg.inv(chart_homography(chart, CORNERS))
+    cols, rows = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    mm = apply_homography(h_inv, np.stack([cols, rows], axis=-1))
+    for i in range(24):
+        x0, y0, x1, y1 = chart.patch_rect_mm(i)
+        inside = (mm[..., 0] >= x0) & (mm[..., 0] < x1) & (mm[..., 1] >= y0) & (mm[..., 1] < y1)
+        image[inside] = chart.reflectance_acescg[i]
+    rng = np.random.default_rng(seed)
+    share = length_mm / 15.0
+    is_green = rng.random((CROP[3] - CROP[1], CROP[2] - CROP[0])) < share
+    image[CROP[1]:CROP[3], CROP[0]:CROP[2]] = np.where(is_green[..., None], GREEN, YELLOW)
+    return (image * np.asarray(gains)).astype(np.float32)
+
+
+def write_tiff(path: Path, image: np.ndarray) -> None:
+    """As the renderer writes (and the paper develops): linear ACEScg, 1.0 -> 65535, 16 bit."""
+    tifffile.imwrite(path, np.round(np.clip(image, 0, 1) * 65535).astype(np.uint16), photometric="rgb")
+
+
+SESSION = """
+[session]
+chart = "spydercheckr24"
+
+[[viewpoint]]
+environment = "booth"
+distance_m = 1.0
+angle_deg = 30
+crop = {crop}
+chart_corners = {corners}
+{photos}
+"""
+
+
+def photo_tables(lengths, pattern="len_{:05.2f}.tif", extra=""):
+    return "\n".join(
+        f"[[viewpoint.photo]]\nlength_mm = {v}\nfile = \"{pattern.format(v)}\"\n{extra if i == 1 else ''}"
+        for i, v in enumerate(lengths)
+    )
+
+
+def write_session(folder: Path, photos_block: str, name="session.toml", corners=None, crop=None) -> Path:
+    text = SESSION.format(
+        crop=crop or CROP, corners=[list(c) for c in (corners or CORNERS)], photos=photos_block
+    )
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture()
+def session_dir(tmp_path):
+    """Three lengths, the light drifting between shots; 16-bit TIFFs."""
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    drift = {0.0: (1.0, 1.0, 1.0), 7.5: (0.92, 1.0, 1.07), 15.0: (1.05, 0.97, 0.9)}
+    for length, gains in drift.items():
+        write_tiff(folder / f"len_{length:05.2f}.tif", synthetic_photo(length, gains))
+    write_session(folder, photo_tables(list(drift)))
+    return folder
+
+
+def test_tiff_measured_back_agrees_with_the_array(tmp_path):
+    """A render written as 16-bit linear ACEScg TIFF and loaded back measures as the array does."""
+    image = synthetic_photo(7.5)
+    write_tiff(tmp_path / "render.tif", image)
+    loaded = load_image(tmp_path / "render.tif")
+    direct = image_to_lab(image, None, CROP)
+    assert float(delta_e00(image_to_lab(loaded, None, CROP), direct)) < 0.01
+    # corrected to a chart measured on the array, both paths
+    reference = chart_patches(synthetic_photo(0.0), CORNERS)
+    via_file = measure_photo(loaded, CORNERS, CROP, reference=reference)
+    via_array = measure_photo(image, CORNERS, CROP, reference=reference)
+    assert float(delta_e00(via_file.lab, via_array.lab)) < 0.01
+    np.testing.assert_allclose(via_file.patches.means, via_array.patches.means, atol=2e-5)
+
+
+def test_renderer_tiff_writer_round_trip(tmp_path):
+    output = pytest.importorskip("grasspixel.render.output")
+    image = synthetic_photo(15.0)
+    output.write_tiff16(tmp_path / "render.tif", image)
+    loaded = load_image(tmp_path / "render.tif")
+    np.testing.assert_allclose(loaded, image, atol=0.5 / 65535 + 1e-7)
+    assert float(delta_e00(image_to_lab(loaded, None, CROP), image_to_lab(image, None, CROP))) < 0.01
+
+
+def test_drift_correction_restores_the_reference_light(session_dir):
+    session = load_session(session_dir / "session.toml")
+    measurement = measure_session(session)
+    (viewpoint,) = measurement.viewpoints
+    assert [p.length_mm for p in viewpoint.photos] == [0.0, 7.5, 15.0]
+    assert viewpoint.photos[0].correction is None  # the reference photo itself
+    for photo in viewpoint.photos:
+        # the undrifted crop mean (the same pixel pattern at the reference light)
+        truth = acescg_to_lab(synthetic_photo(photo.length_mm)[CROP[1]:CROP[3], CROP[0]:CROP[2]].reshape(-1, 3).mean(axis=0))
+        assert float(delta_e00(photo.lab, truth)) < 0.05, photo.length_mm
+        assert photo.drift_delta_e < 0.05
+    # without the correction the drift would show
+    uncorrected = image_to_lab(load_image(session_dir / "len_07.50.tif"), None, CROP)
+    truth = acescg_to_lab(synthetic_photo(7.5)[CROP[1]:CROP[3], CROP[0]:CROP[2]].reshape(-1, 3).mean(axis=0))
+    assert float(delta_e00(uncorrected, truth)) > 1.0
+    chart = viewpoint.chart
+    assert chart.patch_ids == get_chart("spydercheckr24").patch_ids
+    np.testing.assert_allclose(chart.rgb, get_chart("spydercheckr24").reflectance_acescg, atol=1e-4)
+    series = viewpoint.lab_series
+    assert series.key == ("booth", 1.0, 30.0) and series.labs.shape == (3, 3)
+
+
+def test_command_writes_tables_and_contact_sheet(session_dir, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["measure", str(session_dir / "session.toml"), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["chart.csv", "contact_sheet.png", "lab.csv"]
+    (series,) = read_lab_table(out / "lab.csv")
+    assert series.lengths_mm.tolist() == [0.0, 7.5, 15.0]
+    # green share up, L* and b* of the mix move toward the green
+    assert series.labs[2, 1] < series.labs[0, 1]
+    (chart,) = read_chart_table(out / "chart.csv")
+    assert len(chart.patch_ids) == 24
+    image = load_image(out / "contact_sheet.png")
+    assert image.shape[0] > 100 and image.shape[1] > 300
+
+
+def test_pattern_and_range_of_lengths(tmp_path):
+    for length in (0.0, 0.75, 1.5):
+        write_tiff(tmp_path / f"len_{length:05.2f}.tif", synthetic_photo(length))
+    block = 'photos = "len_{length_mm:05.2f}.tif"\nlengths_mm = { start = 0.0, stop = 1.5, step = 0.75 }'
+    session = load_session(write_session(tmp_path, block))
+    assert [p.length_mm for p in session.viewpoints[0].photos] == [0.0, 0.75, 1.5]
+    assert session.viewpoints[0].photos[1].path == tmp_path / "len_00.75.tif"
+
+
+def test_real_photo_session_jpeg(tmp_path):
+    """The real ColorChecker photo as a session (same photo at two lengths), JPEG brought to ACEScg."""
+    shutil.copy(PHOTO, tmp_path / "a.jpg")
+    shutil.copy(PHOTO, tmp_path / "b.jpg")
+    text = f"""
+[session]
+chart = "colorchecker-classic"
+[[viewpoint]]
+environment = "daylight"
+distance_m = 0.6
+angle_deg = 0
+crop = [560, 620, 700, 700]
+chart_corners = {[list(c) for c in PHOTO_CORNERS]}
+[[viewpoint.photo]]
+length_mm = 0
+file = "a.jpg"
+[[viewpoint.photo]]
+length_mm = 15
+file = "b.jpg"
+"""
+    (tmp_path / "s.toml").write_text(text)
+    measurement = measure_session(load_session(tmp_path / "s.toml"))
+    (viewpoint,) = measurement.viewpoints
+    assert float(delta_e00(viewpoint.photos[0].lab, viewpoint.photos[1].lab)) < 0.05
+    assert any("A1 nonuniform" in w for w in measurement.warnings)  # the shadowed reference patch
+    assert viewpoint.photos[1].excluded[0]  # ... and left out of the drift fit
+    out = tmp_path / "out"
+    assert main(["measure", str(tmp_path / "s.toml"), "--out", str(out)]) == 0
+    assert (out / "contact_sheet.png").is_file()
+
+
+# --------------------------------------------------------------------------- errors
+
+
+def run_failing(session: Path, tmp_path: Path, capsys) -> str:
+    out = tmp_path / "out"
+    assert main(["measure", str(session), "--out", str(out)]) == 2
+    assert not out.exists() or not any(out.iterdir())  # nothing written
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("grasspixel measure: error: ")
+    return err
+
+
+def test_corrupted_photo(session_dir, tmp_path, capsys):
+    data = (session_dir / "len_07.50.tif").read_bytes()
+    (session_dir / "len_07.50.tif").write_bytes(data[: len(data) // 3])
+    err = run_failing(session_dir / "session.toml", tmp_path, capsys)
+    assert "len_07.50.tif" in err and "cannot read image" in err
+
+
+def test_missing_photo_for_a_length(session_dir, tmp_path, capsys):
+    (session_dir / "len_15.00.tif").unlink()
+    err = run_failing(session_dir / "session.toml", tmp_path, capsys)
+    assert "viewpoint[0].photo[2]: the photo for 15 mm" in err and "is missing" in err
+    assert "len_15.00.tif" in err
+
+
+def test_corners_in_wrong_order(session_dir, tmp_path, capsys):
+    swapped = [CORNERS[0], CORNERS[3], CORNERS[2], CORNERS[1]]
+    write_session(session_dir, photo_tables([0.0, 7.5, 15.0]), corners=swapped)
+    err = run_failing(session_dir / "session.toml", tmp_path, capsys)
+    assert "viewpoint[0].chart_corners" in err and "anticlockwise" in err
+
+
+def test_corners_outside_the_image(session_dir, tmp_path, capsys):
+    extra = "chart_corners = [[30, 40], [250, 55], [245, 200], [25, 900]]"
+    write_session(session_dir, photo_tables([0.0, 7.5, 15.0], extra=extra))
+    err = run_failing(session_dir / "session.toml", tmp_path, capsys)
+    assert "viewpoint[0].photo[1].chart_corners" in err
+    assert "bottom-left outside the image of 420 x 300 px" in err
+
+
+def test_chart_type_not_matching(session_dir, tmp_path, capsys):
+    write_session(session_dir, photo_tables([0.0, 7.5, 15.0], extra='chart = "colorchecker-classic"'))
+    err = run_failing(session_dir / "session.toml", tmp_path, capsys)
+    assert "viewpoint[0].photo[1].chart: 'colorchecker-classic'" in err
+    assert "does not match the viewpoint's chart 'spydercheckr24'" in err
+
+
+def test_unknown_chart_lists_patch_counts(session_dir, tmp_path, capsys):
+    text = (session_dir / "session.toml").read_text().replace('"spydercheckr24"', '"colorchecker-sg"')
+    (session_dir / "session.toml").write_text(text)
+    err = run_failing(session_dir / "session.toml", tmp_path, capsys)
+    assert "session.chart: 'colorchecker-sg' is not allowed" in err and "(24 patches)" in err
+
+
+def test_crop_outside_the_image(session_dir, tmp_path, capsys):
+    write_session(session_dir, photo_tables([0.0, 7.5, 15.0]), crop=[300, 100, 500, 160])
+    err = run_failing(session_dir / "session.toml", tmp_path, capsys)
+    assert "viewpoint[0].crop" in err and "outside the image" in err
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (("angle_deg = 30", "angle = 30"), "viewpoint[0].angle: unknown key; allowed keys here: environment"),
+        (("distance_m = 1.0", "distance_m = -1.0"), "viewpoint[0].distance_m: -1.0 is not allowed; expected a number > 0"),
+        (('chart = "spydercheckr24"', 'chart = "spydercheckr24"\nexposure = 1'), "session.exposure: unknown key"),
+        (('chart = "spydercheckr24"', 'correction = "magic"'), "session.correction: 'magic' is not allowed; expected one of 'plantcv'"),
+        (("length_mm = 0.0", "length_mm = 7.5"), "length 7.5 mm has more than one photo"),
+        (("length_mm = 0.0", "length_mm = 1.0"), "no photo at the reference length 0 mm"),
+        (("crop = [300, 100, 360, 160]", "crop = [360, 100, 300, 160]"), "viewpoint[0].crop: [360, 100, 300, 160] is not allowed"),
+        (("file = \"len_07.50.tif\"", "file = \"len_07.50.bmp\""), "viewpoint[0].photo[1].file: 'len_07.50.bmp' is not allowed; expected an image file"),
+    ],
+)
+def test_bad_session_values_one_line(session_dir, tmp_path, capsys, edit, message):
+    path = session_dir / "session.toml"
+    text = path.read_text()
+    assert edit[0] in text
+    path.write_text(text.replace(edit[0], edit[1], 1))
+    err = run_failing(path, tmp_path, capsys)
+    assert message in err
+    assert str(path) in err
+
+
+def test_parse_errors_are_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="viewpoint: missing"):
+        parse_session({"session": {}}, tmp_path)
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        (tmp_path / "bad.toml").write_text("[session\n")
+        load_session(tmp_path / "bad.toml")
+    with pytest.raises(DataFileError, match="is missing"):
+        parse_session(
+            {"viewpoint": [{"environment": "e", "distance_m": 1, "angle_deg": 0, "crop": [0, 0, 1, 1],
+                            "chart_corners": [[0, 0], [9, 0], [9, 6], [0, 6]],
+                            "photo": [{"length_mm": 0, "file": "nothing.tif"}]}]},
+            tmp_path,
+        )
