@@ -249,11 +249,19 @@ class Renderer:
         Number of loaded scenes kept (least recently used dropped first).
     variant
         Mitsuba variant to prefer (see :func:`grasspixel.render.backend.select_variant`).
+    rr_depth
+        Depth from which Russian roulette may end paths, written into the integrator when the
+        scene does not set it: ``"max_depth"`` (default: never, see ``_with_russian_roulette``),
+        ``"scene"`` (leave Mitsuba's default of 5) or an integer.
     """
 
-    def __init__(self, max_scenes: int = 4, variant: str | None = None) -> None:
+    def __init__(self, max_scenes: int = 4, variant: str | None = None,
+                 rr_depth: int | str = "max_depth") -> None:
+        if not (rr_depth in ("max_depth", "scene") or (isinstance(rr_depth, int) and rr_depth >= 1)):
+            raise InputError(f"rr_depth: {rr_depth!r}; allowed: 'max_depth', 'scene' or an integer >= 1")
         self.max_scenes = int(max_scenes)
         self.variant = variant
+        self.rr_depth = rr_depth
         self.stats = RenderStats()
         self._cache: OrderedDict[str, _Entry] = OrderedDict()
 
@@ -318,6 +326,24 @@ class Renderer:
         self.stats.update_seconds += time.perf_counter() - start
         return True
 
+    def _with_russian_roulette(self, rest: dict, integrator: Any, max_depth: int) -> Any:
+        # Russian roulette (Mitsuba's default from depth 5) keeps a path with probability at most
+        # 0.95 per bounce and divides by it: after the hundreds of scattering events of a bright
+        # thin medium the surviving weights are huge and the window mean is dominated by rare
+        # paths. In a slab of the grass medium (albedo 0.99, 0.1 mm mean free path) turning it off
+        # reached dE00 0.1 about 35x faster than the default (docs/rendering.md).
+        if integrator is None or "rr_depth" in integrator or self.rr_depth == "scene":
+            return integrator
+        depth = int(integrator.get("max_depth", max_depth))
+        value = depth if self.rr_depth == "max_depth" else int(self.rr_depth)
+        if value < 1:
+            return integrator
+        updated = dict(integrator, rr_depth=value)
+        for key, entry in rest.items():
+            if entry is integrator:
+                rest[key] = updated
+        return updated
+
     def prepare(self, scene: SceneLike, window_px: Sequence[int] | None, spp: int, seed: int,
                 max_depth: int) -> tuple[Any, Any, tuple[int, int, int, int]]:
         """Load or update the Mitsuba scene for ``scene``; return (mi scene, sensor, window)."""
@@ -325,6 +351,7 @@ class Renderer:
         _check_sampling(spp, seed, max_depth)
         scene_dict = scene.to_mitsuba(window_px=window_px, spp=int(spp), seed=int(seed), max_depth=int(max_depth))
         sensor_dict, rest, integrator = _split(scene_dict)
+        integrator = self._with_russian_roulette(rest, integrator, max_depth)
         width, height = _film_frame_size(sensor_dict)
         window = validate_window(window_px, width, height)
         key = _geometry_key(scene.describe(), integrator)
