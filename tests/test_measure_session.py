@@ -117,6 +117,9 @@ def test_renderer_tiff_writer_round_trip(tmp_path):
     loaded = load_image(tmp_path / "render.tif")
     np.testing.assert_allclose(loaded, image, atol=0.5 / 65535 + 1e-7)
     assert float(delta_e00(image_to_lab(loaded, None, CROP), image_to_lab(image, None, CROP))) < 0.01
+    # the renderer's float EXR (AP1 chromaticities) reads back exactly
+    output.write_exr(tmp_path / "render.exr", image)
+    np.testing.assert_array_equal(load_image(tmp_path / "render.exr"), image)
 
 
 def test_drift_correction_restores_the_reference_light(session_dir):
