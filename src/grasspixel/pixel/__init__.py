@@ -18,6 +18,7 @@ from grasspixel.pixel.build import (
     PixelGeometry,
     build_frame,
     build_pixel,
+    clear_caches,
     solve_green_grass,
 )
 from grasspixel.pixel.design import GrassPixelDesign
@@ -44,6 +45,7 @@ __all__ = [
     "build_frame",
     "build_yellow_part",
     "solve_green_grass",
+    "clear_caches",
     "GreenBlades",
     "YellowBlades",
     "place_green_blades",

@@ -54,6 +54,7 @@ __all__ = [
     "build_pixel",
     "build_frame",
     "solve_green_grass",
+    "clear_caches",
 ]
 
 #: Part names of :attr:`PixelGeometry.parts`, in this order.
@@ -318,6 +319,12 @@ def _solve_green_cached(design: GrassPixelDesign, g: float) -> GreenGrassShape:
         theta_rad=theta,
         tip_deflection_mm=deflection,
     )
+
+
+def clear_caches() -> None:
+    """Forget the cached static parts and green solutions (they are rebuilt on demand)."""
+    for cached in (_yellow, _green_static, _frame, _solve_green_cached):
+        cached.cache_clear()
 
 
 # ------------------------------------------------------------------------------ orchestrator

@@ -27,7 +27,9 @@ limit).
 
 :func:`solve_elastica` solves the two-point problem by shooting on the root moment ``m(0)`` with
 classical fourth-order Runge-Kutta on a given grid of arc lengths and Newton's method (the
-sensitivity comes from the variational equations), vectorised over many blades at once.
+sensitivity comes from the variational equations), vectorised over many blades at once. The
+natural shape enters in closed form (``theta = theta_natural + psi``), so only the smooth elastic
+part ``psi`` is integrated.
 :func:`solve_elastica_bvp` solves the same problem with :func:`scipy.integrate.solve_bvp`; it is
 slower and serves as an independent check. Shooting is reliable for load parameters
 ``q L^3 / EI`` up to :data:`MAX_LOAD_PARAMETER` (a default blade at 20 mm free length has 0.06). :func:`cantilever_tip_deflection_mm` is the classical
@@ -174,28 +176,34 @@ def solve_elastica(
     L = float(s[-1])
     steps = np.diff(s)
 
-    def rates(si, theta, moment, dtheta, dmoment):
+    # theta = natural shape (closed form) + elastic part psi, so RK4 integrates only the smooth
+    # elastic part even when the lean develops over less than a step.
+    def natural(si):
+        return clamp + lean * (1.0 - np.exp(-si / ell)) + kappa * si
+
+    def rates(si, psi, moment, dpsi, dmoment):
         arm = q * (L - si)
+        theta = natural(si) + psi
         sin_t, cos_t = np.sin(theta), np.cos(theta)
         return (
-            _natural_curvature(si, lean, ell, kappa) + moment / EI,
+            moment / EI,
             -arm * sin_t,
             sin_t,
             cos_t,
             dmoment / EI,
-            -arm * cos_t * dtheta,
+            -arm * cos_t * dpsi,
         )
 
     def shoot(m0):
-        theta = clamp.copy()
+        psi = np.zeros(batch)
         moment = m0.copy()
         x = np.zeros(batch)
         z = np.zeros(batch)
-        dtheta = np.zeros(batch)
+        dpsi = np.zeros(batch)
         dmoment = np.ones(batch)
         out = np.empty((4, batch, len(s)))
-        out[:, :, 0] = theta, moment, x, z
-        state = [theta, moment, x, z, dtheta, dmoment]
+        out[:, :, 0] = natural(0.0), moment, x, z
+        state = [psi, moment, x, z, dpsi, dmoment]
         for k, h in enumerate(steps):
             sk = s[k]
             k1 = rates(sk, *_pick(state))
@@ -204,7 +212,7 @@ def solve_elastica(
             k4 = rates(sk + h, *_pick([a + h * b for a, b in zip(state, k3)]))
             state = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
                      for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)]
-            out[:, :, k + 1] = state[0], state[1], state[2], state[3]
+            out[:, :, k + 1] = natural(s[k + 1]) + state[0], state[1], state[2], state[3]
         return out, state[1], state[5]
 
     if initial_moment_n_mm is None:
