@@ -215,6 +215,7 @@ def test_corrupted_photo(session_dir, tmp_path, capsys):
     (session_dir / "len_07.50.tif").write_bytes(data[: len(data) // 3])
     err = run_failing(session_dir / "session.toml", tmp_path, capsys)
     assert "len_07.50.tif" in err and "cannot read image" in err
+    assert "viewpoint[0].photo[1] (booth, d = 1 m, angle = 30 deg, 7.5 mm)" in err
 
 
 def test_missing_photo_for_a_length(session_dir, tmp_path, capsys):

@@ -702,12 +702,16 @@ def measure_viewpoint(
         The :class:`ViewpointMeasurement` and a list of warning lines.
     """
     warnings: list[str] = []
+    prefix = f"{session.path}: " if session.path is not None else ""
     reference_spec = next(
         p for p in spec.photos if math.isclose(p.length_mm, session.reference_length_mm, abs_tol=1e-9)
     )
 
     def run(photo: PhotoSpec, reference: ChartPatches | None) -> PhotoMeasurement:
-        image = _load(session, photo)
+        try:
+            image = _load(session, photo)
+        except DataFileError as error:
+            raise DataFileError(f"{prefix}{photo.key} ({spec.describe()}, {photo.length_mm:g} mm): {error}") from None
         try:
             measured = measure_photo(
                 image, spec.corners_for(photo), spec.crop_for(photo), chart=spec.chart,
@@ -723,7 +727,7 @@ def measure_viewpoint(
                 where = f"{photo.key if photo.crop is not None else spec.key}.crop"
             else:
                 where = photo.key
-            raise InputError(f"{where} ({spec.describe()}, {photo.length_mm:g} mm): {text}") from None
+            raise InputError(f"{prefix}{where} ({spec.describe()}, {photo.length_mm:g} mm): {text}") from None
         if measured.exposure.status != "ok":
             warnings.append(f"{photo.path} ({spec.describe()}, {photo.length_mm:g} mm): {measured.exposure.message}")
         if on_photo is not None:
