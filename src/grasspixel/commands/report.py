@@ -1,0 +1,32 @@
+"""``grasspixel report DIR``: rebuild the figures and report.html of a results directory."""
+
+from __future__ import annotations
+
+import argparse
+
+# The default of --max-levels, kept here so that building the parser does not import matplotlib.
+MAX_LEVELS = 12
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "report",
+        help="rebuild figures/ and report.html from a results directory",
+        description="Rebuild figures/*.png, figures/*.svg and report.html of a results directory (the output of "
+                    "`grasspixel run` or `grasspixel demo`) from its files. Nothing is rendered.",
+    )
+    parser.add_argument("directory", metavar="DIR", help="results directory (with a manifest.json)")
+    parser.add_argument("--max-levels", type=int, default=MAX_LEVELS,
+                        help=f"largest number of levels the viewpoint map tries (default {MAX_LEVELS})")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from grasspixel.errors import InputError
+    from grasspixel.report import build_report
+
+    if args.max_levels < 2:
+        raise InputError(f"--max-levels: {args.max_levels} is too few; allowed: a whole number >= 2")
+    path = build_report(args.directory, max_levels=args.max_levels)
+    print(f"report: {path}")
+    return 0

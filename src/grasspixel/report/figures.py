@@ -1,0 +1,745 @@
+"""Figures of the report (Section 5 of the paper), drawn with matplotlib's Agg renderer.
+
+Four kinds of figure, each built from a :class:`~grasspixel.report.load.Results`:
+
+- **Fig. 8-like** (:func:`figure_lab_3d`): per environment, one 3D L*a*b* panel per viewpoint
+  (rows: angle, columns: distance) with the CG series in red and the reference series in blue, the
+  end lengths written beside the ends.
+- **Fig. 10a-like** (:func:`figure_mapping`): per viewpoint, the series, the references Gn (crosses),
+  their colour tolerance regions and the chosen lengths (red dots). The tolerance region of Gn is the
+  set of colours within dE00 = tolerance of Gn, a closed surface in L*a*b* that CIEDE2000's
+  weighting functions (S_L, S_C, S_H, R_T) make far from a sphere. It is drawn *as computed*
+  (:func:`tolerance_section`): its section with a plane through Gn, found ray by ray as the radius
+  where dE00 reaches the tolerance. Two planes are shown: the a*b* plane at L* = L*(Gn) (the paper's
+  "ellipse"), and the plane that contains the segment G0-G(N-1) and the L* direction, in which all
+  references lie.
+- **Fig. 10b/c-like** (:func:`figure_image_strip`): the rendered window images at the chosen
+  length of each level.
+- **Viewpoint map** (:func:`figure_viewpoint_map`): over distance and angle, dE00 between the
+  shortest and longest length and the number of levels achievable at the tolerance
+  (:func:`levels_achievable`).
+
+Figures are made with :class:`matplotlib.figure.Figure` (no pyplot, so no global backend is
+changed) and rendered by :func:`render_figure` to PNG and SVG bytes deterministically: a fixed
+``svg.hashsalt``, text as paths and no dates or software strings in the metadata, so that the same
+results give byte-identical files.
+
+References
+----------
+Section 5.2 (Fig. 8), Section 5.3 (Eq. 4, Fig. 10, Table 4) of the paper in ``shared/seed``.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+
+from grasspixel.color import acescg_to_srgb_linear, delta_e00, lab_to_acescg
+from grasspixel.errors import GrassPixelError, InputError
+from grasspixel.fileio import atomic_path
+from grasspixel.tables import LabSeries
+
+__all__ = [
+    "AB_PLANE",
+    "segment_plane_basis",
+    "tolerance_section",
+    "levels_achievable",
+    "viewpoint_map_rows",
+    "figure_lab_3d",
+    "figure_mapping",
+    "figure_image_strip",
+    "figure_viewpoint_map",
+    "render_figure",
+    "RenderedFigure",
+    "write_figure",
+    "MAX_LEVELS",
+    "FigureSet",
+    "build_figures",
+    "chosen_lengths",
+    "CG_COLOR",
+    "REAL_COLOR",
+]
+
+#: Largest number of levels the viewpoint map searches (N = 2 .. MAX_LEVELS).
+MAX_LEVELS = 12
+#: The paper's colours in Fig. 8: CG in red, real in blue.
+CG_COLOR = "#d62728"
+REAL_COLOR = "#1f4fbf"
+
+#: Orthonormal basis (2, 3) of the a*b* plane (directions of a* and b* in L*a*b*).
+AB_PLANE = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+_RC = {
+    "svg.hashsalt": "grasspixel",
+    "svg.fonttype": "path",
+    "font.size": 8.0,
+    "axes.titlesize": 8.5,
+    "axes.labelsize": 8.0,
+    "legend.fontsize": 7.0,
+}
+
+
+# --------------------------------------------------------------------------------------------------
+# Computations behind the figures
+
+
+def segment_plane_basis(g0: ArrayLike, g_end: ArrayLike) -> NDArray[np.float64]:
+    """Orthonormal basis (2, 3) of the plane containing the segment G0-G(N-1) and the L* direction.
+
+    The first vector points from G0 to G(N-1); the second is the L* axis with its component along
+    the segment removed (the a* axis when the segment is parallel to L*). Every reference Gn lies
+    on the line through G0 along the first vector.
+
+    Examples
+    --------
+    >>> segment_plane_basis([50, 0, 0], [50, 3, 4]).round(6).tolist()
+    [[0.0, 0.6, 0.8], [1.0, 0.0, 0.0]]
+    """
+    g0 = np.asarray(g0, dtype=np.float64)
+    direction = np.asarray(g_end, dtype=np.float64) - g0
+    norm = float(np.linalg.norm(direction))
+    if norm == 0.0:
+        raise InputError("segment_plane_basis: G0 and G(N-1) coincide; the segment has no direction")
+    s = direction / norm
+    for axis in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
+        v = axis - (axis @ s) * s
+        if np.linalg.norm(v) > 1e-9:
+            return np.array([s, v / np.linalg.norm(v)])
+    raise AssertionError("unreachable: L* and a* cannot both be parallel to one direction")
+
+
+def tolerance_section(
+    center_lab: ArrayLike,
+    tolerance: float = 3.0,
+    basis: ArrayLike = AB_PLANE,
+    n_angles: int = 180,
+    xtol: float = 1e-12,
+) -> NDArray[np.float64]:
+    """Section of the surface dE00(center, x) = tolerance with a plane through the centre.
+
+    For each direction ``u = cos(phi) e1 + sin(phi) e2`` of the plane (``phi`` evenly spaced over a
+    full turn) the radius r with dE00(center, center + r u) = tolerance is found in the first
+    bracket where dE00 crosses the tolerance going outwards (a coarse scan, then bisection run on
+    all directions at once, then one secant step), so the curve bounds the region of colours that
+    are seen as the centre's colour, even where CIEDE2000 is not monotonic along a ray.
+
+    Parameters
+    ----------
+    center_lab
+        The reference colour Gn, L*a*b* (3,).
+    tolerance
+        dE00 of the boundary (> 0); 3.0 in the paper (CGATS).
+    basis
+        Two orthonormal directions (2, 3) spanning the plane; :data:`AB_PLANE` (a*, b* at
+        L* = L*(Gn)) by default, or :func:`segment_plane_basis`.
+    n_angles
+        Number of vertices of the closed curve (the first is not repeated at the end).
+    xtol
+        Absolute tolerance on the radius.
+
+    Returns
+    -------
+    numpy.ndarray
+        Vertices in L*a*b*, shape (n_angles, 3).
+
+    Examples
+    --------
+    >>> g = [50.0, -30.0, 40.0]
+    >>> curve = tolerance_section(g, 3.0, n_angles=8)
+    >>> [round(float(v), 9) for v in delta_e00(g, curve)][:3]
+    [3.0, 3.0, 3.0]
+    >>> radii = np.linalg.norm(curve - g, axis=1)
+    >>> bool(radii.max() / radii.min() > 1.5)  # not a circle: stretched along the chroma direction
+    True
+    """
+    center = np.asarray(center_lab, dtype=np.float64)
+    basis = np.asarray(basis, dtype=np.float64)
+    if center.shape != (3,) or not np.all(np.isfinite(center)):
+        raise InputError(f"tolerance_section: center_lab must be 3 finite numbers, got {center.tolist()}")
+    if basis.shape != (2, 3):
+        raise InputError(f"tolerance_section: basis must have shape (2, 3), got {basis.shape}")
+    if not (tolerance > 0 and math.isfinite(tolerance)):
+        raise InputError(f"tolerance_section: tolerance must be a finite number > 0, got {tolerance!r}")
+    if n_angles < 3:
+        raise InputError(f"tolerance_section: n_angles must be >= 3, got {n_angles}")
+    phi = np.linspace(0.0, 2.0 * math.pi, int(n_angles), endpoint=False)
+    directions = np.cos(phi)[:, None] * basis[0] + np.sin(phi)[:, None] * basis[1]
+    # Coarse scan outwards in steps of tolerance/8, a chunk of radii at a time, until every
+    # direction has crossed the tolerance. dE00 per unit Lab distance is at least ~1/6 for real
+    # colours, so radii stay below ~6x the tolerance; give up at 40x.
+    step = tolerance / 8.0
+    chunk = 48
+    low = np.full(phi.size, np.nan)
+    high = np.full(phi.size, np.nan)
+    start = 0
+    while np.isnan(high).any():
+        if start * step >= 40.0 * tolerance:
+            raise InputError(
+                f"tolerance_section: dE00 {tolerance:g} is not reached within {40 * tolerance:g} Lab units of "
+                f"{center.tolist()}"
+            )
+        todo = np.flatnonzero(np.isnan(high))
+        radii_scan = step * np.arange(start + 1, start + chunk + 1)
+        points = center + radii_scan[None, :, None] * directions[todo, None, :]
+        crossed = delta_e00(center, points) >= tolerance
+        hit = crossed.any(axis=1)
+        k = np.argmax(crossed, axis=1)
+        high[todo[hit]] = radii_scan[k[hit]]
+        low[todo[hit]] = radii_scan[k[hit]] - step
+        start += chunk
+    # Bisection on every direction at once: the bracket [low, high] holds exactly the first
+    # crossing, and halving it ~45 times reaches xtol; far cheaper than one brentq per direction.
+    for _ in range(int(math.ceil(math.log2(max(step / xtol, 2.0)))) + 1):
+        middle = 0.5 * (low + high)
+        above = delta_e00(center, center + middle[:, None] * directions) >= tolerance
+        high = np.where(above, middle, high)
+        low = np.where(above, low, middle)
+    # A final secant step inside the tiny bracket removes the last bit of bias.
+    f_low = delta_e00(center, center + low[:, None] * directions) - tolerance
+    f_high = delta_e00(center, center + high[:, None] * directions) - tolerance
+    denominator = np.where(f_high - f_low == 0.0, 1.0, f_high - f_low)
+    radius = np.where(f_high - f_low == 0.0, high, low - f_low * (high - low) / denominator)
+    vertices = center + radius[:, None] * directions
+    return vertices
+
+
+def _feasible(lengths_mm: NDArray[np.float64], labs: NDArray[np.float64], levels: int, tolerance: float) -> bool:
+    from grasspixel.mapping import color_scale_mapping
+
+    try:
+        return bool(color_scale_mapping(lengths_mm, labs, levels=levels, tolerance=tolerance).feasible)
+    except GrassPixelError:
+        return False  # e.g. more levels than the series can hold: not achievable
+
+
+def levels_achievable(
+    lengths_mm: ArrayLike, labs: ArrayLike, tolerance: float = 3.0, max_levels: int = MAX_LEVELS
+) -> int:
+    """Largest number of levels N (2 <= N <= max_levels) whose colour-scale mapping is feasible.
+
+    Runs :func:`grasspixel.mapping.color_scale_mapping` for N = 2, ..., ``max_levels`` and returns
+    the largest feasible N (feasibility need not be monotonic in N: a level's list can be empty for
+    one N and not for a larger one, so every N is tried). Returns 1 when not even two levels can be
+    told apart (dE00 between the ends within the tolerance): the pixel then shows one colour.
+
+    Parameters
+    ----------
+    lengths_mm
+        Green-grass lengths (n,), n >= 3.
+    labs
+        L*a*b* per length (n, 3).
+    tolerance
+        Colour tolerance dE00 (3.0 in the paper).
+    max_levels
+        Largest N tried (>= 2).
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> lengths = np.linspace(0.0, 15.0, 61)
+    >>> labs = np.stack([np.linspace(40.0, 60.0, 61), np.zeros(61), np.zeros(61)], axis=1)
+    >>> levels_achievable(lengths, labs, 3.0)   # dE00(ends) = 20, but S_L shrinks the steps near the ends
+    6
+    """
+    lengths = np.asarray(lengths_mm, dtype=np.float64)
+    labs = np.asarray(labs, dtype=np.float64)
+    if int(max_levels) < 2:
+        raise InputError(f"levels_achievable: max_levels must be >= 2, got {max_levels!r}")
+    best = 1
+    for levels in range(2, int(max_levels) + 1):
+        if _feasible(lengths, labs, levels, float(tolerance)):
+            best = levels
+    return best
+
+
+def viewpoint_map_rows(
+    series: Mapping[tuple[str, float, float], LabSeries], tolerance: float = 3.0, max_levels: int = MAX_LEVELS
+) -> list[dict]:
+    """Per viewpoint: dE00 between the shortest and longest length and the levels achievable.
+
+    Returns a list of ``{"environment", "distance_m", "angle_deg", "delta_e_ends",
+    "levels_achievable"}`` in the order of ``series``; series with fewer than 3 lengths get
+    ``levels_achievable`` None.
+    """
+    rows = []
+    for key, s in series.items():
+        ends = float(delta_e00(s.labs[0], s.labs[-1]))
+        levels = levels_achievable(s.lengths_mm, s.labs, tolerance, max_levels) if s.lengths_mm.size >= 3 else None
+        rows.append({"environment": key[0], "distance_m": key[1], "angle_deg": key[2],
+                     "delta_e_ends": ends, "levels_achievable": levels})
+    return rows
+
+
+# --------------------------------------------------------------------------------------------------
+# Rendering
+
+
+@dataclass(frozen=True)
+class RenderedFigure:
+    """A figure rendered to bytes, ready to be written and embedded.
+
+    Attributes
+    ----------
+    name
+        File stem under ``figures/`` (``fig8_iso3664``, ...).
+    title, caption
+        For the report.
+    png, svg
+        The encoded images.
+    """
+
+    name: str
+    title: str
+    caption: str
+    png: bytes
+    svg: bytes
+
+
+def render_figure(fig: Figure, dpi: int = 110) -> tuple[bytes, bytes]:
+    """Render a figure to (PNG bytes, SVG bytes), deterministically.
+
+    Examples
+    --------
+    >>> fig = Figure(figsize=(2, 1)); _ = fig.add_subplot().plot([0, 1], [0, 1])
+    >>> a, b = render_figure(fig), render_figure(fig)
+    >>> a == b, a[0][:4] == b"\\x89PNG", b"<svg" in a[1]
+    (True, True, True)
+    """
+    with matplotlib.rc_context(_RC):
+        png, svg = io.BytesIO(), io.BytesIO()
+        fig.savefig(png, format="png", dpi=dpi, metadata={"Software": None})
+        # The layout computed for the PNG holds for the SVG (same size in inches): freeze it
+        # rather than solve the constrained layout a second time.
+        engine = fig.get_layout_engine()
+        fig.set_layout_engine("none")
+        fig.savefig(svg, format="svg", metadata={"Date": None, "Creator": None})
+        fig.set_layout_engine(engine)
+    return png.getvalue(), svg.getvalue()
+
+
+def write_figure(figure: RenderedFigure, folder: str | os.PathLike) -> tuple[Path, Path]:
+    """Write ``figure`` as ``folder/<name>.png`` and ``.svg``, each atomically."""
+    paths = []
+    for suffix, data in ((".png", figure.png), (".svg", figure.svg)):
+        path = Path(folder) / f"{figure.name}{suffix}"
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(data)
+        paths.append(path)
+    return paths[0], paths[1]
+
+
+def _new_figure(width_in: float, height_in: float) -> Figure:
+    with matplotlib.rc_context(_RC):
+        return Figure(figsize=(width_in, height_in), layout="constrained")
+
+
+def _lab_display_rgb(labs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """sRGB-encoded display colours of Lab values (clipped), for patches beside the data."""
+    linear = np.clip(acescg_to_srgb_linear(lab_to_acescg(labs)), 0.0, 1.0)
+    return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * np.power(linear, 1 / 2.4) - 0.055)
+
+
+# --------------------------------------------------------------------------------------------------
+# Fig. 8
+
+
+def _grid(keys: Iterable[tuple[str, float, float]]) -> tuple[list[float], list[float]]:
+    keys = list(keys)
+    return sorted({k[1] for k in keys}), sorted({k[2] for k in keys})
+
+
+def figure_lab_3d(
+    environment: str,
+    cg: Mapping[tuple[str, float, float], LabSeries],
+    real: Mapping[tuple[str, float, float], LabSeries],
+) -> Figure:
+    """Fig. 8-like: 3D L*a*b* plots of the CG (red) and reference (blue) series of one environment.
+
+    One panel per viewpoint, rows by angle and columns by distance; axes a*, b*, L* (L* up); the
+    shortest and longest lengths written beside the ends of each series.
+    """
+    keys = [k for k in [*cg, *real] if k[0] == environment]
+    distances, angles = _grid(keys)
+    with matplotlib.rc_context(_RC):
+        fig = _new_figure(3.0 * len(distances) + 0.4, 2.9 * len(angles) + 0.3)
+        for row, angle in enumerate(angles):
+            for col, distance in enumerate(distances):
+                key = (environment, distance, angle)
+                ax = fig.add_subplot(len(angles), len(distances), row * len(distances) + col + 1, projection="3d")
+                ax.set_title(f"d = {distance:g} m, theta = {angle:g} deg")
+                for series_map, color, label in ((cg, CG_COLOR, "CG"), (real, REAL_COLOR, "reference")):
+                    s = series_map.get(key)
+                    if s is None:
+                        continue
+                    L, a, b = s.labs[:, 0], s.labs[:, 1], s.labs[:, 2]
+                    ax.plot(a, b, L, "-o", color=color, markersize=2.5, linewidth=1.0, label=label)
+                # The ends are labelled once (the two series share their lengths and nearly their
+                # ends), beside the CG end.
+                s = cg.get(key) or real.get(key)
+                if s is None:
+                    ax.set_axis_off()
+                    ax.text2D(0.5, 0.5, "no data", transform=ax.transAxes, ha="center")
+                    continue
+                for index in (0, -1):
+                    ax.text(s.labs[index, 1], s.labs[index, 2], s.labs[index, 0], f"  {s.lengths_mm[index]:.2f} mm",
+                            color="black", fontsize=6.5)
+                ax.set_xlabel("a*")
+                ax.set_ylabel("b*")
+                ax.set_zlabel("L*", labelpad=-1)
+                ax.tick_params(labelsize=6)
+                if row == 0 and col == 0:
+                    ax.legend(loc="upper left")
+        fig.suptitle(f"L*a*b* of the grass pixel per green-grass length, {environment}: CG (red), reference (blue)")
+    return fig
+
+
+# --------------------------------------------------------------------------------------------------
+# Fig. 10a
+
+
+def _level_color(level: int, levels: int) -> tuple[float, float, float, float]:
+    return matplotlib.colormaps["viridis"](level / max(levels - 1, 1))
+
+
+def figure_mapping(
+    title: str,
+    series: LabSeries,
+    mapping: Mapping,
+    chosen_lengths_mm: Sequence[float | None],
+    tolerance: float,
+    series_label: str = "reference",
+    n_angles: int = 120,
+) -> Figure:
+    """Fig. 10a-like: a series with its references Gn, tolerance regions and the chosen lengths.
+
+    Parameters
+    ----------
+    title
+        Panel title (the viewpoint).
+    series
+        The series the mapping was made on (the reference series when there is one, as in the
+        paper; otherwise the CG series).
+    mapping
+        That series' mapping in the ``grasspixel map`` JSON format (``levels_detail`` with
+        ``reference_lab`` and ``lengths_mm`` per level).
+    chosen_lengths_mm
+        Per level, the length chosen by the CG mapping (None where it has none); drawn as red dots
+        at the series' Lab at that length.
+    tolerance
+        dE00 of the tolerance regions.
+
+    Left: the a*b* plane, with each region's section at L* = L*(Gn). Right: the plane containing
+    G0-G(N-1) and the L* direction (coordinates relative to G0), with each region's section in that
+    plane. Series points are projected orthogonally onto each plane; candidates of level n (lengths
+    within the tolerance of Gn) are ringed in level n's colour.
+    """
+    details = sorted(mapping["levels_detail"], key=lambda d: int(d["level"]))
+    references = np.array([d["reference_lab"] for d in details], dtype=np.float64)
+    levels = len(details)
+    basis_segment = segment_plane_basis(references[0], references[-1])
+    labs = series.labs
+    lengths = series.lengths_mm
+
+    def lab_at(length: float) -> NDArray[np.float64] | None:
+        match = np.flatnonzero(np.isclose(lengths, length, atol=1e-6))
+        return labs[match[0]] if match.size else None
+
+    planes = (
+        ("a*b* plane (section at L* of each Gn)", AB_PLANE, np.zeros(3), ("a*", "b*")),
+        ("plane of G0-G(N-1) and L*", basis_segment, references[0],
+         ("along G0 -> G(N-1) [Lab units]", "across, toward +L* [Lab units]")),
+    )
+    with matplotlib.rc_context(_RC):
+        fig = _new_figure(9.0, 4.2)
+        for index, (plane_title, basis, origin, (xlabel, ylabel)) in enumerate(planes):
+            ax = fig.add_subplot(1, 2, index + 1)
+
+            def project(points: NDArray[np.float64], basis=basis, origin=origin) -> NDArray[np.float64]:
+                return (np.atleast_2d(points) - origin) @ basis.T
+
+            xy = project(labs)
+            ax.plot(xy[:, 0], xy[:, 1], "-", color="0.6", linewidth=0.8, zorder=1)
+            ax.scatter(xy[:, 0], xy[:, 1], s=14, c=_lab_display_rgb(labs), edgecolors="0.3", linewidths=0.5,
+                       zorder=3, label=f"{series_label} Lab per length")
+            for n, detail in enumerate(details):
+                color = _level_color(n, levels)
+                curve = project(tolerance_section(references[n], tolerance, basis, n_angles=n_angles))
+                closed = np.vstack([curve, curve[:1]])
+                ax.plot(closed[:, 0], closed[:, 1], "-", color=REAL_COLOR, linewidth=0.9, zorder=2,
+                        label=f"dE00 = {tolerance:g} around Gn" if n == 0 else None)
+                ref_xy = project(references[n])[0]
+                ax.plot(ref_xy[0], ref_xy[1], "x", color="black", markersize=7, mew=1.5, zorder=5,
+                        label="references Gn" if n == 0 else None)
+                ax.annotate(f"G{n}", ref_xy, textcoords="offset points", xytext=(5, 5), fontsize=7)
+                candidates = [lab_at(float(v)) for v in detail.get("lengths_mm", [])]
+                candidates = [c for c in candidates if c is not None]
+                if candidates:
+                    cxy = project(np.array(candidates))
+                    ax.scatter(cxy[:, 0], cxy[:, 1], s=70, facecolors="none", edgecolors=[color], linewidths=1.1,
+                               zorder=4, label="candidates of a level" if n == 0 else None)
+            chosen = [(n, lab_at(float(v))) for n, v in enumerate(chosen_lengths_mm) if v is not None]
+            chosen = [(n, c) for n, c in chosen if c is not None]
+            if chosen:
+                cxy = project(np.array([c for _, c in chosen]))
+                ax.scatter(cxy[:, 0], cxy[:, 1], s=22, c=CG_COLOR, zorder=6, label="chosen length (CG)")
+                for (n, _), point in zip(chosen, cxy):
+                    ax.annotate(f"{chosen_lengths_mm[n]:.2f} mm", point, textcoords="offset points",
+                                xytext=(5, -9), fontsize=6, color=CG_COLOR)
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(ylabel)
+            ax.set_title(plane_title)
+            ax.grid(True, linewidth=0.3)
+            if index == 0:
+                ax.legend(loc="best")
+        fig.suptitle(f"Colour-scale mapping, {title}: {series_label} series, {levels} levels, tolerance dE00 {tolerance:g}")
+    return fig
+
+
+# --------------------------------------------------------------------------------------------------
+# Fig. 10b/c
+
+
+def figure_image_strip(title: str, images: Sequence[tuple[int, float, NDArray]]) -> Figure:
+    """Fig. 10b/c-like: the window images at the chosen length of each level, side by side.
+
+    Parameters
+    ----------
+    title
+        The viewpoint.
+    images
+        ``(level, length_mm, image)`` per level, images as arrays (h, w, 3 or 4) in display values.
+    """
+    with matplotlib.rc_context(_RC):
+        fig = _new_figure(1.7 * max(len(images), 1) + 0.3, 2.2)
+        for i, (level, length, image) in enumerate(images):
+            ax = fig.add_subplot(1, len(images), i + 1)
+            ax.imshow(image, interpolation="nearest")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_title(f"level {level}\n{length:.2f} mm")
+        fig.suptitle(f"Rendered pixel at the chosen lengths, {title}")
+    return fig
+
+
+# --------------------------------------------------------------------------------------------------
+# Viewpoint map
+
+
+def figure_viewpoint_map(environment: str, rows_by_source: Mapping[str, Sequence[dict]], tolerance: float) -> Figure:
+    """Viewpoint map of one environment: dE00 between the ends and the levels achievable.
+
+    Parameters
+    ----------
+    environment
+        The environment.
+    rows_by_source
+        ``{"CG": rows, "reference": rows}`` (any labels) with rows of :func:`viewpoint_map_rows`.
+    tolerance
+        The tolerance the levels were counted at.
+
+    One row of two annotated heatmaps per source: rows of each map are angles, columns distances
+    (as in Table 3).
+    """
+    sources = [(label, [r for r in rows if r["environment"] == environment]) for label, rows in rows_by_source.items()]
+    sources = [(label, rows) for label, rows in sources if rows]
+    # One colour scale per quantity for every source, so that CG and reference maps compare.
+    ends = [r["delta_e_ends"] for _, rows in sources for r in rows]
+    counts = [r["levels_achievable"] for _, rows in sources for r in rows if r["levels_achievable"] is not None]
+    limits = {
+        "delta_e_ends": (min(ends, default=0.0), max(max(ends, default=1.0), min(ends, default=0.0) + 1e-9)),
+        "levels_achievable": (1, max(max(counts, default=2), 2)),
+    }
+    with matplotlib.rc_context(_RC):
+        fig = _new_figure(8.0, 2.6 * max(len(sources), 1) + 0.4)
+        for s, (label, rows) in enumerate(sources):
+            distances = sorted({r["distance_m"] for r in rows})
+            angles = sorted({r["angle_deg"] for r in rows})
+            for c, (field, name, cmap, fmt) in enumerate((
+                ("delta_e_ends", "dE00 between shortest and longest length", "viridis", "{:.1f}"),
+                ("levels_achievable", f"levels achievable at dE00 {tolerance:g}", "cividis", "{:d}"),
+            )):
+                grid = np.full((len(angles), len(distances)), np.nan)
+                for r in rows:
+                    if r[field] is not None:
+                        grid[angles.index(r["angle_deg"]), distances.index(r["distance_m"])] = r[field]
+                ax = fig.add_subplot(len(sources), 2, 2 * s + c + 1)
+                vmin, vmax = limits[field]
+                image = ax.imshow(grid, cmap=cmap, aspect="auto", vmin=vmin, vmax=vmax)
+                for i in range(len(angles)):
+                    for j in range(len(distances)):
+                        value = grid[i, j]
+                        text = "-" if not np.isfinite(value) else fmt.format(int(value) if fmt == "{:d}" else value)
+                        dark = np.isfinite(value) and value < (vmin + vmax) / 2
+                        ax.text(j, i, text, ha="center", va="center", fontsize=8, color="white" if dark else "black")
+                ax.set_xticks(range(len(distances)), [f"{d:g}" for d in distances])
+                ax.set_yticks(range(len(angles)), [f"{a:g}" for a in angles])
+                ax.set_xlabel("distance d [m]")
+                ax.set_ylabel("angle theta [deg]")
+                ax.set_title(f"{label}: {name}")
+                fig.colorbar(image, ax=ax, shrink=0.85)
+        fig.suptitle(f"Viewpoint map, {environment}")
+    return fig
+
+
+# --------------------------------------------------------------------------------------------------
+# All figures of a results directory
+
+
+@dataclass
+class FigureSet:
+    """The report's figures (rendered) and the data behind the viewpoint map.
+
+    Attributes
+    ----------
+    lab_3d, mapping, strips, viewpoint_map
+        Rendered figures per section, in report order.
+    viewpoint_rows
+        ``{"CG": rows, "reference": rows}`` of :func:`viewpoint_map_rows` (reference only when
+        there are reference series).
+    notes
+        Sentences per section about figures that could not be drawn (missing images, ...).
+    """
+
+    lab_3d: list[RenderedFigure]
+    mapping: list[RenderedFigure]
+    strips: list[RenderedFigure]
+    viewpoint_map: list[RenderedFigure]
+    viewpoint_rows: dict[str, list[dict]]
+    notes: dict[str, list[str]]
+
+    def all(self) -> list[RenderedFigure]:
+        """Every figure, in report order."""
+        return [*self.lab_3d, *self.mapping, *self.strips, *self.viewpoint_map]
+
+
+def _slug(key: tuple[str, float, float]) -> str:
+    environment, distance, angle = key
+    safe = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in environment)
+    return f"{safe}_d{distance:.2f}_t{angle:.2f}"
+
+
+def _label(key: tuple[str, float, float]) -> str:
+    return f"{key[0]}, d = {key[1]:g} m, theta = {key[2]:g} deg"
+
+
+def _safe_name(text: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in text)
+
+
+def chosen_lengths(mapping: Mapping | None) -> list[float | None]:
+    """Per level, the chosen length (``best_length_mm``) of a mapping entry (None when empty)."""
+    if not mapping:
+        return []
+    details = sorted(mapping["levels_detail"], key=lambda d: int(d["level"]))
+    return [None if d.get("best_length_mm") is None else float(d["best_length_mm"]) for d in details]
+
+
+def _read_image(path: Path) -> NDArray:
+    import imageio.v3 as iio
+
+    image = np.asarray(iio.imread(path))
+    if image.ndim == 2:
+        image = np.stack([image] * 3, axis=-1)
+    if image.dtype.kind in "ui":
+        image = image.astype(np.float64) / np.iinfo(image.dtype).max
+    return np.clip(image[..., :3], 0.0, 1.0)
+
+
+def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110) -> FigureSet:
+    """Draw every figure of the report from a :class:`~grasspixel.report.load.Results`.
+
+    Nothing is written: the figures come back as bytes (see :func:`write_figure`).
+    """
+    from grasspixel.report.load import image_path
+
+    notes: dict[str, list[str]] = {}
+    tolerance = results.tolerance
+
+    def rendered(fig: Figure, name: str, title: str, caption: str) -> RenderedFigure:
+        png, svg = render_figure(fig, dpi=dpi)
+        return RenderedFigure(name, title, caption, png, svg)
+
+    lab_3d = []
+    for environment in results.environments:
+        fig = figure_lab_3d(environment, results.cg, results.real)
+        lab_3d.append(rendered(
+            fig, f"fig8_{_safe_name(environment)}", f"L*a*b* series, {environment}",
+            "Each panel is one camera position. Red: CG (rendered) Lab per green-grass length; blue: the "
+            "reference measurements. The labels give the shortest and longest length.",
+        ))
+
+    mapping_figures, strips = [], []
+    missing_images: list[str] = []
+    for key in results.keys:
+        cg_map = results.mappings["cg"].get(key)
+        real_map = results.mappings["real"].get(key)
+        if real_map is not None and key in results.real:
+            basis_series, basis_map, label = results.real[key], real_map, "reference"
+        elif cg_map is not None and key in results.cg:
+            basis_series, basis_map, label = results.cg[key], cg_map, "CG"
+        else:
+            continue
+        chosen = chosen_lengths(cg_map) if cg_map is not None else chosen_lengths(basis_map)
+        fig = figure_mapping(_label(key), basis_series, basis_map, chosen, tolerance, series_label=label)
+        mapping_figures.append(rendered(
+            fig, f"fig10a_{_slug(key)}", f"Colour-scale mapping, {_label(key)}",
+            f"Dots: {label} Lab per length (filled with its colour); crosses: references Gn on the segment "
+            f"G0-G(N-1) (Eq. 4); blue curves: where dE00 to Gn equals {tolerance:g}, computed, in each plane "
+            "(left: the a*b* plane at the L* of Gn; right: the plane of the segment and L*). Rings: the "
+            "lengths listed for a level; red dots: the lengths the CG mapping chose.",
+        ))
+        if cg_map is None:
+            continue
+        images, absent = [], []
+        for level, length in enumerate(chosen_lengths(cg_map)):
+            if length is None:
+                continue
+            path = image_path(results.directory, key[0], key[1], key[2], length)
+            if path.is_file():
+                images.append((level, length, _read_image(path)))
+            else:
+                absent.append(path.name)
+        if absent:
+            missing_images.extend(absent)
+        if images:
+            strips.append(rendered(
+                figure_image_strip(_label(key), images), f"fig10bc_{_slug(key)}",
+                f"Rendered pixel per level, {_label(key)}",
+                "The rendered window around the pixel at the length the CG mapping chose for each level "
+                "(PNG previews of the linear ACEScg renders).",
+            ))
+    if missing_images:
+        shown = ", ".join(missing_images[:6]) + (" ..." if len(missing_images) > 6 else "")
+        notes.setdefault("strips", []).append(
+            f"{len(missing_images)} image(s) at chosen lengths are not in images/ ({shown}); "
+            "those levels are left out of the strips."
+        )
+
+    viewpoint_rows = {"CG": viewpoint_map_rows(results.cg, tolerance, max_levels)}
+    if results.real:
+        viewpoint_rows["reference"] = viewpoint_map_rows(results.real, tolerance, max_levels)
+    viewpoint_figures = []
+    for environment in results.environments:
+        if not any(r["environment"] == environment for rows in viewpoint_rows.values() for r in rows):
+            continue
+        viewpoint_figures.append(rendered(
+            figure_viewpoint_map(environment, viewpoint_rows, tolerance), f"viewpoint_map_{_safe_name(environment)}",
+            f"Viewpoint map, {environment}",
+            f"Rows: camera angle; columns: distance. Left: dE00 between the Lab at the shortest and the longest "
+            f"length (the range of colours the pixel can show). Right: the largest number of levels N "
+            f"(2..{max_levels}) for which the colour-scale mapping is feasible at tolerance {tolerance:g}.",
+        ))
+    return FigureSet(lab_3d, mapping_figures, strips, viewpoint_figures, viewpoint_rows, notes)

@@ -1,0 +1,543 @@
+"""The HTML report: one self-contained file that a person who did not run the experiment can read.
+
+:func:`build_report` reads a results directory (:func:`~grasspixel.report.load.load_results`),
+draws every figure in memory (:func:`~grasspixel.report.figures.build_figures`), composes
+``report.html`` (:func:`render_html`) and only then writes ``figures/*.png``, ``figures/*.svg``
+and ``report.html``, each atomically, so that a directory that cannot be reported on is left
+untouched.
+
+The page has no scripts, no external style sheets, fonts or images: figures are embedded as base64
+PNG (their SVG versions are written beside it, in ``figures/``), the CSS is inline, and every string
+that comes from the files (environment names, settings, problems) is HTML-escaped.
+
+Sections, in order: the run (mode, synthetic-reference notice), Table 3 (CG vs reference dE00 per
+viewpoint), Fig. 8 (L*a*b* series), the colour-scale mapping (Table 4 per viewpoint, Fig. 10a,
+Fig. 10b/c), the viewpoint map, the calibration summary, the chart check and the settings.
+
+References
+----------
+Section 5 of the paper in ``shared/seed`` (Tables 3 and 4, Figs. 8 and 10).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from grasspixel.color import delta_e00
+from grasspixel.fileio import write_text
+from grasspixel.report.figures import (
+    MAX_LEVELS,
+    FigureSet,
+    RenderedFigure,
+    _slug,
+    build_figures,
+    write_figure,
+)
+from grasspixel.report.load import Key, Results, load_results, viewpoint_label
+
+__all__ = ["build_report", "render_html", "table4_rows", "CHART_CHECK_LIMIT", "SYNTHETIC_NOTICE"]
+
+#: The chart check's pass mark (Section 5.1.2): mean dE00 of the 24 patches below 3.0.
+CHART_CHECK_LIMIT = 3.0
+#: What every output of a run on a synthetic reference says (issue 5).
+SYNTHETIC_NOTICE = "synthetic reference, not real measurements"
+
+_CSS = """
+body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 0 auto; max-width: 1180px;
+       padding: 0 1.2em 3em; color: #1b1b1b; line-height: 1.45; }
+h1 { margin-bottom: 0.2em; } h2 { border-bottom: 2px solid #ccc; padding-bottom: 0.15em; margin-top: 2em; }
+h3 { margin-bottom: 0.3em; }
+p.explain { color: #333; max-width: 62em; }
+.notice { border: 3px solid #b00020; background: #fde7ea; color: #7a0015; font-size: 1.3em; font-weight: bold;
+          padding: 0.6em 1em; margin: 1em 0; }
+.note { background: #f3f3f3; border-left: 4px solid #999; padding: 0.4em 0.8em; margin: 0.6em 0; }
+table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.92em; }
+th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; vertical-align: top; }
+th { background: #eef1f6; } td.text, th.text { text-align: left; }
+td.bad { background: #fbd5d5; font-weight: bold; } td.good { background: #e2f5e2; }
+span.choice { color: #c00000; font-weight: bold; } span.inreal { text-decoration: underline; }
+figure { margin: 1em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figcaption { font-size: 0.9em; color: #444; max-width: 62em; }
+pre { background: #f7f7f7; border: 1px solid #ddd; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
+nav ul { columns: 2; } .small { font-size: 0.85em; color: #555; }
+"""
+
+
+def _e(value: Any) -> str:
+    """HTML-escape any value shown on the page."""
+    return html.escape(str(value), quote=True)
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return f"{value:.{digits}f}"
+
+
+def _lengths(values: Iterable[float], choice: float | None = None, underline: Iterable[float] = ()) -> str:
+    """A list of lengths, the choice in red and those in ``underline`` underlined (as Table 4)."""
+    underline = [float(u) for u in underline]
+    parts = []
+    for value in values:
+        text = _e(f"{float(value):.2f}")
+        if any(abs(float(value) - u) <= 1e-6 for u in underline):
+            text = f'<span class="inreal">{text}</span>'
+        if choice is not None and abs(float(value) - float(choice)) <= 1e-6:
+            text = f'<span class="choice">{text}</span>'
+        parts.append(text)
+    return ", ".join(parts) if parts else "<em>none</em>"
+
+
+def _notes(results: Results, figures: FigureSet | None, section: str) -> str:
+    texts = list(results.notes.get(section, []))
+    if figures is not None:
+        texts += figures.notes.get(section, [])
+    return "".join(f'<p class="note">{_e(t)}</p>' for t in texts)
+
+
+def _figure_html(figure: RenderedFigure) -> str:
+    data = base64.b64encode(figure.png).decode("ascii")
+    return (
+        f'<figure id="{_e(figure.name)}"><img alt="{_e(figure.title)}" src="data:image/png;base64,{data}">'
+        f"<figcaption><b>{_e(figure.title)}.</b> {_e(figure.caption)} "
+        f'<span class="small">(Vector version: figures/{_e(figure.name)}.svg.)</span></figcaption></figure>'
+    )
+
+
+def _grid(keys: Iterable[Key], environment: str) -> tuple[list[float], list[float]]:
+    keys = [k for k in keys if k[0] == environment]
+    return sorted({k[1] for k in keys}), sorted({k[2] for k in keys})
+
+
+# --------------------------------------------------------------------------------------------------
+# Sections
+
+
+def _section_header(results: Results) -> str:
+    manifest = results.manifest
+    title = "grasspixel report"
+    experiment = manifest.get("experiment")
+    name = experiment.get("name") if isinstance(experiment, dict) else None
+    parts = [f"<h1>{_e(title)}{': ' + _e(name) if name else ''}</h1>"]
+    if results.synthetic_reference:
+        notice = manifest.get("notice") or SYNTHETIC_NOTICE
+        text = SYNTHETIC_NOTICE if SYNTHETIC_NOTICE in str(notice).lower() else f"{SYNTHETIC_NOTICE}: {notice}"
+        parts.append(
+            f'<div class="notice">&#9888; {_e(text[0].upper() + text[1:])}. The "reference" series in this report '
+            "were made by the simulator itself (hidden materials, camera perturbations and noise); they show how the "
+            "method behaves, not how a real grass pixel looks.</div>"
+        )
+    mode = results.mode
+    mode_text = {
+        "calibrated": "Calibrated: the materials of the digital twin were fitted to reference measurements, "
+                      "and the CG results are compared with those measurements.",
+        "prediction": "Prediction: no reference measurements were given; renders were corrected to the "
+                      "chart's datasheet values and the CG colour-scale mapping is the result.",
+    }.get(mode, "")
+    rows = [
+        ("Mode", f"<b>{_e(mode)}</b>. {_e(mode_text)}"),
+        ("Results directory", _e(results.directory)),
+        ("Environments", _e(", ".join(results.environments) or "none")),
+        ("Viewpoints", _e(len(results.keys))),
+        ("Colour scale", _e(f"{results.levels} levels, tolerance dE00 {results.tolerance:g}")),
+        ("Started / finished", _e(f"{manifest.get('started', '-')} / {manifest.get('finished', '-')}")),
+        ("Renders / cache hits", _e(f"{manifest.get('renders', '-')} / {manifest.get('cache_hits', '-')}")),
+    ]
+    parts.append("<table>" + "".join(f'<tr><th class="text">{k}</th><td class="text">{v}</td></tr>' for k, v in rows)
+                 + "</table>")
+    parts.append(
+        '<p class="explain">This report was rebuilt from the files of the results directory. It follows Section 5 '
+        "of the paper: how close the rendered (CG) grass pixel is to the reference one (Table 3, Fig. 8), which "
+        "green-grass lengths show each level of a perceptually even colour scale (Table 4, Fig. 10), and where "
+        "from a viewer can see how many levels (viewpoint map). Colour differences are CIEDE2000 (dE00); "
+        "3.0 is the CGATS tolerance for commercial print that the paper uses.</p>"
+    )
+    return "\n".join(parts)
+
+
+def _nav() -> str:
+    items = [("table3", "Table 3: CG vs reference"), ("fig8", "Fig. 8: L*a*b* series"),
+             ("mapping", "Colour-scale mapping (Table 4, Fig. 10)"), ("viewpoints", "Viewpoint map"),
+             ("calibration", "Calibration"), ("chart", "Chart check"), ("settings", "Settings")]
+    return "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
+
+
+def _section_table3(results: Results) -> str:
+    parts = ['<h2 id="table3">Table 3: colour difference between CG and reference</h2>',
+             '<p class="explain">For each camera position, the dE00 between the CG and the reference L*a*b* of '
+             "the grass pixel at every green-grass length, summarised by its mean (ave.) and maximum (max.). "
+             "Rows: camera angle theta; columns: distance d, grouped by environment, as in the paper's Table 3. "
+             f"Cells at or above {CHART_CHECK_LIMIT:g} (the tolerance) are marked red. The paper reports means "
+             "0.74 to 2.11 and maxima up to 2.88.</p>"]
+    parts.append(_notes(results, None, "table3"))
+    if not results.table3:
+        parts.append('<p class="note">No comparison with reference measurements in this run '
+                     f"({_e(results.mode)} mode, no comparison.json or lab_real.csv): there is no Table 3.</p>")
+        return "\n".join(parts)
+    environments = [e for e in results.environments if any(k[0] == e for k in results.table3)]
+    grids = {e: _grid(results.table3, e) for e in environments}
+    angles = sorted({a for e in environments for a in grids[e][1]})
+    head1 = '<tr><th class="text" colspan="2"></th>' + "".join(
+        f'<th colspan="{len(grids[e][0])}">{_e(e)}</th>' for e in environments) + "</tr>"
+    head2 = '<tr><th class="text">angle [deg]</th><th class="text"></th>' + "".join(
+        f"<th>{_e(f'{d:g}')} m</th>" for e in environments for d in grids[e][0]) + "</tr>"
+    body = []
+    for angle in angles:
+        for i, (label, attr) in enumerate((("ave.", "mean_delta_e"), ("max.", "max_delta_e"))):
+            cells = []
+            for e in environments:
+                for d in grids[e][0]:
+                    row = results.table3.get((e, d, angle))
+                    value = None if row is None else getattr(row, attr)
+                    bad = value is not None and value >= CHART_CHECK_LIMIT
+                    cls = ' class="bad"' if bad else ""
+                    cells.append(f"<td{cls}>{_fmt(value)}</td>")
+            first = f'<th class="text" rowspan="2">{_e(f"{angle:g}")}</th>' if i == 0 else ""
+            body.append(f'<tr>{first}<th class="text">{label}</th>{"".join(cells)}</tr>')
+    parts.append(f"<table>{head1}{head2}{''.join(body)}</table>")
+    worst = max(results.table3.values(), key=lambda r: r.max_delta_e)
+    parts.append(f'<p class="explain">Largest maximum: {_fmt(worst.max_delta_e)} at {_e(viewpoint_label(worst.key))}. '
+                 f"{'All maxima are below the tolerance.' if worst.max_delta_e < CHART_CHECK_LIMIT else 'Some maxima reach the tolerance: there the twin does not reproduce the reference within 3.0.'}</p>")
+    return "\n".join(parts)
+
+
+def _section_fig8(results: Results, figures: FigureSet) -> str:
+    parts = ['<h2 id="fig8">Fig. 8: L*a*b* of the grass pixel per green-grass length</h2>',
+             '<p class="explain">How the colour of the pixel moves through L*a*b* as the green grass rises, '
+             "seen from each camera position: CG in red, reference in blue (the paper's Fig. 8). Similar shapes mean "
+             "the twin reproduces the transition of colours, not just its ends.</p>"]
+    parts.append(_notes(results, figures, "series"))
+    parts += [_figure_html(f) for f in figures.lab_3d] or ['<p class="note">No Lab series to plot.</p>']
+    return "\n".join(parts)
+
+
+def table4_rows(results: Results, key: Key) -> list[dict]:
+    """Table 4-style rows of one viewpoint: per level, the CG and reference lists and the checks.
+
+    Each row: ``level``, ``cg_lengths_mm``, ``real_lengths_mm`` (None without a reference mapping),
+    ``cg_choice_mm``, ``in_real_list`` (None when unknown) and ``real_delta_e_at_cg`` (dE00 of the
+    reference Lab at the CG choice to the reference Gn; None when unknown).
+    """
+    cg = results.mappings["cg"].get(key)
+    real = results.mappings["real"].get(key)
+    if cg is None and real is None:
+        return []
+    cg_details = sorted(cg["levels_detail"], key=lambda d: int(d["level"])) if cg else []
+    real_details = sorted(real["levels_detail"], key=lambda d: int(d["level"])) if real else []
+    real_series = results.real.get(key)
+    rows = []
+    for n in range(max(len(cg_details), len(real_details))):
+        cg_d = cg_details[n] if n < len(cg_details) else None
+        real_d = real_details[n] if n < len(real_details) else None
+        choice = None if cg_d is None or cg_d.get("best_length_mm") is None else float(cg_d["best_length_mm"])
+        in_real = delta = None
+        if choice is not None and real_d is not None:
+            in_real = any(abs(float(v) - choice) <= 1e-6 for v in real_d.get("lengths_mm", []))
+            if real_series is not None:
+                match = np.flatnonzero(np.abs(real_series.lengths_mm - choice) <= 1e-6)
+                if match.size:
+                    delta = float(delta_e00(real_series.labs[match[0]], np.asarray(real_d["reference_lab"], float)))
+        rows.append({
+            "level": n,
+            "cg_lengths_mm": [float(v) for v in cg_d.get("lengths_mm", [])] if cg_d else [],
+            "real_lengths_mm": None if real_d is None else [float(v) for v in real_d.get("lengths_mm", [])],
+            "cg_choice_mm": choice,
+            "in_real_list": in_real,
+            "real_delta_e_at_cg": delta,
+        })
+    return rows
+
+
+def _mapping_status(entry: dict | None, label: str) -> str:
+    if entry is None:
+        return ""
+    if entry.get("feasible"):
+        text = f"{label} mapping: feasible"
+    else:
+        problems = entry.get("problems") or []
+        text = f"{label} mapping: impossible" + (": " + "; ".join(str(p) for p in problems) if problems else "")
+    ends = entry.get("delta_e_ends")
+    if isinstance(ends, (int, float)):
+        text += f" (dE00 between G0 and G{int(entry.get('levels', 0)) - 1}: {ends:.2f})"
+    return f"<li>{_e(text)}.</li>"
+
+
+def _section_mapping(results: Results, figures: FigureSet) -> str:
+    tol = results.tolerance
+    parts = ['<h2 id="mapping">Colour-scale mapping (Table 4, Fig. 10)</h2>',
+             f'<p class="explain">The colour-scale mapping (Section 5.3) puts {results.levels} reference colours '
+             f"G0 ... G{results.levels - 1} on the straight L*a*b* segment from the colour at the shortest length to "
+             "the colour at the longest, evenly spaced in dE00 (Eq. 4), and lists for each level the green-grass "
+             f"lengths whose colour is within dE00 {tol:g} of it. The chosen length of a level is the listed one "
+             "closest to its reference. A mapping is impossible when one reference lies within the tolerance of "
+             "another or a level lists no length.</p>"
+             '<p class="explain">In the tables, the length the CG mapping chose is <span class="choice">red</span>; '
+             'a CG choice that also appears in the reference list is <span class="inreal">underlined</span> '
+             "(as in the paper's Table 4). The last column gives the dE00 between the reference colour at the CG "
+             f"choice and the reference Gn: at most {tol:g} means the CG choice shows the right level on the "
+             "reference pixel.</p>"]
+    parts.append(_notes(results, figures, "mapping"))
+    figures_by_name = {f.name: f for f in figures.mapping + figures.strips}
+    any_table = False
+    for key in results.keys:
+        rows = table4_rows(results, key)
+        if not rows:
+            continue
+        any_table = True
+        parts.append(f"<h3>{_e(viewpoint_label(key))}</h3>")
+        status = _mapping_status(results.mappings["cg"].get(key), "CG") + \
+            _mapping_status(results.mappings["real"].get(key), "Reference")
+        parts.append(f"<ul>{status}</ul>")
+        has_real = any(r["real_lengths_mm"] is not None for r in rows)
+        head = ("<tr><th>level n</th><th class=\"text\">lengths in CG space [mm]</th>"
+                + ("<th class=\"text\">lengths in reference space [mm]</th><th>CG choice in reference list</th>"
+                   "<th>dE00 reference at CG choice to Gn</th>" if has_real else "") + "</tr>")
+        body = []
+        for r in rows:
+            cells = [f"<td>{r['level']}</td>", f'<td class="text">{_lengths(r["cg_lengths_mm"], r["cg_choice_mm"])}</td>']
+            if has_real:
+                real_text = "-" if r["real_lengths_mm"] is None else _lengths(r["real_lengths_mm"], None,
+                                                                              [r["cg_choice_mm"]] if r["in_real_list"] else [])
+                yes_no = {True: "yes", False: "no", None: "-"}[r["in_real_list"]]
+                cls = {True: "good", False: "bad", None: ""}[r["in_real_list"]]
+                delta = r["real_delta_e_at_cg"]
+                dcls = "" if delta is None else ("good" if delta <= tol else "bad")
+                cells += [f'<td class="text">{real_text}</td>', f'<td class="{cls}">{yes_no}</td>',
+                          f'<td class="{dcls}">{_fmt(delta)}</td>']
+            body.append(f"<tr>{''.join(cells)}</tr>")
+        parts.append(f"<table>{head}{''.join(body)}</table>")
+        for name in (f"fig10a_{_slug(key)}", f"fig10bc_{_slug(key)}"):
+            if name in figures_by_name:
+                parts.append(_figure_html(figures_by_name[name]))
+    if not any_table:
+        parts.append('<p class="note">No colour-scale mapping in this directory (no mapping.json and no Lab series).</p>')
+    parts.append(_notes(results, figures, "strips"))
+    if results.mappings["cg"] and not figures.strips:
+        parts.append('<p class="note">No rendered images at the chosen lengths were found in images/, '
+                     "so there are no image strips (Fig. 10b/c).</p>")
+    return "\n".join(parts)
+
+
+def _section_viewpoints(results: Results, figures: FigureSet) -> str:
+    tol = results.tolerance
+    parts = ['<h2 id="viewpoints">Viewpoint map</h2>',
+             '<p class="explain">Where a viewer can stand. For every camera position: the dE00 between the colour at '
+             "the shortest and at the longest green-grass length (the range the pixel spans; with "
+             f"{results.levels} levels at tolerance {tol:g} the paper needs at least "
+             f"{(results.levels - 1) * tol:g}), and the largest number of levels N (2 to {MAX_LEVELS}) for which "
+             "the colour-scale mapping is feasible. 1 means even two levels cannot be told apart.</p>"]
+    rows_by_source = figures.viewpoint_rows
+    if not any(rows_by_source.values()):
+        parts.append('<p class="note">No Lab series: no viewpoint map.</p>')
+        return "\n".join(parts)
+    sources = [s for s, rows in rows_by_source.items() if rows]
+    head = ("<tr><th class=\"text\">environment</th><th>d [m]</th><th>theta [deg]</th>"
+            + "".join(f"<th>{_e(s)}: dE00 ends</th><th>{_e(s)}: levels</th>" for s in sources) + "</tr>")
+    lookup = {s: {(r["environment"], r["distance_m"], r["angle_deg"]): r for r in rows_by_source[s]} for s in sources}
+    body = []
+    for key in results.keys:
+        cells = [f'<td class="text">{_e(key[0])}</td>', f"<td>{_e(f'{key[1]:g}')}</td>", f"<td>{_e(f'{key[2]:g}')}</td>"]
+        for s in sources:
+            r = lookup[s].get(key)
+            cells += [f"<td>{_fmt(None if r is None else r['delta_e_ends'])}</td>",
+                      f"<td>{'-' if r is None or r['levels_achievable'] is None else r['levels_achievable']}</td>"]
+        body.append(f"<tr>{''.join(cells)}</tr>")
+    parts.append(f"<table>{head}{''.join(body)}</table>")
+    parts += [_figure_html(f) for f in figures.viewpoint_map]
+    return "\n".join(parts)
+
+
+def _calibration_viewpoints(calibration: dict) -> list[tuple[str, dict]]:
+    """(label, {length: dE00}) per viewpoint of a calibration object (issue 4's ``delta_e``)."""
+    delta = calibration.get("delta_e")
+    viewpoints = calibration.get("viewpoints") or []
+
+    def label(v: Any) -> str:
+        if isinstance(v, dict) and {"distance_m", "angle_deg"} <= set(v):
+            env = v.get("environment")
+            return (f"{env}, " if env else "") + f"d = {float(v['distance_m']):g} m, theta = {float(v['angle_deg']):g} deg"
+        if isinstance(v, (list, tuple)):
+            return ", ".join(str(x) for x in v)
+        return str(v)
+
+    out: list[tuple[str, dict]] = []
+    if isinstance(delta, dict):
+        values = list(delta.values())
+        if values and all(not isinstance(v, dict) for v in values):
+            out.append((label(viewpoints[0]) if len(viewpoints) == 1 else "", delta))
+        else:
+            for name, per_length in delta.items():
+                out.append((str(name), per_length if isinstance(per_length, dict) else {}))
+    elif isinstance(delta, list):
+        for i, per_length in enumerate(delta):
+            name = label(viewpoints[i]) if i < len(viewpoints) else str(i)
+            if isinstance(per_length, dict) and "delta_e" in per_length:
+                name = label(per_length) if "distance_m" in per_length else name
+                per_length = per_length["delta_e"]
+            out.append((name, per_length if isinstance(per_length, dict) else {}))
+    return out
+
+
+def _section_calibration(results: Results) -> str:
+    parts = ['<h2 id="calibration">Calibration</h2>',
+             '<p class="explain">The scattering colours M_Y (yellow grass) and M_G (green grass) fitted so that the '
+             "renders, colour-corrected to the reference chart and measured like the photos, match the reference "
+             "L*a*b* at the calibration lengths (Eq. 3; the paper's stopping rule is dE00 below 1.0 at 0 and 15 mm). "
+             "The dE00 per length is that of a verification render at the answer.</p>"]
+    if not results.calibrations:
+        parts.append(f'<p class="note">No calibration.json: no calibration in this run ({_e(results.mode)} mode).</p>')
+        return "\n".join(parts)
+    head = ("<tr><th class=\"text\">viewpoint(s)</th><th class=\"text\">method</th><th class=\"text\">M_Y (r, g, b)</th>"
+            "<th class=\"text\">M_G (r, g, b)</th><th class=\"text\">verified dE00 per length [mm: dE00]</th>"
+            "<th>max dE00 (calibration lengths)</th><th>renders</th><th>wall [s]</th></tr>")
+    body = []
+    for cal in results.calibrations:
+        def triple(v: Any) -> str:
+            try:
+                return ", ".join(f"{float(x):.3f}" for x in v)
+            except (TypeError, ValueError):
+                return str(v)
+
+        per_viewpoint = _calibration_viewpoints(cal)
+        lines = []
+        for name, per_length in per_viewpoint:
+            try:
+                items = sorted(((float(k), float(v)) for k, v in per_length.items()))
+            except (TypeError, ValueError):
+                items = []
+            values = ", ".join(f"{k:.2f}: {v:.2f}" for k, v in items)
+            lines.append(_e(f"{name}: {values}" if name else values))
+        names = [n for n, _ in per_viewpoint if n] or [str(v) for v in cal.get("viewpoints", [])]
+        max_de = cal.get("max_delta_e")
+        max_de = max_de if isinstance(max_de, (int, float)) else None
+        cls = "" if max_de is None else ("good" if max_de < 1.0 else "bad")
+        body.append(
+            f'<tr><td class="text">{_e("; ".join(names) or "-")}</td><td class="text">{_e(cal.get("method", "-"))}</td>'
+            f'<td class="text">{_e(triple(cal.get("yellow", "-")))}</td><td class="text">{_e(triple(cal.get("green", "-")))}</td>'
+            f'<td class="text">{"<br>".join(lines) or "-"}</td><td class="{cls}">{_fmt(max_de)}</td>'
+            f'<td>{_e(cal.get("renders", "-"))}</td><td>{_e(_fmt(cal.get("wall_s")) if isinstance(cal.get("wall_s"), (int, float)) else "-")}</td></tr>'
+        )
+    parts.append(f"<table>{head}{''.join(body)}</table>")
+    return "\n".join(parts)
+
+
+def _section_chart(results: Results) -> str:
+    parts = ['<h2 id="chart">Chart check</h2>',
+             '<p class="explain">Before comparing grass, the colour checker itself: the dE00 between the reference '
+             "and the CG L*a*b* of its 24 patches, per camera position (Section 5.1.2; the paper requires a mean below "
+             f"{CHART_CHECK_LIMIT:g}). Values at or above {CHART_CHECK_LIMIT:g} are marked red: there the lighting or "
+             "the camera of the twin does not match the reference.</p>"]
+    if not results.chart_check:
+        parts.append('<p class="note">No chart_check.json: no chart check in this run (it needs a reference chart).</p>')
+        return "\n".join(parts)
+    body = []
+    flagged = 0
+    for key in sorted(results.chart_check, key=lambda k: (results.environments.index(k[0])
+                                                          if k[0] in results.environments else 99, k[2], k[1])):
+        row = results.chart_check[key]
+        bad_mean = row.mean_delta_e >= CHART_CHECK_LIMIT
+        bad_max = row.max_delta_e >= CHART_CHECK_LIMIT
+        flagged += bad_mean
+        body.append(
+            f'<tr><td class="text">{_e(key[0])}</td><td>{_e(f"{key[1]:g}")}</td><td>{_e(f"{key[2]:g}")}</td>'
+            f'<td class="{"bad" if bad_mean else "good"}">{_fmt(row.mean_delta_e)}</td>'
+            f'<td class="{"bad" if bad_max else ""}">{_fmt(row.max_delta_e)}</td>'
+            f'<td class="text">{"FLAGGED: mean dE00 >= " + _e(f"{CHART_CHECK_LIMIT:g}") if bad_mean else ("max >= " + _e(f"{CHART_CHECK_LIMIT:g}") if bad_max else "ok")}</td></tr>'
+        )
+    parts.append('<table><tr><th class="text">environment</th><th>d [m]</th><th>theta [deg]</th><th>mean dE00</th>'
+                 f'<th>max dE00</th><th class="text">check</th></tr>{"".join(body)}</table>')
+    parts.append(f'<p class="explain">{flagged} of {len(results.chart_check)} camera positions fail the check.</p>')
+    return "\n".join(parts)
+
+
+def _flatten(value: Any, prefix: str = "") -> list[tuple[str, str]]:
+    if isinstance(value, dict):
+        out = []
+        for k, v in value.items():
+            out += _flatten(v, f"{prefix}.{k}" if prefix else str(k))
+        return out
+    if isinstance(value, list) and any(isinstance(v, (dict, list)) for v in value):
+        out = []
+        for i, v in enumerate(value):
+            out += _flatten(v, f"{prefix}[{i}]")
+        return out
+    text = json.dumps(value, ensure_ascii=False) if not isinstance(value, str) else value
+    return [(prefix, text)]
+
+
+def _section_settings(results: Results) -> str:
+    manifest = results.manifest
+    parts = ['<h2 id="settings">Settings of the run</h2>',
+             '<p class="explain">Everything needed to repeat the run: the experiment as it was parsed, the versions of '
+             "grasspixel and of the renderer, the seeds, the times and how many renders were made or taken from the "
+             "cache.</p>"]
+    experiment = manifest.get("experiment")
+    if isinstance(experiment, dict) and experiment:
+        rows = "".join(f'<tr><th class="text">{_e(k)}</th><td class="text">{_e(v)}</td></tr>' for k, v in _flatten(experiment))
+        parts.append(f"<h3>Experiment</h3><table>{rows}</table>")
+    else:
+        parts.append('<p class="note">The manifest has no experiment settings.</p>')
+    run_rows = []
+    for name in ("versions", "seeds"):
+        if name in manifest:
+            run_rows += [(f"{name}.{k}" if k else name, v) for k, v in _flatten(manifest[name])]
+    for name in ("started", "finished", "renders", "cache_hits", "mode", "synthetic_reference", "notice"):
+        if name in manifest:
+            run_rows.append((name, manifest[name] if isinstance(manifest[name], str) else json.dumps(manifest[name])))
+    if run_rows:
+        parts.append("<h3>Run</h3><table>" + "".join(
+            f'<tr><th class="text">{_e(k)}</th><td class="text">{_e(v)}</td></tr>' for k, v in run_rows) + "</table>")
+    parts.append("<h3>manifest.json</h3><pre>" + _e(json.dumps(manifest, indent=2, ensure_ascii=False, default=str))
+                 + "</pre>")
+    return "\n".join(parts)
+
+
+def render_html(results: Results, figures: FigureSet) -> str:
+    """Compose ``report.html`` (a string) from the results and their rendered figures."""
+    title = "grasspixel report" + (f" ({SYNTHETIC_NOTICE})" if results.synthetic_reference else "")
+    body = "\n".join([
+        _section_header(results), _nav(), _section_table3(results), _section_fig8(results, figures),
+        _section_mapping(results, figures), _section_viewpoints(results, figures), _section_calibration(results),
+        _section_chart(results), _section_settings(results),
+    ])
+    return (
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+        f"<title>{_e(title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n{body}\n"
+        '<p class="small">Made by grasspixel from the files of this directory; no network, no scripts.</p>\n'
+        "</body>\n</html>\n"
+    )
+
+
+def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS) -> Path:
+    """Rebuild ``figures/`` and ``report.html`` of a results directory; return the report's path.
+
+    Everything is read and drawn before anything is written, so a folder that is not a results
+    directory, or one with an unreadable file, is left unchanged (the error is raised first).
+
+    Parameters
+    ----------
+    directory
+        The results directory.
+    max_levels
+        Largest N the viewpoint map tries.
+
+    Raises
+    ------
+    DataFileError
+        See :func:`~grasspixel.report.load.load_results`.
+    """
+    results = load_results(directory)
+    figures = build_figures(results, max_levels=max_levels)
+    page = render_html(results, figures)
+    folder = Path(directory) / "figures"
+    for figure in figures.all():
+        write_figure(figure, folder)
+    return write_text(Path(directory) / "report.html", page)
