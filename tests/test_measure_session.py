@@ -296,3 +296,15 @@ def test_parse_errors_are_config_errors(tmp_path):
                             "photo": [{"length_mm": 0, "file": "nothing.tif"}]}]},
             tmp_path,
         )
+
+
+def test_worked_example_in_the_docs_is_a_valid_session():
+    import re
+    import tomllib
+
+    text = (Path(__file__).parents[1] / "docs" / "photos.md").read_text()
+    block = re.search(r"### Worked example.*?```toml\n(.*?)```", text, re.S).group(1)
+    session = parse_session(tomllib.loads(block), "/photos", check_files=False)
+    first, second = session.viewpoints
+    assert len(first.photos) == 21 and first.photos[1].path == Path("/photos/iso/d1_t0/len_00.75.tif")
+    assert second.photos[1].chart_corners is not None and second.crop_for(second.photos[0]) == second.crop
