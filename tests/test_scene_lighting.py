@@ -146,14 +146,14 @@ def _write_exr(path, rgb):
 
 
 def test_gray_rec709_stays_gray_in_acescg(tmp_path):
-    rgb = np.full((16, 32, 3), 0.18, np.float32)
-    rgb[12, 5] = (1.0, 0.5, 0.25)  # below the horizon: not in the horizontal illuminance
+    rgb = np.full((64, 128, 3), 0.18, np.float32)
+    rgb[50, 5] = (1.0, 0.5, 0.25)  # below the horizon: not in the horizontal illuminance
     path = tmp_path / "gray.exr"
     _write_exr(path, rgb)
     env = hdri(path)
     # Gray to 1e-4 (the CAT02 matrix maps the D65 white to the ACES white to that precision).
     np.testing.assert_allclose(env.radiance_acescg[0, 0], [0.18, 0.18, 0.18], rtol=2e-4)
-    np.testing.assert_allclose(env.radiance_acescg[12, 5], srgb_linear_to_acescg([1.0, 0.5, 0.25]), rtol=1e-5)
+    np.testing.assert_allclose(env.radiance_acescg[50, 5], srgb_linear_to_acescg([1.0, 0.5, 0.25]), rtol=1e-5)
     # A gray sky of radiance 0.18 gives 0.18 pi lx on a horizontal plane.
     assert env.reference_illuminance_lx == pytest.approx(0.18 * math.pi, rel=2e-3)
 
