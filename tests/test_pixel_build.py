@@ -218,6 +218,18 @@ def test_changed_dimensions_follow_through():
     assert pixel.green_blades.root_mm.shape == (2 * 4 * 8, 2)
 
 
+def test_blades_can_bend_along_the_slits():
+    design = dataclasses.replace(DESIGN, green_bend_azimuth_deg=90.0, green_columns_per_slit=3,
+                                 green_rows_per_slit=6, green_orientation_jitter_deg=10.0)
+    pixel = build_pixel(design, 12.0)
+    n = pixel.green_blades.bend_direction
+    assert np.mean(np.abs(n[:, 1])) > 0.9
+    assert pixel.parts["green"].bounds()[1][2] == pytest.approx(12.0, abs=0.01)
+    v = pixel.parts["green"].vertices
+    inside = (v[:, 2] <= 0.0) & (v[:, 2] >= -design.foundation_thickness_mm)
+    assert np.all(_in_slit_footprint(v[inside, :2], design))
+
+
 @pytest.mark.parametrize("bad", [-0.1, 15.01, float("nan"), float("inf"), "long"])
 def test_green_length_outside_range_is_a_clear_error(bad):
     with pytest.raises(InputError) as info:

@@ -13,8 +13,8 @@ Green blades (Section 3.2: "a generally flat shape") are rectangular strips of w
 thickness ``t`` planted on the pin top in a stratified grid inside each slit (one blade per cell, so
 that the straight parts in the slit never intersect each other or the slit walls). Each blade bends
 through its thickness in the vertical plane along its face normal ``n``; ``n`` points across the
-slit, away from the slit's centre line (a tuft fans out of its slit), turned by a random angle of
-standard deviation ``green_orientation_jitter_deg``. Lean (uniform in [0, ``green_lean_max_deg``])
+slit (``green_bend_azimuth_deg`` = 0; 90 is along it), away from the slit's centre (a tuft fans
+out of its slit), turned by a random angle of standard deviation ``green_orientation_jitter_deg``. Lean (uniform in [0, ``green_lean_max_deg``])
 and natural curvature (uniform in +-``green_curvature_max_per_mm``) are drawn per blade and solved
 by :mod:`grasspixel.pixel.elastica`.
 """
@@ -162,22 +162,25 @@ def place_green_blades(design: GrassPixelDesign) -> GreenBlades:
         middle = 0.5 * (lo + hi)
         jitter_deg = rng.normal(0.0, design.green_orientation_jitter_deg, size=n_cells)
         jitter_deg = np.clip(jitter_deg, -90.0, 90.0)
-        angle = np.deg2rad(jitter_deg)
-        # The face normal n points across the slit, away from its centre line.
-        side = np.where(middle[:, 0] >= center, 1.0, -1.0)
+        base = np.deg2rad(design.green_bend_azimuth_deg)
+        angle = base + np.deg2rad(jitter_deg)
+        # The face normal n points away from the slit's centre (a tuft fans out of its slit).
+        along_base = (middle[:, 0] - center) * np.cos(base) + middle[:, 1] * np.sin(base)
+        side = np.where(along_base >= 0.0, 1.0, -1.0)
         n = side[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
         # Half extents of the rotated w x t rectangle (thickness along n, width across it).
         half_x = 0.5 * t * np.abs(n[:, 0]) + 0.5 * w * np.abs(n[:, 1])
         half_y = 0.5 * t * np.abs(n[:, 1]) + 0.5 * w * np.abs(n[:, 0])
+        # A blade turned so far that it does not fit its cell is turned back to bend across the
+        # slit (width along y), the orientation the design's validation guarantees to fit.
+        misfit = ((0.5 * (hi[:, 0] - lo[:, 0]) - half_x - c < 0.0)
+                  | (0.5 * (hi[:, 1] - lo[:, 1]) - half_y - c < 0.0))
+        if np.any(misfit):
+            across = np.where(middle[misfit, 0] >= center, 1.0, -1.0)
+            n[misfit] = across[:, None] * np.array([1.0, 0.0])
+            half_x[misfit], half_y[misfit] = 0.5 * t, 0.5 * w
         room_x = np.maximum(0.5 * (hi[:, 0] - lo[:, 0]) - half_x - c, 0.0)
         room_y = np.maximum(0.5 * (hi[:, 1] - lo[:, 1]) - half_y - c, 0.0)
-        # A blade turned so far that it does not fit its cell is turned back to fit.
-        too_wide = 0.5 * (hi[:, 1] - lo[:, 1]) - half_y - c < 0.0
-        if np.any(too_wide):
-            n[too_wide] = side[too_wide, None] * np.array([1.0, 0.0])
-            half_x[too_wide], half_y[too_wide] = 0.5 * t, 0.5 * w
-            room_x = np.maximum(0.5 * (hi[:, 0] - lo[:, 0]) - half_x - c, 0.0)
-            room_y = np.maximum(0.5 * (hi[:, 1] - lo[:, 1]) - half_y - c, 0.0)
         offset = rng.uniform(-1.0, 1.0, size=(n_cells, 2)) * np.column_stack([room_x, room_y])
         roots.append(middle + offset)
         directions.append(n)

@@ -19,6 +19,8 @@ choices the paper leaves open, each a field that can be changed:
   slit (``green_columns_per_slit`` x ``green_rows_per_slit`` blades per slit), ``green_blade_length_mm``
   = 50 mm long (our reading of the paper's "with a length of 50 mm"), bent above the foundation by
   self-weight from a random lean and natural curvature (see :mod:`grasspixel.pixel.elastica`).
+  Their flat faces are parallel to the slit walls, so they bend across the slits, fanning out from
+  each slit's centre line (``green_bend_azimuth_deg`` = 0; 90 makes them bend along the slits).
 * Pin: 24.0 x 24.0 x 65.0 mm (black PLA), below the foundation, moving along z.
 * Frame: aluminium, 110 x 110 x 300 mm: four square posts, top and bottom rails of the same square
   profile and a top plate with a square opening holding the foundation, its top flush with the
@@ -105,6 +107,7 @@ class GrassPixelDesign:
     green_lean_length_mm: float = 2.0
     green_curvature_max_per_mm: float = 0.02
     green_orientation_jitter_deg: float = 25.0
+    green_bend_azimuth_deg: float = 0.0
     green_clearance_mm: float = 0.05
     green_ring_spacing_mm: float = 0.75
     green_youngs_modulus_pa: float = 1.5e9
@@ -220,6 +223,9 @@ class GrassPixelDesign:
                         f"must not exceed green_blade_width_mm = {self.green_blade_width_mm}")
         if self.green_lean_max_deg >= 80.0:
             raise _fail("green_lean_max_deg", self.green_lean_max_deg, "must lie in [0, 80)")
+        if not -90.0 <= self.green_bend_azimuth_deg <= 90.0:
+            raise _fail("green_bend_azimuth_deg", self.green_bend_azimuth_deg,
+                        "must lie in [-90, 90] (0: blades bend across the slits, 90: along them)")
         if self.green_orientation_jitter_deg > 90.0:
             raise _fail("green_orientation_jitter_deg", self.green_orientation_jitter_deg, "must lie in [0, 90]")
         for i, (x0, x1) in enumerate(self.green_x_ranges_mm):
