@@ -42,10 +42,14 @@ def test_tiff16_scale_and_quantisation(tmp_path, image):
     assert np.array_equal(codes, np.round(image.astype(np.float64) / 2.0 * 65535).astype(np.uint16))
     back = read_tiff16(tmp_path / "a.tif")
     assert np.max(np.abs(back - image)) <= 2.0 / 65535 / 2 + 1e-7
-    # with the default scale 1.0 values above 1 clip to 65535
-    write_tiff16(tmp_path / "b.tif", image)
+    # a given scale of 1.0 clips values above 1 to 65535
+    write_tiff16(tmp_path / "b.tif", image, scale=1.0)
     assert tifffile.imread(tmp_path / "b.tif").max() == 65535
     assert np.all(read_tiff16(tmp_path / "b.tif") <= 1.0)
+    # the default scale (a power of two above the peak) clips nothing, even in absolute units
+    bright = image * 400.0
+    write_tiff16(tmp_path / "c.tif", bright)
+    assert np.max(np.abs(read_tiff16(tmp_path / "c.tif") - bright)) <= 1024.0 / 65535 / 2 + 1e-4
 
 
 def test_png_preview_encodes_srgb(tmp_path):

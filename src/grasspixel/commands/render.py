@@ -1,7 +1,8 @@
 """``grasspixel render``: one view of the grass pixel, full frame or its measured windows.
 
 Writes, for each rendered image (``frame``, or the ``pixel`` and ``chart`` windows), an OpenEXR
-(float32 linear ACEScg), a 16-bit TIFF (linear ACEScg, 1.0 -> 65535, the paper's format) and a PNG
+(float32 linear ACEScg), a 16-bit TIFF (linear ACEScg; the value stored as 65535 is a power of
+two above the image's peak, recorded in the TIFF, the paper's format) and a PNG
 preview (display sRGB, for looking only), plus ``render.json`` (what was rendered and how).
 """
 
@@ -35,7 +36,7 @@ def add_sampling_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--spp", type=int, default=None, help="samples per pixel (default: from --quality)")
     group.add_argument("--quality", default="default", help="draft | default | final (noise target)")
     parser.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
-    parser.add_argument("--max-depth", type=int, default=None, help="path depth (default: the quality's)")
+    parser.add_argument("--max-depth", type=int, default=None, help="path depth (default: the materials' own, deep for sub-surface scattering)")
 
 
 def materials_from_args(args: argparse.Namespace):
@@ -93,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.render.backend import active_variant, ensure_mitsuba
     from grasspixel.render.engine import default_renderer
-    from grasspixel.render.output import write_exr, write_png_preview, write_tiff16
+    from grasspixel.render.output import auto_tiff_scale, write_exr, write_png_preview, write_tiff16
     from grasspixel.scene import build_scene, environment_from_name
 
     # Everything is validated and built before any rendering or writing.
@@ -113,7 +114,10 @@ def run(args: argparse.Namespace) -> int:
     environment = environment_from_name(args.environment)
     design = GrassPixelDesign()
     scene = build_scene(design, args.length_mm, viewpoint, environment, materials)
-    depth = quality.max_depth if args.max_depth is None else args.max_depth
+    if args.max_depth is not None:
+        depth = args.max_depth
+    else:
+        depth = quality.max_depth if quality.max_depth is not None else materials.default_max_depth
 
     jobs: list[tuple[str, tuple[int, int, int, int] | None]] = []
     if args.full_frame:
@@ -140,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
     write_json(out / "render.json", {
         "command": "render", "variant": active_variant(), "seed": args.seed, "max_depth": depth,
         "length_mm": args.length_mm, "images": record, "scene": scene.describe(),
-        "tiff_scale": 1.0, "preview_exposure_stops": exposure if exposure is not None else "auto",
+        "tiff_scale": {name: auto_tiff_scale(image) for name, image in images.items()},
+        "preview_exposure_stops": exposure if exposure is not None else "auto",
     })
     for item in record:
         print(f"{item['name']}: {item['window_px']} at {item['spp']} spp in {item['seconds']} s -> {out / item['name']}.exr")

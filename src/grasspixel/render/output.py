@@ -7,10 +7,13 @@ Renders are float32 arrays of linear ACEScg (h, w, 3). Three file formats:
   read it show the right colours.
 - **16-bit TIFF** (:func:`write_tiff16`): the paper's format (Section 5.1.2: "16-bit TIFF", and its
   photos were developed to 16-bit ACEScg TIFFs). Linear ACEScg is stored as
-  ``round(clip(value / scale, 0, 1) * 65535)``; ``scale`` (default 1.0, so ACEScg 1.0, a perfect
-  white under unit light, becomes 65535) is written into the TIFF's ImageDescription as
-  ``grasspixel: linear ACEScg, value = code / 65535 * scale`` so that a reader can undo it.
-  Values above ``scale`` clip; choose a larger scale for bright scenes.
+  ``round(clip(value / scale, 0, 1) * 65535)``. ``scale`` is the ACEScg value stored as 65535:
+  by default the smallest power of two not below the image's largest value (so nothing clips and
+  the scale is exact in binary; renders are in absolute units, a white patch under the 2000 lx
+  booth is several hundred), or a number given by the caller (1.0 for reflectance-like images).
+  It is written into the TIFF's ImageDescription as
+  ``grasspixel: linear ACEScg, value = code / 65535 * scale, scale=<scale>`` so that a reader
+  (:func:`read_tiff16`) can undo it. Values above a given ``scale`` clip.
 - **PNG preview** (:func:`write_png_preview`), for looking only, never for measuring: ACEScg ->
   linear sRGB (:func:`grasspixel.color.acescg_to_srgb_linear`, CAT02 from the ACES white to D65),
   times the exposure ``2 ** exposure_stops``, clipped to [0, 1], then the sRGB transfer function
@@ -22,6 +25,7 @@ Every file is written through :func:`grasspixel.fileio.atomic_path`: nothing hal
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -38,6 +42,7 @@ __all__ = [
     "check_image",
     "write_exr",
     "read_exr",
+    "auto_tiff_scale",
     "write_tiff16",
     "read_tiff16",
     "srgb_encode",
@@ -104,7 +109,19 @@ def read_exr(path: str | os.PathLike) -> NDArray[np.float32]:
         return np.stack([np.asarray(channels[c].pixels, dtype=np.float32) for c in "RGB"], axis=-1)
 
 
-def write_tiff16(path: str | os.PathLike, image: ArrayLike, scale: float = 1.0) -> Path:
+def auto_tiff_scale(image: ArrayLike) -> float:
+    """Smallest power of two not below the largest value of ``image`` (1.0 for a dark image).
+
+    Examples
+    --------
+    >>> auto_tiff_scale(np.array([0.2, 0.7])), auto_tiff_scale(np.array([300.0]))
+    (1.0, 512.0)
+    """
+    peak = float(np.max(image)) if np.size(image) else 0.0
+    return float(2.0 ** math.ceil(math.log2(peak))) if peak > 1.0 else 1.0
+
+
+def write_tiff16(path: str | os.PathLike, image: ArrayLike, scale: float | None = None) -> Path:
     """Write linear ACEScg as a 16-bit RGB TIFF: ``code = round(clip(value / scale, 0, 1) * 65535)``.
 
     Parameters
@@ -114,7 +131,8 @@ def write_tiff16(path: str | os.PathLike, image: ArrayLike, scale: float = 1.0) 
     image
         Linear ACEScg, (h, w, 3).
     scale
-        ACEScg value stored as 65535 (default 1.0). Recorded in the ImageDescription tag.
+        ACEScg value stored as 65535; None (default): :func:`auto_tiff_scale`. Recorded in the
+        ImageDescription tag.
 
     Returns
     -------
@@ -131,9 +149,11 @@ def write_tiff16(path: str | os.PathLike, image: ArrayLike, scale: float = 1.0) 
     """
     import tifffile
 
+    array = check_image(image).astype(np.float64)
+    if scale is None:
+        scale = auto_tiff_scale(array)
     if not (np.isfinite(scale) and scale > 0):
         raise InputError(f"scale: the ACEScg value stored as 65535 must be > 0, got {scale!r}")
-    array = check_image(image).astype(np.float64)
     codes = np.round(np.clip(array / scale, 0.0, 1.0) * 65535.0).astype(np.uint16)
     with atomic_path(path) as tmp:
         tifffile.imwrite(

@@ -78,14 +78,16 @@ class Quality:
     min_spp, max_spp
         Bounds of the chosen spp.
     max_depth
-        Path depth used with this quality.
+        Path depth used with this quality; None (default) takes the materials' own
+        (``GrassMaterials.default_max_depth``: deep for the sub-surface model, whose light
+        scatters hundreds of times inside a blade).
     """
 
     name: str
     noise_target_de00: float
     min_spp: int = 4
     max_spp: int = 4096
-    max_depth: int = 64
+    max_depth: int | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.noise_target_de00) and self.noise_target_de00 > 0):

@@ -254,7 +254,7 @@ def sweep(
     seed
         Sampler seed, the same for every length (common random numbers).
     max_depth
-        Path depth (default: the quality's).
+        Path depth (default: the quality's, else the materials' ``default_max_depth``).
     chart
         Chart name (``spydercheckr24`` or ``colorchecker-classic``).
     target_chart_rgb
@@ -282,9 +282,12 @@ def sweep(
 
     renderer = renderer or default_renderer()
     quality = get_quality(quality)
-    depth = int(quality.max_depth if max_depth is None else max_depth)
     design = GrassPixelDesign() if design is None else design
     materials = GrassMaterials() if materials is None else materials
+    if max_depth is not None:
+        depth = int(max_depth)
+    else:
+        depth = int(quality.max_depth if quality.max_depth is not None else materials.default_max_depth)
     if isinstance(environment, str):
         environment = environment_from_name(environment)
     lengths = tuple(float(v) for v in lengths_mm)
