@@ -363,46 +363,66 @@ class MitsubaSimulator:
         :class:`grasspixel.scene.Environment`.
     distance_m, angle_deg
         The viewpoint (camera height 1.7 m unless ``height_m`` is given).
-    spp, seed, max_depth
-        Sampling. The seed is fixed across candidates (common random numbers).
+    spp
+        Samples per pixel of the pixel window; None: from ``quality`` and the window's size
+        (:meth:`grasspixel.render.quality.Quality.spp_for`). The chart gets the spp that gives
+        its patch means the window's noise (:func:`grasspixel.render.quality.chart_spp`).
+    quality
+        Preset name (``draft``, ``default``, ``final``) used when ``spp`` is None.
+    seed
+        Sampler seed, fixed across candidates (common random numbers).
+    max_depth
+        Path depth; None: the quality's, else the materials' ``default_max_depth``.
     design, materials, camera, chart
         Scene inputs; ``materials`` is the template whose scattering colors are replaced.
     cache
         A :class:`grasspixel.render.cache.RenderCache` (default: one in the default folder).
+    environment_name
+        Name written into tables (default: the environment's own name).
     """
 
-    def __init__(self, environment: Any, distance_m: float, angle_deg: float, *, spp: int = 16,
-                 seed: int = 0, max_depth: int | None = None, design: Any = None, materials: Any = None,
-                 camera: Any = None, chart: str = "spydercheckr24", height_m: float | None = None,
-                 cache: Any = None, environment_name: str | None = None) -> None:
+    def __init__(self, environment: Any, distance_m: float, angle_deg: float, *, spp: int | None = None,
+                 quality: str = "default", seed: int = 0, max_depth: int | None = None, design: Any = None,
+                 materials: Any = None, camera: Any = None, chart: str = "spydercheckr24",
+                 height_m: float | None = None, cache: Any = None, environment_name: str | None = None) -> None:
         from grasspixel import scene as scene_stage
         from grasspixel.pixel import GrassPixelDesign
-        from grasspixel.render import DEFAULT_MAX_DEPTH
+        from grasspixel.render import Renderer
         from grasspixel.render.cache import RenderCache
+        from grasspixel.render.quality import get_quality
 
         if isinstance(environment, str):
-            self.environment = environment_name or environment
             environment = scene_stage.environment_from_name(environment)
-        else:
-            self.environment = environment_name or str(getattr(environment, "name", "environment"))
+        self.environment = environment_name or str(getattr(environment, "name", "environment"))
         self._scene_stage = scene_stage
         self._environment = environment
         self.distance_m = float(distance_m)
         self.angle_deg = float(angle_deg)
         viewpoint_kwargs = {} if height_m is None else {"height_m": float(height_m)}
         self.viewpoint = scene_stage.Viewpoint(self.distance_m, self.angle_deg, **viewpoint_kwargs)
-        self.spp = int(spp)
-        self.seed = int(seed)
-        self.max_depth = DEFAULT_MAX_DEPTH if max_depth is None else int(max_depth)
+        self.quality = get_quality(quality)
         self.design = design if design is not None else GrassPixelDesign()
         self.materials = materials if materials is not None else scene_stage.GrassMaterials()
+        if max_depth is not None:
+            self.max_depth = int(max_depth)
+        elif self.quality.max_depth is not None:
+            self.max_depth = int(self.quality.max_depth)
+        else:
+            self.max_depth = int(getattr(self.materials, "default_max_depth", 64))
+        self.seed = int(seed)
         self.camera = camera
         self.chart = chart
         self.cache = cache if cache is not None else RenderCache()
+        # Own loaded-scene cache: the two calibration lengths and the chart stay loaded, and
+        # changing materials is a parameter update (render stage), not a reload.
+        self.renderer = Renderer(max_scenes=4)
         self.render_seconds = 0.0
         self.renders = 0  # renders actually traced (cache misses)
-        self._scenes: dict[float, Any] = {}
         self._window: tuple[int, int, int, int] | None = None
+        self._spp = None if spp is None else int(spp)
+
+    def _scene_options(self) -> dict:
+        return {} if self.camera is None else {"camera": self.camera}
 
     def _scene(self, length_mm: float, yellow: Sequence[float], green: Sequence[float]) -> Any:
         materials = dataclasses.replace(
@@ -410,23 +430,21 @@ class MitsubaSimulator:
             yellow_scattering_color=tuple(float(v) for v in yellow),
             green_scattering_color=tuple(float(v) for v in green),
         )
-        kwargs = {"chart": self.chart}
-        if self.camera is not None:
-            kwargs["camera"] = self.camera
-        return self._scene_stage.build_scene(self.design, float(length_mm), self.viewpoint,
-                                             self._environment, materials, **kwargs)
+        return self._scene_stage.build_scene(self.design, float(length_mm), self.viewpoint, self._environment,
+                                             materials, chart=self.chart, **self._scene_options())
 
-    def _render(self, scene: Any, window: Sequence[int], seed: int) -> NDArray[np.float32]:
-        from grasspixel.render import active_variant, ensure_mitsuba, render_window
+    def _render(self, scene: Any, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
+        from grasspixel.render import active_variant, ensure_mitsuba
         from grasspixel.render.cache import render_key
 
         ensure_mitsuba()
-        key = render_key(scene.describe(), window, self.spp, seed, self.max_depth, str(active_variant()))
+        window = tuple(int(v) for v in window)
+        key = render_key(scene.describe(), window, spp, seed, self.max_depth, str(active_variant()))
         height, width = window[3] - window[1], window[2] - window[0]
 
         def render() -> NDArray[np.float32]:
             start = time.perf_counter()
-            image = render_window(scene, window, self.spp, seed, self.max_depth)
+            image = self.renderer.render_window(scene, window, spp, seed, self.max_depth)
             self.render_seconds += time.perf_counter() - start
             self.renders += 1
             return image
@@ -440,29 +458,29 @@ class MitsubaSimulator:
             self._window = tuple(int(v) for v in scene.pixel_window_px)  # type: ignore[assignment]
         return self._window  # type: ignore[return-value]
 
+    @property
+    def spp(self) -> int:
+        """Samples per pixel of the pixel window."""
+        if self._spp is None:
+            self._spp = int(self.quality.spp_for(self.window_px()))
+        return self._spp
+
     def window_image(self, yellow: Sequence[float], green: Sequence[float], length_mm: float,
                      seed: int | None = None) -> NDArray[np.float32]:
         scene = self._scene(length_mm, yellow, green)
-        window = tuple(int(v) for v in scene.pixel_window_px)
-        return self._render(scene, window, self.seed if seed is None else int(seed))
+        return self._render(scene, scene.pixel_window_px, self.spp, self.seed if seed is None else int(seed))
 
     def chart_image(self, seed: int | None = None) -> tuple[NDArray[np.float32], NDArray[np.float64]]:
-        scene = self._chart_scene()
-        boxes = np.asarray(scene.chart_patch_boxes_px, dtype=np.float64)
-        window = _box_around(boxes, margin_px=2)
-        image = self._render(scene, window, self.seed if seed is None else int(seed))
+        from grasspixel.render.quality import chart_spp
+
+        scene = self._scene_stage.build_chart_scene(viewpoint=self.viewpoint, environment=self._environment,
+                                                    chart=self.chart, **self._scene_options())
+        boxes = np.asarray(scene.chart_patch_boxes_px, dtype=np.float64).reshape(-1, 4)
+        window = tuple(int(v) for v in scene.chart_window_px)
+        spp = chart_spp(self.spp, self.window_px(), boxes)
+        image = self._render(scene, window, spp, self.seed if seed is None else int(seed))
         local = boxes - np.array([window[0], window[1], window[0], window[1]], dtype=np.float64)
         return image, local
-
-    def _chart_scene(self) -> Any:
-        stage = self._scene_stage
-        kwargs = {"chart": self.chart}
-        if self.camera is not None:
-            kwargs["camera"] = self.camera
-        builder = getattr(stage, "build_chart_scene", None)
-        if builder is not None:
-            return builder(self.viewpoint, self._environment, **kwargs)
-        return self._scene(0.0, self.materials.yellow_scattering_color, self.materials.green_scattering_color)
 
     def describe(self) -> dict:
         env = self._environment.describe() if hasattr(self._environment, "describe") else str(self._environment)
@@ -471,21 +489,14 @@ class MitsubaSimulator:
             "environment": env,
             "viewpoint": {"distance_m": self.distance_m, "angle_deg": self.angle_deg,
                           "height_m": float(getattr(self.viewpoint, "height_m", 1.7))},
+            "window_px": list(self.window_px()),
             "spp": self.spp,
+            "quality": self.quality.name,
             "seed": self.seed,
             "max_depth": self.max_depth,
             "chart": self.chart,
+            "cache_dir": str(self.cache.directory),
         }
-
-
-def _box_around(boxes: NDArray[np.float64], margin_px: int = 2) -> tuple[int, int, int, int]:
-    from grasspixel.render import FRAME_HEIGHT_PX, FRAME_WIDTH_PX
-
-    x0 = max(0, int(np.floor(boxes[:, 0].min())) - margin_px)
-    y0 = max(0, int(np.floor(boxes[:, 1].min())) - margin_px)
-    x1 = min(FRAME_WIDTH_PX, int(np.ceil(boxes[:, 2].max())) + margin_px)
-    y1 = min(FRAME_HEIGHT_PX, int(np.ceil(boxes[:, 3].max())) + margin_px)
-    return (x0, y0, x1, y1)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -602,11 +613,20 @@ class Evaluator:
 
 
 def make_evaluator_factory(**simulator_options: Any) -> Callable[[CalibrationTarget], Evaluator]:
-    """A function making a :class:`MitsubaSimulator`-backed :class:`Evaluator` per target."""
+    """A function making a :class:`MitsubaSimulator`-backed :class:`Evaluator` per target.
+
+    ``environment`` (an Environment object or name) overrides the target's environment name as
+    what is rendered; ``correction_method`` goes to the evaluator; everything else to
+    :class:`MitsubaSimulator`.
+    """
     correction_method = simulator_options.pop("correction_method", "plantcv")
 
+    environment = simulator_options.pop("environment", None)
+
     def factory(target: CalibrationTarget) -> Evaluator:
-        simulator = MitsubaSimulator(target.environment, target.distance_m, target.angle_deg, **simulator_options)
+        simulator = MitsubaSimulator(target.environment if environment is None else environment,
+                                     target.distance_m, target.angle_deg, environment_name=target.environment,
+                                     **simulator_options)
         return Evaluator(simulator, target, correction_method=correction_method,
                          chart_name=simulator_options.get("chart", "spydercheckr24"))
 

@@ -157,7 +157,8 @@ def make_twin_reference(
     perturbation: CameraPerturbation = TYPICAL_CAMERA,
     seed: int = TWIN_SEED_OFFSET,
     *,
-    spp: int = 16,
+    spp: int | None = None,
+    quality: str = "default",
     max_depth: int | None = None,
     design: Any = None,
     materials: Any = None,
@@ -182,7 +183,7 @@ def make_twin_reference(
         The camera; :data:`TYPICAL_CAMERA` by default.
     seed
         Render and noise seed of the twin (keep it away from the calibration's seed).
-    spp, max_depth, design, materials, camera, chart, cache
+    spp, quality, max_depth, design, materials, camera, chart, cache
         Passed to :class:`grasspixel.calibrate.objective.MitsubaSimulator`.
 
     Returns
@@ -202,7 +203,8 @@ def make_twin_reference(
         else:
             distance, angle = (float(v) for v in viewpoint)
             height = None
-        simulator = MitsubaSimulator(environment, distance, angle, spp=spp, seed=int(seed), max_depth=max_depth,
+        simulator = MitsubaSimulator(environment, distance, angle, spp=spp, quality=quality, seed=int(seed),
+                                     max_depth=max_depth,
                                      design=design, materials=materials, camera=camera, chart=chart,
                                      height_m=height, cache=cache, environment_name=environment_name)
         target = make_twin_target(simulator, hidden_yellow, hidden_green, lengths_mm, perturbation,
