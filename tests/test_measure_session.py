@@ -308,3 +308,25 @@ def test_worked_example_in_the_docs_is_a_valid_session():
     first, second = session.viewpoints
     assert len(first.photos) == 21 and first.photos[1].path == Path("/photos/iso/d1_t0/len_00.75.tif")
     assert second.photos[1].chart_corners is not None and second.crop_for(second.photos[0]) == second.crop
+
+
+def test_gray_card_photo_exposure(session_dir, tmp_path, capsys):
+    """The 18 % card step: a card photographed one and a half stops under mid-range warns."""
+    card = np.full((120, 160, 3), 0.18 * 2**-2.0, dtype=np.float32)  # two stops under
+    write_tiff(session_dir / "card.tif", card)
+    path = session_dir / "session.toml"
+    text = path.read_text().replace(
+        "chart_corners =", 'gray_card = { file = "card.tif", window = [40, 30, 120, 90] }\nchart_corners =', 1
+    )
+    path.write_text(text)
+    measurement = measure_session(load_session(path))
+    report = measurement.viewpoints[0].gray_card
+    assert report.exposure_ev == pytest.approx(-2.0, abs=1e-3)
+    assert report.status == "under-exposed"
+    assert any("18% gray card" in w and "under-exposed" in w for w in measurement.warnings)
+    path.write_text(text.replace("[40, 30, 120, 90]", "[40, 30, 220, 90]"))
+    err = run_failing(path, tmp_path, capsys)
+    assert "viewpoint[0].gray_card" in err and "outside the image" in err
+    path.write_text(text.replace('"card.tif"', '"nocard.tif"'))
+    err = run_failing(path, tmp_path, capsys)
+    assert "viewpoint[0].gray_card.file" in err and "is missing" in err

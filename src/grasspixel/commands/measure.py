@@ -84,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
     for viewpoint in measurement.viewpoints:
         drift = [p.drift_delta_e for p in viewpoint.photos if p.correction is not None]
         worst = f", drift fit dE00 up to {max(drift):.2f}" if drift else ""
-        print(f"{viewpoint.spec.describe()}: {len(viewpoint.photos)} photos{worst}")
+        card = f"; gray card {viewpoint.gray_card.exposure_ev:+.2f} EV" if viewpoint.gray_card else ""
+        print(f"{viewpoint.spec.describe()}: {len(viewpoint.photos)} photos{worst}{card}")
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -87,6 +87,7 @@ __all__ = [
     "grid_corners_mm",
     "middle_gray_index",
     "exposure_check",
+    "gray_card_exposure",
     "correction_figures",
 ]
 
@@ -557,12 +558,20 @@ def exposure_check(
     >>> report.patch_name, round(report.exposure_ev, 2), report.status
     ('60% Gray', -2.0, 'under-exposed')
     """
-    if not under_ev < 0.0 < over_ev:
-        raise InputError(f"under_ev, over_ev: need under_ev < 0 < over_ev, got {under_ev}, {over_ev}")
     chart = patches.chart
     index = middle_gray_index(chart)
     target = float(np.asarray(chart.reflectance_acescg)[index] @ _LUMINANCE)
-    level = float(patches.luminance[index])
+    return _exposure_report(
+        chart.patch_ids[index], chart.patch_names[index], float(patches.luminance[index]), target,
+        under_ev, over_ev,
+    )
+
+
+def _exposure_report(
+    patch_id: str, name: str, level: float, target: float, under_ev: float, over_ev: float
+) -> ExposureReport:
+    if not under_ev < 0.0 < over_ev:
+        raise InputError(f"under_ev, over_ev: need under_ev < 0 < over_ev, got {under_ev}, {over_ev}")
     ev = float(np.log2(level / target)) if level > 0 else float("-inf")
     if ev < under_ev:
         status = "under-exposed"
@@ -570,20 +579,53 @@ def exposure_check(
         status = "over-exposed"
     else:
         status = "ok"
+    label = f"gray patch {patch_id} ({name})" if patch_id else name
     message = (
-        f"gray patch {chart.patch_ids[index]} ({chart.patch_names[index]}) at {level:.4f}, "
-        f"{ev:+.2f} EV from mid-range ({target:.4f}): {status}"
+        f"{label} at {level:.4f}, {ev:+.2f} EV from mid-range ({target:.4f}): {status}"
         + ("" if status == "ok" else f" (allowed {under_ev:+g} to {over_ev:+g} EV)")
     )
     return ExposureReport(
-        patch_id=chart.patch_ids[index],
-        patch_name=chart.patch_names[index],
-        level=level,
-        target_level=target,
-        exposure_ev=ev,
-        status=status,
-        message=message,
+        patch_id=patch_id, patch_name=name, level=level, target_level=target, exposure_ev=ev,
+        status=status, message=message,
     )
+
+
+def gray_card_exposure(
+    image: ArrayLike,
+    window: Sequence[int],
+    reflectance: float = 0.18,
+    under_ev: float = -1.5,
+    over_ev: float = 0.5,
+) -> ExposureReport:
+    """The exposure step of Section 3.3 on a photo of the gray card itself.
+
+    The paper photographs an 18 % gray card from the camera position and sets the exposure so that
+    the card sits in the middle of the luminance distribution: a linear level equal to its
+    reflectance (0.18, L* = 50). This reports the card's offset from there in stops.
+
+    Parameters
+    ----------
+    image
+        (h, w, 3) linear ACEScg photo of the card.
+    window
+        ``(x0, y0, x1, y1)`` pixel box on the card.
+    reflectance
+        The card's reflectance (0.18 for an 18 % card).
+    under_ev, over_ev
+        Warning thresholds, as :func:`exposure_check`.
+
+    Examples
+    --------
+    >>> report = gray_card_exposure(np.full((20, 20, 3), 0.09), (5, 5, 15, 15))
+    >>> round(report.exposure_ev, 3), report.status
+    (-1.0, 'ok')
+    """
+    from grasspixel.measure.window import window_mean
+
+    if not (np.isfinite(reflectance) and 0.0 < reflectance < 1.0):
+        raise InputError(f"reflectance: {reflectance!r} is not a reflectance in (0, 1)")
+    level = float(window_mean(image, window) @ _LUMINANCE)
+    return _exposure_report("", f"{reflectance:.0%} gray card", level, float(reflectance), under_ev, over_ev)
 
 
 @dataclass(frozen=True, eq=False)

@@ -47,9 +47,10 @@ The measurement (:func:`measure_session`) follows Section 3.3 step by step for e
 3. the corrected photo is cropped to the pixel's window, averaged and converted to L*a*b* by
    :func:`grasspixel.measure.window.image_to_lab`, the very function the renders go through.
 
-The exposure check (:func:`~grasspixel.measure.chart.exposure_check`) runs on every photo; its
-warnings, and those for flagged reference patches, are collected in
-:attr:`SessionMeasurement.warnings`.
+The exposure check (:func:`~grasspixel.measure.chart.exposure_check`) runs on every photo's chart,
+and on the viewpoint's gray-card photo when one is given (``gray_card``,
+:func:`~grasspixel.measure.chart.gray_card_exposure`); its warnings, and those for flagged
+reference patches, are collected in :attr:`SessionMeasurement.warnings`.
 """
 
 from __future__ import annotations
@@ -67,7 +68,13 @@ from numpy.typing import NDArray
 
 from grasspixel.color import CHART_NAMES, CORRECTION_METHODS, ColorCorrection, fit_correction, get_chart
 from grasspixel.errors import ConfigError, DataFileError, InputError
-from grasspixel.measure.chart import ChartPatches, ExposureReport, chart_patches, exposure_check
+from grasspixel.measure.chart import (
+    ChartPatches,
+    ExposureReport,
+    chart_patches,
+    exposure_check,
+    gray_card_exposure,
+)
 from grasspixel.measure.images import IMAGE_SUFFIXES, load_image
 from grasspixel.measure.window import check_window, image_to_lab, window_mean
 from grasspixel.tables import ChartMeasurement, LabSeries
@@ -81,6 +88,8 @@ __all__ = [
     "SESSION_KEYS",
     "VIEWPOINT_KEYS",
     "PHOTO_KEYS",
+    "GRAY_CARD_KEYS",
+    "GrayCardSpec",
     "PhotoSpec",
     "ViewpointSpec",
     "PhotoSession",
@@ -120,6 +129,14 @@ VIEWPOINT_KEYS = {
     "(with lengths_mm; or list [[viewpoint.photo]] tables)",
     "lengths_mm": "lengths for the photos pattern: a list or { start, stop, step }",
     "photo": "one table per photo: length_mm, file, and optionally chart_corners, crop",
+    "gray_card": "optional photo of the 18 % gray card for the exposure check: "
+    "{ file, window = [x0, y0, x1, y1], reflectance = 0.18 }",
+}
+#: Keys of a viewpoint's ``gray_card`` table.
+GRAY_CARD_KEYS = {
+    "file": "photo of the gray card from the camera position, relative to the session file",
+    "window": "pixel box [x0, y0, x1, y1] on the card",
+    "reflectance": "the card's reflectance (default 0.18)",
 }
 #: Keys of a ``[[viewpoint.photo]]`` table.
 PHOTO_KEYS = {
@@ -148,6 +165,16 @@ class PhotoSpec:
 
 
 @dataclass(frozen=True)
+class GrayCardSpec:
+    """A photo of the gray card taken from the viewpoint before the session (Section 3.3)."""
+
+    path: Path
+    window: tuple[int, int, int, int]
+    reflectance: float = 0.18
+    key: str = ""
+
+
+@dataclass(frozen=True)
 class ViewpointSpec:
     """One environment and viewpoint with its photos (sorted by length)."""
 
@@ -159,6 +186,7 @@ class ViewpointSpec:
     crop: tuple[int, int, int, int]
     photos: tuple[PhotoSpec, ...]
     key: str = ""
+    gray_card: GrayCardSpec | None = None
 
     def describe(self) -> str:
         """``environment, d = 1 m, angle = 30 deg`` for messages."""
@@ -461,11 +489,32 @@ def _parse_viewpoint(
             f"{key}: no photo at the reference length {reference:g} mm (the drift correction's "
             f"chart); lengths given: {', '.join(f'{v:g}' for v in lengths)} mm"
         )
+    gray_card = None
+    if "gray_card" in table:
+        gkey = f"{key}.gray_card"
+        card = _check_keys(gkey, table["gray_card"], GRAY_CARD_KEYS)
+        for required in ("file", "window"):
+            if required not in card:
+                raise ConfigError(f"{gkey}.{required}: missing; expected {GRAY_CARD_KEYS[required]}")
+        reflectance = _number(f"{gkey}.reflectance", card.get("reflectance", 0.18), 0.0, low_open=True)
+        if not reflectance < 1.0:
+            raise _fail(f"{gkey}.reflectance", card["reflectance"], "a reflectance in (0, 1)")
+        gray_card = GrayCardSpec(
+            path=_photo_file(f"{gkey}.file", card["file"], base),
+            window=_crop(f"{gkey}.window", card["window"]),
+            reflectance=reflectance,
+            key=gkey,
+        )
     spec = ViewpointSpec(
         environment=environment, distance_m=distance, angle_deg=angle, chart=chart,
-        chart_corners=corners, crop=crop, photos=tuple(photos), key=key,
+        chart_corners=corners, crop=crop, photos=tuple(photos), key=key, gray_card=gray_card,
     )
     if check_files:
+        if gray_card is not None and not gray_card.path.is_file():
+            raise DataFileError(
+                f"{gray_card.key}.file: the gray-card photo of viewpoint ({spec.describe()}) is "
+                f"missing: {gray_card.path}"
+            )
         for photo in photos:
             if not photo.path.is_file():
                 raise DataFileError(
@@ -639,6 +688,7 @@ class ViewpointMeasurement:
     spec: ViewpointSpec
     photos: tuple[PhotoMeasurement, ...]
     reference: PhotoMeasurement
+    gray_card: ExposureReport | None = None
 
     @property
     def lab_series(self) -> LabSeries:
@@ -734,6 +784,17 @@ def measure_viewpoint(
             on_photo(photo, image, measured)
         return measured
 
+    gray_card = None
+    if spec.gray_card is not None:
+        card = spec.gray_card
+        try:
+            image = load_image(card.path, to_acescg=True, white_balance=session.white_balance)
+            gray_card = gray_card_exposure(image, check_window(card.window, image.shape, "window"),
+                                           card.reflectance)
+        except (DataFileError, InputError) as error:
+            raise type(error)(f"{prefix}{card.key} ({spec.describe()}): {error}") from None
+        if gray_card.status != "ok":
+            warnings.append(f"{card.path} ({spec.describe()}): {gray_card.message}")
     reference = run(reference_spec, None)
     flagged = reference.patches.flagged_ids()
     if flagged:
@@ -745,7 +806,8 @@ def measure_viewpoint(
     results = []
     for photo in spec.photos:
         results.append(reference if photo is reference_spec else run(photo, reference.patches))
-    return ViewpointMeasurement(spec=spec, photos=tuple(results), reference=reference), warnings
+    measured = ViewpointMeasurement(spec=spec, photos=tuple(results), reference=reference, gray_card=gray_card)
+    return measured, warnings
 
 
 def measure_session(
