@@ -1,0 +1,239 @@
+"""``grasspixel map LAB.csv``: the colour-scale mapping of every viewpoint in a Lab table.
+
+One mapping (Section 5.3.1, Eq. 4) per ``(environment, distance_m, angle_deg)`` in the file. Prints a
+Table 4-style table per viewpoint and writes ``mapping.csv`` (one row per viewpoint and level) and
+``mapping.json`` into ``--out``. Every input is read and every mapping computed before anything is
+written, so a bad file or value leaves no output behind. See ``docs/mapping.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import sys
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+from grasspixel import __version__
+from grasspixel.errors import DataFileError, InputError
+from grasspixel.fileio import write_json, write_text
+from grasspixel.mapping import ColorScaleMapping, color_scale_mapping
+from grasspixel.tables import LabSeries, read_lab_table
+
+__all__ = [
+    "register",
+    "run",
+    "run_map",
+    "check_levels_tolerance",
+    "map_all",
+    "mapping_record",
+    "mapping_csv_text",
+    "write_outputs",
+    "MAPPING_CSV_COLUMNS",
+]
+
+#: Columns of ``mapping.csv``.
+MAPPING_CSV_COLUMNS = (
+    "environment",
+    "distance_m",
+    "angle_deg",
+    "levels",
+    "tolerance",
+    "level",
+    "reference_L",
+    "reference_a",
+    "reference_b",
+    "lengths_mm",
+    "best_length_mm",
+    "best_delta_e",
+    "feasible",
+    "delta_e_ends",
+)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "map",
+        help="colour-scale mapping of a Lab table (paper Section 5.3.1, Eq. 4)",
+        description=(
+            "For every environment and viewpoint in LAB.csv (columns environment, distance_m, "
+            "angle_deg, length_mm, L, a, b), find which green-grass lengths show each of N "
+            "perceptually even colour levels. Writes mapping.csv and mapping.json into --out."
+        ),
+    )
+    parser.add_argument("lab_table", metavar="LAB.csv", type=Path, help="tidy Lab table")
+    add_mapping_options(parser)
+    parser.add_argument("--out", metavar="DIR", type=Path, default=Path("."), help="output folder (default: .)")
+    parser.set_defaults(func=run)
+
+
+def add_mapping_options(parser: argparse.ArgumentParser) -> None:
+    """``--levels`` and ``--tolerance``, shared with ``compare``."""
+    parser.add_argument("--levels", type=int, default=5, help="number of colour levels N >= 2 (default 5)")
+    parser.add_argument(
+        "--tolerance", type=float, default=3.0, help="dE00 tolerance of a level, inclusive (default 3.0, CGATS)"
+    )
+
+
+def check_levels_tolerance(levels: int, tolerance: float) -> None:
+    """Reject bad ``--levels`` / ``--tolerance`` with the option's name in the message."""
+    if levels < 2:
+        raise InputError(f"--levels {levels}: too few; allowed: a whole number >= 2")
+    if not math.isfinite(tolerance) or tolerance <= 0:
+        raise InputError(f"--tolerance {tolerance}: not allowed; expected a finite dE00 > 0")
+
+
+def map_all(series_list: Iterable[LabSeries], levels: int, tolerance: float) -> list[tuple[LabSeries, ColorScaleMapping]]:
+    """The mapping of every series."""
+    return [(s, color_scale_mapping(s.lengths_mm, s.labs, levels, tolerance)) for s in series_list]
+
+
+def mapping_record(series: LabSeries, mapping: ColorScaleMapping) -> dict[str, Any]:
+    """One entry of ``mapping.json``'s ``mappings``: the viewpoint, then :meth:`ColorScaleMapping.to_dict`."""
+    return {
+        "environment": series.environment,
+        "distance_m": series.distance_m,
+        "angle_deg": series.angle_deg,
+        **mapping.to_dict(),
+    }
+
+
+def number_text(value: float | None) -> str:
+    """A float as CSV text that reads back exactly; empty for None."""
+    return "" if value is None else repr(float(value))
+
+
+def lengths_text(lengths: Sequence[float]) -> str:
+    """Lengths joined by ';' (exact), as in ``mapping.csv`` and ``comparison.csv``."""
+    return ";".join(repr(float(x)) for x in lengths)
+
+
+def csv_text(columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def mapping_csv_text(results: Sequence[tuple[LabSeries, ColorScaleMapping]]) -> str:
+    """``mapping.csv``: one row per viewpoint and level."""
+    rows = []
+    for series, m in results:
+        for n in range(m.levels):
+            rows.append(
+                [
+                    series.environment,
+                    number_text(series.distance_m),
+                    number_text(series.angle_deg),
+                    m.levels,
+                    number_text(m.tolerance),
+                    n,
+                    *(number_text(v) for v in m.references[n]),
+                    lengths_text(m.candidates[n]),
+                    number_text(m.best_lengths[n]),
+                    number_text(m.best_delta_e[n]),
+                    m.feasible,
+                    number_text(m.delta_e_ends),
+                ]
+            )
+    return csv_text(MAPPING_CSV_COLUMNS, rows)
+
+
+def write_outputs(out: Path, files: dict[str, str | dict]) -> list[Path]:
+    """Write each ``name: text or JSON-able dict`` into folder ``out``, atomically, and return the paths.
+
+    Called only after every input has been validated, so that a bad input writes nothing.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file; expected a folder (created when missing)")
+    paths = []
+    for name, content in files.items():
+        path = out / name
+        try:
+            paths.append(write_text(path, content) if isinstance(content, str) else write_json(path, content))
+        except OSError as error:
+            raise DataFileError(f"{path}: cannot be written ({error.strerror or error})") from None
+    return paths
+
+
+def make_console():
+    """A rich console; wide enough in logs (not a terminal) that lists of lengths do not wrap."""
+    from rich.console import Console
+
+    return Console(width=None if sys.stdout.isatty() else 120, highlight=False)
+
+
+def viewpoint_title(series: LabSeries) -> str:
+    from rich.markup import escape
+
+    return f"{escape(series.environment)}: d = {series.distance_m:g} m, angle = {series.angle_deg:g} deg"
+
+
+def short_lengths(lengths: Sequence[float]) -> str:
+    """Lengths as the paper prints them (two decimals)."""
+    return ", ".join(f"{x:.2f}" for x in lengths) if lengths else "(none)"
+
+
+def print_mapping(console, series: LabSeries, m: ColorScaleMapping) -> None:
+    """A Table 4-style table for one viewpoint, then its verdict."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(title=viewpoint_title(series), title_justify="left")
+    table.add_column("level", justify="right")
+    table.add_column("reference L*, a*, b*", justify="right")
+    table.add_column(escape("lengths within tolerance [mm]"))
+    table.add_column(escape("best [mm]"), justify="right")
+    table.add_column("dE00", justify="right")
+    for n in range(m.levels):
+        best = m.best_lengths[n]
+        table.add_row(
+            str(n),
+            ", ".join(f"{v:6.2f}" for v in m.references[n]),
+            short_lengths(m.candidates[n]),
+            "-" if best is None else f"{best:.2f}",
+            "-" if m.best_delta_e[n] is None else f"{m.best_delta_e[n]:.2f}",
+        )
+    console.print(table)
+    ends = f"dE00(G0, G{m.levels - 1}) = {m.delta_e_ends:.2f}, tolerance {m.tolerance:g}"
+    if m.feasible:
+        console.print(f"  feasible: {ends}")
+    else:
+        console.print(f"  impossible: {ends}")
+        for problem in m.problems:
+            console.print(f"    - {escape(problem)}")
+    console.print()
+
+
+def run_map(
+    lab_table: Path, levels: int, tolerance: float, out: Path, console=None
+) -> tuple[list[tuple[LabSeries, ColorScaleMapping]], list[Path]]:
+    """Read, map, write and print; returns the results and the paths written."""
+    check_levels_tolerance(levels, tolerance)
+    series_list = read_lab_table(lab_table)
+    results = map_all(series_list, levels, tolerance)
+    document = {
+        "grasspixel_version": __version__,
+        "source": str(lab_table),
+        "levels": levels,
+        "tolerance": tolerance,
+        "mappings": [mapping_record(s, m) for s, m in results],
+    }
+    paths = write_outputs(out, {"mapping.csv": mapping_csv_text(results), "mapping.json": document})
+    console = console or make_console()
+    for series, m in results:
+        print_mapping(console, series, m)
+    feasible = sum(m.feasible for _, m in results)
+    console.print(f"{feasible} of {len(results)} viewpoint(s) can show {levels} levels.")
+    for path in paths:
+        console.print(f"wrote {path}", soft_wrap=True)
+    return results, paths
+
+
+def run(args: argparse.Namespace) -> int:
+    run_map(args.lab_table, args.levels, args.tolerance, args.out)
+    return 0
