@@ -86,6 +86,11 @@ def test_yellow_part_is_one_closed_solid_of_the_right_volume(sweep):
     blade = section * d.yellow_height_mm * (1 + k + k * k) / 3
     foundation = (d.foundation_width_mm * d.foundation_depth_mm - d.slit_count * d.slit_width_mm * d.slit_length_mm) * d.foundation_thickness_mm
     assert mesh.volume() == pytest.approx(foundation + d.yellow_blade_count * blade, rel=1e-9)
+    # Consistent outward winding everywhere: the top (with the blade sockets) faces up, the bottom down.
+    v = mesh.vertices[mesh.faces]
+    normals = mesh.face_normals()
+    assert np.all(normals[np.all(np.abs(v[:, :, 2]) < 1e-12, axis=1), 2] > 0.999)
+    assert np.all(normals[np.all(np.abs(v[:, :, 2] + d.foundation_thickness_mm) < 1e-12, axis=1), 2] < -0.999)
     # Euler characteristic of a closed surface of genus = number of slits: V - E + F = 2 - 2g.
     edges, _, _ = mesh.edge_use_counts()
     assert mesh.vertex_count - len(edges) + mesh.face_count == 2 - 2 * d.slit_count

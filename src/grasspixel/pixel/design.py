@@ -136,7 +136,7 @@ class GrassPixelDesign:
             value = getattr(self, f.name)
             if f.name == "slit_pitch_mm" and value is None:
                 continue
-            if f.type in ("int",) or f.name in _INT_FIELDS:
+            if f.name in _INT_FIELDS:
                 if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                     raise _fail(f.name, value, "must be an integer")
                 object.__setattr__(self, f.name, int(value))
