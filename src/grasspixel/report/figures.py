@@ -128,9 +128,9 @@ def tolerance_section(
 
     For each direction ``u = cos(phi) e1 + sin(phi) e2`` of the plane (``phi`` evenly spaced over a
     full turn) the radius r with dE00(center, center + r u) = tolerance is found in the first
-    bracket where dE00 crosses the tolerance going outwards (a coarse scan, then bisection run on
-    all directions at once, then one secant step), so the curve bounds the region of colours that
-    are seen as the centre's colour, even where CIEDE2000 is not monotonic along a ray.
+    bracket where dE00 crosses the tolerance going outwards (a coarse scan, then regula falsi with
+    the Illinois modification run on all directions at once), so the curve bounds the region of
+    colours that are seen as the centre's colour, even where CIEDE2000 is not monotonic along a ray.
 
     Parameters
     ----------
@@ -196,18 +196,28 @@ def tolerance_section(
         high[todo[hit]] = radii_scan[k[hit]]
         low[todo[hit]] = radii_scan[k[hit]] - step
         start += chunk
-    # Bisection on every direction at once: the bracket [low, high] holds exactly the first
-    # crossing, and halving it ~45 times reaches xtol; far cheaper than one brentq per direction.
-    for _ in range(int(math.ceil(math.log2(max(step / xtol, 2.0)))) + 1):
-        middle = 0.5 * (low + high)
-        above = delta_e00(center, center + middle[:, None] * directions) >= tolerance
-        high = np.where(above, middle, high)
-        low = np.where(above, low, middle)
-    # A final secant step inside the tiny bracket removes the last bit of bias.
-    f_low = delta_e00(center, center + low[:, None] * directions) - tolerance
-    f_high = delta_e00(center, center + high[:, None] * directions) - tolerance
-    denominator = np.where(f_high - f_low == 0.0, 1.0, f_high - f_low)
-    radius = np.where(f_high - f_low == 0.0, high, low - f_low * (high - low) / denominator)
+    # Regula falsi with the Illinois modification, on every direction at once: the bracket
+    # [low, high] holds the first crossing and shrinks around it superlinearly (about ten
+    # evaluations instead of one brentq per direction, or ~40 halvings).
+    def excess(radius: NDArray[np.float64]) -> NDArray[np.float64]:
+        return delta_e00(center, center + radius[:, None] * directions) - tolerance
+
+    f_low, f_high = excess(low), excess(high)
+    side = np.zeros(phi.size)
+    radius = high.copy()
+    for _ in range(200):
+        span = f_high - f_low
+        secant = high - f_high * (high - low) / np.where(span == 0.0, 1.0, span)
+        radius = np.where((span == 0.0) | ~((secant >= low) & (secant <= high)), 0.5 * (low + high), secant)
+        f_radius = excess(radius)
+        if np.all(np.abs(f_radius) <= 1e-13 * tolerance) or np.all(high - low <= xtol):
+            break
+        upper = f_radius >= 0.0
+        f_low = np.where(upper & (side == -1), 0.5 * f_low, f_low)  # Illinois: halve the stale end
+        f_high = np.where(~upper & (side == 1), 0.5 * f_high, f_high)
+        high, f_high = np.where(upper, radius, high), np.where(upper, f_radius, f_high)
+        low, f_low = np.where(upper, low, radius), np.where(upper, f_low, f_radius)
+        side = np.where(upper, -1, 1)
     vertices = center + radius[:, None] * directions
     return vertices
 
@@ -340,9 +350,11 @@ def write_figure(figure: RenderedFigure, folder: str | os.PathLike) -> tuple[Pat
     return paths[0], paths[1]
 
 
-def _new_figure(width_in: float, height_in: float) -> Figure:
+def _new_figure(width_in: float, height_in: float, layout: str | None = "constrained") -> Figure:
+    """A figure; ``layout=None`` for figures laid out by hand (constrained layout is the main cost
+    of rendering the many small per-viewpoint figures)."""
     with matplotlib.rc_context(_RC):
-        return Figure(figsize=(width_in, height_in), layout="constrained")
+        return Figure(figsize=(width_in, height_in), layout=layout)
 
 
 def _lab_display_rgb(labs: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -462,7 +474,8 @@ def figure_mapping(
          ("along G0 -> G(N-1) [Lab units]", "across, toward +L* [Lab units]")),
     )
     with matplotlib.rc_context(_RC):
-        fig = _new_figure(9.0, 4.2)
+        fig = _new_figure(9.0, 4.2, layout=None)
+        fig.subplots_adjust(left=0.065, right=0.985, bottom=0.11, top=0.87, wspace=0.2)
         for index, (plane_title, basis, origin, (xlabel, ylabel)) in enumerate(planes):
             ax = fig.add_subplot(1, 2, index + 1)
 
@@ -504,7 +517,9 @@ def figure_mapping(
             ax.grid(True, linewidth=0.3)
             if index == 0:
                 ax.legend(loc="best")
-        fig.suptitle(f"Colour-scale mapping, {title}: {series_label} series, {levels} levels, tolerance dE00 {tolerance:g}")
+        verdict = "" if mapping.get("feasible", True) else " (mapping impossible)"
+        fig.suptitle(f"Colour-scale mapping, {title}: {series_label} series, {levels} levels, "
+                     f"tolerance dE00 {tolerance:g}{verdict}")
     return fig
 
 
@@ -523,7 +538,8 @@ def figure_image_strip(title: str, images: Sequence[tuple[int, float, NDArray]])
         ``(level, length_mm, image)`` per level, images as arrays (h, w, 3 or 4) in display values.
     """
     with matplotlib.rc_context(_RC):
-        fig = _new_figure(1.7 * max(len(images), 1) + 0.3, 2.2)
+        fig = _new_figure(1.7 * max(len(images), 1) + 0.3, 2.2, layout=None)
+        fig.subplots_adjust(left=0.02, right=0.98, bottom=0.04, top=0.7, wspace=0.08)
         for i, (level, length, image) in enumerate(images):
             ax = fig.add_subplot(1, len(images), i + 1)
             ax.imshow(image, interpolation="nearest")

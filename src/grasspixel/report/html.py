@@ -41,7 +41,7 @@ from grasspixel.report.figures import (
     build_figures,
     write_figure,
 )
-from grasspixel.report.load import Key, Results, load_results, viewpoint_label
+from grasspixel.report.load import Key, Results, experiment_name, load_results, viewpoint_label
 
 __all__ = ["build_report", "render_html", "table4_rows", "CHART_CHECK_LIMIT", "SYNTHETIC_NOTICE"]
 
@@ -124,8 +124,7 @@ def _grid(keys: Iterable[Key], environment: str) -> tuple[list[float], list[floa
 def _section_header(results: Results) -> str:
     manifest = results.manifest
     title = "grasspixel report"
-    experiment = manifest.get("experiment")
-    name = experiment.get("name") if isinstance(experiment, dict) else None
+    name = experiment_name(manifest)
     parts = [f"<h1>{_e(title)}{': ' + _e(name) if name else ''}</h1>"]
     if results.synthetic_reference:
         notice = manifest.get("notice") or SYNTHETIC_NOTICE

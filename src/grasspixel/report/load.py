@@ -49,6 +49,7 @@ __all__ = [
     "image_path",
     "viewpoint_key",
     "viewpoint_label",
+    "experiment_name",
     "DEFAULT_LEVELS",
     "DEFAULT_TOLERANCE",
 ]
@@ -218,12 +219,32 @@ class Results:
 
 
 def _find_setting(manifest: dict, name: str) -> Any:
-    """``manifest["experiment"]["mapping"][name]`` when present (the experiment file's schema)."""
+    """A mapping setting of the run's experiment: ``experiment.mapping.<name>`` (the TOML file's
+    table) or ``experiment.<name>`` (a parsed, flat configuration); None when absent."""
     experiment = manifest.get("experiment")
     if isinstance(experiment, dict):
         mapping = experiment.get("mapping")
-        if isinstance(mapping, dict) and mapping.get(name) is not None:
+        if isinstance(mapping, dict) and isinstance(mapping.get(name), (int, float)):
             return mapping[name]
+        if isinstance(experiment.get(name), (int, float)) and not isinstance(experiment.get(name), bool):
+            return experiment[name]
+    return None
+
+
+def experiment_name(manifest: dict) -> str | None:
+    """The experiment's name: ``experiment.name`` or ``experiment.experiment.name`` (TOML table).
+
+    Examples
+    --------
+    >>> experiment_name({"experiment": {"experiment": {"name": "iso-booth"}}})
+    'iso-booth'
+    """
+    experiment = manifest.get("experiment")
+    if not isinstance(experiment, dict):
+        return None
+    for holder in (experiment, experiment.get("experiment")):
+        if isinstance(holder, dict) and isinstance(holder.get("name"), str) and holder["name"]:
+            return holder["name"]
     return None
 
 
