@@ -9,6 +9,8 @@ check files and a few tiny PNG images. The tests read the report's contents back
 from __future__ import annotations
 
 import base64
+import contextlib
+import io
 import json
 import re
 from pathlib import Path
@@ -18,6 +20,7 @@ import numpy as np
 import pytest
 
 from grasspixel.cli import main
+from grasspixel.commands.map import mapping_record
 from grasspixel.color import delta_e00
 from grasspixel.mapping import color_scale_mapping, compare_series
 from grasspixel.report import build_report, load_results, table4_rows
@@ -54,21 +57,24 @@ def build_results_dir(root: Path, synthetic: bool = True, real: bool = True, ima
     write_lab_table(root / "lab.csv", cg)
     if real:
         write_lab_table(root / "lab_real.csv", ref)
-    mappings, comparisons, table3 = [], [], {}
+    mappings, table3 = [], {}
     for source, series_list in (("cg", cg), ("real", ref if real else [])):
         for s in series_list:
-            entry = {"environment": s.environment, "distance_m": s.distance_m, "angle_deg": s.angle_deg,
-                     **color_scale_mapping(s.lengths_mm, s.labs, levels=5, tolerance=3.0).to_dict(), "source": source}
-            mappings.append(entry)
+            mapping = color_scale_mapping(s.lengths_mm, s.labs, levels=5, tolerance=3.0)
+            mappings.append({**mapping_record(s, mapping), "source": source})
     (root / "mapping.json").write_text(json.dumps({"mappings": mappings}))
     if real:
-        for c, r in zip(cg, ref):
-            series = compare_series(c.labs, r.labs, c.lengths_mm)
-            table3[c.key] = (series.mean_delta_e, series.max_delta_e)
-            comparisons.append({"environment": c.environment, "distance_m": c.distance_m, "angle_deg": c.angle_deg,
-                                "series": series.to_dict()})
+        # comparison.json exactly as `grasspixel compare` writes it
         if comparison:
-            (root / "comparison.json").write_text(json.dumps({"comparisons": comparisons}))
+            with contextlib.redirect_stdout(io.StringIO()):
+                assert main(["compare", str(root / "lab.csv"), str(root / "lab_real.csv"), "--out", str(root)]) == 0
+            for entry in json.loads((root / "comparison.json").read_text())["comparisons"]:
+                key = (entry["environment"], entry["distance_m"], entry["angle_deg"])
+                table3[key] = (entry["mean_delta_e"], entry["max_delta_e"])
+        else:
+            for c, r in zip(cg, ref):
+                series = compare_series(c.labs, r.labs, c.lengths_mm)
+                table3[c.key] = (series.mean_delta_e, series.max_delta_e)
         (root / "calibration.json").write_text(json.dumps({"calibrations": [{
             "method": "fast", "settings": {"spp": 16},
             "viewpoints": [{"environment": "iso3664", "distance_m": 1.0, "angle_deg": 0.0}],
@@ -190,6 +196,20 @@ def test_table4_against_mappings(synthetic_run):
     # the chosen length is shown in red in the CG list of the table
     section = page[page.index(">iso3664, d = 2 m, theta = 0 deg</h3>"):]
     assert f'<span class="choice">{rows[1]["cg_choice_mm"]:.2f}</span>' in section[:4000]
+
+
+def test_table4_agrees_with_grasspixel_compare(synthetic_run):
+    root, info, page = synthetic_run
+    results = load_results(root)
+    for entry in json.loads((root / "comparison.json").read_text())["comparisons"]:
+        key = (entry["environment"], entry["distance_m"], entry["angle_deg"])
+        rows = table4_rows(results, key)
+        assert len(rows) == len(entry["levels_detail"]) == 5
+        for row, level in zip(rows, entry["levels_detail"]):
+            assert row["cg_choice_mm"] == level["cg_best_length_mm"]
+            assert row["in_real_list"] == level["cg_in_real_list"]
+            assert row["real_delta_e_at_cg"] == pytest.approx(level["real_delta_e_at_cg"], abs=1e-12)
+            assert row["real_lengths_mm"] == level["real_lengths_mm"]
 
 
 def test_calibration_and_chart_check(synthetic_run):
