@@ -1,0 +1,88 @@
+"""The CG scene of the paper's Section 4.1: camera, materials, chart, lighting and their assembly.
+
+Public API:
+
+* :class:`Viewpoint`, :data:`PAPER_VIEWPOINTS`, :class:`Camera` (Nikon D7000 + 35 mm pinhole).
+* :class:`GrassMaterials` (Table 2; ``model="subsurface"`` or ``"thin"``), the scattering-colour
+  mapping :func:`scattering_color_to_albedo` / :func:`single_scattering_albedo`.
+* Environments (linear ACEScg, Y in cd/m^2): :func:`hdri`, :func:`iso3664_booth`,
+  :func:`classroom`, :func:`park`, :func:`uniform`, :func:`environment_from_name`.
+* The chart card: :class:`ChartPlacement`, :func:`chart_board`.
+* :func:`build_scene` / :func:`build_chart_scene` -> :class:`SceneDescription` with windows,
+  ``to_mitsuba()`` and ``describe()``.
+
+Building Mitsuba dictionaries needs a Mitsuba variant set first
+(:func:`grasspixel.render.select_variant`); everything else is plain numpy.
+"""
+
+from grasspixel.scene.assemble import (
+    DEFAULT_SUBSURFACE_RR_DEPTH,
+    PIXEL_SHAPE_IDS,
+    SCENE_VERSION,
+    SceneDescription,
+    build_chart_scene,
+    build_scene,
+    mesh_to_mitsuba,
+)
+from grasspixel.scene.camera import PAPER_ANGLES_DEG, PAPER_DISTANCES_M, PAPER_VIEWPOINTS, Camera, Viewpoint
+from grasspixel.scene.chart import ChartBoard, ChartPlacement, chart_board
+from grasspixel.scene.lighting import (
+    ENVIRONMENT_NAMES,
+    Environment,
+    HdriEnvironment,
+    Iso3664Booth,
+    UniformEnvironment,
+    classroom,
+    environment_from_name,
+    hdri,
+    iso3664_booth,
+    luminance,
+    park,
+    uniform,
+)
+from grasspixel.scene.materials import (
+    DEFAULT_SUBSURFACE_MAX_DEPTH,
+    DEFAULT_THIN_MAX_DEPTH,
+    MATERIAL_MODELS,
+    MIN_ALPHA,
+    GrassMaterials,
+    scattering_color_to_albedo,
+    single_scattering_albedo,
+)
+
+__all__ = [
+    "Viewpoint",
+    "Camera",
+    "PAPER_VIEWPOINTS",
+    "PAPER_DISTANCES_M",
+    "PAPER_ANGLES_DEG",
+    "GrassMaterials",
+    "MATERIAL_MODELS",
+    "MIN_ALPHA",
+    "DEFAULT_SUBSURFACE_MAX_DEPTH",
+    "DEFAULT_SUBSURFACE_RR_DEPTH",
+    "DEFAULT_THIN_MAX_DEPTH",
+    "scattering_color_to_albedo",
+    "single_scattering_albedo",
+    "Environment",
+    "HdriEnvironment",
+    "Iso3664Booth",
+    "UniformEnvironment",
+    "ENVIRONMENT_NAMES",
+    "hdri",
+    "iso3664_booth",
+    "classroom",
+    "park",
+    "uniform",
+    "environment_from_name",
+    "luminance",
+    "ChartBoard",
+    "ChartPlacement",
+    "chart_board",
+    "SceneDescription",
+    "SCENE_VERSION",
+    "PIXEL_SHAPE_IDS",
+    "build_scene",
+    "build_chart_scene",
+    "mesh_to_mitsuba",
+]
