@@ -265,3 +265,32 @@ def test_cli_builds_report(tmp_path, capsys):
     out = capsys.readouterr().out
     assert str(tmp_path / "r" / "report.html") in out
     assert (tmp_path / "r" / "report.html").is_file()
+
+
+def test_corrupt_optional_file_is_one_error_and_writes_nothing(tmp_path, capsys):
+    build_results_dir(tmp_path / "r", images=False, viewpoints=VIEWPOINTS[:1])
+    (tmp_path / "r" / "chart_check.json").write_text("{not json")
+    assert main(["report", str(tmp_path / "r")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "chart_check.json" in lines[0] and "not valid JSON" in lines[0]
+    assert not (tmp_path / "r" / "report.html").exists() and not (tmp_path / "r" / "figures").exists()
+
+
+def test_missing_directory_is_one_error(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "nowhere")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "no such folder" in lines[0]
+    assert not (tmp_path / "nowhere").exists()
+
+
+def test_environment_names_are_escaped(tmp_path):
+    odd = 'Hall "A" <east> & co'
+    build_results_dir(tmp_path / "r", real=False, synthetic=False, viewpoints=[(odd, 2.0, 0.0)])
+    page = build_report(tmp_path / "r", max_levels=4).read_text(encoding="utf-8")
+    assert odd not in page and "<east>" not in page
+    assert "Hall &quot;A&quot; &lt;east&gt; &amp; co" in page
+    # the figure files get a safe name, and the strip found the images despite the odd name
+    names = sorted(p.name for p in (tmp_path / "r" / "figures").glob("*.png"))
+    assert len([n for n in names if n.startswith("fig8_Hall--A---east----co-")]) == 1
+    assert all(re.fullmatch(r"[A-Za-z0-9_.-]+", n) for n in names)
+    assert any(n.startswith("fig10bc_") for n in names)

@@ -31,6 +31,7 @@ Section 5.2 (Fig. 8), Section 5.3 (Eq. 4, Fig. 10, Table 4) of the paper in ``sh
 
 from __future__ import annotations
 
+import hashlib
 import io
 import math
 import os
@@ -643,8 +644,7 @@ class FigureSet:
 
 def _slug(key: tuple[str, float, float]) -> str:
     environment, distance, angle = key
-    safe = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in environment)
-    return f"{safe}_d{distance:.2f}_t{angle:.2f}"
+    return f"{_safe_name(environment)}_d{distance:.2f}_t{angle:.2f}"
 
 
 def _label(key: tuple[str, float, float]) -> str:
@@ -652,7 +652,12 @@ def _label(key: tuple[str, float, float]) -> str:
 
 
 def _safe_name(text: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in text)
+    """A file-name-safe form of an environment name; names that had to change get a short hash of
+    the original so that two names never share a figure file ("a&b" vs "a<b")."""
+    safe = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_." else "-" for ch in text)
+    if safe != text:
+        safe += "-" + hashlib.sha1(text.encode("utf-8")).hexdigest()[:6]
+    return safe
 
 
 def chosen_lengths(mapping: Mapping | None) -> list[float | None]:
