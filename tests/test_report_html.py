@@ -294,3 +294,11 @@ def test_environment_names_are_escaped(tmp_path):
     assert len([n for n in names if n.startswith("fig8_Hall--A---east----co-")]) == 1
     assert all(re.fullmatch(r"[A-Za-z0-9_.-]+", n) for n in names)
     assert any(n.startswith("fig10bc_") for n in names)
+
+
+def test_manifest_only_directory_reports_what_is_missing(tmp_path):
+    (tmp_path / "manifest.json").write_text(json.dumps({"mode": "prediction", "synthetic_reference": False}))
+    page = build_report(tmp_path).read_text(encoding="utf-8")
+    assert "lab.csv is missing" in page and "No colour-scale mapping" in page and "No Lab series" in page
+    assert "there is no Table 3" in page and "No calibration.json" in page
+    assert "<img" not in page

@@ -182,6 +182,7 @@ def _section_table3(results: Results) -> str:
                      f"({_e(results.mode)} mode, no comparison.json or lab_real.csv): there is no Table 3.</p>")
         return "\n".join(parts)
     environments = [e for e in results.environments if any(k[0] == e for k in results.table3)]
+    environments += [e for e in dict.fromkeys(k[0] for k in results.table3) if e not in environments]
     grids = {e: _grid(results.table3, e) for e in environments}
     angles = sorted({a for e in environments for a in grids[e][1]})
     head1 = '<tr><th class="text" colspan="2"></th>' + "".join(
