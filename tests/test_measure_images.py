@@ -223,3 +223,27 @@ def test_raw_develops_linearly_without_brightening(tmp_path):
     boosted = load_image(tmp_path / "one.dng", white_balance=(2.0, 1.0, 1.0, 1.0))
     ratio = boosted[8:24, 8:24].mean(axis=(0, 1)) / centre1
     assert ratio[0] > 1.3 * ratio[1]
+
+
+def test_grasspixel_tiff_scale_honoured(tmp_path):
+    """TIFFs from grasspixel's render writer record a scale (code 65535 = scale) for renders above 1."""
+    from grasspixel.measure.images import GRASSPIXEL_TIFF_PREFIX, image_full_scale
+
+    codes = np.array([[[0, 32768, 65535]]], dtype=np.uint16)
+    path = tmp_path / "bright.tif"
+    tifffile.imwrite(path, codes, photometric="rgb", description=f"{GRASSPIXEL_TIFF_PREFIX}4.0", metadata=None)
+    np.testing.assert_allclose(load_image(path)[0, 0], codes[0, 0] / 65535 * 4.0, rtol=1e-6)
+    assert image_full_scale(path) == 4.0
+    tifffile.imwrite(tmp_path / "plain.tif", codes, photometric="rgb")
+    assert image_full_scale(tmp_path / "plain.tif") == 1.0
+    tifffile.imwrite(tmp_path / "float.tif", codes.astype(np.float32), photometric="rgb")
+    assert image_full_scale(tmp_path / "float.tif") == np.inf
+    bad = tmp_path / "bad.tif"
+    tifffile.imwrite(bad, codes, photometric="rgb", description=f"{GRASSPIXEL_TIFF_PREFIX}-1", metadata=None)
+    with pytest.raises(DataFileError, match="recorded TIFF scale '-1'"):
+        load_image(bad)
+    output = pytest.importorskip("grasspixel.render.output")
+    assert output.TIFF_DESCRIPTION_PREFIX == GRASSPIXEL_TIFF_PREFIX
+    image = np.array([[[0.2, 1.7, 3.1]]], dtype=np.float32)  # a render brighter than 1.0
+    output.write_tiff16(tmp_path / "render.tif", image)
+    np.testing.assert_allclose(load_image(tmp_path / "render.tif"), image, rtol=1e-4)

@@ -330,3 +330,40 @@ def test_gray_card_photo_exposure(session_dir, tmp_path, capsys):
     path.write_text(text.replace('"card.tif"', '"nocard.tif"'))
     err = run_failing(path, tmp_path, capsys)
     assert "viewpoint[0].gray_card.file" in err and "is missing" in err
+
+
+def test_rendered_photos_measure_as_the_renderer_measures(tmp_path):
+    """Renders written with the renderer's own 16-bit TIFF writer and measured as photos give the
+    renderer's Lab (its window, correction to its own chart = identity) and its chart means."""
+    from grasspixel.render.backend import ensure_mitsuba
+    from grasspixel.render.output import write_tiff16
+    from grasspixel.render.sweep import sweep
+    from grasspixel.scene import GrassMaterials, Viewpoint, build_chart_scene, uniform
+
+    ensure_mitsuba()  # picks the variant (LLVM when found) before anything else imports mitsuba
+    viewpoint, environment = Viewpoint(1.0, 30.0), uniform((1.0, 1.0, 1.0))
+    result = sweep(environment, viewpoint, lengths_mm=[0.0, 15.0], materials=GrassMaterials(model="thin"),
+                   spp=16, seed=3)
+    quads = build_chart_scene(viewpoint, environment).chart_patch_quads_px
+    # The 'photo' is the part of the frame that holds both windows (full-frame px shifted by origin).
+    boxes = np.array([result.chart_window_px, *result.window_px])
+    origin = boxes[:, :2].min(axis=0) - 8
+    size = boxes[:, 2:].max(axis=0) + 8 - origin
+    corners = [quads[0][0] - origin, quads[5][1] - origin, quads[23][2] - origin, quads[18][3] - origin]
+    cx0, cy0, cx1, cy1 = np.asarray(result.chart_window_px) - np.tile(origin, 2)
+    for length, window, box in zip([0.0, 15.0], result.windows, result.window_px):
+        x0, y0, x1, y1 = np.asarray(box) - np.tile(origin, 2)
+        frame = np.zeros((size[1], size[0], 3), dtype=np.float32)
+        frame[cy0:cy1, cx0:cx1] = result.chart_image
+        frame[y0:y1, x0:x1] = window
+        write_tiff16(tmp_path / f"len_{length:05.2f}.tif", frame)
+    crop = [int(v) for v in np.asarray(result.window_px[0]) - np.tile(origin, 2)]
+    write_session(tmp_path, photo_tables([0.0, 15.0]), corners=[[float(v) for v in c] for c in corners], crop=crop)
+    measured = measure_session(load_session(tmp_path / "session.toml")).viewpoints[0]
+    for photo, window in zip(measured.photos, result.windows):
+        assert float(delta_e00(photo.lab, image_to_lab(window, None))) < 0.02
+    # chart means: the homography's inner areas and the renderer's inset boxes sample the same patches
+    differences = delta_e00(acescg_to_lab(measured.chart.rgb), acescg_to_lab(result.chart.rgb))
+    print(f"\nrendered chart: homography vs inset-box patch means, dE00 mean {differences.mean():.3f} max {differences.max():.3f}")
+    assert float(differences.max()) < 0.5, differences.round(2)
+    assert measured.reference.patches.flagged_ids() == {}

@@ -7,8 +7,9 @@ RawTherapee (Section 5.1.1). Every measurement in grasspixel works on *linear* l
 ==========================  ===========================================================  ==================
 suffix                      decoding                                                     colour space
 ==========================  ===========================================================  ==================
-``.tif``, ``.tiff``         16-bit integers scaled 0..65535 -> 0..1; 32/16-bit float     linear ACEScg
-                            as stored (the paper's development)
+``.tif``, ``.tiff``         16-bit integers scaled 0..65535 -> 0..1 (times the scale     linear ACEScg
+                            grasspixel's render writer records); float as stored (the
+                            paper's development)
 ``.exr``                    half/float as stored (OpenEXR); an AP0 ``chromaticities``    linear ACEScg
                             attribute (ACES2065-1 files) is converted to AP1
 camera raw (``.nef``,       rawpy (LibRaw): fixed white balance (camera's as-shot or     linear ACEScg
@@ -50,6 +51,8 @@ __all__ = [
     "IMAGE_SUFFIXES",
     "RAW_SUFFIXES",
     "MATRIX_AP0_TO_AP1",
+    "GRASSPIXEL_TIFF_PREFIX",
+    "image_full_scale",
 ]
 
 #: ACES2065-1 (AP0) to ACEScg (AP1); both share the ACES white, so no adaptation is involved.
@@ -62,6 +65,10 @@ RAW_SUFFIXES = (
     ".nef", ".nrw", ".cr2", ".cr3", ".crw", ".arw", ".srf", ".sr2", ".dng", ".raf", ".orf",
     ".rw2", ".pef", ".srw", ".x3f", ".3fr", ".iiq", ".erf", ".kdc", ".mrw", ".raw", ".rwl",
 )  # fmt: skip
+
+#: ImageDescription of grasspixel's own 16-bit TIFF writer (:func:`grasspixel.render.output.write_tiff16`):
+#: ``value = code / 65535 * scale``, so that renders brighter than 1.0 survive 16 bits.
+GRASSPIXEL_TIFF_PREFIX = "grasspixel: linear ACEScg, value = code / 65535 * scale, scale="
 
 _AP0_CHROMATICITIES = (0.7347, 0.2653, 0.0, 1.0, 0.0001, -0.077, 0.32168, 0.33767)
 
@@ -96,16 +103,37 @@ def _finite(image: NDArray[np.float32], path: Path) -> NDArray[np.float32]:
     return image
 
 
-def _load_tiff(path: Path) -> NDArray[np.float32]:
+def _tiff_scale(description: str, path: Path) -> float:
+    if not description.startswith(GRASSPIXEL_TIFF_PREFIX):
+        return 1.0
+    text = description[len(GRASSPIXEL_TIFF_PREFIX):].strip()
+    try:
+        scale = float(text)
+    except ValueError:
+        scale = float("nan")
+    if not (np.isfinite(scale) and scale > 0):
+        raise DataFileError(f"{path}: the recorded TIFF scale {text!r} is not a positive number")
+    return scale
+
+
+def _read_tiff(path: Path) -> tuple[NDArray, str]:
     import tifffile
 
     try:
-        array = tifffile.imread(path)
+        with tifffile.TiffFile(path) as tif:
+            array = tif.asarray()
+            description = tif.pages[0].description or ""
     except Exception as error:  # tifffile raises many types for broken files
         raise _fail(path, error) from None
-    array = _as_rgb(np.asarray(array), path)
+    return np.asarray(array), description
+
+
+def _load_tiff(path: Path) -> NDArray[np.float32]:
+    array, description = _read_tiff(path)
+    array = _as_rgb(array, path)
     if array.dtype == np.uint16:
-        return (array.astype(np.float32) / np.float32(65535.0)).astype(np.float32)
+        scale = _tiff_scale(description, path)
+        return (array.astype(np.float64) * (scale / 65535.0)).astype(np.float32)
     if array.dtype.kind == "f":
         return _finite(array.astype(np.float32), path)
     if array.dtype == np.uint32:
@@ -273,6 +301,39 @@ def image_color_space(path: str | os.PathLike) -> str:
     return "srgb-linear" if _LOADERS[suffix] is _load_srgb else "acescg"
 
 
+def image_full_scale(path: str | os.PathLike) -> float:
+    """The linear value that the top code of ``path``'s encoding decodes to (inf for float files).
+
+    1.0 for 16-bit TIFF, JPEG/PNG and raw; the recorded scale for TIFFs from grasspixel's own
+    writer; infinity for float TIFF and OpenEXR, which have no ceiling. A measurement flags chart
+    patches as clipped relative to this (see :func:`grasspixel.measure.chart.chart_patches`).
+
+    Examples
+    --------
+    >>> image_full_scale("photo.jpg"), image_full_scale("render.exr")
+    (1.0, inf)
+    """
+    source = Path(path)
+    suffix = source.suffix.lower()
+    if suffix not in _LOADERS:
+        raise _unknown_suffix(source)
+    if suffix == ".exr":
+        return float("inf")
+    if suffix in (".tif", ".tiff"):
+        import tifffile
+
+        try:
+            with tifffile.TiffFile(source) as tif:
+                page = tif.pages[0]
+                dtype, description = np.dtype(page.dtype), page.description or ""
+        except Exception as error:
+            raise _fail(source, error) from None
+        if dtype.kind == "f":
+            return float("inf")
+        return _tiff_scale(description, source) if dtype == np.uint16 else 1.0
+    return 1.0
+
+
 def _unknown_suffix(path: Path) -> DataFileError:
     return DataFileError(
         f"{path}: unknown image type {path.suffix or '(no suffix)'!r}; allowed: .tif/.tiff "
@@ -302,7 +363,8 @@ def load_image(
 ) -> NDArray[np.float32]:
     """Load a photograph or render as a linear float32 (h, w, 3) image.
 
-    TIFF (16-bit, scaled 0..65535 -> 0..1, or float), OpenEXR and camera raw are returned in
+    TIFF (16-bit, scaled 0..65535 -> 0..1 and by the scale grasspixel's render writer records in
+    the ImageDescription, or float), OpenEXR and camera raw are returned in
     **linear ACEScg**, the paper's development (Section 5.1.1: "16-bit TIFF images in ACEScG color
     space"). 8-bit sRGB JPEG/PNG are decoded with the sRGB EOTF to **linear sRGB
     primaries** (Rec. 709, D65 white); pass ``to_acescg=True`` to bring them to ACEScg.

@@ -75,7 +75,7 @@ from grasspixel.measure.chart import (
     exposure_check,
     gray_card_exposure,
 )
-from grasspixel.measure.images import IMAGE_SUFFIXES, load_image
+from grasspixel.measure.images import IMAGE_SUFFIXES, image_full_scale, load_image
 from grasspixel.measure.window import check_window, image_to_lab, window_mean
 from grasspixel.tables import ChartMeasurement, LabSeries
 
@@ -597,6 +597,7 @@ def measure_photo(
     inset: float = 0.25,
     length_mm: float = 0.0,
     path: str | os.PathLike = "",
+    full_scale: float = 1.0,
 ) -> PhotoMeasurement:
     """Measure one linear ACEScg photo: chart, drift correction to ``reference``, crop Lab.
 
@@ -620,6 +621,9 @@ def measure_photo(
         Patch inset.
     length_mm, path
         Recorded in the result and used in messages.
+    full_scale
+        The linear value of the image encoding's top code (:func:`~grasspixel.measure.images.image_full_scale`);
+        patches are flagged clipped at 0.98 of it (never for ``inf``, float images).
 
     Returns
     -------
@@ -634,7 +638,7 @@ def measure_photo(
     """
     label = f"{path}" if path else "image"
     try:
-        patches = chart_patches(image, corners, chart=chart, inset=inset)
+        patches = chart_patches(image, corners, chart=chart, inset=inset, clip_level=0.98 * full_scale)
     except InputError as error:
         raise InputError(f"{label}: {error}") from None
     try:
@@ -767,7 +771,7 @@ def measure_viewpoint(
                 image, spec.corners_for(photo), spec.crop_for(photo), chart=spec.chart,
                 reference=reference, method=session.correction,
                 exclude_flagged=session.exclude_flagged, inset=session.inset,
-                length_mm=photo.length_mm, path=photo.path,
+                length_mm=photo.length_mm, path=photo.path, full_scale=image_full_scale(photo.path),
             )
         except InputError as error:
             text = str(error)
