@@ -27,6 +27,15 @@ def run(args: argparse.Namespace) -> int:
 
     if args.max_levels < 2:
         raise InputError(f"--max-levels: {args.max_levels} is too few; allowed: a whole number >= 2")
-    path = build_report(args.directory, max_levels=args.max_levels)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  transient=True) as bar:
+        task = bar.add_task("reading the results", total=None)
+
+        def progress(done: int, total: int, what: str) -> None:
+            bar.update(task, completed=done, total=total, description=what)
+
+        path = build_report(args.directory, max_levels=args.max_levels, progress=progress)
     print(f"report: {path}")
     return 0

@@ -37,7 +37,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import matplotlib
 import numpy as np
@@ -679,15 +679,35 @@ def _read_image(path: Path) -> NDArray:
     return np.clip(image[..., :3], 0.0, 1.0)
 
 
-def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110) -> FigureSet:
+def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110,
+                  progress: Callable[[int, int, str], None] | None = None) -> FigureSet:
     """Draw every figure of the report from a :class:`~grasspixel.report.load.Results`.
 
     Nothing is written: the figures come back as bytes (see :func:`write_figure`).
+
+    Parameters
+    ----------
+    results
+        The results directory's contents.
+    max_levels
+        Largest N the viewpoint map tries.
+    dpi
+        Resolution of the PNG versions.
+    progress
+        Called as ``progress(done, total, what)`` after each step (figure or viewpoint-map count).
     """
     from grasspixel.report.load import image_path
 
     notes: dict[str, list[str]] = {}
     tolerance = results.tolerance
+    total = 2 * len(results.environments) + len(results.keys) + 1
+    done = 0
+
+    def step(what: str) -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total, what)
 
     def rendered(fig: Figure, name: str, title: str, caption: str) -> RenderedFigure:
         png, svg = render_figure(fig, dpi=dpi)
@@ -701,10 +721,12 @@ def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110) -> Figu
             "Each panel is one camera position. Red: CG (rendered) Lab per green-grass length; blue: the "
             "reference measurements. The labels give the shortest and longest length.",
         ))
+        step(f"Fig. 8, {environment}")
 
     mapping_figures, strips = [], []
     missing_images: list[str] = []
     for key in results.keys:
+        step(f"mapping, {_label(key)}")
         cg_map = results.mappings["cg"].get(key)
         real_map = results.mappings["real"].get(key)
         if real_map is not None and key in results.real:
@@ -752,8 +774,10 @@ def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110) -> Figu
     viewpoint_rows = {"CG": viewpoint_map_rows(results.cg, tolerance, max_levels)}
     if results.real:
         viewpoint_rows["reference"] = viewpoint_map_rows(results.real, tolerance, max_levels)
+    step("levels achievable per viewpoint")
     viewpoint_figures = []
     for environment in results.environments:
+        step(f"viewpoint map, {environment}")
         if not any(r["environment"] == environment for rows in viewpoint_rows.values() for r in rows):
             continue
         viewpoint_figures.append(rendered(

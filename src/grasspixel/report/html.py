@@ -27,7 +27,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -516,7 +516,8 @@ def render_html(results: Results, figures: FigureSet) -> str:
     )
 
 
-def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS) -> Path:
+def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS,
+                 progress: Callable[[int, int, str], None] | None = None) -> Path:
     """Rebuild ``figures/`` and ``report.html`` of a results directory; return the report's path.
 
     Everything is read and drawn before anything is written, so a folder that is not a results
@@ -528,6 +529,8 @@ def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS) -> 
         The results directory.
     max_levels
         Largest N the viewpoint map tries.
+    progress
+        Called as ``progress(done, total, what)`` while the figures are drawn.
 
     Raises
     ------
@@ -535,7 +538,7 @@ def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS) -> 
         See :func:`~grasspixel.report.load.load_results`.
     """
     results = load_results(directory)
-    figures = build_figures(results, max_levels=max_levels)
+    figures = build_figures(results, max_levels=max_levels, progress=progress)
     page = render_html(results, figures)
     folder = Path(directory) / "figures"
     for figure in figures.all():
