@@ -411,6 +411,7 @@ def figure_lab_3d(
                 ax.set_xlabel("a*")
                 ax.set_ylabel("b*")
                 ax.set_zlabel("L*", labelpad=-1)
+                ax.set_box_aspect(None, zoom=0.86)  # keeps the L* label inside the panel
                 ax.tick_params(labelsize=6)
                 if row == 0 and col == 0:
                     ax.legend(loc="upper left")
