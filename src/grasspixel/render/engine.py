@@ -15,7 +15,13 @@ frame. Their *expected* values are identical; their noise is not the same sample
 because Mitsuba seeds each sample by its index in the wavefront, which depends on the crop size.
 
 The scene object only needs ``to_mitsuba(window_px=None, spp=..., seed=..., max_depth=...) -> dict``
-and ``describe() -> dict`` (the contract of :class:`grasspixel.scene.SceneDescription`).
+and ``describe() -> dict`` (the contract of :class:`grasspixel.scene.SceneDescription`). A scene
+that also has ``material_parameters() -> {traverse key: value}`` (``SceneDescription`` does: the
+grass media's albedos, which live inside in-memory ``mi.Mesh`` objects that a dictionary
+comparison cannot see) has exactly those values written; other scenes (plain dictionaries, as in
+the tests' furnace) are compared leaf by leaf and their changed numbers are matched to traverse
+keys. Anything that cannot be written as a parameter loads the scene again, so a cached scene is
+never stale.
 """
 
 from __future__ import annotations
@@ -137,14 +143,30 @@ def _check_sampling(spp: int, seed: int, max_depth: int) -> None:
         raise InputError(f"max_depth: must be an integer >= 1 (or -1 for unlimited), got {max_depth!r}")
 
 
-def _geometry_key(description: dict, integrator: Any) -> str:
-    """Cache key: ``describe()`` without its material entries, plus the integrator."""
+def _geometry_key(description: dict, integrator: Any, colors_only: bool) -> str:
+    """Cache key: ``describe()`` without what parameter updates can change, plus the integrator.
 
-    def strip(value: Any) -> Any:
+    With ``colors_only`` (scenes that list their updatable parameters through
+    ``material_parameters()``) only the ``*_scattering_color`` entries are left out, so a change of
+    any other material field (model, IOR, roughness, scattering radius) loads a new scene; without
+    it every entry whose name contains "material" is left out and changes are found by comparing
+    the scene dictionaries (:meth:`Renderer._update`).
+    """
+
+    def strip(value: Any, inside_materials: bool = False) -> Any:
         if isinstance(value, dict):
-            return {k: strip(v) for k, v in value.items() if "material" not in str(k).lower()}
+            kept = {}
+            for k, v in value.items():
+                name = str(k).lower()
+                if colors_only:
+                    if inside_materials and name.endswith("scattering_color"):
+                        continue
+                    kept[k] = strip(v, inside_materials or "material" in name)
+                elif "material" not in name:
+                    kept[k] = strip(v)
+            return kept
         if isinstance(value, (list, tuple)):
-            return [strip(v) for v in value]
+            return [strip(v, inside_materials) for v in value]
         return value
 
     return json.dumps([strip(description), _canonical(integrator)], sort_keys=True, default=repr)
@@ -287,6 +309,29 @@ class Renderer:
             self._cache.popitem(last=False)
         return entry
 
+    def _set_named(self, entry: _Entry, values: dict[str, Any]) -> bool:
+        """Write ``scene.material_parameters()`` values that differ from the loaded scene's."""
+        changes = []
+        for key, value in values.items():
+            if key not in entry.params:
+                return False
+            wanted = np.asarray(value, dtype=float).ravel()
+            current = np.asarray(entry.params[key], dtype=float).ravel()
+            if current.shape != wanted.shape:
+                return False
+            # float32 storage: a value that rounds to the stored one is unchanged
+            if not np.array_equal(current.astype(np.float32), wanted.astype(np.float32)):
+                changes.append((key, wanted))
+        if changes:
+            start = time.perf_counter()
+            for key, wanted in changes:
+                kind = type(entry.params[key])
+                entry.params[key] = kind(*wanted.tolist()) if wanted.size > 1 else kind(float(wanted[0]))
+            entry.params.update()
+            self.stats.parameter_updates += 1
+            self.stats.update_seconds += time.perf_counter() - start
+        return True
+
     def _update(self, entry: _Entry, leaves: dict) -> bool:
         """Write changed numeric leaves through traverse(); False when that cannot be done."""
         mi = ensure_mitsuba(self.variant)
@@ -354,14 +399,17 @@ class Renderer:
         integrator = self._with_russian_roulette(rest, integrator, max_depth)
         width, height = _film_frame_size(sensor_dict)
         window = validate_window(window_px, width, height)
-        key = _geometry_key(scene.describe(), integrator)
+        named = getattr(scene, "material_parameters", None)
+        values = dict(named()) if callable(named) else None
+        key = _geometry_key(scene.describe(), integrator, colors_only=values is not None)
         leaves = {path: _leaf_value(value) for path, value in _flatten(rest)}
         entry = self._cache.get(key)
         if entry is None:
             entry = self._load(key, rest, leaves)
         else:
             self._cache.move_to_end(key)
-            if not self._update(entry, leaves):
+            done = self._set_named(entry, values) if values is not None else self._update(entry, leaves)
+            if not done:
                 logger.debug("material change not expressible as parameter updates; reloading")
                 self.stats.reloads_for_unmappable_change += 1
                 entry = self._load(key, rest, leaves)
