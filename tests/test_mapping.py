@@ -301,3 +301,14 @@ def test_to_dict_is_json_ready():
         "best_delta_e": pytest.approx(0.4, abs=1e-9),
     }
     assert json.loads(json.dumps(data, allow_nan=False))["levels_detail"][2]["lengths_mm"] == [11.25]
+
+
+def test_many_levels_count_the_reasons_beyond_the_first_twenty():
+    from grasspixel.mapping.scale import MAX_LISTED_PROBLEMS
+
+    mapping = color_scale_mapping(LENGTHS_21, grays(np.linspace(40.0, 60.0, 21)), levels=40)
+    pairs = int(np.sum(np.triu(np.minimum(mapping.reference_delta_e, mapping.reference_delta_e.T) <= 3.0, k=1)))
+    assert pairs > MAX_LISTED_PROBLEMS
+    held = [p for p in mapping.problems if p.startswith("the tolerance of")]
+    assert len(held) == MAX_LISTED_PROBLEMS and held[0].startswith("the tolerance of G1 holds G0")
+    assert f"... and {pairs - MAX_LISTED_PROBLEMS} more pairs of references within the tolerance" in mapping.problems

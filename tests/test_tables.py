@@ -210,3 +210,12 @@ def test_custom_chart_needs_the_same_patches_at_every_viewpoint(tmp_path):
     path = write(tmp_path, CHART_HEADER + "\n".join(rows) + "\n", "chart.csv")
     with pytest.raises(DataFileError, match=r"row 5, column patch_id: .*distance_m 1.* lacks patch\(es\) g"):
         read_chart_table(path)
+
+
+def test_star_headers_and_the_decimal_comma_hint(tmp_path):
+    text = "environment,distance_m,angle_deg,length_mm,L*,a*,b*\n" + "\n".join(GOOD_ROWS) + "\n"
+    [s] = read_lab_table(write(tmp_path, text))
+    assert s.labs[0].tolist() == [60.0, 1.0, 45.0]
+    bad = lab_file(tmp_path, GOOD_ROWS[:1] + ["room,3,0,7.5,52,5,-8,40"] + GOOD_ROWS[2:])
+    with pytest.raises(DataFileError, match=r"row 3: has 8 values, the header has 7 columns \(a decimal comma\?"):
+        read_lab_table(bad)

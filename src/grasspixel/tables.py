@@ -12,7 +12,8 @@ Two tables travel between the stages (and between labs: real data can be typed i
 
 Readers validate everything and raise :class:`~grasspixel.errors.DataFileError` with one line that
 names the file, the row (the header is row 1, as in a spreadsheet) and the column. Extra columns are
-ignored, so a hand-written file may carry notes. Writers go through :mod:`grasspixel.fileio`, so a
+ignored, so a hand-written file may carry notes; ``L*``, ``a*``, ``b*`` are accepted for ``L``, ``a``,
+``b``. Writers go through :mod:`grasspixel.fileio`, so a
 failed write never leaves a partial file, and write floats with ``repr`` so that a write followed by a
 read gives back exactly the same numbers.
 
@@ -64,7 +65,7 @@ L_RANGE = (0.0, 120.0)
 #: Plausible bound on |a*| and |b*| (real surface colours stay well inside +-130).
 AB_LIMIT = 200.0
 
-_VIEWPOINT_COLUMNS = ("environment", "distance_m", "angle_deg")
+_ALIASES = {"L*": "L", "a*": "a", "b*": "b"}
 
 
 def _readonly(array: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -258,6 +259,10 @@ def _read_rows(path: str | os.PathLike, required: Sequence[str]) -> list[_Row]:
                     continue  # blank lines are harmless in a hand-written file
                 if header is None:
                     header = [f.strip() for f in fields]
+                    # "L*", "a*", "b*" are how many people write the coordinates by hand.
+                    header = [
+                        _ALIASES[h] if h in _ALIASES and _ALIASES[h] not in header else h for h in header
+                    ]
                     missing = [c for c in required if c not in header]
                     if missing:
                         raise DataFileError(
@@ -271,9 +276,10 @@ def _read_rows(path: str | os.PathLike, required: Sequence[str]) -> list[_Row]:
                         )
                     continue
                 if len(fields) != len(header):
+                    hint = " (a decimal comma? write decimals with a point)" if len(fields) > len(header) else ""
                     raise DataFileError(
                         f"{path}: row {reader.line_num}: has {len(fields)} values, "
-                        f"the header has {len(header)} columns"
+                        f"the header has {len(header)} columns{hint}"
                     )
                 rows.append(_Row(reader.line_num, {h: f.strip() for h, f in zip(header, fields)}))
         except csv.Error as error:

@@ -53,10 +53,14 @@ from scipy.optimize import brentq
 from grasspixel.color import delta_e00
 from grasspixel.errors import InputError
 
-__all__ = ["ColorScaleMapping", "color_scale_mapping", "PROFILE_SAMPLES"]
+__all__ = ["ColorScaleMapping", "color_scale_mapping", "PROFILE_SAMPLES", "MAX_LISTED_PROBLEMS"]
 
 #: Points at which dE00 along the segment G0 -> G(N-1) is sampled to bracket the roots of Eq. 4.
 PROFILE_SAMPLES = 1025
+
+#: At most this many reasons of one kind (overlapping pairs, empty levels) are spelled out in
+#: ``problems``; the rest are counted in one closing sentence (many levels can give thousands).
+MAX_LISTED_PROBLEMS = 20
 
 # Relative residual of Eq. 4 above which the root finder has landed on a discontinuity.
 _RESIDUAL_LIMIT = 1e-9
@@ -326,20 +330,22 @@ def color_scale_mapping(
                 f"{lengths[nearest]:g} mm at dE00 {delta_e[nearest, n]:.2f}"
             )
 
-    overlaps = []
-    for i in range(levels):
-        for n in range(i + 1, levels):
-            closest = min(reference_delta_e[i, n], reference_delta_e[n, i])
-            if closest <= tolerance:
-                overlaps.append(
-                    f"the tolerance of G{n} holds G{i}: dE00(G{i}, G{n}) = {closest:.2f} <= {tolerance:g}"
-                )
+    closest = np.minimum(reference_delta_e, reference_delta_e.T)
+    pairs = np.argwhere(np.triu(closest <= tolerance, k=1))  # (i, n), i < n, in row-major order
+    overlaps = [
+        f"the tolerance of G{n} holds G{i}: dE00(G{i}, G{n}) = {closest[i, n]:.2f} <= {tolerance:g}"
+        for i, n in pairs[:MAX_LISTED_PROBLEMS]
+    ]
+    if len(pairs) > MAX_LISTED_PROBLEMS:
+        overlaps.append(f"... and {len(pairs) - MAX_LISTED_PROBLEMS} more pairs of references within the tolerance")
     if overlaps and delta_e_ends < (levels - 1) * tolerance:
         overlaps.insert(
             0,
             f"dE00(G0, G{levels - 1}) = {delta_e_ends:.2f} is below {levels - 1} x tolerance = "
             f"{(levels - 1) * tolerance:g}, so neighbouring references are closer than the tolerance",
         )
+    if len(empty) > MAX_LISTED_PROBLEMS:
+        empty = empty[:MAX_LISTED_PROBLEMS] + [f"... and {len(empty) - MAX_LISTED_PROBLEMS} more empty levels"]
     problems = overlaps + empty + problems
 
     return ColorScaleMapping(
