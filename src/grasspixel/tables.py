@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from grasspixel.errors import DataFileError, InputError
 from grasspixel.fileio import atomic_path

@@ -13,7 +13,7 @@ from importlib import resources
 from pathlib import Path
 
 from grasspixel.commands.compare import run_compare
-from grasspixel.commands.map import check_levels_tolerance, make_console, run_map
+from grasspixel.commands.map import make_console, run_map
 
 __all__ = ["register", "run", "EXAMPLE_LAB", "EXAMPLE_LAB_CG", "example_path"]
 
@@ -40,7 +40,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_levels_tolerance(5, 3.0)
     console = make_console()
     real, cg = example_path(EXAMPLE_LAB), example_path(EXAMPLE_LAB_CG)
     out = Path(args.out)
