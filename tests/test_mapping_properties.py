@@ -149,11 +149,15 @@ def test_lists_choices_and_feasibility_follow_the_definitions(data, levels, tole
 
 
 @SETTINGS
-@given(series, st.integers(2, 6), st.integers(1, 4), tolerance_st)
-def test_ends_too_close_for_n_levels_are_too_close_for_more(data, levels, extra, tolerance):
+@given(series, st.integers(2, 6), st.integers(1, 4), st.floats(1.000001, 3.0))
+def test_ends_too_close_for_n_levels_are_too_close_for_more(data, levels, extra, factor):
     lengths, labs = data
+    order = np.argsort(lengths)
+    ends = float(delta_e00(labs[order[0]], labs[order[-1]]))
+    assume(ends > 1e-6)
+    # A tolerance at or above dE00(G0, G(N-1)) / (N-1): built, not filtered, so no input is wasted.
+    tolerance = ends / (levels - 1) * factor
     fewer = color_scale_mapping(lengths, labs, levels, tolerance)
-    assume(fewer.delta_e_ends <= (levels - 1) * tolerance * (1 - 1e-9))
     assert not fewer.feasible
     more = color_scale_mapping(lengths, labs, levels + extra, tolerance)
     assert not more.feasible
