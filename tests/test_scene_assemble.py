@@ -142,3 +142,19 @@ def test_inconsistent_inputs_are_rejected():
         build_scene(DESIGN, 3.0, Viewpoint(1.0, 0.0), iso3664_booth(), geometry=build_pixel(DESIGN, 0.0))
     with pytest.raises(InputError, match="exposure"):
         build_scene(DESIGN, 0.0, Viewpoint(1.0, 0.0), iso3664_booth(), exposure=-1.0)
+
+
+def test_mitsuba_scene_is_in_millimetres_around_the_pixel_top():
+    """Mitsuba's ray offsets (~1e-4 scene units x (1 + |p|)) must stay far below a 0.1 mm blade."""
+    _mitsuba()
+    scene = build_scene(DESIGN, 7.5, Viewpoint(2.0, 30.0), iso3664_booth())
+    frame = scene.frame
+    assert frame.unit_m == 1e-3
+    np.testing.assert_allclose(frame.points(scene.target_m), 0.0)
+    sensor = scene.to_mitsuba(window_px=(0, 0, 4, 4))["sensor"]
+    position = np.array(sensor["to_world"].matrix)[:3, 3]
+    np.testing.assert_allclose(position, (Viewpoint(2.0, 30.0).position_m() - [0, 0, 0.3]) * 1e3, rtol=1e-6)
+    medium = scene.materials.part_to_mitsuba("green", scene_unit_m=frame.unit_m)["interior"]
+    assert medium["sigma_t"] == pytest.approx(10.0)  # per mm: 0.1 mm mean free path
+    blades = frame.points(scene.pixel_parts_m()["green"][0])
+    assert np.abs(blades).max() < 120.0  # |p| near the blades is tens of scene units

@@ -95,8 +95,9 @@ def test_every_paper_viewpoint_sees_all_24_patches(chart_name):
         # Camera rays to points near every patch corner reach the card unobstructed.
         loaded = mi.load_dict(scene.to_mitsuba(window_px=(0, 0, 8, 8), spp=1))
         centers = scene.chart.patch_quads_m().mean(axis=1, keepdims=True)
-        targets = (centers + 0.9 * (scene.chart.patch_quads_m() - centers)).reshape(-1, 3)
-        origin = viewpoint.position_m()
+        # Mitsuba's scene is in millimetres around the pixel top (SceneFrame).
+        targets = scene.frame.points((centers + 0.9 * (scene.chart.patch_quads_m() - centers)).reshape(-1, 3))
+        origin = scene.frame.points(viewpoint.position_m())
         direction = targets - origin
         distance = np.linalg.norm(direction, axis=1)
         direction /= distance[:, None]
@@ -107,12 +108,12 @@ def test_every_paper_viewpoint_sees_all_24_patches(chart_name):
         # And nothing (card, lamp) stands between the camera and the pixel: the ray to the
         # foundation-top centre meets its first surface among the blades, within 3 cm of the top
         # (or later: along the slits it can pass down a slit).
-        ray_to_top = scene.target_m - origin
+        ray_to_top = scene.frame.points(scene.target_m) - origin
         distance_top = np.linalg.norm(ray_to_top)
         hit_top = loaded.ray_intersect(
             mi.Ray3f(mi.Point3f(*origin.tolist()), mi.Vector3f(*(ray_to_top / distance_top).tolist()))
         )
-        assert float(np.array(hit_top.t).reshape(-1)[0]) > distance_top - 0.03, viewpoint
+        assert float(np.array(hit_top.t).reshape(-1)[0]) > distance_top - 30.0, viewpoint
     print(f"{chart_name}: smallest projected patch box {smallest} px")
     assert smallest >= 10
 

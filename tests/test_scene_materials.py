@@ -33,14 +33,17 @@ def _mitsuba():
     return mi
 
 
-def _slab(mi, materials, part="yellow", thickness_m=0.001, max_depth=1024, rr_depth=None,
+def _slab(mi, materials, part="yellow", thickness_mm=1.0, max_depth=1024, rr_depth=None,
           spp=64, seed=0, backing=False):
-    """Mean radiance of the slab (per channel) and its standard error over the pixels."""
+    """Mean radiance of the slab (per channel) and its standard error over the pixels.
+
+    In millimetres around the origin, like build_scene's Mitsuba frame (SceneFrame).
+    """
     slab = {
         "type": "cube",
-        "to_world": mi.ScalarTransform4f().translate([0, 0, -thickness_m / 2]).scale([0.05, 0.05, thickness_m / 2]),
+        "to_world": mi.ScalarTransform4f().translate([0, 0, -thickness_mm / 2]).scale([50.0, 50.0, thickness_mm / 2]),
     }
-    slab.update(materials.part_to_mitsuba(part))
+    slab.update(materials.part_to_mitsuba(part, scene_unit_m=1e-3))
     scene = {
         "type": "scene",
         "integrator": {"type": materials.integrator, "max_depth": max_depth, "rr_depth": rr_depth or max_depth},
@@ -49,7 +52,7 @@ def _slab(mi, materials, part="yellow", thickness_m=0.001, max_depth=1024, rr_de
         "sensor": {
             "type": "perspective",
             "fov": 5.0,
-            "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0.3, 1], target=[0, 0, 0], up=[0, 0, 1]),
+            "to_world": mi.ScalarTransform4f().look_at(origin=[0, 300, 1000], target=[0, 0, 0], up=[0, 0, 1]),
             "film": {"type": "hdrfilm", "width": 16, "height": 16, "rfilter": {"type": "box"}, "pixel_format": "rgb"},
             "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
         },
@@ -57,7 +60,7 @@ def _slab(mi, materials, part="yellow", thickness_m=0.001, max_depth=1024, rr_de
     if backing:
         scene["card"] = {
             "type": "rectangle",
-            "to_world": mi.ScalarTransform4f().translate([0, 0, -thickness_m - 1e-4]).scale(0.2),
+            "to_world": mi.ScalarTransform4f().translate([0, 0, -thickness_mm - 0.1]).scale(200.0),
             "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": 0.0}},
         }
     image = np.array(mi.render(mi.load_dict(scene)), dtype=np.float64).reshape(-1, 3)

@@ -24,6 +24,7 @@ from grasspixel.scene.assemble import (
     build_scene,
     mesh_to_mitsuba,
 )
+from grasspixel.scene._mitsuba import SceneFrame
 from grasspixel.scene.camera import PAPER_ANGLES_DEG, PAPER_DISTANCES_M, PAPER_VIEWPOINTS, Camera, Viewpoint
 from grasspixel.scene.chart import ChartBoard, ChartPlacement, chart_board
 from grasspixel.scene.lighting import (
@@ -85,4 +86,5 @@ __all__ = [
     "build_scene",
     "build_chart_scene",
     "mesh_to_mitsuba",
+    "SceneFrame",
 ]

@@ -37,3 +37,47 @@ def transform(matrix) -> object:
     """A ``mi.ScalarTransform4f`` from a 4 x 4 array-like (row-major)."""
     mi = require_mitsuba()
     return mi.ScalarTransform4f([[float(v) for v in row] for row in matrix])
+
+
+class SceneFrame:
+    """Mitsuba's scene coordinates: ``(world_m - origin_m) / unit_m``.
+
+    Mitsuba offsets every new ray from a surface by ``(1 + max|p|) * 8.9e-5`` scene units (its
+    ``RayEpsilon`` for float32). In metres with the pixel 0.3 m up that is 0.12 mm: more than a green
+    blade's thickness (0.1 mm) and about one mean free path of the grass media, which silently
+    corrupts sub-surface transport. Scenes are therefore handed to Mitsuba in millimetres with the
+    origin at the foundation-top centre (:meth:`pixel`), where the offset is about 2 um.
+    """
+
+    def __init__(self, origin_m=(0.0, 0.0, 0.0), unit_m: float = 1.0) -> None:
+        import numpy as np
+
+        self.origin_m = np.asarray(origin_m, dtype=np.float64).reshape(3)
+        self.unit_m = float(unit_m)
+
+    @classmethod
+    def pixel(cls, pixel_top_height_m: float) -> "SceneFrame":
+        """Millimetres, origin at the foundation-top centre (0, 0, pixel_top_height_m)."""
+        return cls((0.0, 0.0, pixel_top_height_m), 1e-3)
+
+    def points(self, points_m):
+        """Scene coordinates of world points (..., 3)."""
+        import numpy as np
+
+        return (np.asarray(points_m, dtype=np.float64) - self.origin_m) / self.unit_m
+
+    def matrix(self, to_world_m):
+        """A 4 x 4 object-to-world matrix (world metres) re-expressed in scene coordinates."""
+        import numpy as np
+
+        frame = np.eye(4)
+        frame[:3, :3] /= self.unit_m
+        frame[:3, 3] = -self.origin_m / self.unit_m
+        return frame @ np.asarray(to_world_m, dtype=np.float64)
+
+    def describe(self) -> dict:
+        return {"origin_m": self.origin_m.tolist(), "unit_m": self.unit_m}
+
+
+#: World metres, as given.
+IDENTITY_FRAME = SceneFrame()

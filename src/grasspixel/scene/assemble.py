@@ -15,6 +15,11 @@ top would render at 1.0 and an 18 % gray card at 0.18, like the paper's camera e
 card (Section 5.1.1). Renders are therefore linear ACEScg in [0, ~1] in every environment;
 ``exposure`` is recorded in :meth:`SceneDescription.describe`.
 
+Units handed to Mitsuba: millimetres with the origin at the foundation-top centre
+(:class:`grasspixel.scene.SceneFrame`): Mitsuba offsets new rays by about 1e-4 x (1 + |p|) scene
+units, which in metres would be 0.1 mm, as thick as a green blade. Everything a user sees
+(``project``, windows, ``pixel_parts_m``, placements) stays in world metres.
+
 Integrator: ``volpath`` for the sub-surface grass model, ``path`` otherwise. The default path depth
 is :data:`grasspixel.scene.materials.DEFAULT_SUBSURFACE_MAX_DEPTH` (1024) with Russian roulette
 from depth :data:`DEFAULT_SUBSURFACE_RR_DEPTH` (see ``docs/scene.md`` for the measurements behind
@@ -39,7 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 from grasspixel.color import Chart
 from grasspixel.errors import InputError
 from grasspixel.pixel import GrassPixelDesign, PixelGeometry, build_pixel
-from grasspixel.scene._mitsuba import require_mitsuba
+from grasspixel.scene._mitsuba import SceneFrame, require_mitsuba
 from grasspixel.scene.camera import Camera, Viewpoint, Window, bounding_window
 from grasspixel.scene.chart import ChartBoard, ChartPlacement, chart_board
 from grasspixel.scene.lighting import Environment
@@ -206,6 +211,11 @@ class SceneDescription:
 
     # --- rendering -----------------------------------------------------------------------------
     @property
+    def frame(self) -> SceneFrame:
+        """Mitsuba's coordinates: millimetres, origin at the foundation-top centre (see SceneFrame)."""
+        return SceneFrame.pixel(self.pixel_top_height_m)
+
+    @property
     def uses_media(self) -> bool:
         return self.has_pixel and self.materials.model == "subsurface"
 
@@ -239,17 +249,19 @@ class SceneDescription:
         :attr:`default_max_depth` and the model's Russian-roulette depth. Mitsuba objects (meshes,
         bitmaps, transforms) are created fresh at each call.
         """
+        frame = self.frame
         scene: dict = {
             "type": "scene",
             "integrator": self.integrator_to_mitsuba(max_depth, rr_depth),
-            "sensor": self.camera.to_mitsuba(self.viewpoint, self.target_m, window_px, spp, seed),
+            "sensor": self.camera.to_mitsuba(self.viewpoint, self.target_m, window_px, spp, seed, frame),
         }
-        scene.update(self.environment.to_mitsuba(scale=self.exposure))
+        scene.update(self.environment.to_mitsuba(scale=self.exposure, frame=frame))
         if self.chart is not None:
-            scene.update(self.chart.to_mitsuba())
+            scene.update(self.chart.to_mitsuba(frame))
         for part, (vertices, faces) in self.pixel_parts_m().items():
             shape_id = PIXEL_SHAPE_IDS[part]
-            scene[shape_id] = mesh_to_mitsuba(shape_id, vertices, faces, self.materials.part_to_mitsuba(part))
+            part_dict = self.materials.part_to_mitsuba(part, scene_unit_m=frame.unit_m)
+            scene[shape_id] = mesh_to_mitsuba(shape_id, frame.points(vertices), faces, part_dict)
         return scene
 
     def material_parameters(self, materials: GrassMaterials | None = None) -> dict[str, list[float]]:

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
-from grasspixel.scene._mitsuba import require_mitsuba, transform
+from grasspixel.scene._mitsuba import IDENTITY_FRAME, SceneFrame, require_mitsuba, transform
 
 __all__ = [
     "Viewpoint",
@@ -237,8 +237,11 @@ class Camera:
         window_px: ArrayLike | None = None,
         spp: int = 64,
         seed: int = 0,
+        frame: SceneFrame | None = None,
     ) -> dict:
         """Mitsuba sensor dictionary: ``perspective`` + ``hdrfilm`` cropped to the window.
+
+        ``frame`` gives Mitsuba's scene coordinates (default: world metres); the sensor stays rigid.
 
         The film keeps the full-frame size and crops to ``window_px``, so the crop's pixel (0, 0) is
         full-frame pixel (x0, y0); the box reconstruction filter makes every pixel the plain mean of
@@ -251,13 +254,16 @@ class Camera:
             raise InputError(f"seed: {seed!r} must be a non-negative integer")
         x0, y0, x1, y1 = self.check_window(window_px)
         require_mitsuba()
+        frame = frame or IDENTITY_FRAME
+        matrix = self.look_at(viewpoint, target_m)
+        matrix[:3, 3] = frame.points(matrix[:3, 3])
         return {
             "type": "perspective",
             "fov_axis": "x",
             "fov": self.fov_x_deg,
-            "near_clip": self.near_clip_m,
-            "far_clip": self.far_clip_m,
-            "to_world": transform(self.look_at(viewpoint, target_m)),
+            "near_clip": self.near_clip_m / frame.unit_m,
+            "far_clip": self.far_clip_m / frame.unit_m,
+            "to_world": transform(matrix),
             "film": {
                 "type": "hdrfilm",
                 "width": self.width_px,

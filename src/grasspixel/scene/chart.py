@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.color import Chart, get_chart
 from grasspixel.errors import InputError
-from grasspixel.scene._mitsuba import require_mitsuba, transform
+from grasspixel.scene._mitsuba import IDENTITY_FRAME, SceneFrame, require_mitsuba, transform
 
 __all__ = ["ChartPlacement", "ChartBoard", "chart_board"]
 
@@ -139,9 +139,10 @@ class ChartBoard:
             image[y0:y1, x0:x1] = rgb
         return image
 
-    def to_mitsuba(self) -> dict[str, dict]:
-        """``{"chart": rectangle}`` with the textured diffuse BSDF."""
+    def to_mitsuba(self, frame: SceneFrame | None = None) -> dict[str, dict]:
+        """``{"chart": rectangle}`` with the textured diffuse BSDF (``frame``: scene coordinates)."""
         mi = require_mitsuba()
+        frame = frame or IDENTITY_FRAME
         matrix = np.eye(4)
         # Mitsuba's rectangle spans [-1, 1]^2 with normal +z; its local +y is the card's top.
         matrix[:3, 0] = self.right * self.width_m / 2.0
@@ -154,7 +155,7 @@ class ChartBoard:
         return {
             "chart": {
                 "type": "rectangle",
-                "to_world": transform(matrix),
+                "to_world": transform(frame.matrix(matrix)),
                 "bsdf": {
                     "type": "diffuse",
                     "reflectance": {

@@ -62,7 +62,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.color import MATRIX_ACESCG_TO_XYZ, srgb_linear_to_acescg, xyz_to_acescg
 from grasspixel.errors import DataFileError, InputError
-from grasspixel.scene._mitsuba import require_mitsuba, transform
+from grasspixel.scene._mitsuba import IDENTITY_FRAME, SceneFrame, require_mitsuba, transform
 
 __all__ = [
     "LUMINANCE_WEIGHTS",
@@ -237,8 +237,11 @@ class Environment:
 
     name: str
 
-    def to_mitsuba(self, scale: float = 1.0) -> dict[str, dict]:
-        """Entries to add to a Mitsuba scene dictionary; every emitter multiplied by ``scale``."""
+    def to_mitsuba(self, scale: float = 1.0, frame: SceneFrame | None = None) -> dict[str, dict]:
+        """Entries to add to a Mitsuba scene dictionary; every emitter multiplied by ``scale``.
+
+        ``frame``: Mitsuba's scene coordinates (default world metres); radiances do not depend on it.
+        """
         raise NotImplementedError
 
     def describe(self) -> dict:
@@ -290,8 +293,9 @@ class HdriEnvironment(Environment):
     def reference_illuminance_lx(self) -> float:
         return self.illuminance_lx_at()
 
-    def to_mitsuba(self, scale: float = 1.0) -> dict[str, dict]:
+    def to_mitsuba(self, scale: float = 1.0, frame: SceneFrame | None = None) -> dict[str, dict]:
         mi = require_mitsuba()
+        # At infinity: only the rotation matters, whatever the scene frame.
         return {
             "environment": {
                 "type": "envmap",
@@ -333,7 +337,7 @@ class UniformEnvironment(Environment):
     def reference_illuminance_lx(self) -> float:
         return self.illuminance_lx_at()
 
-    def to_mitsuba(self, scale: float = 1.0) -> dict[str, dict]:
+    def to_mitsuba(self, scale: float = 1.0, frame: SceneFrame | None = None) -> dict[str, dict]:
         value = [v * float(scale) for v in self.radiance_rgb]
         return {"environment": {"type": "constant", "radiance": {"type": "rgb", "value": value}}}
 
@@ -471,17 +475,18 @@ class Iso3664Booth(Environment):
             "booth_wall_ymax": _rectangle_frame([c[0], hi[1], c[2]], ex * h[0], ez * h[2]),
         }
 
-    def to_mitsuba(self, scale: float = 1.0) -> dict[str, dict]:
+    def to_mitsuba(self, scale: float = 1.0, frame: SceneFrame | None = None) -> dict[str, dict]:
         require_mitsuba()
+        frame = frame or IDENTITY_FRAME
         gray = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [self.wall_reflectance] * 3}}
         entries: dict[str, dict] = {}
         for key, matrix in self._room_rectangles().items():
-            entries[key] = {"type": "rectangle", "to_world": transform(matrix), "bsdf": gray}
+            entries[key] = {"type": "rectangle", "to_world": transform(frame.matrix(matrix)), "bsdf": gray}
         radiance = (self.lamp_radiance_acescg * float(scale)).tolist()
         for i, (center, u, v) in enumerate(self._lamp_frames()):
             entries[f"booth_lamp_{i}"] = {
                 "type": "rectangle",
-                "to_world": transform(_rectangle_frame(center, u, v)),
+                "to_world": transform(frame.matrix(_rectangle_frame(center, u, v))),
                 "emitter": {"type": "area", "radiance": {"type": "rgb", "value": radiance}},
                 # The housing seen from behind: black.
                 "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.02] * 3}},

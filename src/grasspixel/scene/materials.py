@@ -30,8 +30,9 @@ Two renderings of that description are offered, chosen by ``GrassMaterials(model
     Table 2, same IOR and Beckmann alpha, over a Lambertian base of colour
     :func:`scattering_color_to_albedo`) and (b) a pure diffuse transmitter of the same colour
     (``principledthin`` with ``diff_trans = 2``), with weight ``thin_yellow_transmission`` /
-    ``thin_green_transmission``: the fraction of the diffusely scattered light that leaves
-    through the far side of a blade. (``principledthin`` alone has no specular reflection
+    ``thin_green_transmission`` (0.25 and 0.5): the fraction of the diffusely scattered light
+    that leaves through the far side of a blade (0.25 matches a 1 mm slab of the sub-surface
+    yellow to dE00 1.4). (``principledthin`` alone has no specular reflection
     unless it also transmits specularly, hence the blend.) It cannot represent light that crosses a
     blade unscattered, which the sub-surface model does for blades thinner than a few mean free
     paths.
@@ -49,10 +50,19 @@ states it (:func:`scattering_color_to_albedo`, :func:`single_scattering_albedo`)
    Burley [CKB16], ``alpha_ss = 1 - (4.09712 + 4.20863 A - sqrt(9.59217 + 41.6808 A + 17.7126 A^2))^2``,
    which is 0 at A = 0, increases monotonically and stays below 1 for A < 1.
 
-With the 0.1 mm mean free path a blade is 5 to 20 optical depths thick and light takes hundreds of
-scattering events before leaving a bright medium (``alpha_ss`` = 0.9906 at c = 1): the path depth
-must be large (:data:`DEFAULT_SUBSURFACE_MAX_DEPTH`), or energy is lost and the grass renders dark
-(``tests/test_scene_materials.py`` measures the convergence).
+With the 0.1 mm mean free path a yellow blade is 6 to 9 optical depths thick (a green blade only
+1) and light takes hundreds of scattering events before leaving a bright medium (``alpha_ss`` =
+0.9906 at c = 1): the path depth must be large (:data:`DEFAULT_SUBSURFACE_MAX_DEPTH`), or energy is
+lost and the grass renders dark. Measured on a 1 mm slab of colour 1 under a uniform white sky
+(``tests/test_scene_materials.py``): R + T = 0.342 at max_depth 16, 0.608 at 64, 0.709 at 256,
+0.710 at 1024 and 4096; reflectance alone (black card behind) 0.602. Russian roulette must start
+late (Mitsuba's survival probability is capped at 0.95 per event, so early roulette makes the
+long medium paths heavy-tailed: noisy and, in practice, dark); see ``docs/scene.md``.
+
+Media need millimetre scene units: Mitsuba offsets every spawned ray by about 1e-4 scene units
+times (1 + |p|), i.e. 0.1 mm in metres, as much as a blade's thickness.
+:func:`grasspixel.scene.build_scene` therefore hands Mitsuba millimetres around the pixel top
+(``part_to_mitsuba(part, scene_unit_m=1e-3)`` gives ``sigma_t`` per mm).
 
 The other parts: the pin is black PLA (``roughplastic``, diffuse reflectance 0.03, IOR 1.49, GGX
 alpha 0.3); the frame is rough aluminium (``roughconductor``, material "Al", GGX alpha 0.25).
@@ -201,7 +211,7 @@ class GrassMaterials:
     green_roughness: float = 0.0429
     green_ior: float = 1.518
     reference_albedo: float = 0.8
-    thin_yellow_transmission: float = 0.5
+    thin_yellow_transmission: float = 0.25
     thin_green_transmission: float = 0.5
     pin_reflectance: float = 0.03
     frame_alpha: float = 0.25
@@ -284,11 +294,13 @@ class GrassMaterials:
         return max(self.green_roughness, MIN_ALPHA), self.green_ior
 
     # --- Mitsuba ------------------------------------------------------------------------------
-    def part_to_mitsuba(self, part: str) -> dict:
+    def part_to_mitsuba(self, part: str, scene_unit_m: float = 1.0) -> dict:
         """``{"bsdf": {...}}`` plus ``"interior": {...}`` for a grass in the sub-surface model.
 
         ``part`` is one of ``"yellow"``, ``"green"``, ``"pin"``, ``"frame"`` (the keys of
         :attr:`grasspixel.pixel.PixelGeometry.parts`). Plain dictionaries, valid in every variant.
+        ``scene_unit_m`` is the length of Mitsuba's scene unit (``sigma_t`` is per scene unit):
+        :func:`grasspixel.scene.build_scene` renders in millimetres (1e-3).
         """
         if part not in _PARTS:
             raise InputError(f"part: {part!r} is not a pixel part; allowed: {', '.join(_PARTS)}")
@@ -354,7 +366,7 @@ class GrassMaterials:
             "interior": {
                 "type": "homogeneous",
                 "albedo": _rgb(self.medium_albedo(part)),
-                "sigma_t": self.sigma_t_per_m,
+                "sigma_t": self.sigma_t_per_m * float(scene_unit_m),
                 "scale": 1.0,
                 "phase": {"type": "isotropic"},
             },
