@@ -158,3 +158,14 @@ def test_mitsuba_scene_is_in_millimetres_around_the_pixel_top():
     assert medium["sigma_t"] == pytest.approx(10.0)  # per mm: 0.1 mm mean free path
     blades = frame.points(scene.pixel_parts_m()["green"][0])
     assert np.abs(blades).max() < 120.0  # |p| near the blades is tens of scene units
+
+
+def test_scene_camera_sensor_alone_matches_the_scene_frame():
+    """A renderer that reloads only the sensor (scene.camera.to_mitsuba) gets the same sensor."""
+    _mitsuba()
+    scene = build_scene(DESIGN, 7.5, Viewpoint(1.0, 60.0), iso3664_booth())
+    full = np.array(scene.to_mitsuba(window_px=(0, 0, 4, 4))["sensor"]["to_world"].matrix)
+    sensor = scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, (0, 0, 4, 4), 4, 0)
+    alone = np.array(sensor["to_world"].matrix)
+    np.testing.assert_allclose(alone, full)
+    assert scene.camera == Camera()  # the frame does not change the camera's identity

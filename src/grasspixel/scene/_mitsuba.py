@@ -8,7 +8,10 @@ Mitsuba objects (transforms, bitmaps, meshes), which exist only once a variant i
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from types import ModuleType
+
+import numpy as np
 
 from grasspixel.errors import RenderError
 
@@ -39,6 +42,7 @@ def transform(matrix) -> object:
     return mi.ScalarTransform4f([[float(v) for v in row] for row in matrix])
 
 
+@dataclass(frozen=True)
 class SceneFrame:
     """Mitsuba's scene coordinates: ``(world_m - origin_m) / unit_m``.
 
@@ -49,34 +53,31 @@ class SceneFrame:
     origin at the foundation-top centre (:meth:`pixel`), where the offset is about 2 um.
     """
 
-    def __init__(self, origin_m=(0.0, 0.0, 0.0), unit_m: float = 1.0) -> None:
-        import numpy as np
+    origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    unit_m: float = 1.0
 
-        self.origin_m = np.asarray(origin_m, dtype=np.float64).reshape(3)
-        self.unit_m = float(unit_m)
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "origin_m", tuple(float(v) for v in np.asarray(self.origin_m).reshape(3)))
+        object.__setattr__(self, "unit_m", float(self.unit_m))
 
     @classmethod
     def pixel(cls, pixel_top_height_m: float) -> "SceneFrame":
         """Millimetres, origin at the foundation-top centre (0, 0, pixel_top_height_m)."""
-        return cls((0.0, 0.0, pixel_top_height_m), 1e-3)
+        return cls((0.0, 0.0, float(pixel_top_height_m)), 1e-3)
 
     def points(self, points_m):
         """Scene coordinates of world points (..., 3)."""
-        import numpy as np
-
-        return (np.asarray(points_m, dtype=np.float64) - self.origin_m) / self.unit_m
+        return (np.asarray(points_m, dtype=np.float64) - np.asarray(self.origin_m)) / self.unit_m
 
     def matrix(self, to_world_m):
         """A 4 x 4 object-to-world matrix (world metres) re-expressed in scene coordinates."""
-        import numpy as np
-
         frame = np.eye(4)
         frame[:3, :3] /= self.unit_m
-        frame[:3, 3] = -self.origin_m / self.unit_m
+        frame[:3, 3] = -np.asarray(self.origin_m) / self.unit_m
         return frame @ np.asarray(to_world_m, dtype=np.float64)
 
     def describe(self) -> dict:
-        return {"origin_m": self.origin_m.tolist(), "unit_m": self.unit_m}
+        return {"origin_m": list(self.origin_m), "unit_m": self.unit_m}
 
 
 #: World metres, as given.

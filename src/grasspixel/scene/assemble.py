@@ -157,6 +157,9 @@ class SceneDescription:
     chart_patch_boxes_px: NDArray[np.int64] | None = field(init=False)
 
     def __post_init__(self) -> None:
+        # The camera's own sensor dictionaries must match this scene's Mitsuba frame.
+        if self.camera.mitsuba_frame != self.frame:
+            object.__setattr__(self, "camera", dataclasses.replace(self.camera, mitsuba_frame=self.frame))
         position = self.viewpoint.position_m()
         if not self.environment.contains(position):
             raise InputError(

@@ -25,7 +25,7 @@ coordinates (CONTRACTS.md, ``grasspixel.measure.window``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -123,6 +123,10 @@ class Camera:
         Developed image size (2470 x 1636 px).
     near_clip_m, far_clip_m
         Mitsuba clipping distances.
+    mitsuba_frame
+        Scene coordinates :meth:`to_mitsuba` uses when called without ``frame`` (None: world
+        metres). :func:`grasspixel.scene.build_scene` sets it to the scene's millimetre frame, so
+        ``scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, ...)`` fits ``scene.to_mitsuba()``.
 
     Examples
     --------
@@ -140,6 +144,7 @@ class Camera:
     height_px: int = 1636
     near_clip_m: float = 0.01
     far_clip_m: float = 100.0
+    mitsuba_frame: SceneFrame | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("sensor_width_mm", "sensor_height_mm", "focal_length_mm", "near_clip_m"):
@@ -254,7 +259,7 @@ class Camera:
             raise InputError(f"seed: {seed!r} must be a non-negative integer")
         x0, y0, x1, y1 = self.check_window(window_px)
         require_mitsuba()
-        frame = frame or IDENTITY_FRAME
+        frame = frame or self.mitsuba_frame or IDENTITY_FRAME
         matrix = self.look_at(viewpoint, target_m)
         matrix[:3, 3] = frame.points(matrix[:3, 3])
         return {
