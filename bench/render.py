@@ -100,7 +100,7 @@ def main(argv=None) -> int:
             chart_seconds = []
             for seed in (1, 2):
                 t0 = time.perf_counter()
-                chart_image = renderer.render_window(chart_scene, c_window, c_spp, seed, depth)
+                chart_image = renderer.render_window(chart_scene, c_window, c_spp, seed, chart_scene.default_max_depth)
                 chart_seconds.append(time.perf_counter() - t0)
                 correction = fit_correction(measure_chart(chart_image, c_window, boxes), target)
                 for length, scene in scenes.items():
@@ -168,7 +168,7 @@ def main(argv=None) -> int:
         result["sweep"] = {"room": rooms[0], "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
                            "lengths": len(DEFAULT_LENGTHS_MM), "spp": res.spp, "chart_spp": res.chart_spp,
                            "seconds": time.perf_counter() - t0,
-                           "seconds_breakdown": {"build_scenes": res.seconds["build_scenes"], "chart": res.seconds["chart"],
+                           "seconds_breakdown": {"build_scenes": res.seconds["build_scenes_and_pilot"], "chart": res.seconds["chart"],
                                                  "lengths_total": float(sum(res.seconds["lengths"]))},
                            "hue_deg": [float(np.degrees(np.arctan2(b, a)) % 360) for _, a, b in res.series.labs]}
 

@@ -96,3 +96,15 @@ def test_bad_sampling_arguments(mitsuba, furnace_scene, kwargs):
     args = {"spp": 4, "seed": 0, "max_depth": 8} | kwargs
     with pytest.raises(InputError):
         Renderer().render_window(furnace_scene(), CENTRE, **args)
+
+
+def test_moved_sensor_renders_exactly_like_a_fresh_one(mitsuba, furnace_scene):
+    # windows of one size at other positions reuse the sensor by moving its principal point
+    scene = furnace_scene(rho=(0.0, 0.0, 0.0), fov_deg=40.0)
+    reused, fresh = Renderer(), Renderer(reuse_sensors=False)
+    for window in [(1790, 800, 1830, 824), (640, 800, 680, 824), (1215, 230, 1255, 254)]:
+        a = reused.render_window(scene, window, 4, 9)
+        b = fresh.render_window(scene, window, 4, 9)
+        assert 0 < a[..., 0].mean() < 1  # each window crosses the sphere's silhouette
+        assert np.allclose(a, b, atol=1e-5)
+    assert len(reused._sensors) == 1

@@ -275,21 +275,27 @@ class Renderer:
         Depth from which Russian roulette may end paths, written into the integrator when the
         scene does not set it: ``"max_depth"`` (default: never, see ``_with_russian_roulette``),
         ``"scene"`` (leave Mitsuba's default of 5) or an integer.
+    reuse_sensors
+        Move a loaded sensor's principal point to render another window of the same size instead
+        of loading a new sensor (avoids a kernel compilation per window position; see ``_sensor``).
     """
 
     def __init__(self, max_scenes: int = 4, variant: str | None = None,
-                 rr_depth: int | str = "max_depth") -> None:
+                 rr_depth: int | str = "max_depth", reuse_sensors: bool = True) -> None:
         if not (rr_depth in ("max_depth", "scene") or (isinstance(rr_depth, int) and rr_depth >= 1)):
             raise InputError(f"rr_depth: {rr_depth!r}; allowed: 'max_depth', 'scene' or an integer >= 1")
         self.max_scenes = int(max_scenes)
         self.variant = variant
         self.rr_depth = rr_depth
+        self.reuse_sensors = bool(reuse_sensors)
         self.stats = RenderStats()
         self._cache: OrderedDict[str, _Entry] = OrderedDict()
+        self._sensors: OrderedDict[str, tuple[Any, Any, int, int]] = OrderedDict()
 
     def clear(self) -> None:
-        """Forget every loaded scene."""
+        """Forget every loaded scene and sensor."""
         self._cache.clear()
+        self._sensors.clear()
 
     def _load(self, key: str, rest: dict, leaves: dict) -> _Entry:
         mi = ensure_mitsuba(self.variant)
@@ -413,11 +419,47 @@ class Renderer:
                 logger.debug("material change not expressible as parameter updates; reloading")
                 self.stats.reloads_for_unmappable_change += 1
                 entry = self._load(key, rest, leaves)
+        return entry.scene, self._sensor(sensor_dict, window), window
+
+    def _sensor(self, sensor_dict: dict, window: tuple[int, int, int, int]) -> Any:
+        """A loaded sensor for ``window``, reusing one of the same crop size when possible.
+
+        Dr.Jit bakes the film's crop offset into the compiled kernel, so each new window position
+        costs a kernel compilation (about 0.3 s), which would dominate the renders of the 24 small
+        chart patches. For a ``perspective`` sensor a crop at another position is exactly the crop
+        at the first position with the principal point shifted by the difference (in film-size
+        fractions; an ideal pinhole's image plane just slides), and the principal point is a
+        traversable, opaque parameter: the sensor of the first window is kept and its principal
+        point moved. Checked to 1e-7 against a fresh sensor (``tests/test_render_engine.py``).
+        """
+        mi = ensure_mitsuba(self.variant)
+        film = sensor_dict.get("film", {})
+        movable = sensor_dict.get("type") == "perspective" and "crop_offset_x" in film and "crop_offset_y" in film
+        key = None
+        if movable and self.reuse_sensors:
+            base = dict(sensor_dict, film={k: v for k, v in film.items() if k not in ("crop_offset_x", "crop_offset_y")})
+            base["sampler"] = {k: v for k, v in sensor_dict.get("sampler", {}).items() if k != "seed"}
+            key = json.dumps(_canonical(base), sort_keys=True, default=repr)
+            cached = self._sensors.get(key)
+            if cached is not None:
+                sensor, params, bx, by = cached
+                width, height = _film_frame_size(sensor_dict)
+                x_offset = float(sensor_dict.get("principal_point_offset_x", 0.0)) + (window[0] - bx) / width
+                y_offset = float(sensor_dict.get("principal_point_offset_y", 0.0)) + (window[1] - by) / height
+                params["principal_point_offset_x"] = x_offset
+                params["principal_point_offset_y"] = y_offset
+                params.update()
+                self._sensors.move_to_end(key)
+                return sensor
         try:
             sensor = mi.load_dict(sensor_dict)
         except Exception as error:
             raise RenderError(f"scene: Mitsuba could not load the sensor: {error}") from error
-        return entry.scene, sensor, window
+        if key is not None:
+            self._sensors[key] = (sensor, mi.traverse(sensor), int(film["crop_offset_x"]), int(film["crop_offset_y"]))
+            while len(self._sensors) > 16:
+                self._sensors.popitem(last=False)
+        return sensor
 
     def render_window(self, scene: SceneLike, window_px: Sequence[int] | None, spp: int, seed: int = 0,
                       max_depth: int = DEFAULT_MAX_DEPTH) -> NDArray[np.float32]:

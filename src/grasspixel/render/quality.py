@@ -14,11 +14,13 @@ target ``noise_de00`` and turns it into spp for a window of a given size:
 
     spp = ceil((K / target) ** 2 / pixels), clamped to [min_spp, max_spp].
 
-``K`` is measured, not assumed: ``bench/render.py`` renders the pixel window of the paper's 12
-viewpoints in both rooms at two seeds and reports ``K`` for each;
-:data:`NOISE_CONSTANT_DE00` is the largest of them, rounded up (so the target holds at the worst
-viewpoint; see ``docs/rendering.md`` for the figures). :func:`measure_noise_de00` and
-:func:`noise_constant` let a user measure ``K`` for another scene and pass it in.
+``K`` is measured, not assumed, because it varies by a factor of 30 between material models and
+rooms (``docs/rendering.md``): :func:`pilot_spp` renders the window twice at ``pilot_spp`` and
+estimates the noise from the pixel differences (:func:`estimate_noise_de00`, far steadier than a
+single dE00 between two seeds), and :func:`grasspixel.render.sweep.sweep` does that for the
+shortest and the longest length before choosing spp. :data:`NOISE_CONSTANT_DE00` is only the
+fallback of :meth:`Quality.spp_for` when no measurement is at hand (the worst case measured by
+``bench/render.py``). :func:`measure_noise_de00` measures the noise directly (two renders, one dE00).
 
 The chart is rendered once per viewpoint and its patch means feed the colour correction of every
 length, so it is given the same noise per patch mean as the window: :func:`chart_spp` scales spp by
@@ -43,6 +45,8 @@ __all__ = [
     "window_pixels",
     "noise_constant",
     "measure_noise_de00",
+    "estimate_noise_de00",
+    "pilot_spp",
     "chart_spp",
 ]
 
@@ -77,6 +81,9 @@ class Quality:
         Largest accepted dE00 between the window Lab of two seeds.
     min_spp, max_spp
         Bounds of the chosen spp.
+    pilot_spp
+        spp of the two pilot renders with which :func:`pilot_spp` measures the noise constant of
+        a scene when no spp is given (the default in :func:`grasspixel.render.sweep.sweep`).
     max_depth
         Path depth used with this quality; None (default) takes the materials' own
         (``GrassMaterials.default_max_depth``: deep for the sub-surface model, whose light
@@ -88,6 +95,7 @@ class Quality:
     min_spp: int = 4
     max_spp: int = 4096
     max_depth: int | None = None
+    pilot_spp: int = 4
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.noise_target_de00) and self.noise_target_de00 > 0):
@@ -181,13 +189,93 @@ def measure_noise_de00(
     return float(delta_e00(labs[0], labs[1]))
 
 
+def estimate_noise_de00(
+    image_a: Any,
+    image_b: Any,
+    correction: Any = None,
+    draws: int = 512,
+    rng: int | np.random.Generator = 0,
+) -> float:
+    """Expected dE00 between the window Lab of two independent renders, from one pair of them.
+
+    A single dE00 between two seeds is one draw of a skewed variable (its spread is about half its
+    mean); the pixels say much more. Two renders ``a`` and ``b`` of the same window with different
+    seeds differ per pixel only by noise, and pixels are independent, so the covariance of the
+    difference of their window means is ``cov(a - b) / pixels`` (3 x 3: an RGB renderer uses the
+    same random numbers for all channels, so channel noises are correlated). The noise is then the
+    mean dE00 between ``Lab(m)`` and ``Lab(m + delta)`` over ``draws`` normal draws of ``delta``
+    with that covariance, where ``m`` is the mean of both renders: what
+    :func:`measure_noise_de00` measures on average, with a relative error of about
+    ``1 / sqrt(pixels)`` instead of about 1/2.
+
+    Parameters
+    ----------
+    image_a, image_b
+        (h, w, 3) renders of the same window with different seeds.
+    correction
+        Colour correction applied per pixel before measuring (None: uncorrected).
+    draws
+        Normal draws of the mean difference.
+    rng
+        Seed or generator of the draws.
+
+    Returns
+    -------
+    float
+        Expected dE00 between the window Lab of two seeds.
+    """
+    from grasspixel.color import acescg_to_lab, delta_e00
+
+    a = np.asarray(image_a, dtype=np.float64).reshape(-1, 3)
+    b = np.asarray(image_b, dtype=np.float64).reshape(-1, 3)
+    if a.shape != b.shape or a.shape[0] < 2:
+        raise InputError(f"images: need two renders of one window, got {np.shape(image_a)} and {np.shape(image_b)}")
+    if correction is not None:
+        a, b = correction.apply(a), correction.apply(b)
+    n = a.shape[0]
+    covariance = np.cov((a - b).T) / n
+    generator = np.random.default_rng(rng)
+    mean = 0.5 * (a.mean(axis=0) + b.mean(axis=0))
+    deltas = generator.multivariate_normal(np.zeros(3), covariance, size=int(draws), method="eigh")
+    lab = acescg_to_lab(mean)
+    return float(np.mean(delta_e00(np.broadcast_to(lab, (int(draws), 3)), acescg_to_lab(mean + deltas))))
+
+
+def pilot_spp(
+    scenes: Sequence[Any],
+    window_px: Sequence[int],
+    quality: "Quality",
+    spp: int = 4,
+    correction: Any = None,
+    max_depth: int | None = None,
+    renderer: Any = None,
+    seeds: tuple[int, int] = (1_000_001, 1_000_002),
+) -> tuple[int, float]:
+    """Measure the noise constant on pilot renders and return (spp for the target, K).
+
+    Each scene (for example the shortest and the longest green length of a sweep) is rendered
+    twice at ``spp`` with ``seeds`` (kept apart from the seeds of real renders); K is the largest
+    ``estimate_noise_de00 * sqrt(spp * pixels)`` among them.
+    """
+    from grasspixel.render.engine import render_window
+
+    constants = []
+    for scene in scenes:
+        depth = max_depth if max_depth is not None else getattr(scene, "default_max_depth", 64)
+        pair = [render_window(scene, window_px, spp, seed, depth, renderer) for seed in seeds]
+        constants.append(noise_constant(estimate_noise_de00(pair[0], pair[1], correction), spp, window_px))
+    constant = max(constants)
+    return quality.spp_for(window_px, constant), constant
+
+
 def chart_spp(window_spp: int, window_px: Sequence[int], patch_boxes_px: Any, inset: float = 0.25,
               max_spp: int = 65536) -> int:
     """Chart spp giving each sampled patch mean the noise of the window mean.
 
     ``spp_chart = spp_window * window_pixels / pixels_per_patch``, with the patch area after the
     ``inset`` trimmed from each side (as :func:`grasspixel.measure.window.patch_means` samples it);
-    the smallest patch sets it.
+    the smallest patch sets it. This is conservative: the correction fits 9 coefficients to 24
+    patches, which averages the patch noise down further.
 
     Examples
     --------

@@ -32,17 +32,22 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
-from grasspixel.render.engine import DEFAULT_MAX_DEPTH, Renderer, default_renderer
-from grasspixel.render.quality import Quality, chart_spp, get_quality
+from grasspixel.render.engine import DEFAULT_MAX_DEPTH, FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer, default_renderer
+from grasspixel.render.quality import Quality, chart_spp, get_quality, pilot_spp
 
 __all__ = [
     "DEFAULT_LENGTHS_MM",
     "DEFAULT_YELLOW",
     "DEFAULT_GREEN",
+    "ESTIMATORS",
+    "corrected_window_lab",
+    "split_seeds",
     "parse_lengths",
     "parse_rgb",
     "SweepResult",
     "measure_chart",
+    "patch_windows",
+    "render_chart_patches",
     "reference_chart_rgb",
     "sweep",
 ]
@@ -143,9 +148,11 @@ class SweepResult:
         Full-frame window of each length, as the scene reports it (the projected foundation top,
         which does not move with the pin; kept per length for the record).
     chart_image, chart_window_px
-        The rendered chart window and its full-frame box.
+        The rendered chart window (None unless ``chart_image_spp`` is given) and its full-frame box.
     spp, chart_spp, seed, max_depth
         Sampling used.
+    noise_constant
+        K measured by the pilot renders (None when ``spp`` was given).
     seconds
         Wall time: ``chart``, ``lengths`` (list), ``total``.
     """
@@ -155,12 +162,13 @@ class SweepResult:
     correction: Any
     windows: list[NDArray[np.float32]]
     window_px: list[tuple[int, int, int, int]]
-    chart_image: NDArray[np.float32]
+    chart_image: NDArray[np.float32] | None
     chart_window_px: tuple[int, int, int, int]
     spp: int
     chart_spp: int
     seed: int
     max_depth: int
+    noise_constant: float | None = None
     seconds: dict[str, Any] = field(default_factory=dict)
 
 
@@ -173,6 +181,56 @@ def measure_chart(chart_image: ArrayLike, chart_window_px: Sequence[int], patch_
     boxes[:, [0, 2]] -= chart_window_px[0]
     boxes[:, [1, 3]] -= chart_window_px[1]
     return patch_means(np.asarray(chart_image), boxes, inset=inset)
+
+
+def patch_windows(patch_boxes_px: ArrayLike, inset: float = 0.25) -> list[tuple[int, int, int, int]]:
+    """Integer full-frame windows of the sampled inner part of each patch box.
+
+    The same pixels :func:`grasspixel.measure.window.patch_means` averages: the box shrunk by
+    ``inset`` of its size on every side, rounded inward (a patch of a few pixels falls back to
+    its centre pixel).
+
+    Examples
+    --------
+    >>> patch_windows([[0, 0, 10, 20]])
+    [(3, 5, 7, 15)]
+    """
+    from grasspixel.measure.window import inset_box
+
+    windows = []
+    for box in np.asarray(patch_boxes_px, dtype=float).reshape(-1, 4):
+        x0, y0, x1, y1 = inset_box(box, inset)
+        inner = (int(np.ceil(x0)), int(np.ceil(y0)), int(np.floor(x1)), int(np.floor(y1)))
+        if inner[2] <= inner[0] or inner[3] <= inner[1]:
+            cx, cy = int((x0 + x1) / 2), int((y0 + y1) / 2)
+            inner = (cx, cy, cx + 1, cy + 1)
+        windows.append(inner)
+    return windows
+
+
+def render_chart_patches(chart_scene: Any, spp: int, seed: int, max_depth: int,
+                         renderer: Renderer | None = None, inset: float = 0.25) -> NDArray[np.float64]:
+    """Patch means (n, 3) of the chart, rendering only the sampled inner part of each patch.
+
+    Equal to :func:`measure_chart` of a render of the whole card, at a fraction of the samples
+    (the inner quarter of each patch is about 4 % of the card's bounding box at 1 m).
+    """
+    renderer = renderer or default_renderer()
+    windows = patch_windows(chart_scene.chart_patch_boxes_px, inset)
+    # Dr.Jit compiles a kernel per film crop size (the size enters the kernel as a constant), so
+    # every patch is rendered in a crop of the same size, the largest inner patch, placed over
+    # the patch and clamped into the frame; only the patch's own pixels are averaged.
+    width = max(w[2] - w[0] for w in windows)
+    height = max(w[3] - w[1] for w in windows)
+    frame_w = int(getattr(getattr(chart_scene, "camera", None), "width_px", FRAME_WIDTH_PX))
+    frame_h = int(getattr(getattr(chart_scene, "camera", None), "height_px", FRAME_HEIGHT_PX))
+    means = np.empty((len(windows), 3))
+    for i, (x0, y0, x1, y1) in enumerate(windows):
+        cx0 = min(max(0, x0), frame_w - width)
+        cy0 = min(max(0, y0), frame_h - height)
+        image = renderer.render_window(chart_scene, (cx0, cy0, cx0 + width, cy0 + height), spp, seed, max_depth)
+        means[i] = image[y0 - cy0:y1 - cy0, x0 - cx0:x1 - cx0].reshape(-1, 3).astype(np.float64).mean(axis=0)
+    return means
 
 
 def reference_chart_rgb(path: Any, environment_name: str, distance_m: float, angle_deg: float,
@@ -203,6 +261,89 @@ def reference_chart_rgb(path: Any, environment_name: str, distance_m: float, ang
     )
 
 
+#: Measurement estimators of :func:`sweep`: see :func:`corrected_window_lab`.
+ESTIMATORS = ("unbiased", "per-pixel")
+
+
+def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
+                         estimator: str = "unbiased") -> NDArray[np.float64]:
+    """Lab of the colour-corrected mean of a window from independent renders of it.
+
+    The paper corrects every pixel, then averages (Section 4.2; :func:`image_to_lab`). Its PlantCV
+    correction is a cubic polynomial per channel, and a Monte Carlo pixel is the true value plus
+    noise, so correcting noisy pixels is biased, ``E[x^3] = mu^3 + 3 mu sigma^2 + ...``, and at low
+    spp the cube of a rare bright sample (a lamp seen through a blade) dominates the mean: a
+    render of the yellow grass at 7 spp measured b* = 454 this way. ``"unbiased"`` (default)
+    estimates the per-pixel correction of the *converged* image without that bias from three
+    independent renders ``a, b, c`` of the window (different seeds): ``mu`` by ``(a + b + c) / 3``,
+    ``mu^2`` by ``(ab + bc + ca) / 3`` and ``mu^3`` by ``abc`` (products of independent
+    estimates are unbiased for the products of their means), per pixel and channel, then averaged
+    and multiplied by the correction's coefficients. For the ``linear`` and ``affine`` corrections
+    this is the corrected mean of the images. ``"per-pixel"`` is :func:`image_to_lab` of the
+    average image (the paper's order; right for converged renders and real photos).
+
+    Parameters
+    ----------
+    images
+        One or more (h, w, 3) renders of the same window with different seeds; ``"unbiased"`` with
+        the ``plantcv`` correction needs three.
+    correction
+        A :class:`grasspixel.color.ColorCorrection`, or None for the uncorrected mean.
+    estimator
+        ``"unbiased"`` or ``"per-pixel"``.
+
+    Returns
+    -------
+    numpy.ndarray
+        L*a*b* (D50), shape (3,).
+
+    Examples
+    --------
+    >>> flat = [np.full((2, 2, 3), 0.18)] * 3
+    >>> corrected_window_lab(flat).round(2).tolist()
+    [49.5, 0.0, -0.0]
+    """
+    from grasspixel.color import acescg_to_lab
+    from grasspixel.measure.window import image_to_lab
+
+    if estimator not in ESTIMATORS:
+        raise InputError(f"estimator: {estimator!r}; allowed: {', '.join(ESTIMATORS)}")
+    stack = np.stack([np.asarray(img, dtype=np.float64) for img in images])
+    mean_image = stack.mean(axis=0)
+    if correction is None:
+        return acescg_to_lab(mean_image.reshape(-1, 3).mean(axis=0))
+    if estimator == "per-pixel":
+        return image_to_lab(mean_image, correction)
+    method = getattr(correction, "method", None)
+    if method in ("linear", "affine"):
+        return acescg_to_lab(correction.apply(mean_image.reshape(-1, 3).mean(axis=0)))
+    if method != "plantcv" or getattr(correction, "clip", False):
+        raise InputError(
+            f"estimator: 'unbiased' supports the plantcv, linear and affine corrections without "
+            f"clipping, not {method!r}; use estimator='per-pixel'"
+        )
+    if len(stack) != 3:
+        raise InputError(f"images: the unbiased plantcv estimate needs 3 independent renders, got {len(stack)}")
+    a, b, c = (img.reshape(-1, 3) for img in stack)
+    terms = np.concatenate([
+        (a + b + c) / 3.0,
+        (a * b + b * c + c * a) / 3.0,
+        a * b * c,
+    ], axis=-1).mean(axis=0)
+    return acescg_to_lab(terms @ np.asarray(correction.coefficients, dtype=np.float64))
+
+
+def split_seeds(seed: int, count: int = 3) -> tuple[int, ...]:
+    """The ``count`` sampler seeds of the independent renders made for one measurement seed.
+
+    Examples
+    --------
+    >>> split_seeds(0), split_seeds(5)
+    ((0, 1, 2), (15, 16, 17))
+    """
+    return tuple((count * int(seed) + i) % 2**32 for i in range(count))
+
+
 def _progress(enabled: bool):
     from contextlib import nullcontext
 
@@ -227,6 +368,8 @@ def sweep(
     chart: str = "spydercheckr24",
     target_chart_rgb: ArrayLike | None = None,
     correction_method: str = "plantcv",
+    estimator: str = "unbiased",
+    chart_image_spp: int | None = None,
     renderer: Renderer | None = None,
     progress: bool = False,
     on_length: Callable[[float, NDArray[np.float32]], None] | None = None,
@@ -248,7 +391,8 @@ def sweep(
     design
         :class:`grasspixel.pixel.GrassPixelDesign` (default: the paper's).
     spp
-        Samples per pixel of the pixel windows; None: from ``quality`` and the window size.
+        Samples per pixel of the pixel windows; None: measured for ``quality``'s noise target by
+        pilot renders of the shortest and longest length (:func:`.quality.pilot_spp`).
     quality
         Preset name or :class:`Quality` (used when ``spp`` is None, and for the path depth).
     seed
@@ -261,6 +405,13 @@ def sweep(
         (n, 3) linear ACEScg target of the correction; None: the datasheet ``reflectance_acescg``.
     correction_method
         A :data:`grasspixel.color.CORRECTION_METHODS` name (``plantcv``, the paper's).
+    estimator
+        How the corrected window mean is estimated from the noisy renders
+        (:func:`corrected_window_lab`): ``"unbiased"`` (default; each length is rendered as three
+        independent renders of a third of the spp) or ``"per-pixel"`` (the paper's order).
+    chart_image_spp
+        Also render the whole chart window at this spp (for looking; the patch means come from
+        renders of the patches' inner parts only, :func:`render_chart_patches`). None: no image.
     renderer
         Renderer whose scene cache to use (default: the process-wide one).
     progress
@@ -275,7 +426,6 @@ def sweep(
     SweepResult
     """
     from grasspixel.color import fit_correction, get_chart
-    from grasspixel.measure.window import image_to_lab
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.scene import GrassMaterials, build_chart_scene, build_scene, environment_from_name
     from grasspixel.tables import ChartMeasurement, LabSeries
@@ -284,10 +434,8 @@ def sweep(
     quality = get_quality(quality)
     design = GrassPixelDesign() if design is None else design
     materials = GrassMaterials() if materials is None else materials
-    if max_depth is not None:
-        depth = int(max_depth)
-    else:
-        depth = int(quality.max_depth if quality.max_depth is not None else materials.default_max_depth)
+    explicit_depth = max_depth if max_depth is not None else quality.max_depth
+    depth = int(explicit_depth if explicit_depth is not None else materials.default_max_depth)
     if isinstance(environment, str):
         environment = environment_from_name(environment)
     lengths = tuple(float(v) for v in lengths_mm)
@@ -298,6 +446,8 @@ def sweep(
             raise InputError(
                 f"lengths_mm: {length!r} is outside [0, {design.max_green_length_mm:g}] mm"
             )
+    if estimator not in ESTIMATORS:
+        raise InputError(f"estimator: {estimator!r}; allowed: {', '.join(ESTIMATORS)}")
     chart_data = get_chart(chart)
     if target_chart_rgb is None:
         target = np.asarray(chart_data.reflectance_acescg, dtype=float)
@@ -316,11 +466,20 @@ def sweep(
         for length in lengths
     ]
     window0 = tuple(int(v) for v in scenes[0].pixel_window_px)
-    window_spp = int(spp) if spp is not None else quality.spp_for(window0)
+    noise_k = None
+    if spp is not None:
+        window_spp = int(spp)
+    else:
+        pilots = [scenes[0]] if len(scenes) == 1 else [scenes[0], scenes[-1]]
+        window_spp, noise_k = pilot_spp(pilots, window0, quality, quality.pilot_spp, max_depth=depth,
+                                        renderer=renderer)
     chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
     patch_boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=float)
+    part_spp = max(1, math.ceil(window_spp / 3))
+    part_seeds = split_seeds(seed)
+    window_spp = 3 * part_spp
     c_spp = chart_spp(window_spp, window0, patch_boxes)
-    seconds: dict[str, Any] = {"build_scenes": time.perf_counter() - started, "lengths": []}
+    seconds: dict[str, Any] = {"build_scenes_and_pilot": time.perf_counter() - started, "lengths": []}
 
     windows: list[NDArray[np.float32]] = []
     boxes: list[tuple[int, int, int, int]] = []
@@ -329,8 +488,12 @@ def sweep(
         task = bar.add_task(f"{environment.name} d={viewpoint.distance_m:g} m "
                             f"theta={viewpoint.angle_deg:g} deg", total=len(lengths) + 1) if bar else None
         t0 = time.perf_counter()
-        chart_image = renderer.render_window(chart_scene, chart_window, c_spp, seed, depth)
-        chart_rgb = measure_chart(chart_image, chart_window, patch_boxes)
+        chart_depth = int(explicit_depth if explicit_depth is not None
+                          else getattr(chart_scene, "default_max_depth", depth))
+        chart_rgb = render_chart_patches(chart_scene, c_spp, seed, chart_depth, renderer)
+        chart_image = None
+        if chart_image_spp:
+            chart_image = renderer.render_window(chart_scene, chart_window, int(chart_image_spp), seed, chart_depth)
         correction = fit_correction(chart_rgb, target, method=correction_method)
         seconds["chart"] = time.perf_counter() - t0
         if bar:
@@ -338,8 +501,10 @@ def sweep(
         for i, (length, scene) in enumerate(zip(lengths, scenes)):
             t0 = time.perf_counter()
             window = tuple(int(v) for v in scene.pixel_window_px)
-            image = renderer.render_window(scene, window, window_spp, seed, depth)
-            labs[i] = image_to_lab(image, correction)
+            # three independent renders of a third of the samples each (corrected_window_lab)
+            parts = [renderer.render_window(scene, window, part_spp, s, depth) for s in part_seeds]
+            labs[i] = corrected_window_lab(parts, correction, estimator)
+            image = np.mean(parts, axis=0).astype(np.float32)
             windows.append(image)
             boxes.append(window)
             seconds["lengths"].append(time.perf_counter() - t0)
@@ -354,4 +519,5 @@ def sweep(
                                          float(viewpoint.angle_deg), tuple(chart_data.patch_ids), chart_rgb)
     return SweepResult(series=series, chart=chart_measurement, correction=correction, windows=windows,
                        window_px=boxes, chart_image=chart_image, chart_window_px=chart_window,
-                       spp=window_spp, chart_spp=c_spp, seed=int(seed), max_depth=depth, seconds=seconds)
+                       spp=window_spp, chart_spp=c_spp, seed=int(seed), max_depth=depth,
+                       noise_constant=noise_k, seconds=seconds)
