@@ -25,3 +25,88 @@ def test_malformed_lengths(text):
 def test_bad_colors(text):
     with pytest.raises(InputError, match="--green"):
         parse_rgb(text, "--green")
+
+
+def _cli(argv):
+    from grasspixel.cli import main
+
+    return main(argv)
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--lengths", "0:15"], "--lengths"),
+        (["--lengths", "0,20"], "--lengths"),
+        (["--green", "2.5,1,0"], "--green"),
+        (["--yellow", "1,1"], "--yellow"),
+        (["--distance-m", "-1"], "--distance-m"),
+        (["--quality", "best"], "quality"),
+        (["--spp", "0"], "--spp"),
+    ],
+)
+def test_sweep_bad_arguments_exit_2_and_write_nothing(tmp_path, capsys, extra, message):
+    out = tmp_path / "out"
+    assert _cli(["sweep", "--environment", "iso3664", "--distance-m", "3", "--angle-deg", "0", *extra,
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err
+    assert not out.exists()
+
+
+def test_render_bad_arguments_exit_2_and_write_nothing(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert _cli(["render", "--length-mm", "16", "--out", str(out)]) == 2
+    assert _cli(["render", "--windows", "sky", "--out", str(out)]) == 2
+    assert _cli(["render", "--environment", str(tmp_path / "missing.exr"), "--out", str(out)]) == 2
+    assert not out.exists()
+    assert all(len(line) > 0 for line in capsys.readouterr().err.strip().splitlines())
+
+
+def test_sweep_command_on_a_tiny_case_writes_tables_read_back(mitsuba, tmp_path):
+    import numpy as np
+
+    from grasspixel.color import get_chart
+    from grasspixel.tables import ChartMeasurement, read_chart_table, read_lab_table, write_chart_table
+
+    out = tmp_path / "sweep"
+    args = ["sweep", "--environment", "iso3664", "--distance-m", "3", "--angle-deg", "60",
+            "--lengths", "0:15:7.5", "--spp", "3", "--seed", "4", "--no-progress"]
+    assert _cli([*args, "--out", str(out)]) == 0
+    (series,) = read_lab_table(out / "lab.csv")
+    assert series.environment == "iso3664" and series.distance_m == 3.0 and series.angle_deg == 60.0
+    assert series.lengths_mm.tolist() == [0.0, 7.5, 15.0] and np.all(np.isfinite(series.labs))
+    (chart,) = read_chart_table(out / "chart.csv")
+    assert chart.patch_ids == tuple(get_chart("spydercheckr24").patch_ids) and np.all(chart.rgb > 0)
+    assert sorted(p.name for p in (out / "windows").glob("pixel_*.exr")) == [
+        "pixel_00.00mm.exr", "pixel_07.50mm.exr", "pixel_15.00mm.exr"]
+    # a reference chart table equal to the datasheet gives the same Lab as the default target
+    reference = tmp_path / "reference.csv"
+    datasheet = get_chart("spydercheckr24")
+    write_chart_table(reference, [ChartMeasurement("iso3664", 3.0, 60.0, datasheet.patch_ids,
+                                                   datasheet.reflectance_acescg)])
+    again = tmp_path / "again"
+    assert _cli([*args, "--chart", str(reference), "--out", str(again)]) == 0
+    (series2,) = read_lab_table(again / "lab.csv")
+    assert np.allclose(series2.labs, series.labs, atol=1e-9)
+
+
+def test_render_command_writes_exr_tiff_png(mitsuba, tmp_path):
+    import json
+
+    import numpy as np
+
+    from grasspixel.render.output import read_exr, read_tiff16
+
+    out = tmp_path / "view"
+    assert _cli(["render", "--environment", "iso3664", "--distance-m", "3", "--angle-deg", "30",
+                 "--length-mm", "7.5", "--windows", "pixel", "--spp", "1", "--out", str(out)]) == 0
+    manifest = json.loads((out / "render.json").read_text())
+    (record,) = manifest["images"]
+    x0, y0, x1, y1 = record["window_px"]
+    exr = read_exr(out / "pixel.exr")
+    assert exr.shape == (y1 - y0, x1 - x0, 3) and exr.dtype == np.float32
+    tiff = read_tiff16(out / "pixel.tif")
+    scale = manifest["tiff_scale"]["pixel"]
+    assert np.max(np.abs(tiff - exr)) <= scale / 65535
+    assert (out / "pixel.png").stat().st_size > 0

@@ -3,7 +3,8 @@
 Renders the chart once and the pixel window for every length, corrects each window with the
 chart (to the datasheet chart, or to the reference chart of ``--chart``), and writes ``lab.csv``
 (the Lab table), ``chart.csv`` (the rendered chart's patch means), the window images
-(``windows/pixel_<length>mm.exr`` and ``.png``, ``windows/chart.exr`` and ``.png``) and
+(``windows/pixel_<length>mm.exr`` and ``.png``; ``windows/chart.exr`` and ``.png``, a 4 spp
+picture of the chart for looking: its means come from separate renders of the patches) and
 ``sweep.json``.
 """
 
@@ -20,7 +21,10 @@ from grasspixel.commands.render import (
     materials_from_args,
 )
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "CHART_PREVIEW_SPP"]
+
+#: spp of the chart image written for looking (the chart means come from renders of the patches).
+CHART_PREVIEW_SPP = 4
 
 
 def register(subparsers) -> None:
@@ -61,22 +65,24 @@ def run(args: argparse.Namespace) -> int:
 
     result = sweep(environment, viewpoint, lengths, materials=materials, design=design, spp=args.spp,
                    quality=quality, seed=args.seed, max_depth=args.max_depth, target_chart_rgb=target,
-                   progress=not args.no_progress)
+                   chart_image_spp=CHART_PREVIEW_SPP, progress=not args.no_progress)
 
     out = Path(args.out)
     write_lab_table(out / "lab.csv", [result.series])
     write_chart_table(out / "chart.csv", [result.chart])
     for length, image in zip(lengths, result.windows):
-        stem = out / "windows" / f"pixel_{length:05.2f}mm"
-        write_exr(stem.with_suffix(".exr"), image)
-        write_png_preview(stem.with_suffix(".png"), image, None)
-    write_exr(out / "windows" / "chart.exr", result.chart_image)
-    write_png_preview(out / "windows" / "chart.png", result.chart_image, None)
+        stem = f"pixel_{length:05.2f}mm"
+        write_exr(out / "windows" / f"{stem}.exr", image)
+        write_png_preview(out / "windows" / f"{stem}.png", image, None)
+    if result.chart_image is not None:
+        write_exr(out / "windows" / "chart.exr", result.chart_image)
+        write_png_preview(out / "windows" / "chart.png", result.chart_image, None)
     write_json(out / "sweep.json", {
         "command": "sweep", "variant": active_variant(), "environment": environment.describe(),
         "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
         "lengths_mm": list(lengths), "spp": result.spp, "chart_spp": result.chart_spp,
         "seed": result.seed, "max_depth": result.max_depth, "quality": quality.name,
+        "noise_constant": result.noise_constant, "estimator": "unbiased",
         "window_px": [list(w) for w in result.window_px], "chart_window_px": list(result.chart_window_px),
         "correction": {"method": result.correction.method, "target": args.chart or "datasheet",
                        "residual_delta_e_mean": float(result.correction.residual_delta_e.mean())},
