@@ -71,8 +71,6 @@ DEFAULT_SUBSURFACE_RR_DEPTH = 256
 def mesh_to_mitsuba(name: str, vertices_m: ArrayLike, faces: ArrayLike, part_dict: dict):
     """A ``mi.Mesh`` built in memory from arrays, with the BSDF / interior medium of ``part_dict``."""
     mi = require_mitsuba()
-    import drjit as dr
-
     vertices = np.ascontiguousarray(np.asarray(vertices_m, dtype=np.float32).reshape(-1, 3))
     faces_u32 = np.ascontiguousarray(np.asarray(faces, dtype=np.uint32).reshape(-1, 3))
     props = mi.Properties()
@@ -81,8 +79,10 @@ def mesh_to_mitsuba(name: str, vertices_m: ArrayLike, faces: ArrayLike, part_dic
         props["interior"] = mi.load_dict(part_dict["interior"])
     mesh = mi.Mesh(name, len(vertices), len(faces_u32), props=props)
     params = mi.traverse(mesh)
-    params["vertex_positions"] = dr.ravel(mi.Point3f(vertices.T))
-    params["faces"] = dr.ravel(mi.Vector3u(faces_u32.T))
+    # The buffers' own types (a JIT array or, in scalar variants, a dynamic CPU array) take the
+    # flattened (x0, y0, z0, x1, ...) layout in every variant.
+    params["vertex_positions"] = type(params["vertex_positions"])(vertices.reshape(-1))
+    params["faces"] = type(params["faces"])(faces_u32.reshape(-1))
     params.update()
     return mesh
 
