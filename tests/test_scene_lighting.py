@@ -158,6 +158,16 @@ def test_gray_rec709_stays_gray_in_acescg(tmp_path):
     assert env.reference_illuminance_lx == pytest.approx(0.18 * math.pi, rel=2e-3)
 
 
+def test_radiance_hdr_files_read_like_exr(tmp_path):
+    mi = _mitsuba()
+    rgb = np.random.default_rng(1).uniform(0.1, 2.0, (16, 32, 3)).astype(np.float32)
+    _write_exr(tmp_path / "map.exr", rgb)
+    mi.Bitmap(rgb).write(str(tmp_path / "map.hdr"))  # RGBE: about 8 bits of mantissa
+    from_exr, from_hdr = hdri(tmp_path / "map.exr"), hdri(tmp_path / "map.hdr")
+    np.testing.assert_allclose(from_hdr.radiance_acescg, from_exr.radiance_acescg, rtol=0.02, atol=0.01)
+    assert from_hdr.sha256 != from_exr.sha256
+
+
 def test_rotation_moves_a_bright_spot_as_documented(tmp_path):
     mi = _mitsuba()
     height, width = 32, 64

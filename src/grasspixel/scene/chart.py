@@ -216,7 +216,6 @@ def chart_board(
     down = outward * math.cos(tilt) - np.array([0.0, 0.0, math.sin(tilt)])
     normal = np.cross(down, right)  # right x down = -normal
     half_depth = card.height_mm * 1e-3 / 2.0 * math.cos(tilt)
-    half_width = card.width_mm * 1e-3 / 2.0
     if placement.distance_m is None:
         # Nearest card edge (a line perpendicular to `outward`) clears the frame's corners.
         fx, fy = frame_half_size_m
@@ -224,7 +223,6 @@ def chart_board(
         distance = corner_reach + placement.clearance_m + half_depth
     else:
         distance = placement.distance_m
-    del half_width
     center = outward * distance + np.array([0.0, 0.0, pixel_top_height_m + placement.height_offset_m])
     return ChartBoard(
         chart=card,

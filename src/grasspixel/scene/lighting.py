@@ -16,7 +16,9 @@ at 1.0 (the camera exposed on a gray card, Section 5.1.1).
 
 Environment maps
 ----------------
-Equirectangular (latitude-longitude) maps in linear Rec. 709 are converted on load with
+Equirectangular (latitude-longitude) maps in linear Rec. 709 (OpenEXR through the ``OpenEXR``
+package; Radiance ``.hdr`` and ``.pfm`` through ``mitsuba.Bitmap``, which needs a variant set) are
+converted on load with
 :func:`grasspixel.color.srgb_linear_to_acescg`. Mitsuba's ``envmap`` is y-up: texel (u, v) looks
 along ``(sin(2 pi u) sin(pi v), cos(pi v), -cos(2 pi u) sin(pi v))`` in its local frame. It is turned
 into the z-up world so that the top row of the image is the zenith (+z), the centre of the image
@@ -185,10 +187,10 @@ def _read_equirect_cached(path: str, mtime: float) -> tuple[NDArray[np.float32],
         except Exception as error:
             raise DataFileError(f"{path}: cannot read as OpenEXR ({error})") from error
     elif suffix in (".hdr", ".pfm"):
-        import imageio.v3 as iio
-
+        # imageio has no reader for Radiance HDR / PFM without extra plugins; Mitsuba has one.
+        mi = require_mitsuba()
         try:
-            rgb = np.asarray(iio.imread(path), dtype=np.float32)[..., :3]
+            rgb = np.array(mi.Bitmap(path), dtype=np.float32)[..., :3]
         except Exception as error:
             raise DataFileError(f"{path}: cannot read as a Radiance HDR / PFM image ({error})") from error
     else:
