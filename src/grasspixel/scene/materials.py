@@ -188,6 +188,9 @@ class GrassMaterials:
         Multiple-scattering albedo of scattering colour 1 (see the module docstring).
     thin_yellow_transmission, thin_green_transmission
         Thin model: fraction of the diffusely scattered light transmitted through a blade, [0, 1].
+    thin_yellow_clear_fraction, thin_green_clear_fraction
+        Thin model: fraction of the light crossing a blade unscattered (a ``null`` BSDF in the
+        blend), [0, 1]; 0.5 for the 0.1 mm green blades (one mean free path thick).
     pin_reflectance, frame_alpha
         Black PLA pin diffuse reflectance; aluminium frame GGX roughness.
 
@@ -213,6 +216,8 @@ class GrassMaterials:
     reference_albedo: float = 0.8
     thin_yellow_transmission: float = 0.25
     thin_green_transmission: float = 0.5
+    thin_yellow_clear_fraction: float = 0.0
+    thin_green_clear_fraction: float = 0.5
     pin_reflectance: float = 0.03
     frame_alpha: float = 0.25
 
@@ -230,6 +235,8 @@ class GrassMaterials:
             "reference_albedo": (0.0, 1.0, False),
             "thin_yellow_transmission": (0.0, 1.0, True),
             "thin_green_transmission": (0.0, 1.0, True),
+            "thin_yellow_clear_fraction": (0.0, 1.0, True),
+            "thin_green_clear_fraction": (0.0, 1.0, True),
             "pin_reflectance": (0.0, 1.0, True),
             "frame_alpha": (0.0, 1.0, False),
         }
@@ -329,7 +336,7 @@ class GrassMaterials:
         if self.model == "thin":
             color = _rgb(self.albedo(part))
             weight = self.thin_yellow_transmission if part == "yellow" else self.thin_green_transmission
-            return {
+            surface = {
                 "bsdf": {
                     "type": "blendbsdf",
                     "weight": weight,
@@ -355,6 +362,12 @@ class GrassMaterials:
                     },
                 }
             }
+            clear = self.thin_yellow_clear_fraction if part == "yellow" else self.thin_green_clear_fraction
+            if clear > 0.0:
+                surface = {
+                    "bsdf": {"type": "blendbsdf", "weight": clear, "a": surface["bsdf"], "b": {"type": "null"}}
+                }
+            return surface
         return {
             "bsdf": {
                 "type": "roughdielectric",
@@ -388,8 +401,10 @@ class GrassMaterials:
                 values[key] = self.medium_albedo(part).tolist()
             else:
                 color = self.albedo(part).tolist()
-                values[f"{ids[part]}.bsdf.bsdf_0.brdf_0.diffuse_reflectance.value"] = color
-                values[f"{ids[part]}.bsdf.bsdf_1.base_color.value"] = color
+                clear = self.thin_yellow_clear_fraction if part == "yellow" else self.thin_green_clear_fraction
+                prefix = f"{ids[part]}.bsdf." + ("bsdf_0." if clear > 0.0 else "")
+                values[prefix + "bsdf_0.brdf_0.diffuse_reflectance.value"] = color
+                values[prefix + "bsdf_1.base_color.value"] = color
         return values
 
     def with_scattering_colors(self, yellow: ArrayLike, green: ArrayLike) -> "GrassMaterials":
@@ -413,6 +428,8 @@ class GrassMaterials:
             "reference_albedo": self.reference_albedo,
             "thin_yellow_transmission": self.thin_yellow_transmission,
             "thin_green_transmission": self.thin_green_transmission,
+            "thin_yellow_clear_fraction": self.thin_yellow_clear_fraction,
+            "thin_green_clear_fraction": self.thin_green_clear_fraction,
             "pin_reflectance": self.pin_reflectance,
             "frame_alpha": self.frame_alpha,
             "mapping": "A = 1 - (1 - reference_albedo)**c; alpha_ss = CKB16 inversion; sigma_t = 1/radius",
