@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
         "lengths_mm": list(lengths), "spp": result.spp, "chart_spp": result.chart_spp,
         "seed": result.seed, "max_depth": result.max_depth, "quality": quality.name,
-        "noise_constant": result.noise_constant, "estimator": "unbiased",
+        "noise_constant": result.noise_constant, "estimator": "tiff",
         "window_px": [list(w) for w in result.window_px], "chart_window_px": list(result.chart_window_px),
         "correction": {"method": result.correction.method, "target": args.chart or "datasheet",
                        "residual_delta_e_mean": float(result.correction.residual_delta_e.mean())},

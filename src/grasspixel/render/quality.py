@@ -195,6 +195,7 @@ def estimate_noise_de00(
     correction: Any = None,
     draws: int = 512,
     rng: int | np.random.Generator = 0,
+    clip: float | None = None,
 ) -> float:
     """Expected dE00 between the window Lab of two independent renders, from one pair of them.
 
@@ -218,6 +219,8 @@ def estimate_noise_de00(
         Normal draws of the mean difference.
     rng
         Seed or generator of the draws.
+    clip
+        Clip pixels to [0, clip] first (the 16-bit TIFF range the measurement uses), or None.
 
     Returns
     -------
@@ -230,6 +233,8 @@ def estimate_noise_de00(
     b = np.asarray(image_b, dtype=np.float64).reshape(-1, 3)
     if a.shape != b.shape or a.shape[0] < 2:
         raise InputError(f"images: need two renders of one window, got {np.shape(image_a)} and {np.shape(image_b)}")
+    if clip is not None:
+        a, b = np.clip(a, 0.0, clip), np.clip(b, 0.0, clip)
     if correction is not None:
         a, b = correction.apply(a), correction.apply(b)
     n = a.shape[0]
@@ -250,6 +255,7 @@ def pilot_spp(
     max_depth: int | None = None,
     renderer: Any = None,
     seeds: tuple[int, int] = (1_000_001, 1_000_002),
+    clip: float | None = None,
 ) -> tuple[int, float]:
     """Measure the noise constant on pilot renders and return (spp for the target, K).
 
@@ -263,7 +269,8 @@ def pilot_spp(
     for scene in scenes:
         depth = max_depth if max_depth is not None else getattr(scene, "default_max_depth", 64)
         pair = [render_window(scene, window_px, spp, seed, depth, renderer) for seed in seeds]
-        constants.append(noise_constant(estimate_noise_de00(pair[0], pair[1], correction), spp, window_px))
+        noise = estimate_noise_de00(pair[0], pair[1], correction, clip=clip)
+        constants.append(noise_constant(noise, spp, window_px))
     constant = max(constants)
     return quality.spp_for(window_px, constant), constant
 

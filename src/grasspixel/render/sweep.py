@@ -40,6 +40,7 @@ __all__ = [
     "DEFAULT_YELLOW",
     "DEFAULT_GREEN",
     "ESTIMATORS",
+    "TIFF_CLIP",
     "corrected_window_lab",
     "split_seeds",
     "parse_lengths",
@@ -262,11 +263,13 @@ def reference_chart_rgb(path: Any, environment_name: str, distance_m: float, ang
 
 
 #: Measurement estimators of :func:`sweep`: see :func:`corrected_window_lab`.
-ESTIMATORS = ("unbiased", "per-pixel")
+ESTIMATORS = ("tiff", "unbiased", "per-pixel")
+#: Largest value a 16-bit TIFF holds at the scene's exposure (a white diffuser on the pixel top = 1).
+TIFF_CLIP = 1.0
 
 
 def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
-                         estimator: str = "unbiased") -> NDArray[np.float64]:
+                         estimator: str = "tiff") -> NDArray[np.float64]:
     """Lab of the colour-corrected mean of a window from independent renders of it.
 
     The paper corrects every pixel, then averages (Section 4.2; :func:`image_to_lab`). Its PlantCV
@@ -282,6 +285,18 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     this is the corrected mean of the images. ``"per-pixel"`` is :func:`image_to_lab` of the
     average image (the paper's order; right for converged renders and real photos).
 
+    ``"tiff"`` is what the paper measured: its renders were 16-bit TIFFs (Section 5.1.2), so every
+    pixel is clipped to [0, :data:`TIFF_CLIP`] (the scene's exposure puts a white diffuser on the
+    pixel top at 1.0, as the paper's gray-card exposure did for its camera) and then corrected per
+    pixel and averaged (:func:`image_to_lab`). It is the default of :func:`sweep` because it is the
+    only one that stays sane for the sub-surface model: there, converged pixels hold highlights
+    (lamps seen through and off the glossy blades) far above 1, and the cube of the PlantCV
+    correction turns them into b* > 300 even without noise (``"unbiased"`` measured 318 and 290
+    with two seed sets at 0 mm; ``"per-pixel"`` on unclipped pixels gave L* < 0), while ``"tiff"``
+    gave (52, -8, 99) and (52, -8, 101). Clipping a noisy pixel is biased at low spp (a bright
+    sample is cut), which vanishes as spp grows; for the thin model at 96 spp the three estimators
+    agree within about 1 dE00.
+
     Parameters
     ----------
     images
@@ -290,7 +305,7 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     correction
         A :class:`grasspixel.color.ColorCorrection`, or None for the uncorrected mean.
     estimator
-        ``"unbiased"`` or ``"per-pixel"``.
+        ``"tiff"`` (default), ``"unbiased"`` or ``"per-pixel"``.
 
     Returns
     -------
@@ -311,9 +326,13 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     stack = np.stack([np.asarray(img, dtype=np.float64) for img in images])
     mean_image = stack.mean(axis=0)
     if correction is None:
+        if estimator == "tiff":
+            mean_image = np.clip(mean_image, 0.0, TIFF_CLIP)
         return acescg_to_lab(mean_image.reshape(-1, 3).mean(axis=0))
     if estimator == "per-pixel":
         return image_to_lab(mean_image, correction)
+    if estimator == "tiff":
+        return image_to_lab(np.clip(mean_image, 0.0, TIFF_CLIP), correction)
     method = getattr(correction, "method", None)
     if method in ("linear", "affine"):
         return acescg_to_lab(correction.apply(mean_image.reshape(-1, 3).mean(axis=0)))
@@ -368,7 +387,7 @@ def sweep(
     chart: str = "spydercheckr24",
     target_chart_rgb: ArrayLike | None = None,
     correction_method: str = "plantcv",
-    estimator: str = "unbiased",
+    estimator: str = "tiff",
     chart_image_spp: int | None = None,
     renderer: Renderer | None = None,
     progress: bool = False,
@@ -406,9 +425,10 @@ def sweep(
     correction_method
         A :data:`grasspixel.color.CORRECTION_METHODS` name (``plantcv``, the paper's).
     estimator
-        How the corrected window mean is estimated from the noisy renders
-        (:func:`corrected_window_lab`): ``"unbiased"`` (default; each length is rendered as three
-        independent renders of a third of the spp) or ``"per-pixel"`` (the paper's order).
+        How the corrected window Lab is measured (:func:`corrected_window_lab`): ``"tiff"``
+        (default: clipped to the 16-bit TIFF range as the paper's renders were, then corrected per
+        pixel), ``"unbiased"`` (each length rendered as three independent renders of a third of
+        the spp) or ``"per-pixel"``.
     chart_image_spp
         Also render the whole chart window at this spp (for looking; the patch means come from
         renders of the patches' inner parts only, :func:`render_chart_patches`). None: no image.
@@ -472,12 +492,16 @@ def sweep(
     else:
         pilots = [scenes[0]] if len(scenes) == 1 else [scenes[0], scenes[-1]]
         window_spp, noise_k = pilot_spp(pilots, window0, quality, quality.pilot_spp, max_depth=depth,
-                                        renderer=renderer)
+                                        renderer=renderer,
+                                        clip=TIFF_CLIP if estimator == "tiff" else None)
     chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
     patch_boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=float)
-    part_spp = max(1, math.ceil(window_spp / 3))
-    part_seeds = split_seeds(seed)
-    window_spp = 3 * part_spp
+    if estimator == "unbiased":
+        part_spp = max(1, math.ceil(window_spp / 3))
+        part_seeds = split_seeds(seed)
+        window_spp = 3 * part_spp
+    else:
+        part_spp, part_seeds = window_spp, (int(seed),)
     c_spp = chart_spp(window_spp, window0, patch_boxes)
     seconds: dict[str, Any] = {"build_scenes_and_pilot": time.perf_counter() - started, "lengths": []}
 
@@ -501,7 +525,7 @@ def sweep(
         for i, (length, scene) in enumerate(zip(lengths, scenes)):
             t0 = time.perf_counter()
             window = tuple(int(v) for v in scene.pixel_window_px)
-            # three independent renders of a third of the samples each (corrected_window_lab)
+            # one render, or three independent ones of a third of the samples ("unbiased")
             parts = [renderer.render_window(scene, window, part_spp, s, depth) for s in part_seeds]
             labs[i] = corrected_window_lab(parts, correction, estimator)
             image = np.mean(parts, axis=0).astype(np.float32)

@@ -1,0 +1,55 @@
+"""Physics sanity of the whole render + measure chain (issue 3): at (1 m, 0 deg) in the ISO booth the
+window Lab turns from yellow toward green as the green grass grows, and the change from 0 to 15 mm is
+large enough for the paper's five-level mapping (dE00 >= 12, Section 5.3.1).
+
+Measured with ``sweep`` (chart once, correction to the datasheet chart, the paper's 16-bit TIFF range).
+The hue angle h = atan2(b*, a*) of yellow is near 90-100 deg and rises toward green (120-180 deg).
+Common random numbers (one seed for every length) keep the noise of neighbouring lengths correlated,
+so the monotonicity is tested on the trend, not on independent noisy points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grasspixel.color import delta_e00
+
+
+def _sweep(lengths, model, spp):
+    from grasspixel.render.sweep import sweep
+    from grasspixel.scene import GrassMaterials, Viewpoint
+
+    result = sweep("iso3664", Viewpoint(1.0, 0.0), lengths, materials=GrassMaterials(model=model), spp=spp, seed=3)
+    labs = result.series.labs
+    hue = np.degrees(np.arctan2(labs[:, 2], labs[:, 1])) % 360.0
+    return labs, hue
+
+
+def _check(labs, hue):
+    assert np.all(np.diff(hue) > 0), hue.round(2).tolist()
+    assert 80.0 <= hue[0] <= 110.0, hue[0]  # yellow at 0 mm
+    assert float(delta_e00(labs[0], labs[-1])) >= 12.0, labs.round(2).tolist()
+
+
+def test_hue_rises_and_the_mapping_is_possible_thin_model(mitsuba):
+    """Quick variant: 3 lengths, the thin-translucent grass model (about 10 s)."""
+    labs, hue = _sweep((0.0, 7.5, 15.0), "thin", 24)
+    _check(labs, hue)
+
+
+@pytest.mark.slow
+def test_hue_rises_over_the_papers_21_lengths_thin_model(mitsuba):
+    from grasspixel.render.sweep import DEFAULT_LENGTHS_MM
+
+    labs, hue = _sweep(DEFAULT_LENGTHS_MM, "thin", 48)
+    _check(labs, hue)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "default sub-surface materials: hue rises 94.7 -> 99.2 deg but dE00(0, 15 mm) measured 6.4 < 12 "
+    "(5 lengths, 24 spp); reported to the scene stage"))
+def test_hue_rises_and_the_mapping_is_possible_default_materials(mitsuba):
+    labs, hue = _sweep((0.0, 3.75, 7.5, 11.25, 15.0), "subsurface", 24)
+    _check(labs, hue)
