@@ -56,3 +56,16 @@ def test_chart_round_trip_under_uniform_white(mitsuba):
     assert errors.max() <= 0.5, errors.round(3).tolist()
     # the render is not trivially exact: it carries Monte Carlo noise
     assert float(np.std(image)) > 0
+
+
+def test_sensor_only_cache_hits_give_the_same_image(mitsuba, booth):
+    from grasspixel.pixel import GrassPixelDesign
+    from grasspixel.scene import GrassMaterials, Viewpoint, build_scene
+
+    scene = build_scene(GrassPixelDesign(), 7.5, Viewpoint(3.0, 60.0), booth, GrassMaterials())
+    x0, y0, _, _ = scene.pixel_window_px
+    window = (x0, y0, x0 + 16, y0 + 8)
+    renderer = Renderer()
+    images = [renderer.render_window(scene, window, 1, 5, 32) for _ in range(3)]  # load, check, fast
+    assert renderer._cache[next(iter(renderer._cache))].fast is True
+    assert np.array_equal(images[0], images[1]) and np.array_equal(images[1], images[2])

@@ -17,6 +17,31 @@ from grasspixel.render.engine import (
     render_window,
 )
 
+from grasspixel.render.output import (
+    read_exr,
+    read_tiff16,
+    write_exr,
+    write_png_preview,
+    write_tiff16,
+)
+from grasspixel.render.quality import (
+    QUALITY_PRESETS,
+    Quality,
+    estimate_noise_de00,
+    get_quality,
+    measure_noise_de00,
+    pilot_spp,
+)
+from grasspixel.render.sweep import (
+    DEFAULT_LENGTHS_MM,
+    SweepResult,
+    corrected_window_lab,
+    parse_lengths,
+    parse_rgb,
+    render_chart_patches,
+    sweep,
+)
+
 __all__ = [
     "active_variant",
     "ensure_mitsuba",
@@ -30,4 +55,22 @@ __all__ = [
     "default_renderer",
     "render_frame",
     "render_window",
+    "read_exr",
+    "read_tiff16",
+    "write_exr",
+    "write_png_preview",
+    "write_tiff16",
+    "QUALITY_PRESETS",
+    "Quality",
+    "estimate_noise_de00",
+    "get_quality",
+    "measure_noise_de00",
+    "pilot_spp",
+    "DEFAULT_LENGTHS_MM",
+    "SweepResult",
+    "corrected_window_lab",
+    "parse_lengths",
+    "parse_rgb",
+    "render_chart_patches",
+    "sweep",
 ]

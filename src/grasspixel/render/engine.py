@@ -100,6 +100,7 @@ class _Entry:
     params: Any
     leaves: dict[tuple[str, ...], Any]
     ids: dict[str, str] = field(default_factory=dict)
+    fast: bool | None = None
 
 
 def validate_window(
@@ -398,8 +399,11 @@ class Renderer:
     def prepare(self, scene: SceneLike, window_px: Sequence[int] | None, spp: int, seed: int,
                 max_depth: int) -> tuple[Any, Any, tuple[int, int, int, int]]:
         """Load or update the Mitsuba scene for ``scene``; return (mi scene, sensor, window)."""
-        mi = ensure_mitsuba(self.variant)
+        ensure_mitsuba(self.variant)
         _check_sampling(spp, seed, max_depth)
+        fast = self._prepare_fast(scene, window_px, spp, seed, max_depth)
+        if fast is not None:
+            return fast
         scene_dict = scene.to_mitsuba(window_px=window_px, spp=int(spp), seed=int(seed), max_depth=int(max_depth))
         sensor_dict, rest, integrator = _split(scene_dict)
         integrator = self._with_russian_roulette(rest, integrator, max_depth)
@@ -419,6 +423,47 @@ class Renderer:
                 logger.debug("material change not expressible as parameter updates; reloading")
                 self.stats.reloads_for_unmappable_change += 1
                 entry = self._load(key, rest, leaves)
+            elif values is not None and entry.fast is None:
+                # allow the sensor-only path for this scene once it is seen to give the same sensor
+                quick = self._fast_sensor_dict(scene, window_px, spp, seed)
+                entry.fast = quick is not None and _canonical(quick) == _canonical(sensor_dict)
+        return entry.scene, self._sensor(sensor_dict, window), window
+
+    @staticmethod
+    def _fast_sensor_dict(scene: Any, window_px: Any, spp: int, seed: int) -> dict | None:
+        camera = getattr(scene, "camera", None)
+        build = getattr(camera, "to_mitsuba", None)
+        if not callable(build) or not hasattr(scene, "viewpoint") or not hasattr(scene, "target_m"):
+            return None
+        try:
+            return build(scene.viewpoint, scene.target_m, window_px, int(spp), int(seed))
+        except Exception:  # not the expected camera: use the whole scene dictionary
+            return None
+
+    def _prepare_fast(self, scene: Any, window_px: Any, spp: int, seed: int, max_depth: int) -> Any:
+        """A cache hit without building the whole scene dictionary, when the scene allows it.
+
+        ``SceneDescription.to_mitsuba`` builds fresh in-memory meshes and bitmaps at every call
+        (tens of milliseconds); on a cache hit only the sensor, the integrator (for the key) and the
+        material values are needed, which it gives through ``camera.to_mitsuba``,
+        ``integrator_to_mitsuba`` and ``material_parameters``. Used only for a loaded scene whose
+        sensor from ``camera.to_mitsuba`` was once seen to equal the one in its full dictionary.
+        """
+        named = getattr(scene, "material_parameters", None)
+        integrate = getattr(scene, "integrator_to_mitsuba", None)
+        if not (callable(named) and callable(integrate)):
+            return None
+        integrator = self._with_russian_roulette({}, dict(integrate(int(max_depth))), max_depth)
+        key = _geometry_key(scene.describe(), integrator, colors_only=True)
+        entry = self._cache.get(key)
+        if entry is None or not entry.fast:
+            return None
+        sensor_dict = self._fast_sensor_dict(scene, window_px, spp, seed)
+        if sensor_dict is None or not self._set_named(entry, dict(named())):
+            return None
+        width, height = _film_frame_size(sensor_dict)
+        window = validate_window(window_px, width, height)
+        self._cache.move_to_end(key)
         return entry.scene, self._sensor(sensor_dict, window), window
 
     def _sensor(self, sensor_dict: dict, window: tuple[int, int, int, int]) -> Any:
