@@ -37,12 +37,13 @@ HIDDEN_GREEN = (0.35, 1.20, 0.30)
 LENGTHS = tuple(np.round(np.arange(21) * 0.75, 2))
 
 
-def _simulator(kind: str, environment: str, distance: float, angle: float, args, cache_dir: Path, seed: int):
+def _simulator(kind: str, environment: str, distance: float, angle: float, args, cache_dir: Path, seed: int,
+               spp: int):
     if kind == "analytic":
         return AnalyticSimulator(environment="analytic", distance_m=distance, angle_deg=angle, seed=seed)
     from grasspixel.render.cache import RenderCache
 
-    return MitsubaSimulator(environment, distance, angle, spp=args.spp, seed=seed, max_depth=args.max_depth,
+    return MitsubaSimulator(environment, distance, angle, spp=spp, seed=seed, max_depth=args.max_depth,
                             cache=RenderCache(cache_dir), materials=_materials(args))
 
 
@@ -85,7 +86,9 @@ def main(argv=None) -> int:
     parser.add_argument("--simulator", choices=("mitsuba", "analytic"), default="mitsuba")
     parser.add_argument("--environment", default="iso3664")
     parser.add_argument("--viewpoints", nargs="+", default=["1,0", "2,30", "3,60"], metavar="D,T")
-    parser.add_argument("--spp", type=int, default=4, help="samples per pixel for both methods (cheap: 4)")
+    parser.add_argument("--spp", type=int, default=2, help="samples per pixel for both methods (cheap: 2)")
+    parser.add_argument("--twin-spp", type=int, default=32,
+                        help="samples per pixel of the twin target (a photo is not render noise: keep it high)")
     parser.add_argument("--max-depth", type=int, default=None)
     parser.add_argument("--model", choices=("subsurface", "thin"), default="subsurface")
     parser.add_argument("--methods", nargs="+", default=["ga", "fast"], choices=("ga", "fast"))
@@ -97,11 +100,13 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="gp-bench-cal-") as tmp:
         for text in args.viewpoints:
             distance, angle = (float(v) for v in text.split(","))
-            twin_sim = _simulator(args.simulator, args.environment, distance, angle, args, Path(tmp) / "twin", 1000)
+            twin_sim = _simulator(args.simulator, args.environment, distance, angle, args, Path(tmp) / "twin", 1000,
+                                  args.twin_spp)
             target = make_twin_target(twin_sim, HIDDEN_YELLOW, HIDDEN_GREEN, LENGTHS, TYPICAL_CAMERA, seed=1000)
             row = {"viewpoint": {"environment": args.environment, "distance_m": distance, "angle_deg": angle}}
             for method in args.methods:
-                sim = _simulator(args.simulator, args.environment, distance, angle, args, Path(tmp) / method / text, 0)
+                sim = _simulator(args.simulator, args.environment, distance, angle, args, Path(tmp) / method / text, 0,
+                                 args.spp)
                 row[method] = _run(method, Evaluator(sim, target), args)
                 row[method]["spp"] = getattr(sim, "spp", None)
                 row[method]["window_px"] = list(sim.window_px()) if hasattr(sim, "window_px") else None
@@ -120,11 +125,14 @@ def main(argv=None) -> int:
             if "render_ratio" in row:
                 parts.append(f"ratio {row['render_ratio']:.0f}x")
             print("  ".join(parts), file=sys.stderr, flush=True)
+            if args.json:  # after every viewpoint, so a long run can be read while it goes
+                Path(args.json).write_text(json.dumps({"partial": True, "rows": rows}, indent=2) + "\n")
     ratios = [r["render_ratio"] for r in rows if "render_ratio" in r]
     document = {
         "benchmark": "calibration",
         "simulator": args.simulator,
         "spp": args.spp,
+        "twin_spp": args.twin_spp,
         "model": args.model,
         "hidden": {"yellow": HIDDEN_YELLOW, "green": HIDDEN_GREEN},
         "camera": describe_perturbation(TYPICAL_CAMERA),

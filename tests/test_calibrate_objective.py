@@ -42,9 +42,13 @@ def test_channel_independence_of_the_stand_in():
 
 
 def test_evaluator_corrects_to_the_real_chart_before_measuring():
-    """A camera's gains on the photo and its chart are undone by the chart correction."""
+    """A camera's gains on the photo and its chart are undone by the chart correction.
+
+    (Below saturation: a gain that pushed the chart's white patch past 1.0 would clip it, as a
+    real camera would, and the correction could no longer undo it.)
+    """
     hidden = ((1.1, 0.9, 0.2), (0.4, 1.1, 0.4))
-    camera = CameraPerturbation(exposure_gain=1.3, white_balance_gains=(1.1, 1.0, 0.8))
+    camera = CameraPerturbation(exposure_gain=0.8, white_balance_gains=(1.1, 1.0, 0.8))
     target = make_twin_target(AnalyticSimulator(), *hidden, LENGTHS, camera, seed=0)
     ev = Evaluator(AnalyticSimulator(), target)
     # Same seed and materials: only the gains differ, and the 9-term fit to the gained chart

@@ -13,7 +13,8 @@ The method, per viewpoint and calibration length l:
    channel's (y_k, g_k) square (the same unit point for the three channels of a render). 5
    renders give every channel a 5-point design over its whole square.
 2. *Surrogate*: per channel and pixel, a thin-plate-spline interpolant with a linear tail in
-   (y_k, g_k) through the rendered values. It is linear in the data, so its weights are solved
+   (y_k, g_k) through the rendered values (developed: clipped to the 16-bit TIFF range, as the
+   evaluator measures them; clipping is per pixel and per channel, so it keeps channels apart). It is linear in the data, so its weights are solved
    once for all pixels; a candidate's window image costs one small matrix product per channel.
 3. *Optimise the exact pipeline on the surrogate*: predicted raw window -> the per-pixel colour
    correction to the real chart -> mean -> Lab -> dE00 to the measured Lab, summed in squares
@@ -271,7 +272,7 @@ class _Problem:
         """Render at x for every term, add to the surrogates; return the verified dE00 per term."""
         values = []
         for ev, length, surrogate, lab in self.terms:
-            image = ev.image(x[:3], x[3:], length)
+            image = ev.develop(ev.image(x[:3], x[3:], length))
             surrogate.add(x, image)
             values.append(float(delta_e00(lab, ev.measure(image))))
         return np.array(values)

@@ -34,6 +34,7 @@ value of channel k of every pixel depends only on the channel-k scattering color
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Protocol, Sequence
@@ -379,12 +380,19 @@ class MitsubaSimulator:
         A :class:`grasspixel.render.cache.RenderCache` (default: one in the default folder).
     environment_name
         Name written into tables (default: the environment's own name).
+    chart_spp
+        Samples per pixel of the chart render; None: the render stage's rule (the window's noise
+        per patch mean, :func:`grasspixel.render.quality.chart_spp`).
+    use_render_stage
+        Render every window through :meth:`grasspixel.render.Renderer.render_window` (a fresh
+        load per material change) instead of the in-place colour update; same images, slower.
     """
 
     def __init__(self, environment: Any, distance_m: float, angle_deg: float, *, spp: int | None = None,
                  quality: str = "default", seed: int = 0, max_depth: int | None = None, design: Any = None,
                  materials: Any = None, camera: Any = None, chart: str = "spydercheckr24",
-                 height_m: float | None = None, cache: Any = None, environment_name: str | None = None) -> None:
+                 height_m: float | None = None, cache: Any = None, environment_name: str | None = None,
+                 use_render_stage: bool = False, chart_spp: int | None = None) -> None:
         from grasspixel import scene as scene_stage
         from grasspixel.pixel import GrassPixelDesign
         from grasspixel.render import Renderer
@@ -420,6 +428,12 @@ class MitsubaSimulator:
         self.renders = 0  # renders actually traced (cache misses)
         self._window: tuple[int, int, int, int] | None = None
         self._spp = None if spp is None else int(spp)
+        self._chart_spp = None if chart_spp is None else int(chart_spp)
+        self._base_scenes: dict[float, Any] = {}
+        self._loaded_materials: str | None = None
+        self._loaded: dict[float, tuple[Any, Any]] = {}
+        self.use_render_stage = bool(use_render_stage)
+        self._chart_scene: Any = None
 
     def _scene_options(self) -> dict:
         return {} if self.camera is None else {"camera": self.camera}
@@ -430,8 +444,15 @@ class MitsubaSimulator:
             yellow_scattering_color=tuple(float(v) for v in yellow),
             green_scattering_color=tuple(float(v) for v in green),
         )
-        return self._scene_stage.build_scene(self.design, float(length_mm), self.viewpoint, self._environment,
-                                             materials, chart=self.chart, **self._scene_options())
+        key = round(float(length_mm), 6)
+        base = self._base_scenes.get(key)
+        if base is None:
+            # The geometry (blade physics, meshes) is built once per length; candidates only
+            # swap the materials.
+            base = self._scene_stage.build_scene(self.design, float(length_mm), self.viewpoint, self._environment,
+                                                 self.materials, chart=self.chart, **self._scene_options())
+            self._base_scenes[key] = base
+        return base.with_materials(materials)
 
     def _render(self, scene: Any, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
         from grasspixel.render import active_variant, ensure_mitsuba
@@ -439,17 +460,55 @@ class MitsubaSimulator:
 
         ensure_mitsuba()
         window = tuple(int(v) for v in window)
-        key = render_key(scene.describe(), window, spp, seed, self.max_depth, str(active_variant()))
+        description = scene.describe()
+        key = render_key(description, window, spp, seed, self.max_depth, str(active_variant()))
         height, width = window[3] - window[1], window[2] - window[0]
 
         def render() -> NDArray[np.float32]:
             start = time.perf_counter()
-            image = self.renderer.render_window(scene, window, spp, seed, self.max_depth)
+            if description.get("kind") == "pixel" and not self.use_render_stage:
+                image = self._render_updated(scene, window, spp, seed)
+            else:
+                # The render stage's in-place update cannot see into the mesh objects that carry
+                # the grass BSDFs and media (a loaded scene would keep its old materials), so it
+                # is given a fresh start whenever the materials change.
+                materials = json.dumps(description.get("materials"), sort_keys=True, default=repr)
+                if materials != self._loaded_materials:
+                    self.renderer.clear()
+                    self._loaded_materials = materials
+                image = self.renderer.render_window(scene, window, spp, seed, self.max_depth)
             self.render_seconds += time.perf_counter() - start
             self.renders += 1
             return image
 
         return self.cache.get_or_render(key, render, shape=(height, width, 3))
+
+    def _render_updated(self, scene: Any, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
+        """Render a pixel scene, loading its geometry once per length and writing only the
+        scattering colours into the loaded scene (``scene.material_parameters`` through
+        ``mi.traverse``) for every later candidate: the same image as a fresh load (a test checks
+        it bit for bit), without rebuilding the Mitsuba meshes."""
+        from grasspixel.render import ensure_mitsuba
+
+        mi = ensure_mitsuba()
+        key = round(float(scene.green_length_mm), 6)
+        loaded = self._loaded.get(key)
+        if loaded is None:
+            scene_dict = scene.to_mitsuba(window_px=window, spp=spp, seed=seed, max_depth=self.max_depth)
+            scene_dict.pop("sensor")
+            mi_scene = mi.load_dict(scene_dict)
+            loaded = (mi_scene, mi.traverse(mi_scene))
+            self._loaded[key] = loaded
+        mi_scene, params = loaded
+        for name, value in scene.material_parameters().items():
+            params[name] = type(params[name])(*value)
+        params.update()
+        sensor = mi.load_dict(scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, window, spp, seed))
+        image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)[..., :3]
+        height, width = window[3] - window[1], window[2] - window[0]
+        if image.shape != (height, width, 3):
+            raise CalibrationError(f"render: expected a {width} x {height} window, Mitsuba returned {image.shape}")
+        return np.ascontiguousarray(image)
 
     def window_px(self) -> tuple[int, int, int, int]:
         """The pixel window (the projected foundation top; independent of length and materials)."""
@@ -473,11 +532,13 @@ class MitsubaSimulator:
     def chart_image(self, seed: int | None = None) -> tuple[NDArray[np.float32], NDArray[np.float64]]:
         from grasspixel.render.quality import chart_spp
 
-        scene = self._scene_stage.build_chart_scene(viewpoint=self.viewpoint, environment=self._environment,
-                                                    chart=self.chart, **self._scene_options())
+        if self._chart_scene is None:
+            self._chart_scene = self._scene_stage.build_chart_scene(
+                viewpoint=self.viewpoint, environment=self._environment, chart=self.chart, **self._scene_options())
+        scene = self._chart_scene
         boxes = np.asarray(scene.chart_patch_boxes_px, dtype=np.float64).reshape(-1, 4)
         window = tuple(int(v) for v in scene.chart_window_px)
-        spp = chart_spp(self.spp, self.window_px(), boxes)
+        spp = self._chart_spp if self._chart_spp is not None else chart_spp(self.spp, self.window_px(), boxes)
         image = self._render(scene, window, spp, self.seed if seed is None else int(seed))
         local = boxes - np.array([window[0], window[1], window[0], window[1]], dtype=np.float64)
         return image, local
@@ -536,6 +597,9 @@ class Evaluator:
         Chart whose patch order the simulator's boxes follow.
     patch_inset
         Fraction trimmed from each side of a patch box before averaging.
+    white_level
+        Pixels are clipped to [0, white_level] before measuring (1.0: the 16-bit TIFF range of
+        the paper's renders and photos); None measures the float image as it is.
 
     Examples
     --------
@@ -548,8 +612,10 @@ class Evaluator:
     """
 
     def __init__(self, simulator: Simulator, target: CalibrationTarget, correction_method: str | None = "plantcv",
-                 chart_name: str = "spydercheckr24", patch_inset: float = 0.25) -> None:
+                 chart_name: str = "spydercheckr24", patch_inset: float = 0.25,
+                 white_level: float | None = 1.0) -> None:
         self.simulator = simulator
+        self.white_level = None if white_level is None else float(white_level)
         self.target = target
         self.correction_method = correction_method
         self.chart_name = chart_name
@@ -566,7 +632,7 @@ class Evaluator:
         if not self._correction_ready:
             if self.correction_method is not None:
                 image, boxes = self.simulator.chart_image()
-                rendered = patch_means(image, boxes, inset=self.patch_inset)
+                rendered = patch_means(self.develop(image), boxes, inset=self.patch_inset)
                 real = _chart_in_order(self.target.chart, self.chart_name)
                 self._correction = fit_correction(rendered, real, method=self.correction_method)
             self._correction_ready = True
@@ -585,9 +651,23 @@ class Evaluator:
         self._seen.add(key)
         return self.simulator.window_image(yellow, green, length_mm)
 
+    def develop(self, image: ArrayLike) -> NDArray[np.float64]:
+        """The render as the paper measured it: clipped to [0, ``white_level``].
+
+        The paper's renders were 16-bit TIFFs (Section 5.1.2), as were the developed photos
+        (Section 5.1.1), so every pixel was clipped to [0, 1] before PlantCV's correction. That
+        matters: the smooth yellow grass mirrors the lamps (pixels of 10 and more), and the
+        correction's cubic terms would turn an unclipped highlight into a mean dominated by a
+        few pixels.
+        """
+        array = np.asarray(image, dtype=np.float64)
+        if self.white_level is None:
+            return array
+        return np.clip(array, 0.0, self.white_level)
+
     def measure(self, image: ArrayLike) -> NDArray[np.float64]:
-        """Lab of a window image: correct each pixel, average, convert (the real photos' path)."""
-        return image_to_lab(image, self.correction, None)
+        """Lab of a window image: develop (clip), correct each pixel, average, convert."""
+        return image_to_lab(self.develop(image), self.correction, None)
 
     def labs(self, yellow: Sequence[float], green: Sequence[float],
              lengths_mm: Sequence[float] | None = None) -> NDArray[np.float64]:

@@ -9,7 +9,8 @@ card fixes the exposure, the raw developer fixes a white balance, the sensor add
 2. sensor noise: per pixel, Gaussian with standard deviation
    ``sqrt((noise_relative * v)^2 + noise_floor^2)`` for a pixel value v (shot noise is
    proportional to sqrt(v) in electrons; at the levels of a developed photo a relative term and a
-   read-noise floor describe it), drawn from the twin's own seed;
+   read-noise floor describe it), drawn from the twin's own seed; then the developed photo is
+   clipped to [0, ``white_level``] (1.0: a 16-bit TIFF, as the paper's photos were);
 3. measured exactly like real photos: the chart's patch means become the reference chart table
    (the chart of the 0 mm photo), and each window's mean, corrected to that same chart (the
    identity here: all photos of a twin share one chart), becomes the Lab table.
@@ -62,6 +63,7 @@ class CameraPerturbation:
     white_balance_gains: tuple[float, float, float] = (1.0, 1.0, 1.0)
     noise_relative: float = 0.0
     noise_floor: float = 0.0
+    white_level: float | None = 1.0
 
     def __post_init__(self) -> None:
         gains = tuple(float(v) for v in self.white_balance_gains)
@@ -79,8 +81,9 @@ class CameraPerturbation:
 
 
 NO_PERTURBATION = CameraPerturbation()
-#: A plausible camera: 15 % over-exposed, a warm white balance, 2 % relative noise.
-TYPICAL_CAMERA = CameraPerturbation(exposure_gain=1.15, white_balance_gains=(1.06, 1.0, 0.9),
+#: A plausible camera: exposed 10 % under the renderer's scale (a gray-card exposure keeps the
+#: chart's white patch below saturation), a warm white balance, 2 % relative noise.
+TYPICAL_CAMERA = CameraPerturbation(exposure_gain=0.9, white_balance_gains=(1.06, 1.0, 0.9),
                                     noise_relative=0.02, noise_floor=0.001)
 
 
@@ -90,6 +93,8 @@ def perturb_image(image: NDArray, perturbation: CameraPerturbation, rng: np.rand
     if perturbation.noise_relative > 0 or perturbation.noise_floor > 0:
         sigma = np.sqrt((perturbation.noise_relative * value) ** 2 + perturbation.noise_floor**2)
         value = value + sigma * rng.standard_normal(value.shape)
+    if perturbation.white_level is not None:
+        value = np.clip(value, 0.0, perturbation.white_level)
     return value.astype(np.float32)
 
 
@@ -166,6 +171,7 @@ def make_twin_reference(
     chart: str = "spydercheckr24",
     cache: Any = None,
     environment_name: str | None = None,
+    chart_spp: int | None = None,
 ) -> tuple[list[LabSeries], list[ChartMeasurement]]:
     """Synthetic real measurements of several viewpoints, rendered with hidden materials.
 
@@ -183,7 +189,7 @@ def make_twin_reference(
         The camera; :data:`TYPICAL_CAMERA` by default.
     seed
         Render and noise seed of the twin (keep it away from the calibration's seed).
-    spp, quality, max_depth, design, materials, camera, chart, cache
+    spp, quality, max_depth, design, materials, camera, chart, cache, chart_spp
         Passed to :class:`grasspixel.calibrate.objective.MitsubaSimulator`.
 
     Returns
@@ -206,7 +212,8 @@ def make_twin_reference(
         simulator = MitsubaSimulator(environment, distance, angle, spp=spp, quality=quality, seed=int(seed),
                                      max_depth=max_depth,
                                      design=design, materials=materials, camera=camera, chart=chart,
-                                     height_m=height, cache=cache, environment_name=environment_name)
+                                     height_m=height, cache=cache, environment_name=environment_name,
+                                     chart_spp=chart_spp)
         target = make_twin_target(simulator, hidden_yellow, hidden_green, lengths_mm, perturbation,
                                   seed=int(seed), chart_name=chart)
         series_list.append(target.series)

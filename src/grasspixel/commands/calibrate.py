@@ -46,6 +46,8 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0, help="render seed, fixed across candidates (default 0)")
     parser.add_argument("--max-depth", type=int, default=None, help="path depth (default: the materials' own)")
     parser.add_argument("--correction", default="plantcv", help="colour correction method (default plantcv)")
+    parser.add_argument("--model", choices=("subsurface", "thin"), default="subsurface",
+                        help="grass material model: subsurface (default, Table 2) or the cheaper thin one")
     parser.add_argument("--cache", default=None, help="render cache folder (default: the user cache folder)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the render cache")
     parser.add_argument("--out", required=True, help="output folder")
@@ -193,9 +195,11 @@ def run(args: argparse.Namespace) -> int:
 
     environment = environment_from_name(args.environment)
     cache = RenderCache(args.cache, enabled=not args.no_cache)
+    from grasspixel.scene import GrassMaterials
+
     factory = make_evaluator_factory(environment=environment, spp=args.spp, quality=quality.name, seed=args.seed,
                                      max_depth=args.max_depth, cache=cache, correction_method=args.correction,
-                                     chart=chart_name)
+                                     chart=chart_name, materials=GrassMaterials(model=args.model))
     evaluators = [factory(t) for t in targets]
 
     out = Path(args.out)
@@ -210,34 +214,30 @@ def run(args: argparse.Namespace) -> int:
             bar.update(task, description=f"{args.method}: step {step}, {entry.get('renders')} renders, "
                                           f"best max dE00 {best:.3f}")
 
+        holdout_entry = None
         if holdout is not None:
             held = next(ev for ev in evaluators if _same(ev.target.distance_m, holdout[0])
                         and _same(ev.target.angle_deg, holdout[1]))
             prediction = holdout_prediction(evaluators, held, method=args.method, progress=progress)
-            document = prediction.calibration.to_dict()
-            document["holdout"] = prediction.to_dict()
             results = [prediction.calibration]
-        elif args.joint or len(evaluators) == 1:
-            if len(evaluators) > 1:
-                result = calibrate_joint(evaluators, method=args.method, progress=progress)
-            else:
-                result = calibrate(evaluators, method=args.method, progress=progress)
-            document = result.to_dict()
-            results = [result]
+            holdout_entry = prediction.to_dict()
+        elif args.joint and len(evaluators) > 1:
+            results = [calibrate_joint(evaluators, method=args.method, progress=progress)]
         else:
             results = [calibrate([ev], method=args.method, progress=progress) for ev in evaluators]
-            document = {"calibrations": [r.to_dict() for r in results]}
     for result in results:
         result.settings["cache"] = cache.stats.as_dict()
-    if "calibrations" in document:
-        document = {"calibrations": [r.to_dict() for r in results]}
+    if len(results) == 1:
+        document = results[0].to_dict()
+        if holdout_entry is not None:
+            document["holdout"] = holdout_entry
     else:
-        document.update({k: v for k, v in results[0].to_dict().items() if k == "settings"})
+        document = {"calibrations": [r.to_dict() for r in results]}
     write_json(out / "calibration.json", document)
     for result in results:
         print(result.summary())
-    if holdout is not None:
-        h = document["holdout"]
+    if holdout_entry is not None:
+        h = holdout_entry
         print(f"held-out {h['label']}: mean dE00 {h['comparison']['mean_delta_e']:.2f}, "
               f"max {h['comparison']['max_delta_e']:.2f}; mapping agrees: {h['mapping']['agrees']}")
     print(f"-> {out / 'calibration.json'} (cache: {cache.stats.hits} hits, {cache.stats.misses} misses)")
