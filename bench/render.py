@@ -115,9 +115,15 @@ def main(argv=None) -> int:
             estimated = {length: estimate_noise_de00(images[(1, length)], images[(2, length)],
                                                      corrections[1], clip=TIFF_CLIP) for length in scenes}
             constant = max(noise_constant(v, spp, window) for v in estimated.values())
-            seconds_per_sample = float(np.median(seconds[1:])) / (spp * pixels)
+            # cost = fixed part (scene dict, sensor, kernel launch) + a part per sample: time a 1 spp
+            # render of the same window and take the slope
+            t0 = time.perf_counter()
+            renderer.render_window(scenes[15.0], window, 1, 3, depth)
+            one_spp_seconds = time.perf_counter() - t0
+            probe_seconds = float(np.median(seconds[1:]))
+            seconds_per_sample = max(probe_seconds - one_spp_seconds, 1e-9) / ((spp - 1) * pixels)
+            overhead = max(one_spp_seconds - pixels * seconds_per_sample, 0.0)
             default_spp = quality.spp_for(window, constant)
-            overhead = 0.05  # scene dict + sensor per call, measured
             default_seconds = default_spp * pixels * seconds_per_sample + overhead
             chart_default = chart_spp(default_spp, window, chart_scene.chart_patch_boxes_px)
             patch_pixels = sum(window_pixels(w) for w in patch_windows(chart_scene.chart_patch_boxes_px))
@@ -128,6 +134,7 @@ def main(argv=None) -> int:
                 "window_px": list(window), "window_pixels": pixels, "probe_spp": spp,
                 "probe_seconds_per_length": float(np.median(seconds[1:])), "probe_chart_seconds": float(np.median(chart_seconds)),
                 "build_scene_seconds": build_seconds, "seconds_per_megasample": seconds_per_sample * 1e6,
+                "seconds_fixed_per_render": overhead,
                 "noise_de00_probe_measured": {f"{k:g}mm": v for k, v in measured.items()},
                 "noise_de00_probe_estimated": {f"{k:g}mm": v for k, v in estimated.items()},
                 "noise_constant": constant,
@@ -180,8 +187,9 @@ def main(argv=None) -> int:
     # time the preparation only (scene dict, load or parameter update, sensor): the render is the same
     cached = Renderer()
     cached.render_window(scene_a, window, 1, 1, depth)
+    cached.render_window(scene_b, window, 1, 1, depth)  # first update: checks the sensor-only path
     t0 = time.perf_counter()
-    cached.prepare(scene_b, window, 1, 1, depth)
+    cached.prepare(scene_a, window, 1, 1, depth)  # steady state of a calibration: update only
     update_seconds = time.perf_counter() - t0
     fresh = Renderer()
     t0 = time.perf_counter()

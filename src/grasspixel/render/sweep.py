@@ -487,12 +487,20 @@ def sweep(
     ]
     window0 = tuple(int(v) for v in scenes[0].pixel_window_px)
     noise_k = None
+    explicit_chart_depth = explicit_depth if explicit_depth is not None else getattr(chart_scene, "default_max_depth", depth)
     if spp is not None:
         window_spp = int(spp)
     else:
+        # The target is on the measured (corrected) Lab, and the correction scales the noise (by
+        # about 2 in the ISO booth), so the pilot measures it through a correction fitted to a pilot
+        # render of the chart patches (seeds apart from the real ones).
+        pilot_chart = render_chart_patches(
+            chart_scene, chart_spp(quality.pilot_spp, window0, chart_scene.chart_patch_boxes_px),
+            1_000_003, int(explicit_chart_depth), renderer)
+        pilot_correction = fit_correction(pilot_chart, target, method=correction_method)
         pilots = [scenes[0]] if len(scenes) == 1 else [scenes[0], scenes[-1]]
         window_spp, noise_k = pilot_spp(pilots, window0, quality, quality.pilot_spp, max_depth=depth,
-                                        renderer=renderer,
+                                        renderer=renderer, correction=pilot_correction,
                                         clip=TIFF_CLIP if estimator == "tiff" else None)
     chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
     patch_boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=float)
