@@ -50,9 +50,11 @@ __all__ = [
     "chart_spp",
 ]
 
-#: Noise constant K = dE00(two seeds) * sqrt(spp * window pixels), worst case of the paper's
-#: viewpoints in both rooms at the default materials, measured by ``bench/render.py``.
-NOISE_CONSTANT_DE00 = 60.0
+#: Noise constant K = dE00(two seeds) * sqrt(spp * window pixels) of the corrected window Lab, the
+#: worst case of the paper's 24 settings (12 viewpoints, ISO booth and classroom) with the default
+#: sub-surface materials, measured by ``bench/render.py`` (219 at (3 m, 90 deg) in the booth; the
+#: thin model's worst is 106). Only a fallback: :func:`pilot_spp` measures K per scene.
+NOISE_CONSTANT_DE00 = 220.0
 
 
 def window_pixels(window_px: Sequence[int]) -> int:
@@ -83,7 +85,9 @@ class Quality:
         Bounds of the chosen spp.
     pilot_spp
         spp of the two pilot renders with which :func:`pilot_spp` measures the noise constant of
-        a scene when no spp is given (the default in :func:`grasspixel.render.sweep.sweep`).
+        a scene when no spp is given (the default in :func:`grasspixel.render.sweep.sweep`). Not
+        lower: with the TIFF clip, rare bright samples are cut more at low spp, so a 4 spp pilot
+        measured K = 57 where 16 spp measured 106 (thin model, booth, 1 m, 0 deg).
     max_depth
         Path depth used with this quality; None (default) takes the materials' own
         (``GrassMaterials.default_max_depth``: deep for the sub-surface model, whose light
@@ -95,7 +99,7 @@ class Quality:
     min_spp: int = 4
     max_spp: int = 4096
     max_depth: int | None = None
-    pilot_spp: int = 4
+    pilot_spp: int = 16
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.noise_target_de00) and self.noise_target_de00 > 0):
@@ -125,7 +129,7 @@ class Quality:
 #: the issue: dE00 <= 0.1 between seeds, a tenth of the GA's stopping tolerance of 1.0 and a
 #: thirtieth of the mapping tolerance of 3.0), ``final`` for published figures.
 QUALITY_PRESETS: dict[str, Quality] = {
-    "draft": Quality("draft", 0.5, min_spp=1),
+    "draft": Quality("draft", 0.5, min_spp=1, pilot_spp=8),
     "default": Quality("default", 0.1),
     "final": Quality("final", 0.03, max_spp=65536),
 }
