@@ -210,7 +210,7 @@ def main(argv=None) -> int:
         viewpoint = viewpoints[0]
         t0 = time.perf_counter()
         res = sweep(rooms[0], viewpoint, DEFAULT_LENGTHS_MM, materials=materials, quality=quality,
-                    spp=args.sweep_spp, seed=1, renderer=Renderer())
+                    spp=args.sweep_spp, seed=1, chart_image_spp=0, renderer=Renderer())
         result["sweep"] = {"room": rooms[0], "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
                            "lengths": len(DEFAULT_LENGTHS_MM), "spp": res.spp, "chart_spp": res.chart_spp,
                            "noise_constant_pilot": res.noise_constant,

@@ -20,7 +20,8 @@ def _sweep(lengths, model, spp):
     from grasspixel.render.sweep import sweep
     from grasspixel.scene import GrassMaterials, Viewpoint
 
-    result = sweep("iso3664", Viewpoint(1.0, 0.0), lengths, materials=GrassMaterials(model=model), spp=spp, seed=3)
+    result = sweep("iso3664", Viewpoint(1.0, 0.0), lengths, materials=GrassMaterials(model=model), spp=spp, seed=3,
+                   chart_image_spp=0)
     labs = result.series.labs
     hue = np.degrees(np.arctan2(labs[:, 2], labs[:, 1])) % 360.0
     return labs, hue

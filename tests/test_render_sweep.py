@@ -120,7 +120,7 @@ def test_sweep_chooses_spp_from_a_pilot_measurement(mitsuba):
     loose = Quality("loose", 2.0, min_spp=1, pilot_spp=2)
     tight = Quality("tight", 0.5, min_spp=1, pilot_spp=2)
     results = [sweep("iso3664", Viewpoint(3.0, 0.0), (0.0, 15.0), materials=GrassMaterials(model="thin"),
-                     quality=q, seed=2) for q in (loose, tight)]
+                     quality=q, seed=2, chart_image_spp=0) for q in (loose, tight)]
     for result, quality in zip(results, (loose, tight)):
         assert result.noise_constant > 0
         pixels = (result.window_px[0][2] - result.window_px[0][0]) * (result.window_px[0][3] - result.window_px[0][1])

@@ -149,7 +149,7 @@ class SweepResult:
         Full-frame window of each length, as the scene reports it (the projected foundation top,
         which does not move with the pin; kept per length for the record).
     chart_image, chart_window_px
-        The rendered chart window (None unless ``chart_image_spp`` is given) and its full-frame box.
+        The rendered chart window (None with ``chart_image_spp=0``) and its full-frame box.
     spp, chart_spp, seed, max_depth
         Sampling used.
     noise_constant
@@ -430,8 +430,9 @@ def sweep(
         pixel), ``"unbiased"`` (each length rendered as three independent renders of a third of
         the spp) or ``"per-pixel"``.
     chart_image_spp
-        Also render the whole chart window at this spp (for looking; the patch means come from
-        renders of the patches' inner parts only, :func:`render_chart_patches`). None: no image.
+        spp of the image of the whole chart window in the result (for looking and for measuring it
+        as a photo; the patch means come from renders of the patches' inner parts only,
+        :func:`render_chart_patches`): None (default) uses the window spp, 0 renders no image.
     renderer
         Renderer whose scene cache to use (default: the process-wide one).
     progress
@@ -524,8 +525,9 @@ def sweep(
                           else getattr(chart_scene, "default_max_depth", depth))
         chart_rgb = render_chart_patches(chart_scene, c_spp, seed, chart_depth, renderer)
         chart_image = None
-        if chart_image_spp:
-            chart_image = renderer.render_window(chart_scene, chart_window, int(chart_image_spp), seed, chart_depth)
+        image_spp = window_spp if chart_image_spp is None else int(chart_image_spp)
+        if image_spp > 0:
+            chart_image = renderer.render_window(chart_scene, chart_window, image_spp, seed, chart_depth)
         correction = fit_correction(chart_rgb, target, method=correction_method)
         seconds["chart"] = time.perf_counter() - t0
         if bar:
