@@ -114,7 +114,7 @@ def test_render_command_writes_exr_tiff_png(mitsuba, tmp_path):
 
 def test_sweep_chooses_spp_from_a_pilot_measurement(mitsuba):
     from grasspixel.render.quality import Quality
-    from grasspixel.render.sweep import sweep
+    from grasspixel.render.sweep import CHART_NOISE_FACTOR, sweep
     from grasspixel.scene import GrassMaterials, Viewpoint
 
     loose = Quality("loose", 2.0, min_spp=1, pilot_spp=2)
@@ -125,7 +125,8 @@ def test_sweep_chooses_spp_from_a_pilot_measurement(mitsuba):
         assert result.noise_constant > 0
         pixels = (result.window_px[0][2] - result.window_px[0][0]) * (result.window_px[0][3] - result.window_px[0][1])
         # the chosen spp meets the target by the measured constant (up to the ceiling)
-        assert quality.expected_noise_de00(result.window_px[0], result.spp, result.noise_constant) <= quality.noise_target_de00
+        assert quality.expected_noise_de00(result.window_px[0], result.spp,
+                                           result.noise_constant * CHART_NOISE_FACTOR) <= quality.noise_target_de00
         assert result.spp * pixels >= 1
     # a 4x tighter target costs about 16x the samples (same scene: the pilot measures similar K)
     ratio = results[1].spp / results[0].spp

@@ -28,6 +28,8 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
                         help="yellow grass scattering color R,G,B in [0, 2] (default 1,1,0)")
     parser.add_argument("--green", default="0.5,1,0.5",
                         help="green grass scattering color R,G,B in [0, 2] (default 0.5,1,0.5)")
+    parser.add_argument("--model", default="subsurface",
+                        help="grass material model: subsurface (default, Table 2) | thin (cheaper)")
 
 
 def add_sampling_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,9 +46,14 @@ def materials_from_args(args: argparse.Namespace):
     from grasspixel.render.sweep import parse_rgb
     from grasspixel.scene import GrassMaterials
 
+    from grasspixel.scene.materials import MATERIAL_MODELS
+
     yellow = parse_rgb(args.yellow, "--yellow")
     green = parse_rgb(args.green, "--green")
-    return GrassMaterials(yellow_scattering_color=yellow, green_scattering_color=green)
+    model = getattr(args, "model", "subsurface")
+    if model not in MATERIAL_MODELS:
+        raise InputError(f"--model: {model!r}; allowed: {', '.join(MATERIAL_MODELS)}")
+    return GrassMaterials(yellow_scattering_color=yellow, green_scattering_color=green, model=model)
 
 
 def check_viewpoint_args(args: argparse.Namespace):

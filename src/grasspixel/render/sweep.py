@@ -153,7 +153,8 @@ class SweepResult:
     spp, chart_spp, seed, max_depth
         Sampling used.
     noise_constant
-        K measured by the pilot renders (None when ``spp`` was given).
+        K of the window measured by the pilot renders (None when ``spp`` was given); the spp is
+        chosen for ``K * CHART_NOISE_FACTOR`` (room for the chart's noise).
     seconds
         Wall time: ``chart``, ``lengths`` (list), ``total``.
     """
@@ -264,6 +265,8 @@ def reference_chart_rgb(path: Any, environment_name: str, distance_m: float, ang
 
 #: Measurement estimators of :func:`sweep`: see :func:`corrected_window_lab`.
 ESTIMATORS = ("tiff", "unbiased", "per-pixel")
+#: Factor on the window's noise constant for the chart's share of the measurement noise (see sweep).
+CHART_NOISE_FACTOR = math.sqrt(2.0)
 #: Largest value a 16-bit TIFF holds at the scene's exposure (a white diffuser on the pixel top = 1).
 TIFF_CLIP = 1.0
 
@@ -503,6 +506,11 @@ def sweep(
         window_spp, noise_k = pilot_spp(pilots, window0, quality, quality.pilot_spp, max_depth=depth,
                                         renderer=renderer, correction=pilot_correction,
                                         clip=TIFF_CLIP if estimator == "tiff" else None)
+        # The chart is re-rendered with every other seed too, and its noise reaches the Lab through
+        # the correction: with chart_spp's equal noise per patch mean it added about as much as
+        # the window's (bench --verify: 0.21 between seeds where the window alone predicted 0.1),
+        # so the window is given half the variance budget, which doubles both spp.
+        window_spp = quality.spp_for(window0, noise_k * CHART_NOISE_FACTOR)
     chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
     patch_boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=float)
     if estimator == "unbiased":
