@@ -1,4 +1,4 @@
-"""`grasspixel map`, `compare` and `demo`: file contents, error lines, nothing written on bad input."""
+"""`grasspixel map`, `compare` and `example`: file contents, error lines, nothing written on bad input."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from grasspixel.cli import main
-from grasspixel.commands.demo import EXAMPLE_LAB, EXAMPLE_LAB_CG, example_path
+from grasspixel.commands.example import EXAMPLE_LAB, EXAMPLE_LAB_CG, example_path
 from grasspixel.mapping import color_scale_mapping, compare_mappings, compare_series
 from grasspixel.tables import LabSeries, read_lab_table, write_lab_table
 
@@ -196,9 +196,9 @@ def test_compare_errors_for_viewpoints_and_lengths_that_differ(tmp_path, capsys)
     assert not out.exists()
 
 
-def test_demo_prints_the_notice_and_writes_both_results(tmp_path, capsys):
+def test_example_prints_the_notice_and_writes_both_results(tmp_path, capsys):
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out)]) == 0
+    assert main(["example", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert printed.count("illustration values, not the paper's data") >= 2
     assert str(out.resolve()) in printed.replace("\n", "")

@@ -60,6 +60,8 @@ ENVIRONMENT_PRESETS = ("iso3664", "classroom", "park")
 CALIBRATION_METHODS = ("fast", "ga")
 CALIBRATION_MODES = ("per-viewpoint", "joint")
 QUALITY_PRESETS = ("draft", "default", "final")
+MATERIAL_MODELS = ("subsurface", "thin")
+CHARTS = ("spydercheckr24", "colorchecker-classic")
 
 
 # --------------------------------------------------------------------------- value checkers
@@ -122,6 +124,11 @@ SCHEMA: dict[str, dict[str, str]] = {
     "experiment": {
         "name": "run name (string; default: the file's stem)",
         "output": "results directory, relative to the experiment file (default: results/<name>)",
+        "chart": "chart beside the pixel: spydercheckr24 (default) or colorchecker-classic",
+    },
+    "materials": {
+        "model": "subsurface (default: Table 2's sub-surface scattering) or thin (10-30x faster)",
+        "scattering_radius_mm": "mean free path inside both grasses (default 0.1, Table 2)",
     },
     "design": {"*": "any field of grasspixel.pixel.GrassPixelDesign, e.g. foundation_width_mm = 33.5"},
     "environments": {
@@ -225,6 +232,9 @@ class ExperimentConfig:
     holdout: tuple[tuple[float, float], ...] = ()
     levels: int = 5
     tolerance: float = 3.0
+    chart: str = "spydercheckr24"
+    material_model: str = "subsurface"
+    scattering_radius_mm: float = 0.1
 
     @property
     def viewpoints(self) -> tuple[tuple[float, float], ...]:
@@ -311,6 +321,11 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
     experiment = _check_keys("experiment", data.get("experiment", {}), SCHEMA["experiment"])
     name = _string("experiment.name", experiment.get("name", default_name))
     output = base_dir / _string("experiment.output", experiment.get("output", f"results/{name}"))
+    chart = _string("experiment.chart", experiment.get("chart", "spydercheckr24"), CHARTS)
+    materials = _check_keys("materials", data.get("materials", {}), SCHEMA["materials"])
+    material_model = _string("materials.model", materials.get("model", "subsurface"), MATERIAL_MODELS)
+    radius = _number("materials.scattering_radius_mm", materials.get("scattering_radius_mm", 0.1), 0.0,
+                     100.0, low_open=True)
 
     design = _design(data.get("design", {}),
                      _validate_design_with_pixel_stage if validate_design else None)
@@ -417,7 +432,8 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         camera_height_m=height, lengths_mm=lengths, quality_preset=preset, spp=spp, seed=seed,
         measurements_lab=lab_path, measurements_chart=chart_path, synthetic_reference=synthetic,
         calibration_method=method, calibration_mode=mode, calibration_lengths_mm=cal_lengths,
-        holdout=holdout, levels=levels, tolerance=tolerance,
+        holdout=holdout, levels=levels, tolerance=tolerance, chart=chart,
+        material_model=material_model, scattering_radius_mm=radius,
     )
 
 

@@ -1,0 +1,61 @@
+"""``grasspixel run EXPERIMENT.toml [--out DIR] [--cache DIR]``: an experiment end to end."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register", "run", "print_summary"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "run",
+        help="run an experiment file: calibrate, sweep, compare, map, report",
+        description="Runs the experiment described by a TOML file (see docs/experiment.md) and writes a "
+        "results directory with tables, figures and report.html. Finished renders are cached, so "
+        "an interrupted run resumes where it stopped.",
+    )
+    parser.add_argument("experiment", type=Path, help="experiment file (TOML)")
+    parser.add_argument("--out", type=Path, default=None, help="results directory (default: the file's output)")
+    parser.add_argument("--cache", type=Path, default=None,
+                        help="render cache folder (default: $XDG_CACHE_HOME/grasspixel)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.set_defaults(func=run)
+
+
+def print_summary(summary, console) -> None:
+    """The closing lines of a run: figures, where the results and the report are."""
+    from rich.table import Table
+
+    if summary.synthetic_reference:
+        from grasspixel.experiment.runner import SYNTHETIC_NOTICE
+
+        console.print(f"[bold yellow]Note:[/] {SYNTHETIC_NOTICE}.")
+    if summary.table3:
+        table = Table(title="CG vs reference, dE00 over lengths (Table 3)")
+        for column in ("environment", "d [m]", "theta [deg]", "mean", "max"):
+            table.add_column(column, justify="right")
+        for row in summary.table3:
+            table.add_row(row["environment"], f"{row['distance_m']:g}", f"{row['angle_deg']:g}",
+                          f"{row['mean_delta_e']:.2f}", f"{row['max_delta_e']:.2f}")
+        console.print(table)
+    console.print(f"{summary.renders} renders, {summary.cache_hits} cache hits, {summary.wall_s:.0f} s.")
+    console.print(f"Results: {summary.out_dir}", soft_wrap=True)
+    if summary.report is not None:
+        console.print(f"Report: {summary.report}", soft_wrap=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from grasspixel.experiment import load_experiment
+    from grasspixel.experiment.runner import run_experiment
+
+    config = load_experiment(args.experiment)
+    console = Console(stderr=True)
+    summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
+                             progress=not args.no_progress,
+                             command_hint=f"grasspixel run {args.experiment}")
+    print_summary(summary, console)
+    return 0
