@@ -126,3 +126,30 @@ def test_length_sweeps_are_exact_and_evenly_spaced(start, count, step):
     config = parse({"lengths": {"start_mm": start, "stop_mm": stop, "step_mm": step}})
     assert len(config.lengths_mm) == count + 1
     assert config.lengths_mm[0] == start and config.lengths_mm[-1] == pytest.approx(stop)
+
+
+def test_docs_reference_every_key_and_the_example_parses(tmp_path):
+    import re
+
+    from grasspixel.experiment.config import SCHEMA
+
+    docs = (Path(__file__).parents[1] / "docs" / "experiment.md").read_text()
+    for section, keys in SCHEMA.items():
+        assert f"[{section}]" in docs
+        for key in keys:
+            assert f"| `{key}` |" in docs, (section, key)
+    example = re.search(r"A complete example:\n\n```toml\n(.*?)```", docs, re.S).group(1)
+    (tmp_path / "my_room.exr").write_bytes(b"x")
+    (tmp_path / "lab.csv").write_text("x")
+    (tmp_path / "chart.csv").write_text("x")
+    (tmp_path / "exp.toml").write_text(example)
+    config = load_experiment(tmp_path / "exp.toml")
+    assert [e.name for e in config.environments] == ["iso3664", "lab"]
+    assert config.design_overrides == {"slit_width_mm": 5.7} and config.mode == "calibrated"
+
+
+def test_design_overrides_are_checked_by_the_pixel_stage():
+    with pytest.raises(ConfigError, match=r"design\.slit_widht_mm: unknown key"):
+        parse_experiment({"design": {"slit_widht_mm": 5.0}}, Path("/tmp"))
+    with pytest.raises(ConfigError, match="slit_width_mm"):
+        parse_experiment({"design": {"slit_width_mm": 40.0}}, Path("/tmp"))
