@@ -34,17 +34,13 @@ Example
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from grasspixel.errors import ConfigError
+from grasspixel.fileio import read_toml
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "EnvironmentSpec",
@@ -440,14 +436,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
 def load_experiment(path: str | Path) -> ExperimentConfig:
     """Read and validate an experiment file; errors name the file, the key and the value."""
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ConfigError(f"{file}: cannot read the experiment file ({error.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{file}: not valid TOML ({error})") from None
+    data = read_toml(file, "experiment file")
     try:
         return parse_experiment(data, file.resolve().parent, default_name=file.stem)
     except ConfigError as error:

@@ -58,7 +58,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -68,6 +67,7 @@ from numpy.typing import NDArray
 
 from grasspixel.color import CHART_NAMES, CORRECTION_METHODS, ColorCorrection, fit_correction, get_chart
 from grasspixel.errors import ConfigError, DataFileError, InputError
+from grasspixel.fileio import read_toml
 from grasspixel.measure.chart import (
     ChartPatches,
     ExposureReport,
@@ -78,11 +78,6 @@ from grasspixel.measure.chart import (
 from grasspixel.measure.images import IMAGE_SUFFIXES, image_full_scale, load_image
 from grasspixel.measure.window import check_window, image_to_lab, window_mean
 from grasspixel.tables import ChartMeasurement, LabSeries
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "SESSION_KEYS",
@@ -530,14 +525,7 @@ def load_session(path: str | os.PathLike) -> PhotoSession:
     Photo paths are relative to the session file's folder. Every photo must exist.
     """
     file = Path(path)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ConfigError(f"{file}: cannot read the photo session file ({error.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{file}: not valid TOML ({error})") from None
+    data = read_toml(file, "photo session file")
     try:
         session = parse_session(data, file.resolve().parent, default_name=file.stem)
     except ConfigError as error:
