@@ -7,7 +7,8 @@ not real measurements*, which every output says plainly. ``--quick`` runs fewer 
 lengths at lower quality, for a first look and for CI.
 
 To fit a 2-core machine, the demo renders the grasses with the thin-translucent material model
-and the draft quality preset; ``docs/experiment.md`` says how to run the paper's settings.
+at 8 samples per pixel; ``docs/experiment.md`` says how to run the paper's
+settings.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def demo_experiment(quick: bool = False) -> dict[str, Any]:
         "viewpoints": {"distances_m": [1.0, 2.0, 3.0], "angles_deg": [0.0, 30.0, 60.0, 90.0]},
         "lengths": {"start_mm": 0.0, "stop_mm": 15.0, "step_mm": 0.75},
         "materials": {"model": "thin"},
-        "quality": {"preset": "draft", "seed": 0},
+        "quality": {"preset": "draft", "spp": 8, "seed": 0},
         "synthetic_reference": {"yellow": [1.12, 0.92, 0.18], "green": [0.38, 0.86, 0.33],
                                 "exposure": 0.85, "white_balance": [1.06, 1.0, 0.9], "noise": 0.01,
                                 "seed": 12345},
