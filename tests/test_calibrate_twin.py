@@ -131,3 +131,14 @@ def test_subsurface_model_twin(cache, mitsuba, viewpoint):
     table = next(iter(result.delta_e.values()))
     assert result.max_delta_e < 1.0
     assert max(v for k, v in table.items() if k not in ("0.00", "15.00")) <= 1.5
+
+
+@pytest.mark.slow
+def test_joint_and_holdout_on_the_renderer(cache, mitsuba):
+    """One material for two viewpoints predicts a third, held-out one (Table 3 figures)."""
+    from grasspixel.calibrate.joint import holdout_prediction
+
+    evaluators = [_evaluator(_twin(cache, MODEL, vp), cache) for vp in [(1.0, 0.0), (2.0, 30.0), (3.0, 60.0)]]
+    prediction = holdout_prediction(evaluators, 1)
+    assert prediction.calibration.max_delta_e < 1.5
+    assert prediction.max_delta_e < 3.0 and prediction.mean_delta_e < 2.0
