@@ -447,19 +447,11 @@ def calibrate_fast(
         "optimizer": "scipy.optimize.differential_evolution (vectorized, sobol init, L-BFGS-B polish)",
         "search_box": box.as_dict(),
         "delta_e_stop": delta_e_stop,
-        "lengths_mm": [list(ev.target.lengths_mm) for ev in evaluators],
         "stop_reason": reason,
         "report_renders": int(report_renders),
-        "simulators": [ev.simulator.describe() for ev in evaluators],
-        "correction_method": evaluators[0].correction_method,
     }
-    return CalibrationResult(
-        method="fast",
-        settings=settings_out,
-        viewpoints=[{"environment": ev.target.environment, "distance_m": ev.target.distance_m,
-                     "angle_deg": ev.target.angle_deg} for ev in evaluators],
-        yellow=[float(v) for v in best_x[:3]],
-        green=[float(v) for v in best_x[3:]],
+    return CalibrationResult.from_search(
+        "fast", settings_out, evaluators, best_x,
         delta_e=table,
         max_delta_e=worst,
         renders=renders,

@@ -169,19 +169,11 @@ def calibrate_ga(
         "gene_space": box.as_dict(),
         "epsilon": epsilon,
         "delta_e_stop": delta_e_stop,
-        "lengths_mm": [list(ev.target.lengths_mm) for ev in evaluators],
         "generations_completed": int(ga.generations_completed),
         "report_renders": int(report_renders),
-        "simulators": [ev.simulator.describe() for ev in evaluators],
-        "correction_method": evaluators[0].correction_method,
     }
-    return CalibrationResult(
-        method="ga",
-        settings=settings_out,
-        viewpoints=[{"environment": ev.target.environment, "distance_m": ev.target.distance_m,
-                     "angle_deg": ev.target.angle_deg} for ev in evaluators],
-        yellow=[float(v) for v in best[:3]],
-        green=[float(v) for v in best[3:]],
+    return CalibrationResult.from_search(
+        "ga", settings_out, evaluators, best,
         delta_e=table,
         max_delta_e=worst,
         renders=renders,

@@ -66,6 +66,23 @@ class CalibrationResult:
     criterion_met: bool = True
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @classmethod
+    def from_search(cls, method: str, settings: dict[str, Any], evaluators: Sequence[Any], solution: Sequence[float],
+                    **fields: Any) -> "CalibrationResult":
+        """A result of a search over ``evaluators`` ending at ``solution`` (M_Y then M_G).
+
+        Adds the settings every method records (lengths D, simulators, correction method) and the
+        viewpoints; ``fields`` are the remaining attributes (delta_e, max_delta_e, renders, ...).
+        """
+        settings = dict(settings)
+        settings.setdefault("lengths_mm", [list(ev.target.lengths_mm) for ev in evaluators])
+        settings["simulators"] = [ev.simulator.describe() for ev in evaluators]
+        settings["correction_method"] = evaluators[0].correction_method
+        viewpoints = [{"environment": ev.target.environment, "distance_m": ev.target.distance_m,
+                       "angle_deg": ev.target.angle_deg} for ev in evaluators]
+        return cls(method=method, settings=settings, viewpoints=viewpoints,
+                   yellow=[float(v) for v in solution[:3]], green=[float(v) for v in solution[3:6]], **fields)
+
     def to_dict(self) -> dict[str, Any]:
         """The calibration.json object (keys of issue 4, then ``criterion_met`` and extras)."""
         data = {
