@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -13,12 +12,10 @@ from grasspixel.scene.camera import PAPER_VIEWPOINTS, Camera, Viewpoint
 
 
 def _mitsuba():
-    os.environ.setdefault("DRJIT_LIBLLVM_PATH", "/usr/lib/x86_64-linux-gnu/libLLVM-19.so")
-    import mitsuba as mi
+    # The package's own variant choice (LLVM found and DRJIT_LIBLLVM_PATH set, else scalar).
+    from grasspixel.render import ensure_mitsuba
 
-    if mi.variant() is None:
-        mi.set_variant("llvm_ad_rgb" if "llvm_ad_rgb" in mi.variants() else "scalar_rgb")
-    return mi
+    return ensure_mitsuba()
 
 
 def test_paper_viewpoints_follow_the_frame_convention():

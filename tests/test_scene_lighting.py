@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -25,12 +24,10 @@ from grasspixel.scene.lighting import (
 
 
 def _mitsuba():
-    os.environ.setdefault("DRJIT_LIBLLVM_PATH", "/usr/lib/x86_64-linux-gnu/libLLVM-19.so")
-    import mitsuba as mi
+    # The package's own variant choice (LLVM found and DRJIT_LIBLLVM_PATH set, else scalar).
+    from grasspixel.render import ensure_mitsuba
 
-    if mi.variant() is None:
-        mi.set_variant("llvm_ad_rgb" if "llvm_ad_rgb" in mi.variants() else "scalar_rgb")
-    return mi
+    return ensure_mitsuba()
 
 
 def _irradiance_lx(mi, entries: dict, point, normal=(0.0, 0.0, 1.0), spp=4096, max_depth=16, seed=0):

@@ -8,7 +8,6 @@ reflectance alone.
 
 from __future__ import annotations
 
-import os
 from dataclasses import replace
 
 import numpy as np
@@ -25,12 +24,10 @@ from grasspixel.scene.materials import (
 
 
 def _mitsuba():
-    os.environ.setdefault("DRJIT_LIBLLVM_PATH", "/usr/lib/x86_64-linux-gnu/libLLVM-19.so")
-    import mitsuba as mi
+    # The package's own variant choice (LLVM found and DRJIT_LIBLLVM_PATH set, else scalar).
+    from grasspixel.render import ensure_mitsuba
 
-    if mi.variant() is None:
-        mi.set_variant("llvm_ad_rgb" if "llvm_ad_rgb" in mi.variants() else "scalar_rgb")
-    return mi
+    return ensure_mitsuba()
 
 
 def _slab(mi, materials, part="yellow", thickness_mm=1.0, max_depth=1024, rr_depth=None,
