@@ -510,6 +510,15 @@ class MitsubaSimulator:
             raise CalibrationError(f"render: expected a {width} x {height} window, Mitsuba returned {image.shape}")
         return np.ascontiguousarray(image)
 
+    def release(self) -> None:
+        """Drop the loaded Mitsuba scenes (one per length, each with its meshes): a run over many
+        viewpoints keeps memory bounded by releasing each viewpoint once it is measured."""
+        self._loaded.clear()
+        self._base_scenes.clear()
+        self._loaded_materials = None
+        self._chart_scene = None
+        self.renderer.clear()
+
     def window_px(self) -> tuple[int, int, int, int]:
         """The pixel window (the projected foundation top; independent of length and materials)."""
         if self._window is None:

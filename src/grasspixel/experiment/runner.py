@@ -294,50 +294,28 @@ def run_experiment(
                 view.reference, view.reference_chart = series[0], charts[0]
                 steps.advance(len(lengths) + 24)
 
-        # 2. calibrate
+        # 2-3. calibrate and sweep. Per viewpoint, each viewpoint is finished (calibrated, swept,
+        # its chart measured) and its loaded scenes released before the next, so memory stays
+        # bounded; a joint fit needs every viewpoint's evaluator at once.
+        from grasspixel.scene import GrassMaterials
+        from grasspixel.tables import LabSeries
+
         calibrations: list[dict[str, Any]] = []
         holdouts: list[dict[str, Any]] = []
-        for view in views:
+        default = GrassMaterials()
+        images_dir = out / "images"
+        window_images: dict[tuple[str, float, float, float], np.ndarray] = {}
+        chart_means = []
+
+        def evaluator_for(view: _View) -> Any:
             factory = make_evaluator_factory(environment=environments[view.environment], **options)
             if view.reference is not None:
                 target = CalibrationTarget(view.reference, view.reference_chart, config.calibration_lengths_mm)
             else:
                 target = _placeholder_target(view, lengths, config.chart)
-            view.evaluator = factory(target)
-        if config.has_reference:
-            if config.calibration_mode == "per-viewpoint":
-                for view in views:
-                    steps.describe(f"calibrate  {view.environment} d={view.distance_m:g} theta={view.angle_deg:g}")
-                    view.calibration = calibrate(view.evaluator, method=config.calibration_method)
-                    calibrations.append(view.calibration.to_dict())
-                    steps.advance(12)
-            else:
-                fitted = [v for v in views if (v.distance_m, v.angle_deg) not in config.holdout]
-                steps.describe(f"calibrate  joint over {len(fitted)} viewpoints")
-                result = calibrate([v.evaluator for v in fitted], method=config.calibration_method,
-                                   require_criterion=False) if config.calibration_method == "fast" else \
-                    calibrate([v.evaluator for v in fitted], method=config.calibration_method)
-                result.settings["joint"] = True
-                calibrations.append(result.to_dict())
-                for view in views:
-                    view.calibration = result
-                for view in views:
-                    if (view.distance_m, view.angle_deg) in config.holdout:
-                        prediction = holdout_prediction([v.evaluator for v in fitted] + [view.evaluator],
-                                                        view.evaluator, method=config.calibration_method,
-                                                        levels=config.levels, tolerance=config.tolerance)
-                        holdouts.append(prediction.to_dict())
-                steps.advance(12 * len(views))
+            return factory(target)
 
-        # 3. sweep
-        from grasspixel.scene import GrassMaterials
-        from grasspixel.tables import LabSeries
-
-        default = GrassMaterials()
-        images_dir = out / "images"
-        window_images: dict[tuple[str, float, float, float], np.ndarray] = {}
-        chart_means = []
-        for view in views:
+        def sweep(view: _View) -> None:
             steps.describe(f"sweep      {view.environment} d={view.distance_m:g} theta={view.angle_deg:g}")
             yellow = view.calibration.yellow if view.calibration is not None else default.yellow_scattering_color
             green = view.calibration.green if view.calibration is not None else default.green_scattering_color
@@ -350,6 +328,41 @@ def run_experiment(
             view.cg_series = LabSeries(view.environment, view.distance_m, view.angle_deg,
                                        np.asarray(lengths, float), np.array(labs))
             chart_means.append(_rendered_chart(view))
+            view.evaluator.correction  # fitted (kept) before the scenes go
+            release = getattr(view.evaluator.simulator, "release", None)
+            if release is not None:
+                release()
+
+        if not config.has_reference or config.calibration_mode == "per-viewpoint":
+            for view in views:
+                view.evaluator = evaluator_for(view)
+                if config.has_reference:
+                    steps.describe(f"calibrate  {view.environment} d={view.distance_m:g} theta={view.angle_deg:g}")
+                    view.calibration = calibrate(view.evaluator, method=config.calibration_method)
+                    calibrations.append(view.calibration.to_dict())
+                    steps.advance(12)
+                sweep(view)
+        else:
+            for view in views:
+                view.evaluator = evaluator_for(view)
+            fitted = [v for v in views if (v.distance_m, v.angle_deg) not in config.holdout]
+            steps.describe(f"calibrate  joint over {len(fitted)} viewpoints")
+            if config.calibration_method == "fast":
+                result = calibrate([v.evaluator for v in fitted], method="fast", require_criterion=False)
+            else:
+                result = calibrate([v.evaluator for v in fitted], method=config.calibration_method)
+            result.settings["joint"] = True
+            calibrations.append(result.to_dict())
+            for view in views:
+                view.calibration = result
+                if (view.distance_m, view.angle_deg) in config.holdout:
+                    prediction = holdout_prediction([v.evaluator for v in fitted] + [view.evaluator],
+                                                    view.evaluator, method=config.calibration_method,
+                                                    levels=config.levels, tolerance=config.tolerance)
+                    holdouts.append(prediction.to_dict())
+            steps.advance(12 * len(views))
+            for view in views:
+                sweep(view)
 
     # 4. compare, map, check: pure computation on the measured series.
     results = _analyse(config, views)
