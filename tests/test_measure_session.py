@@ -263,7 +263,7 @@ def test_crop_outside_the_image(session_dir, tmp_path, capsys):
 @pytest.mark.parametrize(
     "edit, message",
     [
-        (("angle_deg = 30", "angle = 30"), "viewpoint[0].angle: unknown key; allowed keys here: environment"),
+        (("angle_deg = 30", "angle = 30"), "viewpoint[0].angle: unknown key; allowed keys in [viewpoint[0]]: environment"),
         (("distance_m = 1.0", "distance_m = -1.0"), "viewpoint[0].distance_m: -1.0 is not allowed; expected a number > 0"),
         (('chart = "spydercheckr24"', 'chart = "spydercheckr24"\nexposure = 1'), "session.exposure: unknown key"),
         (('chart = "spydercheckr24"', 'correction = "magic"'), "session.correction: 'magic' is not allowed; expected one of 'plantcv'"),

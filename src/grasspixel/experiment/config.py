@@ -40,6 +40,7 @@ from typing import Any, Callable, Mapping
 
 from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
+from grasspixel.validation import check_keys, fail, number, string
 
 
 __all__ = [
@@ -61,58 +62,24 @@ CHARTS = ("spydercheckr24", "colorchecker-classic")
 
 
 # --------------------------------------------------------------------------- value checkers
-def _fail(key: str, value: Any, allowed: str) -> ConfigError:
-    return ConfigError(f"{key}: {value!r} is not allowed; expected {allowed}")
-
-
-def _number(key: str, value: Any, low: float | None = None, high: float | None = None,
-            low_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _fail(key, value, "a finite number")
-    lo_ok = low is None or (value > low if low_open else value >= low)
-    hi_ok = high is None or value <= high
-    if not (lo_ok and hi_ok):
-        bound = f"{'>' if low_open else '>='} {low}" if low is not None else ""
-        bound += (" and " if bound and high is not None else "") + (f"<= {high}" if high is not None else "")
-        raise _fail(key, value, f"a number {bound}")
-    return float(value)
 
 
 def _integer(key: str, value: Any, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise _fail(key, value, f"an integer >= {low}")
+        raise fail(key, value, f"an integer >= {low}")
     return int(value)
-
-
-def _string(key: str, value: Any, choices: tuple[str, ...] | None = None) -> str:
-    if not isinstance(value, str) or not value.strip():
-        raise _fail(key, value, "a non-empty string")
-    if choices is not None and value not in choices:
-        raise _fail(key, value, "one of " + ", ".join(repr(c) for c in choices))
-    return value
 
 
 def _number_list(key: str, value: Any, low: float | None = None, high: float | None = None,
                  low_open: bool = False, length: int | None = None) -> tuple[float, ...]:
     if not isinstance(value, list) or not value:
-        raise _fail(key, value, "a non-empty list of numbers")
+        raise fail(key, value, "a non-empty list of numbers")
     if length is not None and len(value) != length:
-        raise _fail(key, value, f"a list of {length} numbers")
-    numbers = tuple(_number(f"{key}[{i}]", v, low, high, low_open) for i, v in enumerate(value))
+        raise fail(key, value, f"a list of {length} numbers")
+    numbers = tuple(number(f"{key}[{i}]", v, low, high, low_open) for i, v in enumerate(value))
     if length is None and len(set(numbers)) != len(numbers):
-        raise _fail(key, value, "a list without duplicates")
+        raise fail(key, value, "a list without duplicates")
     return numbers
-
-
-def _check_keys(section: str, table: Any, allowed: Mapping[str, str]) -> dict[str, Any]:
-    if not isinstance(table, dict):
-        raise _fail(section, table, "a table")
-    for key in table:
-        if key not in allowed:
-            raise ConfigError(
-                f"{section}.{key}: unknown key; allowed keys in [{section}]: " + ", ".join(allowed)
-            )
-    return table
 
 
 #: Every section and key of an experiment file with its meaning (rendered into docs/experiment.md).
@@ -249,22 +216,22 @@ class ExperimentConfig:
 
 
 def _lengths(table: dict[str, Any]) -> tuple[float, ...]:
-    start = _number("lengths.start_mm", table.get("start_mm", 0.0), 0.0)
-    stop = _number("lengths.stop_mm", table.get("stop_mm", 15.0), 0.0)
-    step = _number("lengths.step_mm", table.get("step_mm", 0.75), 0.0, low_open=True)
+    start = number("lengths.start_mm", table.get("start_mm", 0.0), 0.0)
+    stop = number("lengths.stop_mm", table.get("stop_mm", 15.0), 0.0)
+    step = number("lengths.step_mm", table.get("step_mm", 0.75), 0.0, low_open=True)
     if stop <= start:
-        raise _fail("lengths.stop_mm", stop, f"a length greater than start_mm = {start}")
+        raise fail("lengths.stop_mm", stop, f"a length greater than start_mm = {start}")
     count = (stop - start) / step
     if abs(count - round(count)) > 1e-6:
-        raise _fail("lengths.step_mm", step, f"a step that divides stop_mm - start_mm = {stop - start}")
+        raise fail("lengths.step_mm", step, f"a step that divides stop_mm - start_mm = {stop - start}")
     if round(count) + 1 < 3:
-        raise _fail("lengths.step_mm", step, "a step giving at least 3 lengths (the mapping needs 3)")
+        raise fail("lengths.step_mm", step, "a step giving at least 3 lengths (the mapping needs 3)")
     return tuple(round(start + i * step, 6) for i in range(int(round(count)) + 1))
 
 
 def _design(table: Any, validate: Callable[[dict[str, Any]], None] | None) -> dict[str, Any]:
     if not isinstance(table, dict):
-        raise _fail("design", table, "a table of GrassPixelDesign fields")
+        raise fail("design", table, "a table of GrassPixelDesign fields")
     if validate is not None:
         validate(table)
     return dict(table)
@@ -313,14 +280,14 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
     >>> config.viewpoints, len(config.lengths_mm), config.mode
     (((1.0, 0.0),), 21, 'prediction')
     """
-    _check_keys("(top level)", data, {k: "" for k in SCHEMA})
-    experiment = _check_keys("experiment", data.get("experiment", {}), SCHEMA["experiment"])
-    name = _string("experiment.name", experiment.get("name", default_name))
-    output = base_dir / _string("experiment.output", experiment.get("output", f"results/{name}"))
-    chart = _string("experiment.chart", experiment.get("chart", "spydercheckr24"), CHARTS)
-    materials = _check_keys("materials", data.get("materials", {}), SCHEMA["materials"])
-    material_model = _string("materials.model", materials.get("model", "subsurface"), MATERIAL_MODELS)
-    radius = _number("materials.scattering_radius_mm", materials.get("scattering_radius_mm", 0.1), 0.0,
+    check_keys("(top level)", data, {k: "" for k in SCHEMA})
+    experiment = check_keys("experiment", data.get("experiment", {}), SCHEMA["experiment"])
+    name = string("experiment.name", experiment.get("name", default_name))
+    output = base_dir / string("experiment.output", experiment.get("output", f"results/{name}"))
+    chart = string("experiment.chart", experiment.get("chart", "spydercheckr24"), CHARTS)
+    materials = check_keys("materials", data.get("materials", {}), SCHEMA["materials"])
+    material_model = string("materials.model", materials.get("model", "subsurface"), MATERIAL_MODELS)
+    radius = number("materials.scattering_radius_mm", materials.get("scattering_radius_mm", 0.1), 0.0,
                      100.0, low_open=True)
 
     design = _design(data.get("design", {}),
@@ -328,52 +295,52 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
 
     raw_envs = data.get("environments", [{"preset": "iso3664"}])
     if not isinstance(raw_envs, list) or not raw_envs:
-        raise _fail("environments", raw_envs, "a non-empty array of tables [[environments]]")
+        raise fail("environments", raw_envs, "a non-empty array of tables [[environments]]")
     environments = []
     for i, raw in enumerate(raw_envs):
         key = f"environments[{i}]"
-        table = _check_keys(key, raw, SCHEMA["environments"])
+        table = check_keys(key, raw, SCHEMA["environments"])
         if ("preset" in table) == ("hdri" in table):
             raise ConfigError(f"{key}: give exactly one of 'preset' or 'hdri'")
         if "preset" in table:
-            preset = _string(f"{key}.preset", table["preset"], ENVIRONMENT_PRESETS)
+            preset = string(f"{key}.preset", table["preset"], ENVIRONMENT_PRESETS)
             for extra in ("rotation_deg", "scale"):
                 if extra in table:
                     raise ConfigError(f"{key}.{extra}: only allowed with 'hdri', not with a preset")
-            environments.append(EnvironmentSpec(name=_string(f"{key}.name", table.get("name", preset)),
+            environments.append(EnvironmentSpec(name=string(f"{key}.name", table.get("name", preset)),
                                                 preset=preset))
         else:
-            path = base_dir / _string(f"{key}.hdri", table["hdri"])
+            path = base_dir / string(f"{key}.hdri", table["hdri"])
             if not path.is_file():
                 raise ConfigError(f"{key}.hdri: file {str(path)!r} does not exist")
             environments.append(EnvironmentSpec(
-                name=_string(f"{key}.name", table.get("name", path.stem)), hdri=path,
-                rotation_deg=_number(f"{key}.rotation_deg", table.get("rotation_deg", 0.0), -360.0, 360.0),
-                scale=_number(f"{key}.scale", table.get("scale", 1.0), 0.0, low_open=True)))
+                name=string(f"{key}.name", table.get("name", path.stem)), hdri=path,
+                rotation_deg=number(f"{key}.rotation_deg", table.get("rotation_deg", 0.0), -360.0, 360.0),
+                scale=number(f"{key}.scale", table.get("scale", 1.0), 0.0, low_open=True)))
     names = [e.name for e in environments]
     if len(set(names)) != len(names):
-        raise _fail("environments", names, "environments with distinct names")
+        raise fail("environments", names, "environments with distinct names")
 
-    views = _check_keys("viewpoints", data.get("viewpoints", {}), SCHEMA["viewpoints"])
+    views = check_keys("viewpoints", data.get("viewpoints", {}), SCHEMA["viewpoints"])
     distances = _number_list("viewpoints.distances_m", views.get("distances_m", [1.0, 2.0, 3.0]), 0.0,
                              100.0, low_open=True)
     angles = _number_list("viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]), -360.0, 360.0)
-    height = _number("viewpoints.camera_height_m", views.get("camera_height_m", 1.7), 0.0, 20.0, low_open=True)
+    height = number("viewpoints.camera_height_m", views.get("camera_height_m", 1.7), 0.0, 20.0, low_open=True)
 
-    lengths = _lengths(_check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]))
+    lengths = _lengths(check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]))
 
-    quality = _check_keys("quality", data.get("quality", {}), SCHEMA["quality"])
-    preset = _string("quality.preset", quality.get("preset", "default"), QUALITY_PRESETS)
+    quality = check_keys("quality", data.get("quality", {}), SCHEMA["quality"])
+    preset = string("quality.preset", quality.get("preset", "default"), QUALITY_PRESETS)
     spp = _integer("quality.spp", quality["spp"], 1) if "spp" in quality else None
     seed = _integer("quality.seed", quality.get("seed", 0), 0)
 
-    measurements = _check_keys("measurements", data.get("measurements", {}), SCHEMA["measurements"])
+    measurements = check_keys("measurements", data.get("measurements", {}), SCHEMA["measurements"])
     lab_path = chart_path = None
     if measurements:
         if set(measurements) != {"lab", "chart"}:
             raise ConfigError("measurements: give both 'lab' (Lab table) and 'chart' (reference chart table)")
-        lab_path = base_dir / _string("measurements.lab", measurements["lab"])
-        chart_path = base_dir / _string("measurements.chart", measurements["chart"])
+        lab_path = base_dir / string("measurements.lab", measurements["lab"])
+        chart_path = base_dir / string("measurements.chart", measurements["chart"])
         for key, path in (("measurements.lab", lab_path), ("measurements.chart", chart_path)):
             if not path.is_file():
                 raise ConfigError(f"{key}: file {str(path)!r} does not exist")
@@ -382,45 +349,45 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
     if "synthetic_reference" in data:
         if measurements:
             raise ConfigError("synthetic_reference: not allowed together with [measurements]")
-        table = _check_keys("synthetic_reference", data["synthetic_reference"], SCHEMA["synthetic_reference"])
+        table = check_keys("synthetic_reference", data["synthetic_reference"], SCHEMA["synthetic_reference"])
         defaults = SyntheticReferenceSpec()
         synthetic = SyntheticReferenceSpec(
             yellow=_number_list("synthetic_reference.yellow", table.get("yellow", list(defaults.yellow)),
                                 0.0, 2.0, length=3),
             green=_number_list("synthetic_reference.green", table.get("green", list(defaults.green)),
                                0.0, 2.0, length=3),
-            exposure=_number("synthetic_reference.exposure", table.get("exposure", defaults.exposure),
+            exposure=number("synthetic_reference.exposure", table.get("exposure", defaults.exposure),
                              0.0, 100.0, low_open=True),
             white_balance=_number_list("synthetic_reference.white_balance",
                                        table.get("white_balance", list(defaults.white_balance)),
                                        0.0, 100.0, low_open=True, length=3),
-            noise=_number("synthetic_reference.noise", table.get("noise", defaults.noise), 0.0, 1.0),
+            noise=number("synthetic_reference.noise", table.get("noise", defaults.noise), 0.0, 1.0),
             seed=_integer("synthetic_reference.seed", table.get("seed", defaults.seed), 0),
         )
 
-    calibration = _check_keys("calibration", data.get("calibration", {}), SCHEMA["calibration"])
-    method = _string("calibration.method", calibration.get("method", "fast"), CALIBRATION_METHODS)
-    mode = _string("calibration.mode", calibration.get("mode", "per-viewpoint"), CALIBRATION_MODES)
+    calibration = check_keys("calibration", data.get("calibration", {}), SCHEMA["calibration"])
+    method = string("calibration.method", calibration.get("method", "fast"), CALIBRATION_METHODS)
+    mode = string("calibration.mode", calibration.get("mode", "per-viewpoint"), CALIBRATION_MODES)
     cal_lengths = _number_list("calibration.lengths_mm",
                                calibration.get("lengths_mm", [lengths[0], lengths[-1]]), 0.0)
     for value in cal_lengths:
         if not any(abs(value - length) < 1e-6 for length in lengths):
-            raise _fail("calibration.lengths_mm", value, "lengths of the [lengths] sweep")
+            raise fail("calibration.lengths_mm", value, "lengths of the [lengths] sweep")
     holdout_raw = calibration.get("holdout", [])
     if not isinstance(holdout_raw, list):
-        raise _fail("calibration.holdout", holdout_raw, "a list of [distance_m, angle_deg] pairs")
+        raise fail("calibration.holdout", holdout_raw, "a list of [distance_m, angle_deg] pairs")
     holdout = tuple(
         tuple(_number_list(f"calibration.holdout[{i}]", pair, length=2)) for i, pair in enumerate(holdout_raw)
     )
     for pair in holdout:
         if pair not in [(d, a) for d in distances for a in angles]:
-            raise _fail("calibration.holdout", list(pair), "a viewpoint of [viewpoints]")
+            raise fail("calibration.holdout", list(pair), "a viewpoint of [viewpoints]")
     if holdout and mode != "joint":
         raise ConfigError("calibration.holdout: held-out viewpoints need mode = 'joint'")
 
-    mapping = _check_keys("mapping", data.get("mapping", {}), SCHEMA["mapping"])
+    mapping = check_keys("mapping", data.get("mapping", {}), SCHEMA["mapping"])
     levels = _integer("mapping.levels", mapping.get("levels", 5), 2)
-    tolerance = _number("mapping.tolerance", mapping.get("tolerance", 3.0), 0.0, low_open=True)
+    tolerance = number("mapping.tolerance", mapping.get("tolerance", 3.0), 0.0, low_open=True)
 
     return ExperimentConfig(
         name=name, output=output, source=data, design_overrides=design,

@@ -68,6 +68,7 @@ from numpy.typing import NDArray
 from grasspixel.color import CHART_NAMES, CORRECTION_METHODS, ColorCorrection, fit_correction, get_chart
 from grasspixel.errors import ConfigError, DataFileError, InputError
 from grasspixel.fileio import read_toml
+from grasspixel.validation import check_keys, fail, number, string
 from grasspixel.measure.chart import (
     ChartPatches,
     ExposureReport,
@@ -216,42 +217,13 @@ class PhotoSession:
 
 
 # --------------------------------------------------------------------------- validation helpers
-def _fail(key: str, value: Any, allowed: str) -> ConfigError:
-    return ConfigError(f"{key}: {value!r} is not allowed; expected {allowed}")
-
-
-def _check_keys(key: str, table: Any, allowed: Mapping[str, str]) -> dict[str, Any]:
-    if not isinstance(table, dict):
-        raise _fail(key, table, "a table")
-    for name in table:
-        if name not in allowed:
-            raise ConfigError(
-                f"{key}.{name}: unknown key; allowed keys here: " + ", ".join(allowed)
-            )
-    return table
-
-
-def _number(key: str, value: Any, low: float | None = None, low_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _fail(key, value, "a finite number")
-    if low is not None and (value <= low if low_open else value < low):
-        raise _fail(key, value, f"a number {'>' if low_open else '>='} {low:g}")
-    return float(value)
-
-
-def _string(key: str, value: Any, choices: Sequence[str] | None = None) -> str:
-    if not isinstance(value, str) or not value.strip():
-        raise _fail(key, value, "a non-empty string")
-    if choices is not None and value not in choices:
-        raise _fail(key, value, "one of " + ", ".join(repr(c) for c in choices))
-    return value
 
 
 def _chart_name(key: str, value: Any) -> str:
-    name = _string(key, value)
+    name = string(key, value)
     if name not in CHART_NAMES:
         described = ", ".join(f"{n!r} ({get_chart(n).patch_count} patches)" for n in CHART_NAMES)
-        raise _fail(key, value, f"one of {described}")
+        raise fail(key, value, f"one of {described}")
     return name
 
 
@@ -260,12 +232,12 @@ def _corners(key: str, value: Any) -> tuple[tuple[float, float], ...]:
         isinstance(p, list) and len(p) == 2 for p in value
     )
     if not ok:
-        raise _fail(
+        raise fail(
             key, value, "four [x, y] points: top-left, top-right, bottom-right, bottom-left "
             "outer corners of the corner patches"
         )
     return tuple(
-        (_number(f"{key}[{i}][0]", p[0], 0.0), _number(f"{key}[{i}][1]", p[1], 0.0))
+        (number(f"{key}[{i}][0]", p[0], 0.0), number(f"{key}[{i}][1]", p[1], 0.0))
         for i, p in enumerate(value)
     )
 
@@ -273,41 +245,41 @@ def _corners(key: str, value: Any) -> tuple[tuple[float, float], ...]:
 def _crop(key: str, value: Any) -> tuple[int, int, int, int]:
     allowed = "[x0, y0, x1, y1] whole pixels with 0 <= x0 < x1 and 0 <= y0 < y1"
     if not isinstance(value, list) or len(value) != 4:
-        raise _fail(key, value, allowed)
+        raise fail(key, value, allowed)
     if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value):
-        raise _fail(key, value, allowed)
+        raise fail(key, value, allowed)
     if any(float(v) != int(v) for v in value):
-        raise _fail(key, value, allowed)
+        raise fail(key, value, allowed)
     x0, y0, x1, y1 = (int(v) for v in value)
     if not (0 <= x0 < x1 and 0 <= y0 < y1):
-        raise _fail(key, value, allowed)
+        raise fail(key, value, allowed)
     return (x0, y0, x1, y1)
 
 
 def _lengths(key: str, value: Any) -> tuple[float, ...]:
     if isinstance(value, dict):
-        table = _check_keys(key, value, {"start": "", "stop": "", "step": ""})
+        table = check_keys(key, value, {"start": "", "stop": "", "step": ""})
         missing = [k for k in ("start", "stop", "step") if k not in table]
         if missing:
             raise ConfigError(f"{key}: missing {', '.join(missing)}; expected {{ start, stop, step }}")
-        start = _number(f"{key}.start", table["start"], 0.0)
-        stop = _number(f"{key}.stop", table["stop"], start)
-        step = _number(f"{key}.step", table["step"], 0.0, low_open=True)
+        start = number(f"{key}.start", table["start"], 0.0)
+        stop = number(f"{key}.stop", table["stop"], start)
+        step = number(f"{key}.step", table["step"], 0.0, low_open=True)
         count = int(math.floor((stop - start) / step + 1e-9)) + 1
         if count > 10000:
-            raise _fail(key, value, "at most 10000 lengths")
+            raise fail(key, value, "at most 10000 lengths")
         return tuple(round(start + i * step, 9) for i in range(count))
     if not isinstance(value, list) or not value:
-        raise _fail(key, value, "a non-empty list of lengths or { start, stop, step }")
-    return tuple(_number(f"{key}[{i}]", v, 0.0) for i, v in enumerate(value))
+        raise fail(key, value, "a non-empty list of lengths or { start, stop, step }")
+    return tuple(number(f"{key}[{i}]", v, 0.0) for i, v in enumerate(value))
 
 
 def _photo_file(key: str, value: Any, base: Path) -> Path:
-    name = _string(key, value)
+    name = string(key, value)
     path = Path(name)
     path = path if path.is_absolute() else base / path
     if path.suffix.lower() not in IMAGE_SUFFIXES:
-        raise _fail(
+        raise fail(
             key, value, "an image file: .tif/.tiff, .exr, .jpg/.jpeg/.png or camera raw "
             "(.nef, .cr2, .dng, ...)"
         )
@@ -316,11 +288,11 @@ def _photo_file(key: str, value: Any, base: Path) -> Path:
 
 def _white_balance(key: str, value: Any) -> str | tuple[float, float, float, float]:
     if isinstance(value, str):
-        return _string(key, value, ("camera", "daylight"))
+        return string(key, value, ("camera", "daylight"))
     if isinstance(value, list) and len(value) == 4:
-        numbers = tuple(_number(f"{key}[{i}]", v, 0.0, low_open=True) for i, v in enumerate(value))
+        numbers = tuple(number(f"{key}[{i}]", v, 0.0, low_open=True) for i, v in enumerate(value))
         return numbers  # type: ignore[return-value]
-    raise _fail(key, value, "'camera', 'daylight' or four positive multipliers [R, G, B, G2]")
+    raise fail(key, value, "'camera', 'daylight' or four positive multipliers [R, G, B, G2]")
 
 
 # --------------------------------------------------------------------------- parsing
@@ -363,21 +335,21 @@ def parse_session(
     """
     base = Path(base_dir)
     if not isinstance(data, Mapping):
-        raise _fail("(document)", data, "a TOML table")
+        raise fail("(document)", data, "a TOML table")
     for name in data:
         if name not in _TOP_KEYS:
             raise ConfigError(f"{name}: unknown key; allowed keys at the top level: " + ", ".join(_TOP_KEYS))
-    settings = _check_keys("session", data.get("session", {}), SESSION_KEYS)
-    name = _string("session.name", settings.get("name", default_name))
+    settings = check_keys("session", data.get("session", {}), SESSION_KEYS)
+    name = string("session.name", settings.get("name", default_name))
     chart = _chart_name("session.chart", settings.get("chart", "spydercheckr24"))
-    correction = _string("session.correction", settings.get("correction", "plantcv"), tuple(CORRECTION_METHODS))
+    correction = string("session.correction", settings.get("correction", "plantcv"), tuple(CORRECTION_METHODS))
     exclude_flagged = settings.get("exclude_flagged", True)
     if not isinstance(exclude_flagged, bool):
-        raise _fail("session.exclude_flagged", exclude_flagged, "true or false")
-    inset = _number("session.inset", settings.get("inset", 0.25), 0.0)
+        raise fail("session.exclude_flagged", exclude_flagged, "true or false")
+    inset = number("session.inset", settings.get("inset", 0.25), 0.0)
     if not inset < 0.5:
-        raise _fail("session.inset", settings["inset"], "a fraction in [0, 0.5)")
-    reference = _number("session.reference_length_mm", settings.get("reference_length_mm", 0.0), 0.0)
+        raise fail("session.inset", settings["inset"], "a fraction in [0, 0.5)")
+    reference = number("session.reference_length_mm", settings.get("reference_length_mm", 0.0), 0.0)
     white_balance = _white_balance("session.white_balance", settings.get("white_balance", "camera"))
 
     viewpoints_data = data.get("viewpoint")
@@ -413,13 +385,13 @@ def parse_session(
 def _parse_viewpoint(
     key: str, table: Any, base: Path, default_chart: str, reference: float, check_files: bool
 ) -> ViewpointSpec:
-    table = _check_keys(key, table, VIEWPOINT_KEYS)
+    table = check_keys(key, table, VIEWPOINT_KEYS)
     for required in ("environment", "distance_m", "angle_deg", "crop", "chart_corners"):
         if required not in table:
             raise ConfigError(f"{key}.{required}: missing; expected {VIEWPOINT_KEYS[required]}")
-    environment = _string(f"{key}.environment", table["environment"])
-    distance = _number(f"{key}.distance_m", table["distance_m"], 0.0, low_open=True)
-    angle = _number(f"{key}.angle_deg", table["angle_deg"])
+    environment = string(f"{key}.environment", table["environment"])
+    distance = number(f"{key}.distance_m", table["distance_m"], 0.0, low_open=True)
+    angle = number(f"{key}.angle_deg", table["angle_deg"])
     chart = _chart_name(f"{key}.chart", table.get("chart", default_chart))
     corners = _corners(f"{key}.chart_corners", table["chart_corners"])
     crop = _crop(f"{key}.crop", table["crop"])
@@ -434,24 +406,24 @@ def _parse_viewpoint(
     if has_pattern:
         if "lengths_mm" not in table:
             raise ConfigError(f"{key}.lengths_mm: missing; the photos pattern needs the lengths")
-        pattern = _string(f"{key}.photos", table["photos"])
+        pattern = string(f"{key}.photos", table["photos"])
         if "{length_mm" not in pattern:
-            raise _fail(f"{key}.photos", pattern, "a pattern containing {length_mm} (e.g. 'len_{length_mm:05.2f}.tif')")
+            raise fail(f"{key}.photos", pattern, "a pattern containing {length_mm} (e.g. 'len_{length_mm:05.2f}.tif')")
         for i, length in enumerate(_lengths(f"{key}.lengths_mm", table["lengths_mm"])):
             try:
                 name = pattern.format(length_mm=length)
             except (ValueError, KeyError, IndexError) as error:
-                raise _fail(f"{key}.photos", pattern, f"a str.format pattern with only {{length_mm}} ({error})") from None
+                raise fail(f"{key}.photos", pattern, f"a str.format pattern with only {{length_mm}} ({error})") from None
             photos.append(PhotoSpec(length, _photo_file(f"{key}.photos", name, base), key=f"{key}.photos[{length:g} mm]"))
     else:
         if "lengths_mm" in table:
             raise ConfigError(f"{key}.lengths_mm: only used with a photos pattern; give length_mm in each [[viewpoint.photo]]")
         entries = table["photo"]
         if not isinstance(entries, list) or not entries:
-            raise _fail(f"{key}.photo", entries, "one or more [[viewpoint.photo]] tables")
+            raise fail(f"{key}.photo", entries, "one or more [[viewpoint.photo]] tables")
         for i, entry in enumerate(entries):
             pkey = f"{key}.photo[{i}]"
-            entry = _check_keys(pkey, entry, PHOTO_KEYS)
+            entry = check_keys(pkey, entry, PHOTO_KEYS)
             for required in ("length_mm", "file"):
                 if required not in entry:
                     raise ConfigError(f"{pkey}.{required}: missing; expected {PHOTO_KEYS[required]}")
@@ -466,7 +438,7 @@ def _parse_viewpoint(
                     )
             photos.append(
                 PhotoSpec(
-                    length_mm=_number(f"{pkey}.length_mm", entry["length_mm"], 0.0),
+                    length_mm=number(f"{pkey}.length_mm", entry["length_mm"], 0.0),
                     path=_photo_file(f"{pkey}.file", entry["file"], base),
                     chart_corners=_corners(f"{pkey}.chart_corners", entry["chart_corners"])
                     if "chart_corners" in entry else None,
@@ -487,13 +459,13 @@ def _parse_viewpoint(
     gray_card = None
     if "gray_card" in table:
         gkey = f"{key}.gray_card"
-        card = _check_keys(gkey, table["gray_card"], GRAY_CARD_KEYS)
+        card = check_keys(gkey, table["gray_card"], GRAY_CARD_KEYS)
         for required in ("file", "window"):
             if required not in card:
                 raise ConfigError(f"{gkey}.{required}: missing; expected {GRAY_CARD_KEYS[required]}")
-        reflectance = _number(f"{gkey}.reflectance", card.get("reflectance", 0.18), 0.0, low_open=True)
+        reflectance = number(f"{gkey}.reflectance", card.get("reflectance", 0.18), 0.0, low_open=True)
         if not reflectance < 1.0:
-            raise _fail(f"{gkey}.reflectance", card["reflectance"], "a reflectance in (0, 1)")
+            raise fail(f"{gkey}.reflectance", card["reflectance"], "a reflectance in (0, 1)")
         gray_card = GrayCardSpec(
             path=_photo_file(f"{gkey}.file", card["file"], base),
             window=_crop(f"{gkey}.window", card["window"]),
