@@ -90,7 +90,7 @@ def main(argv=None) -> int:
     parser.add_argument("--twin-spp", type=int, default=32,
                         help="samples per pixel of the twin target (a photo is not render noise: keep it high)")
     parser.add_argument("--max-depth", type=int, default=None)
-    parser.add_argument("--model", choices=("subsurface", "thin"), default="subsurface")
+    parser.add_argument("--model", choices=("subsurface", "refractive", "thin"), default="subsurface")
     parser.add_argument("--methods", nargs="+", default=["ga", "fast"], choices=("ga", "fast"))
     parser.add_argument("--json", default=None, help="also write the JSON here")
     args = parser.parse_args(argv)

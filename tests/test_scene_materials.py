@@ -16,8 +16,10 @@ import pytest
 from grasspixel.color import acescg_to_lab, delta_e00
 from grasspixel.errors import InputError
 from grasspixel.scene.materials import (
+    MEDIA_MODELS,
     MIN_ALPHA,
     GrassMaterials,
+    coat_ior,
     scattering_color_to_albedo,
     single_scattering_albedo,
 )
@@ -78,15 +80,31 @@ def test_mapping_is_monotone_dark_at_0_bright_at_1_brighter_at_2():
 
 
 def test_table_2_parameters_reach_mitsuba():
-    materials = GrassMaterials()
-    green = materials.part_to_mitsuba("green")
-    yellow = materials.part_to_mitsuba("yellow")
+    refractive = GrassMaterials(model="refractive")
+    green = refractive.part_to_mitsuba("green")
+    yellow = refractive.part_to_mitsuba("yellow")
+    assert green["bsdf"]["type"] == "roughdielectric"
     assert green["bsdf"]["alpha"] == pytest.approx(0.0429) and green["bsdf"]["int_ior"] == pytest.approx(1.518)
     assert yellow["bsdf"]["alpha"] == MIN_ALPHA and yellow["bsdf"]["int_ior"] == pytest.approx(1.49)
     assert yellow["interior"]["sigma_t"] == pytest.approx(1.0 / 1e-4)  # 0.1 mm mean free path, in 1/m
-    assert materials.integrator == "volpath"
+    materials = GrassMaterials()  # the default: the same medium under a thin-dielectric coat
+    assert materials.model == "subsurface"
+    coated = materials.part_to_mitsuba("green")
+    assert coated["bsdf"] == {"type": "thindielectric", "int_ior": coat_ior(1.518), "ext_ior": 1.0}
+    assert coated["interior"] == green["interior"]
+    assert materials.integrator == "volpath" and refractive.integrator == "volpath"
     assert GrassMaterials(model="thin").integrator == "path"
     assert materials.part_to_mitsuba("frame")["bsdf"]["material"] == "Al"
+
+
+@pytest.mark.parametrize("ior", [1.2, 1.49, 1.518, 2.4])
+def test_coat_reflects_like_one_interface_at_normal_incidence(ior):
+    # thindielectric's sheet reflectance 2R/(1+R) at the coat index equals R of one interface
+    single = ((ior - 1) / (ior + 1)) ** 2
+    n = coat_ior(ior)
+    r = ((n - 1) / (n + 1)) ** 2
+    assert 2 * r / (1 + r) == pytest.approx(single, rel=1e-12)
+    assert 1.0 < n < ior
 
 
 @pytest.mark.parametrize("bad", [(-0.1, 1, 0), (1, 2.01, 0), (1, 1), (1, 1, float("nan"))])
@@ -122,29 +140,30 @@ def test_describe_changes_with_every_input():
 # --- energy in a rendered slab ----------------------------------------------------------------
 
 
-def test_slab_with_color_1_is_bright_and_converges_with_path_depth():
+@pytest.mark.parametrize("model", MEDIA_MODELS)
+def test_slab_with_color_1_is_bright_and_converges_with_path_depth(model):
     """A too-shallow path loses energy (a dark grass); the default depth has converged."""
     mi = _mitsuba()
-    white = GrassMaterials(yellow_scattering_color=(1.0, 1.0, 1.0))
+    white = GrassMaterials(yellow_scattering_color=(1.0, 1.0, 1.0), model=model)
     results = {}
     for depth in (16, 64, 256, 1024, 4096):
         mean, error = _slab(mi, white, max_depth=depth, spp=64, seed=1)
         results[depth] = (float(mean[1]), float(error[1]))
-    print("slab (R + T) by max_depth:", {d: round(v[0], 4) for d, v in results.items()})
-    shallow, default, deepest = results[16][0], results[1024][0], results[4096][0]
+    print(f"{model} slab (R + T) by max_depth:", {d: round(v[0], 4) for d, v in results.items()})
+    shallow, default, deepest = results[16][0], results[white.default_max_depth][0], results[4096][0]
     noise = np.hypot(results[1024][1], results[4096][1])
-    assert shallow < 0.6 * default  # a shallow path really loses energy
+    assert shallow < 0.75 * default  # a shallow path really loses energy (refractive 0.48, coated 0.70)
     assert abs(default - deepest) < 4 * noise + 1e-3  # converged at the default depth
     assert default > 0.55  # bright: reflectance + transmittance of a 1 mm slab of colour 1
     reflectance, _ = _slab(mi, white, backing=True, spp=64, seed=2)
-    print(f"slab reflectance over black: {reflectance.round(4).tolist()}")
+    print(f"{model} slab reflectance over black: {reflectance.round(4).tolist()}")
     assert reflectance[1] > 0.4
     # The colour raises brightness monotonically: 0 dark, 1 bright, 2 brighter.
     levels = [
-        _slab(mi, GrassMaterials(yellow_scattering_color=(c, c, c)), spp=32, seed=3)[0][1]
+        _slab(mi, GrassMaterials(yellow_scattering_color=(c, c, c), model=model), spp=32, seed=3)[0][1]
         for c in (0.0, 0.5, 1.0, 2.0)
     ]
-    print("slab (R + T) at colour 0, 0.5, 1, 2:", np.round(levels, 4).tolist())
+    print(f"{model} slab (R + T) at colour 0, 0.5, 1, 2:", np.round(levels, 4).tolist())
     assert levels[0] < 0.1 and np.all(np.diff(levels) > 0.05)
 
 
@@ -156,16 +175,29 @@ def test_rgb_channels_are_independent_and_follow_their_own_colour():
         assert mixed[channel] == pytest.approx(alone[channel], abs=6 * error[channel] + 2e-3)
 
 
-def test_subsurface_and_thin_models_agree_roughly_for_a_1mm_slab():
-    """Recorded figures (docs/scene.md): dE00 of the thin model against the sub-surface model."""
+def test_refractive_and_thin_models_agree_roughly_for_a_1mm_slab():
+    """Recorded figures (docs/scene.md): dE00 of the thin model against the refractive model."""
     mi = _mitsuba()
     worst = 0.0
     for color in [(1.0, 1.0, 0.0), (1.0, 1.0, 1.0)]:
-        full = GrassMaterials(yellow_scattering_color=color)
+        full = GrassMaterials(yellow_scattering_color=color, model="refractive")
         thin = replace(full, model="thin")
         lab_full = acescg_to_lab(_slab(mi, full, spp=64, seed=5, backing=True)[0])
         lab_thin = acescg_to_lab(_slab(mi, thin, max_depth=32, spp=64, seed=5, backing=True)[0])
         difference = float(delta_e00(lab_full, lab_thin))
-        print(f"slab colour {color}: dE00 subsurface vs thin = {difference:.2f}")
+        print(f"slab colour {color}: dE00 refractive vs thin = {difference:.2f}")
         worst = max(worst, difference)
     assert worst < 5.0
+
+
+def test_coated_slab_matches_the_thick_slab_albedo_of_its_colour():
+    """The default model's medium is index-matched, the case CKB16's albedo inversion was fitted for:
+    a thick slab (10 mm, 100 mean free paths) over black reflects about A = 1 - 0.2**c plus the
+    coat's own reflection, less what the coat reflects back in (1 - R at each crossing)."""
+    mi = _mitsuba()
+    for c in (0.5, 1.0):
+        materials = GrassMaterials(yellow_scattering_color=(c, c, c))
+        mean, error = _slab(mi, materials, thickness_mm=10.0, spp=64, seed=6, backing=True)
+        albedo = float(scattering_color_to_albedo(c))
+        print(f"coated thick slab, colour {c}: reflectance {mean[1]:.4f} +- {error[1]:.4f}, A = {albedo:.4f}")
+        assert mean[1] == pytest.approx(albedo, abs=0.08)

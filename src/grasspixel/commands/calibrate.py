@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from grasspixel.errors import InputError
+from grasspixel.scene.materials import MATERIAL_MODELS
 
 __all__ = ["register", "run", "parse_viewpoint", "parse_lengths_list"]
 
@@ -46,8 +47,8 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0, help="render seed, fixed across candidates (default 0)")
     parser.add_argument("--max-depth", type=int, default=None, help="path depth (default: the materials' own)")
     parser.add_argument("--correction", default="plantcv", help="colour correction method (default plantcv)")
-    parser.add_argument("--model", choices=("subsurface", "thin"), default="subsurface",
-                        help="grass material model: subsurface (default, Table 2) or the cheaper thin one")
+    parser.add_argument("--model", choices=MATERIAL_MODELS, default="subsurface",
+                        help="grass material model: subsurface (default, Table 2), refractive or the cheaper thin one")
     parser.add_argument("--cache", default=None, help="render cache folder (default: the user cache folder)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the render cache")
     parser.add_argument("--out", required=True, help="output folder")

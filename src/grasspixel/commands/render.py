@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from grasspixel.errors import InputError
+from grasspixel.scene.materials import MATERIAL_MODELS
 
 __all__ = ["register", "run", "add_view_arguments", "add_sampling_arguments", "materials_from_args"]
 
@@ -28,8 +29,8 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
                         help="yellow grass scattering color R,G,B in [0, 2] (default 1,1,0)")
     parser.add_argument("--green", default="0.5,1,0.5",
                         help="green grass scattering color R,G,B in [0, 2] (default 0.5,1,0.5)")
-    parser.add_argument("--model", default="subsurface",
-                        help="grass material model: subsurface (default, Table 2) | thin (cheaper)")
+    parser.add_argument("--model", default="subsurface", choices=MATERIAL_MODELS,
+                        help="grass material model: subsurface (default, Table 2) | refractive | thin (cheaper)")
 
 
 def add_sampling_arguments(parser: argparse.ArgumentParser) -> None:

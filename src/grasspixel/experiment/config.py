@@ -40,6 +40,7 @@ from typing import Any, Callable, Mapping
 
 from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
+from grasspixel.scene.materials import MATERIAL_MODELS
 from grasspixel.validation import check_keys, fail, number, string
 
 
@@ -53,11 +54,11 @@ __all__ = [
     "SCHEMA",
 ]
 
+
 ENVIRONMENT_PRESETS = ("iso3664", "classroom", "park")
 CALIBRATION_METHODS = ("fast", "ga")
 CALIBRATION_MODES = ("per-viewpoint", "joint")
 QUALITY_PRESETS = ("draft", "default", "final")
-MATERIAL_MODELS = ("subsurface", "thin")
 CHARTS = ("spydercheckr24", "colorchecker-classic")
 
 
@@ -90,7 +91,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "chart": "chart beside the pixel: spydercheckr24 (default) or colorchecker-classic",
     },
     "materials": {
-        "model": "subsurface (default: Table 2's sub-surface scattering) or thin (10-30x faster)",
+        "model": "subsurface (default: Table 2's sub-surface scattering under a glossy coat), refractive (the same medium behind a refracting surface; slower, noisier) or thin (surfaces only, cheaper)",
         "scattering_radius_mm": "mean free path inside both grasses (default 0.1, Table 2)",
     },
     "design": {"*": "any field of grasspixel.pixel.GrassPixelDesign, e.g. foundation_width_mm = 33.5"},

@@ -20,10 +20,10 @@ Units handed to Mitsuba: millimetres with the origin at the foundation-top centr
 units, which in metres would be 0.1 mm, as thick as a green blade. Everything a user sees
 (``project``, windows, ``pixel_parts_m``, placements) stays in world metres.
 
-Integrator: ``volpath`` for the sub-surface grass model, ``path`` otherwise. The default path depth
-is :data:`grasspixel.scene.materials.DEFAULT_SUBSURFACE_MAX_DEPTH` (1024) with Russian roulette
-from depth :data:`DEFAULT_SUBSURFACE_RR_DEPTH` (see ``docs/scene.md`` for the measurements behind
-both), and 32 / 5 for surface-only scenes.
+Integrator: ``volpath`` for the sub-surface grass models (media inside the grasses), ``path``
+otherwise. The default path depth and the depth where Russian roulette starts are the materials'
+(:data:`grasspixel.scene.materials.MODEL_PATH_DEPTHS`; see ``docs/scene.md`` for the measurements
+behind them), and 32 / 5 for scenes without the pixel.
 
 The chart depends on neither the green length nor the grass materials, so the chart is rendered
 once per viewpoint and environment from :meth:`SceneDescription.chart_scene` (chart and
@@ -48,7 +48,7 @@ from grasspixel.scene._mitsuba import SceneFrame, require_mitsuba
 from grasspixel.scene.camera import Camera, Viewpoint, Window, bounding_window
 from grasspixel.scene.chart import ChartBoard, ChartPlacement, chart_board
 from grasspixel.scene.lighting import Environment
-from grasspixel.scene.materials import DEFAULT_SUBSURFACE_MAX_DEPTH, GrassMaterials
+from grasspixel.scene.materials import MODEL_PATH_DEPTHS, GrassMaterials
 
 __all__ = [
     "SCENE_VERSION",
@@ -64,8 +64,8 @@ __all__ = [
 SCENE_VERSION = 1
 #: Mitsuba shape ids of the pixel parts.
 PIXEL_SHAPE_IDS = {"yellow": "pixel_yellow", "green": "pixel_green", "pin": "pixel_pin", "frame": "pixel_frame"}
-#: Russian roulette starts here in the sub-surface model (below it, paths are never cut short).
-DEFAULT_SUBSURFACE_RR_DEPTH = 256
+#: Russian roulette starts here in the sub-surface models (below it, paths are never cut short).
+DEFAULT_SUBSURFACE_RR_DEPTH = MODEL_PATH_DEPTHS["subsurface"][1]
 
 
 def mesh_to_mitsuba(name: str, vertices_m: ArrayLike, faces: ArrayLike, part_dict: dict):
@@ -220,11 +220,15 @@ class SceneDescription:
 
     @property
     def uses_media(self) -> bool:
-        return self.has_pixel and self.materials.model == "subsurface"
+        return self.has_pixel and self.materials.uses_media
 
     @property
     def default_max_depth(self) -> int:
-        return DEFAULT_SUBSURFACE_MAX_DEPTH if self.uses_media else 32
+        return self.materials.default_max_depth if self.has_pixel else 32
+
+    @property
+    def default_rr_depth(self) -> int:
+        return self.materials.default_rr_depth if self.has_pixel else 5
 
     def integrator_to_mitsuba(self, max_depth: int | None = None, rr_depth: int | None = None) -> dict:
         """The integrator dictionary (``volpath`` with media, else ``path``)."""
@@ -232,7 +236,7 @@ class SceneDescription:
         if depth < 1 and depth != -1:
             raise InputError(f"max_depth: {max_depth!r} must be >= 1 (or -1 for unlimited)")
         if rr_depth is None:
-            rr_depth = DEFAULT_SUBSURFACE_RR_DEPTH if self.uses_media else 5
+            rr_depth = self.default_rr_depth
         if rr_depth < 1:
             raise InputError(f"rr_depth: {rr_depth!r} must be >= 1")
         kind = "volpath" if self.uses_media else "path"

@@ -12,29 +12,47 @@ index of refraction           1.518             1.49
 sub-surface scattering radius 0.1               0.1
 ============================  ===============  ===============
 
-Two renderings of that description are offered, chosen by ``GrassMaterials(model=...)``:
+Three renderings of that description are offered, chosen by ``GrassMaterials(model=...)``:
 
-``"subsurface"`` (default, the full model)
+``"subsurface"`` (default: volumetric sub-surface scattering under a glossy dielectric coat)
+    Each grass is a closed body filled with a ``homogeneous`` medium (isotropic phase function, the
+    mean free path = the scattering radius: ``sigma_t = 1 / radius``), bounded by Mitsuba's
+    ``thindielectric`` BSDF: the surface reflects specularly with the Fresnel reflectance of a
+    dielectric and lets the rest through *without refraction* (an index-matched boundary), the
+    way production random-walk sub-surface shaders such as Redshift's (the paper's renderer) put
+    a reflection coat over the scattering volume. Rendered with ``volpath``, which treats such a
+    boundary as index-matched: at every scattering event inside a blade it samples the lamps and
+    the sky through the boundary (a shadow ray weighted by the coat's transmission) instead of
+    waiting for a random path to leave the blade and hit a 10 cm lamp by chance. Measured at
+    (1 m, 0 deg) in the ISO booth: 7 to 14 times less variance per sample than ``"refractive"`` at
+    the same cost (``docs/scene.md``). ``thindielectric`` models the two interfaces of a thin clear
+    sheet (reflectance ``2 R / (1 + R)``), so the coat is given the index :func:`coat_ior` whose
+    sheet reflectance at normal incidence equals one interface of Table 2's index (1.49 -> 1.327,
+    1.518 -> 1.345); the angular rise of the Fresnel term is kept. The coat is smooth: Table 2's
+    yellow roughness is 0 anyway, the green's 0.0429 is not represented (the ``"refractive"`` model
+    keeps it).
+
+``"refractive"`` (the same medium behind a refracting rough dielectric interface)
     A ``roughdielectric`` boundary (Beckmann microfacets, the Cook-Torrance distribution of Table 2,
     ``alpha`` = the table's roughness: the value comes from Ngan et al.'s Cook-Torrance fits
-    [NDM05], whose parameter is the Beckmann slope ``m = alpha``) enclosing a ``homogeneous``
-    medium with isotropic phase function; rendered with Mitsuba's ``volpath`` integrator. The
+    [NDM05], whose parameter is the Beckmann slope ``m = alpha``) enclosing the same medium. The
     yellow grass's roughness 0 is rendered as ``alpha = MIN_ALPHA = 1e-4``, the smallest value
     Mitsuba's microfacet distribution accepts (it clamps anything smaller to 1e-4 itself), so the
-    surface is optically smooth. The scattering radius (0.1 mm by default, a parameter) is the mean
-    free path: ``sigma_t = 1 / radius`` for every channel.
+    surface is optically smooth. Exact refraction and total internal reflection trap light inside
+    a blade (paths of hundreds of events) and block light sampling from inside: noisy and slow,
+    kept for comparison.
 
-``"thin"`` (cheaper)
+``"thin"`` (cheaper, surfaces only)
     A surface-only translucent model on the same meshes, rendered with the ordinary ``path``
     integrator: ``blendbsdf`` of (a) a two-sided ``roughplastic`` (the glossy dielectric surface of
     Table 2, same IOR and Beckmann alpha, over a Lambertian base of colour
     :func:`scattering_color_to_albedo`) and (b) a pure diffuse transmitter of the same colour
     (``principledthin`` with ``diff_trans = 2``), with weight ``thin_yellow_transmission`` /
     ``thin_green_transmission`` (0.25 and 0.5): the fraction of the diffusely scattered light
-    that leaves through the far side of a blade (0.25 matches a 1 mm slab of the sub-surface
+    that leaves through the far side of a blade (0.25 matches a 1 mm slab of the refractive
     yellow to dE00 1.4). (``principledthin`` alone has no specular reflection
     unless it also transmits specularly, hence the blend.) It cannot represent light that crosses a
-    blade unscattered, which the sub-surface model does for blades thinner than a few mean free
+    blade unscattered, which the sub-surface models do for blades thinner than a few mean free
     paths.
 
 The calibrated parameter is each grass's RGB *scattering colour* (Section 4.2, Table 1: ``M_Y`` and
@@ -48,16 +66,15 @@ states it (:func:`scattering_color_to_albedo`, :func:`single_scattering_albedo`)
    ``c = 2`` gives A = 0.96: monotone, brighter with ``c``, always below 1;
 2. ``A`` to the medium's single-scattering albedo ``alpha_ss`` with the inversion of Chiang, Kutz and
    Burley [CKB16], ``alpha_ss = 1 - (4.09712 + 4.20863 A - sqrt(9.59217 + 41.6808 A + 17.7126 A^2))^2``,
-   which is 0 at A = 0, increases monotonically and stays below 1 for A < 1.
+   which is 0 at A = 0, increases monotonically and stays below 1 for A < 1. The fit was made
+   for an index-matched semi-infinite medium, which is what the default model's boundary is.
 
 With the 0.1 mm mean free path a yellow blade is 6 to 9 optical depths thick (a green blade only
-1) and light takes hundreds of scattering events before leaving a bright medium (``alpha_ss`` =
-0.9906 at c = 1): the path depth must be large (:data:`DEFAULT_SUBSURFACE_MAX_DEPTH`), or energy is
-lost and the grass renders dark. Measured on a 1 mm slab of colour 1 under a uniform white sky
-(``tests/test_scene_materials.py``): R + T = 0.342 at max_depth 16, 0.608 at 64, 0.709 at 256,
-0.710 at 1024 and 4096; reflectance alone (black card behind) 0.602. Russian roulette must start
-late (Mitsuba's survival probability is capped at 0.95 per event, so early roulette makes the
-long medium paths heavy-tailed: noisy and, in practice, dark); see ``docs/scene.md``.
+1) and light takes tens to hundreds of scattering events before leaving a bright medium
+(``alpha_ss`` = 0.9906 at c = 1): the path depth must be large (:data:`MODEL_PATH_DEPTHS`), or
+energy is lost and the grass renders dark (``tests/test_scene_materials.py`` renders a 1 mm slab
+of colour 1 under a uniform white sky at depths 16 to 4096 for both media models; the figures are
+in ``docs/scene.md``).
 
 Media need millimetre scene units: Mitsuba offsets every spawned ray by about 1e-4 scene units
 times (1 + |p|), i.e. 0.1 mm in metres, as much as a blade's thickness.
@@ -88,8 +105,11 @@ __all__ = [
     "MIN_ALPHA",
     "SCATTERING_COLOR_RANGE",
     "MATERIAL_MODELS",
+    "MEDIA_MODELS",
+    "MODEL_PATH_DEPTHS",
     "DEFAULT_SUBSURFACE_MAX_DEPTH",
     "DEFAULT_THIN_MAX_DEPTH",
+    "coat_ior",
     "scattering_color_to_albedo",
     "single_scattering_albedo",
     "GrassMaterials",
@@ -99,12 +119,17 @@ __all__ = [
 MIN_ALPHA = 1e-4
 #: Search range of the scattering colour per channel (Section 5.1.2).
 SCATTERING_COLOR_RANGE = (0.0, 2.0)
-#: Rendering models of the grasses.
-MATERIAL_MODELS = ("subsurface", "thin")
-#: Path depth for the sub-surface model; measured to converge (see the module docstring).
-DEFAULT_SUBSURFACE_MAX_DEPTH = 1024
+#: Rendering models of the grasses (the first is the default).
+MATERIAL_MODELS = ("subsurface", "refractive", "thin")
+#: The models whose grasses are filled with a scattering medium (rendered with ``volpath``).
+MEDIA_MODELS = ("subsurface", "refractive")
+#: (max_depth, rr_depth) per model: path depth and the depth where Russian roulette starts,
+#: measured to converge (``docs/scene.md``).
+MODEL_PATH_DEPTHS = {"subsurface": (1024, 256), "refractive": (1024, 256), "thin": (32, 5)}
+#: Path depth for the media models; measured to converge (see the module docstring).
+DEFAULT_SUBSURFACE_MAX_DEPTH = MODEL_PATH_DEPTHS["subsurface"][0]
 #: Path depth for the thin model.
-DEFAULT_THIN_MAX_DEPTH = 32
+DEFAULT_THIN_MAX_DEPTH = MODEL_PATH_DEPTHS["thin"][0]
 
 _PARTS = ("yellow", "green", "pin", "frame")
 
@@ -122,6 +147,37 @@ def _color(name: str, value: ArrayLike) -> tuple[float, float, float]:
             f"{name}: {tuple(array.tolist())} is outside the allowed range [{low}, {high}] per channel"
         )
     return tuple(float(v) for v in array)
+
+
+def coat_ior(ior: float) -> float:
+    """Index of a ``thindielectric`` coat whose normal-incidence reflectance is one interface's.
+
+    A thin dielectric sheet reflects ``R' = 2 R / (1 + R)`` of the light (both faces, with their
+    inter-reflections), where ``R = ((n - 1) / (n + 1))^2``. The default sub-surface model uses the
+    sheet as the boundary of a blade, which has one interface, so it is given the index ``n'``
+    with ``R'(n') = R(ior)``: ``R_e = R / (2 - R)``, ``n' = (1 + sqrt(R_e)) / (1 - sqrt(R_e))``.
+
+    Parameters
+    ----------
+    ior
+        Index of refraction of the material (Table 2), > 1.
+
+    Returns
+    -------
+    float
+        The coat's index, between 1 and ``ior``.
+
+    Examples
+    --------
+    >>> round(coat_ior(1.49), 4), round(coat_ior(1.518), 4)
+    (1.327, 1.3447)
+    """
+    n = float(ior)
+    if not (math.isfinite(n) and n > 1.0):
+        raise InputError(f"ior: {ior!r} must be a finite number > 1")
+    single = ((n - 1.0) / (n + 1.0)) ** 2
+    root = math.sqrt(single / (2.0 - single))
+    return (1.0 + root) / (1.0 - root)
 
 
 def scattering_color_to_albedo(color: ArrayLike, reference_albedo: float = 0.8) -> NDArray[np.float64]:
@@ -178,8 +234,9 @@ class GrassMaterials:
         RGB scattering colours ``M_Y`` and ``M_G`` in [0, 2] per channel; defaults are the centres
         of the paper's GA ranges, yellow (1, 1, 0) and green (0.5, 1, 0.5).
     model
-        ``"subsurface"`` (rough dielectric + homogeneous medium, ``volpath``) or ``"thin"``
-        (``principledthin``, ``path``).
+        ``"subsurface"`` (homogeneous medium under a thin-dielectric coat, ``volpath``; default),
+        ``"refractive"`` (the medium behind a rough dielectric interface, ``volpath``) or
+        ``"thin"`` (surfaces only, ``path``); see the module docstring.
     scattering_radius_mm
         Mean free path inside both grasses (Table 2: 0.1).
     yellow_roughness, yellow_ior, green_roughness, green_ior
@@ -279,14 +336,24 @@ class GrassMaterials:
         return 1.0 / (self.scattering_radius_mm * 1e-3)
 
     @property
+    def uses_media(self) -> bool:
+        """Whether the grasses are filled with a scattering medium (the sub-surface models)."""
+        return self.model in MEDIA_MODELS
+
+    @property
     def integrator(self) -> str:
         """The Mitsuba integrator the model needs."""
-        return "volpath" if self.model == "subsurface" else "path"
+        return "volpath" if self.uses_media else "path"
 
     @property
     def default_max_depth(self) -> int:
         """Path depth that converges for this model."""
-        return DEFAULT_SUBSURFACE_MAX_DEPTH if self.model == "subsurface" else DEFAULT_THIN_MAX_DEPTH
+        return MODEL_PATH_DEPTHS[self.model][0]
+
+    @property
+    def default_rr_depth(self) -> int:
+        """Depth at which Russian roulette starts for this model."""
+        return MODEL_PATH_DEPTHS[self.model][1]
 
     def _scattering_color(self, part: str) -> tuple[float, float, float]:
         if part == "yellow":
@@ -368,14 +435,18 @@ class GrassMaterials:
                     "bsdf": {"type": "blendbsdf", "weight": clear, "a": surface["bsdf"], "b": {"type": "null"}}
                 }
             return surface
-        return {
-            "bsdf": {
+        if self.model == "subsurface":
+            boundary = {"type": "thindielectric", "int_ior": coat_ior(ior), "ext_ior": 1.0}
+        else:
+            boundary = {
                 "type": "roughdielectric",
                 "distribution": "beckmann",
                 "alpha": alpha,
                 "int_ior": ior,
                 "ext_ior": 1.0,
-            },
+            }
+        return {
+            "bsdf": boundary,
             "interior": {
                 "type": "homogeneous",
                 "albedo": _rgb(self.medium_albedo(part)),
@@ -396,7 +467,7 @@ class GrassMaterials:
         ids = shape_ids or {"yellow": "pixel_yellow", "green": "pixel_green"}
         values = {}
         for part in ("yellow", "green"):
-            if self.model == "subsurface":
+            if self.uses_media:
                 key = f"{ids[part]}.interior_medium.albedo.value.value"
                 values[key] = self.medium_albedo(part).tolist()
             else:
@@ -433,4 +504,6 @@ class GrassMaterials:
             "pin_reflectance": self.pin_reflectance,
             "frame_alpha": self.frame_alpha,
             "mapping": "A = 1 - (1 - reference_albedo)**c; alpha_ss = CKB16 inversion; sigma_t = 1/radius",
+            "boundary": {"subsurface": "thindielectric coat, index coat_ior(ior)",
+                         "refractive": "roughdielectric (beckmann)", "thin": "blendbsdf"}[self.model],
         }
