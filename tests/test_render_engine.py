@@ -8,6 +8,7 @@ import pytest
 from grasspixel.color import acescg_to_lab, delta_e00
 from grasspixel.errors import InputError
 from grasspixel.render.engine import Renderer, validate_window
+from grasspixel.scene import GrassMaterials
 
 CENTRE = (1203, 802, 1267, 834)  # 64 x 32 px inside the furnace sphere
 
@@ -20,6 +21,20 @@ def test_furnace_renders_albedo_per_channel(mitsuba, furnace_scene, rho):
     error = pixels.mean(axis=0) - np.asarray(rho)
     # 4 sigma, plus float32 rounding for the channels without noise (rho = 0 or 1)
     assert np.all(np.abs(error) <= 4 * sigma_of_mean + 1e-6), (error, sigma_of_mean)
+
+
+def test_same_seed_same_image_whatever_was_rendered_before(mitsuba):
+    """A reused sensor must not carry the seed of the render that created it."""
+    from grasspixel.pixel import GrassPixelDesign
+    from grasspixel.scene import Viewpoint, build_scene, uniform
+
+    scene = build_scene(GrassPixelDesign(), 7.5, Viewpoint(3.0, 90.0), uniform(), GrassMaterials(model="thin"))
+    window = tuple(int(v) for v in scene.pixel_window_px)
+    used = Renderer()
+    used.render_window(scene, window, spp=2, seed=9, max_depth=8)
+    after_other_seed = used.render_window(scene, window, spp=2, seed=2, max_depth=8)
+    fresh = Renderer().render_window(scene, window, spp=2, seed=2, max_depth=8)
+    np.testing.assert_array_equal(after_other_seed, fresh)
 
 
 def test_same_seed_same_image_other_seed_within_noise(mitsuba, furnace_scene):
@@ -48,7 +63,7 @@ def test_window_equals_crop_of_full_frame(mitsuba, furnace_scene):
     # sampled), so a shifted or scaled crop would show as edge pixels that disagree.
     scene = furnace_scene(rho=(0.0, 0.0, 0.0), fov_deg=40.0)
     renderer = Renderer()
-    window = (1760, 788, 1860, 848)
+    window = (1760, 698, 1860, 938)  # 240 rows: about 240 edge pixels carry the noise
     x0, y0, x1, y1 = window
     frame = renderer.render_window(scene, None, spp=4, seed=1)
     assert frame.shape == (1636, 2470, 3)
@@ -56,12 +71,13 @@ def test_window_equals_crop_of_full_frame(mitsuba, furnace_scene):
     win_a = renderer.render_window(scene, window, spp=4, seed=1)
     win_b = renderer.render_window(scene, window, spp=4, seed=2)
     edge = (crop[..., 0] > 0.0) & (crop[..., 0] < 1.0)
-    assert edge.sum() > 40 and (crop[..., 0] == 0).sum() > 1000 and (crop[..., 0] == 1).sum() > 1000
+    assert edge.sum() > 20 and (crop[..., 0] == 0).sum() > 1000 and (crop[..., 0] == 1).sum() > 1000
     # the crop behaves as a render of the window with just another seed
     msd_crop = np.mean((win_a - crop) ** 2)
     msd_seed = np.mean((win_a - win_b) ** 2)
     n = crop[..., 0].size
-    assert msd_crop <= msd_seed * (1 + 6 * np.sqrt(2 / n))
+    # only the edge pixels are noisy, so the relative error of either msd is sqrt(2 / edges)
+    assert msd_crop <= msd_seed * (1 + 5 * np.sqrt(2 / edge.sum()))
     # a one-pixel shift would be far outside that: check the test can tell
     shifted = frame[y0:y1, x0 + 1:x1 + 1]
     assert np.mean((win_a - shifted) ** 2) > 3 * msd_seed

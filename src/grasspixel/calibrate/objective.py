@@ -489,6 +489,7 @@ class MitsubaSimulator:
         ``mi.traverse``) for every later candidate: the same image as a fresh load (a test checks
         it bit for bit), without rebuilding the Mitsuba meshes."""
         from grasspixel.render import ensure_mitsuba
+        from grasspixel.render.engine import without_sampler_seed
 
         mi = ensure_mitsuba()
         key = round(float(scene.green_length_mm), 6)
@@ -503,7 +504,7 @@ class MitsubaSimulator:
         for name, value in scene.material_parameters().items():
             params[name] = type(params[name])(*value)
         params.update()
-        sensor = mi.load_dict(scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, window, spp, seed))
+        sensor = mi.load_dict(without_sampler_seed(scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, window, spp, seed)))
         image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)[..., :3]
         height, width = window[3] - window[1], window[2] - window[0]
         if image.shape != (height, width, 3):

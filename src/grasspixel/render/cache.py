@@ -49,7 +49,7 @@ __all__ = [
 ]
 
 #: Bumped whenever the entry layout or the meaning of a key changes.
-CACHE_FORMAT_VERSION = 1
+CACHE_FORMAT_VERSION = 2  # 2: the seed is given to mi.render only (without_sampler_seed)
 
 
 def default_cache_dir(environ: dict[str, str] | None = None, platform: str | None = None) -> Path:

@@ -50,6 +50,7 @@ __all__ = [
     "render_window",
     "render_frame",
     "validate_window",
+    "without_sampler_seed",
 ]
 
 logger = logging.getLogger(__name__)
@@ -101,6 +102,19 @@ class _Entry:
     leaves: dict[tuple[str, ...], Any]
     ids: dict[str, str] = field(default_factory=dict)
     fast: bool | None = None
+
+
+def without_sampler_seed(sensor_dict: dict) -> dict:
+    """A copy of a sensor dictionary whose sampler has seed 0.
+
+    Mitsuba adds the sampler's own ``seed`` to the seed given to ``mi.render``. Every render here
+    passes its seed to ``mi.render``, so a sensor is loaded without one: otherwise a reused sensor
+    would carry the seed of the call that created it and the same seed would give another image
+    depending on what was rendered before (``tests/test_render_engine.py``).
+    """
+    if "sampler" not in sensor_dict:
+        return sensor_dict
+    return dict(sensor_dict, sampler=dict(sensor_dict["sampler"], seed=0))
 
 
 def validate_window(
@@ -478,6 +492,7 @@ class Renderer:
         point moved. Checked to 1e-7 against a fresh sensor (``tests/test_render_engine.py``).
         """
         mi = ensure_mitsuba(self.variant)
+        sensor_dict = without_sampler_seed(sensor_dict)
         film = sensor_dict.get("film", {})
         movable = sensor_dict.get("type") == "perspective" and "crop_offset_x" in film and "crop_offset_y" in film
         key = None
