@@ -131,3 +131,50 @@ def test_sweep_chooses_spp_from_a_pilot_measurement(mitsuba):
     # a 4x tighter target costs about 16x the samples (same scene: the pilot measures similar K)
     ratio = results[1].spp / results[0].spp
     assert 4 <= ratio <= 64, (results[0].spp, results[1].spp)
+
+
+def test_measured_noise_predicts_the_difference_between_two_seeds(mitsuba):
+    """Each length's measured noise (from its own two half renders and the chart's two halves) is
+    the expected dE00 between sweeps with other seeds: compared with the dE00 actually seen between
+    seeds 1 and 2 over 5 lengths (one skewed draw each, hence the wide band)."""
+    import numpy as np
+
+    from grasspixel.color import delta_e00
+    from grasspixel.render.sweep import sweep
+    from grasspixel.scene import GrassMaterials, Viewpoint
+
+    lengths = (0.0, 3.75, 7.5, 11.25, 15.0)
+    runs = [sweep("uniform", Viewpoint(3.0, 0.0), lengths, materials=GrassMaterials(model="thin"), spp=8,
+                  seed=s, chart_image_spp=0) for s in (1, 2)]
+    for run in runs:
+        assert len(run.noise_de00) == len(lengths)
+        for row in run.noise_de00:
+            assert row["spp"] == 8 and row["window"] > 0 and row["chart"] >= 0
+            assert row["total"] == pytest.approx(np.hypot(row["window"], row["chart"]))
+    seen = np.mean([float(delta_e00(a, b)) for a, b in zip(runs[0].series.labs, runs[1].series.labs)])
+    measured = np.mean([[row["total"] for row in run.noise_de00] for run in runs])
+    print(f"mean dE00 between seeds {seen:.3f}, measured noise {measured:.3f}")
+    assert 0.4 * measured <= seen <= 2.5 * measured
+
+
+def test_a_length_above_the_target_is_rendered_again_until_it_meets_it(mitsuba):
+    from grasspixel.render.quality import Quality
+    from grasspixel.render.sweep import sweep
+    from grasspixel.scene import GrassMaterials, Viewpoint
+
+    # a pilot of 1 spp under-reads nothing here, but a 4x looser model constant (through the
+    # explicit spp) leaves the window 4x short of its samples: the top-up has to find that
+    target = Quality("t", 0.3, min_spp=1, pilot_spp=2)
+    run = sweep("uniform", Viewpoint(3.0, 0.0), (0.0, 15.0), materials=GrassMaterials(model="thin"), spp=2,
+                quality=target, seed=4, chart_image_spp=0, top_up=True)
+    before = sweep("uniform", Viewpoint(3.0, 0.0), (0.0, 15.0), materials=GrassMaterials(model="thin"), spp=2,
+                   quality=target, seed=4, chart_image_spp=0)
+    for topped, plain in zip(run.noise_de00, before.noise_de00):
+        print(plain, "->", topped)
+        if plain["total"] > 1.25 * target.noise_target_de00:
+            assert topped["spp"] > plain["spp"]
+            assert topped["total"] < plain["total"]
+            assert topped["total"] <= 1.6 * target.noise_target_de00
+        else:
+            assert topped["spp"] == plain["spp"]
+    assert any(t["spp"] > p["spp"] for t, p in zip(run.noise_de00, before.noise_de00))

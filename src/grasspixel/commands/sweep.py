@@ -83,6 +83,9 @@ def run(args: argparse.Namespace) -> int:
         "lengths_mm": list(lengths), "spp": result.spp, "chart_spp": result.chart_spp,
         "seed": result.seed, "max_depth": result.max_depth, "quality": quality.name,
         "noise_constant": result.noise_constant, "estimator": "tiff",
+        "noise_target_de00": quality.noise_target_de00,
+        "noise_de00_measured": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}
+                                for row in result.noise_de00],
         "window_px": [list(w) for w in result.window_px], "chart_window_px": list(result.chart_window_px),
         "correction": {"method": result.correction.method, "target": args.chart or "datasheet",
                        "residual_delta_e_mean": float(result.correction.residual_delta_e.mean())},
@@ -91,5 +94,6 @@ def run(args: argparse.Namespace) -> int:
     })
     total = result.seconds["total"]
     print(f"{environment.name} d={viewpoint.distance_m:g} m theta={viewpoint.angle_deg:g} deg: "
-          f"{len(lengths)} lengths at {result.spp} spp in {total:.1f} s -> {out / 'lab.csv'}")
+          f"{len(lengths)} lengths at {result.spp} spp in {total:.1f} s, measured noise dE00 <= "
+          f"{result.max_noise_de00:.3f} (target {quality.noise_target_de00:g}) -> {out / 'lab.csv'}")
     return 0

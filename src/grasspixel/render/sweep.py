@@ -43,6 +43,10 @@ __all__ = [
     "TIFF_CLIP",
     "corrected_window_lab",
     "split_seeds",
+    "top_up_seeds",
+    "window_noise_de00",
+    "chart_noise_de00",
+    "CHART_PARTS",
     "parse_lengths",
     "parse_rgb",
     "SweepResult",
@@ -157,6 +161,10 @@ class SweepResult:
         chosen for ``K * CHART_NOISE_FACTOR`` (room for the chart's noise).
     seconds
         Wall time: ``chart``, ``lengths`` (list), ``total``.
+    noise_de00
+        The noise each length's Lab was *measured* to have, from its own renders (see
+        :func:`sweep`): one dict per length with ``window``, ``chart`` and ``total`` (the expected
+        dE00 between the Lab of two sweeps with other seeds) and ``spp`` (after any top-up).
     """
 
     series: Any
@@ -172,6 +180,13 @@ class SweepResult:
     max_depth: int
     noise_constant: float | None = None
     seconds: dict[str, Any] = field(default_factory=dict)
+    noise_de00: list[dict[str, float]] = field(default_factory=list)
+
+    @property
+    def max_noise_de00(self) -> float:
+        """Largest measured total noise over the lengths (NaN when none was measured)."""
+        values = [row["total"] for row in self.noise_de00 if math.isfinite(row.get("total", math.nan))]
+        return max(values) if values else math.nan
 
 
 def measure_chart(chart_image: ArrayLike, chart_window_px: Sequence[int], patch_boxes_px: ArrayLike,
@@ -355,6 +370,60 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     return acescg_to_lab(terms @ np.asarray(correction.coefficients, dtype=np.float64))
 
 
+def top_up_seeds(seed: int, count: int = 2) -> tuple[int, ...]:
+    """Seeds of the extra renders of a length whose measured noise was above the target.
+
+    Kept apart from every :func:`split_seeds` of seeds below 2**30 (they are offset by 2**31), so a
+    top-up never repeats the samples of another measurement.
+
+    Examples
+    --------
+    >>> top_up_seeds(0)
+    (2147483648, 2147483649)
+    """
+    return tuple((value + 2**31) % 2**32 for value in split_seeds(seed, count))
+
+
+def window_noise_de00(parts: Sequence[ArrayLike], correction: Any, estimator: str) -> float:
+    """Measured noise of a window Lab from the independent renders it was averaged from.
+
+    :func:`.quality.estimate_noise_de00` of the first two renders (the expected dE00 between the
+    Lab of two such renders, from their per-pixel differences), scaled by ``1 / sqrt(len(parts))``:
+    the measurement averages all of them, and the noise of an average of ``P`` independent renders
+    between two seeds is that of one render over ``sqrt(P)``. NaN for a single render.
+    """
+    from grasspixel.render.quality import estimate_noise_de00
+
+    if len(parts) < 2:
+        return math.nan
+    clip = TIFF_CLIP if estimator == "tiff" else None
+    pair = estimate_noise_de00(parts[0], parts[1], correction, clip=clip)
+    return float(pair / math.sqrt(len(parts)))
+
+
+#: The chart patches are rendered as this many independent parts (their mean is the chart).
+CHART_PARTS = 4
+
+
+def chart_noise_de00(image: ArrayLike, corrections: Sequence[Any], estimator: str) -> float:
+    """Measured share of the chart's noise in a window Lab.
+
+    ``corrections`` are fitted to ``P`` independent parts of the chart render (:data:`CHART_PARTS`):
+    the window measured through any two differs only by the chart's noise, ``sqrt(2)`` times that
+    of one part, and the sweep's chart (all parts together) has ``1 / P`` of one part's variance, so
+    the expected dE00 between two sweeps with other seeds is the mean pairwise dE00 over
+    ``sqrt(P)``. A rough figure (``P (P - 1) / 2`` correlated pairs).
+    """
+    from itertools import combinations
+
+    from grasspixel.color import delta_e00
+
+    labs = [corrected_window_lab([image], c, "per-pixel" if estimator == "unbiased" else estimator)
+            for c in corrections]
+    pairs = [float(delta_e00(a, b)) for a, b in combinations(labs, 2)]
+    return float(np.mean(pairs)) / math.sqrt(len(labs))
+
+
 def split_seeds(seed: int, count: int = 3) -> tuple[int, ...]:
     """The ``count`` sampler seeds of the independent renders made for one measurement seed.
 
@@ -395,6 +464,7 @@ def sweep(
     renderer: Renderer | None = None,
     progress: bool = False,
     on_length: Callable[[float, NDArray[np.float32]], None] | None = None,
+    top_up: bool | None = None,
     **scene_options: Any,
 ) -> SweepResult:
     """Render and measure one viewpoint over the green lengths (Section 4.2).
@@ -442,8 +512,22 @@ def sweep(
         Show a rich progress bar.
     on_length
         Called as ``on_length(length_mm, window_image)`` after each window render.
+    top_up
+        Render a length again (once, with :func:`top_up_seeds`) when its measured noise is above
+        1.25 x the quality's target, with the spp that the measurement says brings it to the
+        target. None (default): only when ``spp`` is None (the spp is the quality's to choose).
     **scene_options
         Passed to ``build_scene`` (``camera``, ``pixel_top_height_m``).
+
+    Every length's noise is measured, not only predicted: each window is rendered as two (three
+    for ``"unbiased"``) independent renders whose average is measured and whose per-pixel
+    differences give the window's noise (:func:`window_noise_de00`), and the chart patches as
+    :data:`CHART_PARTS` parts whose corrections give the chart's share (:func:`chart_noise_de00`);
+    ``SweepResult.noise_de00`` holds both and their quadrature sum. The pilot's noise model
+    ``K / sqrt(spp * pixels)`` assumes a per-sample variance that does not change with spp, which
+    the booth's lamps break: rare samples that see a lamp through a glossy blade are clipped by the
+    TIFF range at low spp and counted at high spp, so a 16 spp pilot can under-read K by 2 to 3
+    times. The measured noise (and the top-up) is what holds the target.
 
     Returns
     -------
@@ -513,13 +597,13 @@ def sweep(
         window_spp = quality.spp_for(window0, noise_k * CHART_NOISE_FACTOR)
     chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
     patch_boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=float)
-    if estimator == "unbiased":
-        part_spp = max(1, math.ceil(window_spp / 3))
-        part_seeds = split_seeds(seed)
-        window_spp = 3 * part_spp
-    else:
-        part_spp, part_seeds = window_spp, (int(seed),)
-    c_spp = chart_spp(window_spp, window0, patch_boxes)
+    part_count = 3 if estimator == "unbiased" else 2
+    part_spp = max(1, math.ceil(window_spp / part_count))
+    part_seeds = split_seeds(seed, part_count)
+    window_spp = part_count * part_spp
+    c_spp = CHART_PARTS * math.ceil(chart_spp(window_spp, window0, patch_boxes) / CHART_PARTS)
+    if top_up is None:
+        top_up = spp is None
     seconds: dict[str, Any] = {"build_scenes_and_pilot": time.perf_counter() - started, "lengths": []}
 
     windows: list[NDArray[np.float32]] = []
@@ -531,7 +615,10 @@ def sweep(
         t0 = time.perf_counter()
         chart_depth = int(explicit_depth if explicit_depth is not None
                           else getattr(chart_scene, "default_max_depth", depth))
-        chart_rgb = render_chart_patches(chart_scene, c_spp, seed, chart_depth, renderer)
+        chart_parts = [render_chart_patches(chart_scene, c_spp // CHART_PARTS, s, chart_depth, renderer)
+                       for s in split_seeds(seed, CHART_PARTS)]
+        chart_rgb = np.mean(chart_parts, axis=0)
+        part_corrections = [fit_correction(p, target, method=correction_method) for p in chart_parts]
         chart_image = None
         image_spp = window_spp if chart_image_spp is None else int(chart_image_spp)
         if image_spp > 0:
@@ -540,11 +627,34 @@ def sweep(
         seconds["chart"] = time.perf_counter() - t0
         if bar:
             bar.advance(task)
+        noise_rows: list[dict[str, float]] = []
         for i, (length, scene) in enumerate(zip(lengths, scenes)):
             t0 = time.perf_counter()
             window = tuple(int(v) for v in scene.pixel_window_px)
-            # one render, or three independent ones of a third of the samples ("unbiased")
+            # independent renders of a part of the samples each: their average is measured, their
+            # differences give the noise (three for the "unbiased" estimator's products)
             parts = [renderer.render_window(scene, window, part_spp, s, depth) for s in part_seeds]
+            length_spp = window_spp
+            window_noise = window_noise_de00(parts, correction, estimator)
+            chart_noise = chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator)
+            target_noise = quality.noise_target_de00
+            total = math.hypot(window_noise, chart_noise)
+            if top_up and total > 1.25 * target_noise and window_spp < quality.max_spp:
+                # the window's share of the budget left by the chart (at least a quarter of it)
+                budget = math.sqrt(max(target_noise ** 2 - chart_noise ** 2, (0.5 * target_noise) ** 2))
+                factor = (window_noise / budget) ** 2
+                extra = min(math.ceil(window_spp * (factor - 1.0) / part_count), quality.max_spp)
+                if extra >= 1:
+                    more = [renderer.render_window(scene, window, extra, s, depth)
+                            for s in top_up_seeds(seed, part_count)]
+                    weight = extra / (part_spp + extra)
+                    parts = [(1.0 - weight) * a + weight * b for a, b in zip(parts, more)]
+                    length_spp = part_count * (part_spp + extra)
+                    window_noise = window_noise_de00(parts, correction, estimator)
+                    chart_noise = chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator)
+                    total = math.hypot(window_noise, chart_noise)
+            noise_rows.append({"length_mm": float(length), "spp": int(length_spp), "window": window_noise,
+                               "chart": chart_noise, "total": total})
             labs[i] = corrected_window_lab(parts, correction, estimator)
             image = np.mean(parts, axis=0).astype(np.float32)
             windows.append(image)
@@ -562,4 +672,4 @@ def sweep(
     return SweepResult(series=series, chart=chart_measurement, correction=correction, windows=windows,
                        window_px=boxes, chart_image=chart_image, chart_window_px=chart_window,
                        spp=window_spp, chart_spp=c_spp, seed=int(seed), max_depth=depth,
-                       noise_constant=noise_k, seconds=seconds)
+                       noise_constant=noise_k, seconds=seconds, noise_de00=noise_rows)
