@@ -6,16 +6,21 @@ For the paper's 12 viewpoints (d in {1, 2, 3} m, theta in {0, 30, 60, 90} deg) i
 - a probe: the chart patches and the pixel window at 0 and 15 mm, rendered with two seeds at
   ``--probe-spp`` and measured as ``sweep`` measures (correction to the datasheet chart, 16-bit TIFF
   range): seconds per megasample, the noise between the two seeds (measured, and estimated from
-  the pixel differences) and the noise constant K = noise * sqrt(spp * pixels);
+  the pixel differences) and the noise constant K = noise * sqrt(spp * pixels). The probe spp
+  matters: in the ISO booth K *grows* with spp (rare samples that see a lamp through or off a
+  glossy blade are clipped by the TIFF range at low spp and counted at high spp; at (1 m, 0 deg)
+  with the default materials K was 70 at 8 spp, 196 at 64 and about 260 at the 1600 spp a sweep's
+  top-up needed), so the default probe is 256 spp;
 - from K, the spp the quality needs for its noise target (``default``: dE00 0.1) and the seconds
   per length and per 21-length sweep that takes (predicted from the measured cost per sample);
 - ``samples_ratio_full_frame_same_noise``: samples of a full 2470 x 1636 frame at that spp (the
   same noise in the window) over the samples spent here per length (the window plus a 21st of the
   chart patches); and the same against the paper's 1024 spp full frames;
 - ``--verify``: the first setting rendered at the default spp, the noise reached and the time;
-- once per run, a timed 21-length ``sweep`` of the first viewpoint (``--sweep-spp`` or the
-  quality's spp by pilot) and the speed-up of a material-only change through ``mi.traverse``
-  against reloading the scene.
+- once per run, a timed ``sweep`` of the first viewpoint over ``--sweep-lengths`` (default the 21;
+  ``--sweep-spp`` or the quality's spp by pilot, with the sweep's measured-noise top-up), its
+  measured noise and spp per length, and the speed-up of a material-only change through
+  ``mi.traverse`` against reloading the scene.
 
 Usage::
 
@@ -51,12 +56,13 @@ def main(argv=None) -> int:
     parser.add_argument("--rooms", default="iso3664,classroom")
     parser.add_argument("--viewpoints", default=None, help="d:theta,... (default: the paper's 12)")
     parser.add_argument("--quality", default="default")
-    parser.add_argument("--probe-spp", type=int, default=16, help="spp of the two probe renders per setting")
+    parser.add_argument("--probe-spp", type=int, default=256, help="spp of the two probe renders per setting")
     parser.add_argument("--model", default="subsurface", help="grass material model: subsurface | thin")
     parser.add_argument("--verify", action="store_true", help="render the first setting at the default spp")
     parser.add_argument("--sweep", action="store_true", help="time a 21-length sweep (default unless --quick)")
     parser.add_argument("--no-sweep", action="store_true")
     parser.add_argument("--sweep-spp", type=int, default=None, help="spp of the timed sweep (default: the quality's, by pilot)")
+    parser.add_argument("--sweep-lengths", default="0:15:0.75", help="lengths of the timed sweep (default: the paper's 21)")
     parser.add_argument("--json", default=None, help="also write the JSON here")
     args = parser.parse_args(argv)
 
@@ -65,7 +71,7 @@ def main(argv=None) -> int:
     from grasspixel.render import active_variant, ensure_mitsuba
     from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
     from grasspixel.render.quality import chart_spp, estimate_noise_de00, get_quality, noise_constant, window_pixels
-    from grasspixel.render.sweep import (DEFAULT_LENGTHS_MM, TIFF_CLIP, corrected_window_lab,
+    from grasspixel.measure.sweep import (DEFAULT_LENGTHS_MM, TIFF_CLIP, corrected_window_lab, parse_lengths,
                                          patch_windows, render_chart_patches, sweep)
     from grasspixel.scene import PAPER_VIEWPOINTS, GrassMaterials, Viewpoint, build_chart_scene, build_scene, environment_from_name
 
@@ -141,6 +147,7 @@ def main(argv=None) -> int:
                 "default_spp": default_spp, "default_seconds_per_length_predicted": default_seconds,
                 "default_sweep_seconds_predicted": 21 * default_seconds + float(np.median(chart_seconds)) * chart_default / c_spp,
                 "dE00_0_to_15mm": float(delta_e00(labs[(1, 0.0)], labs[(1, 15.0)])),
+                "lab_seed1": {f"{k:g}mm": [float(v) for v in labs[(1, k)]] for k in scenes},
                 "samples_ratio_full_frame_same_noise": default_spp * frame_pixels / spent,
                 "samples_ratio_paper_1024spp": 1024 * frame_pixels / spent,
             }
@@ -209,11 +216,14 @@ def main(argv=None) -> int:
     if do_sweep:
         viewpoint = viewpoints[0]
         t0 = time.perf_counter()
-        res = sweep(rooms[0], viewpoint, DEFAULT_LENGTHS_MM, materials=materials, quality=quality,
+        sweep_lengths = parse_lengths(args.sweep_lengths, design.max_green_length_mm)
+        res = sweep(rooms[0], viewpoint, sweep_lengths, materials=materials, quality=quality,
                     spp=args.sweep_spp, seed=1, chart_image_spp=0, renderer=Renderer())
         result["sweep"] = {"room": rooms[0], "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
-                           "lengths": len(DEFAULT_LENGTHS_MM), "spp": res.spp, "chart_spp": res.chart_spp,
+                           "lengths": len(sweep_lengths), "spp": res.spp, "chart_spp": res.chart_spp,
                            "noise_constant_pilot": res.noise_constant,
+                           "noise_de00_measured": res.noise_de00,
+                           "seconds_per_length": [float(v) for v in res.seconds["lengths"]],
                            "seconds": time.perf_counter() - t0,
                            "seconds_breakdown": {"build_scenes": res.seconds["build_scenes_and_pilot"], "chart": res.seconds["chart"],
                                                  "lengths_total": float(sum(res.seconds["lengths"]))},
@@ -234,7 +244,12 @@ def main(argv=None) -> int:
     if args.json:
         with open(args.json, "w", encoding="utf-8") as handle:
             handle.write(text + "\n")
-    sweep_text = f", 21-length sweep {result['sweep']['seconds']:.1f} s" if "sweep" in result else ""
+    sweep_text = ""
+    if "sweep" in result:
+        done = result["sweep"]
+        sweep_text = (f", {done['lengths']}-length sweep {done['seconds']:.1f} s "
+                      f"(max {max(done['seconds_per_length']):.1f} s/length, measured noise <= "
+                      f"{max(r['total'] for r in done['noise_de00_measured']):.3f})")
     print(f"render bench ({result['variant']}, {materials.model}, {quality.name} dE00 <= {quality.noise_target_de00}): "
           f"{len(rows)} settings, K {summary['min_noise_constant']:.0f}..{summary['max_noise_constant']:.0f}, "
           f"default spp <= {summary['max_default_spp']}, <= {summary['max_default_seconds_per_length_predicted']:.1f} s/length "

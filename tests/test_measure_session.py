@@ -337,7 +337,7 @@ def test_rendered_photos_measure_as_the_renderer_measures(tmp_path):
     renderer's Lab (its window, correction to its own chart = identity) and its chart means."""
     from grasspixel.render.backend import ensure_mitsuba
     from grasspixel.render.output import write_tiff16
-    from grasspixel.render.sweep import sweep
+    from grasspixel.measure.sweep import sweep
     from grasspixel.scene import GrassMaterials, Viewpoint, build_chart_scene, uniform
 
     ensure_mitsuba()  # picks the variant (LLVM when found) before anything else imports mitsuba

@@ -17,7 +17,7 @@ from grasspixel.color import delta_e00
 
 
 def _sweep(lengths, model, spp):
-    from grasspixel.render.sweep import sweep
+    from grasspixel.measure.sweep import sweep
     from grasspixel.scene import GrassMaterials, Viewpoint
 
     result = sweep("iso3664", Viewpoint(1.0, 0.0), lengths, materials=GrassMaterials(model=model), spp=spp, seed=3,
@@ -41,7 +41,7 @@ def test_hue_rises_and_the_mapping_is_possible_thin_model(mitsuba):
 
 @pytest.mark.slow
 def test_hue_rises_over_the_papers_21_lengths_thin_model(mitsuba):
-    from grasspixel.render.sweep import DEFAULT_LENGTHS_MM
+    from grasspixel.measure.sweep import DEFAULT_LENGTHS_MM
 
     labs, hue = _sweep(DEFAULT_LENGTHS_MM, "thin", 48)
     _check(labs, hue)

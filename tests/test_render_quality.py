@@ -9,13 +9,13 @@ import pytest
 
 from grasspixel.errors import InputError
 from grasspixel.render.engine import Renderer
+from grasspixel.measure.sweep import measure_noise_de00
 from grasspixel.render.quality import (
     NOISE_CONSTANT_DE00,
     QUALITY_PRESETS,
     Quality,
     chart_spp,
     get_quality,
-    measure_noise_de00,
     noise_constant,
 )
 

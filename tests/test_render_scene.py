@@ -7,7 +7,7 @@ import pytest
 
 from grasspixel.color import delta_e00, get_chart
 from grasspixel.render.engine import Renderer
-from grasspixel.render.sweep import measure_chart
+from grasspixel.measure.sweep import measure_chart
 
 
 @pytest.fixture(scope="module")

@@ -44,7 +44,7 @@ def add_sampling_arguments(parser: argparse.ArgumentParser) -> None:
 
 def materials_from_args(args: argparse.Namespace):
     """GrassMaterials from ``--yellow`` and ``--green`` (validated to [0, 2])."""
-    from grasspixel.render.sweep import parse_rgb
+    from grasspixel.measure.sweep import parse_rgb
     from grasspixel.scene import GrassMaterials
 
     from grasspixel.scene.materials import MATERIAL_MODELS

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.render.backend import active_variant, ensure_mitsuba
     from grasspixel.render.output import write_exr, write_png_preview
-    from grasspixel.render.sweep import parse_lengths, reference_chart_rgb, sweep
+    from grasspixel.measure.sweep import parse_lengths, reference_chart_rgb, sweep
     from grasspixel.scene import environment_from_name
     from grasspixel.tables import write_chart_table, write_lab_table
 

@@ -6,6 +6,9 @@ The same functions measure real photographs and renders; that is the point of th
 - :mod:`~grasspixel.measure.images`: loading photos (TIFF, EXR, raw, JPEG/PNG) as linear float.
 - :mod:`~grasspixel.measure.chart`: chart patches from four corners, flags, exposure check.
 - :mod:`~grasspixel.measure.session`: photo sessions (TOML) to the Lab and chart tables.
+- :mod:`~grasspixel.measure.sweep`: renders measured the same way: the chart once, the pixel window
+  per green length, Lab per length, with each length's noise measured (imported on its own:
+  ``from grasspixel.measure.sweep import sweep``, as it loads the render stage).
 """
 
 from grasspixel.measure.chart import (

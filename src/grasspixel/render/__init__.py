@@ -1,5 +1,6 @@
 """The Mitsuba 3 backend: variant choice, window renders with a scene cache, quality presets,
-image files, and the length sweep of one viewpoint (paper, Sections 4.1 and 4.2).
+image files (paper, Section 4.1). The length sweep of one viewpoint, which renders and measures,
+is :func:`grasspixel.measure.sweep.sweep` (Section 4.2).
 
 Everything radiometric is linear ACEScg: the scene stage gives Mitsuba ACEScg inputs in an RGB
 variant, so the rendered float32 arrays are linear ACEScg.
@@ -29,17 +30,7 @@ from grasspixel.render.quality import (
     Quality,
     estimate_noise_de00,
     get_quality,
-    measure_noise_de00,
     pilot_spp,
-)
-from grasspixel.render.sweep import (
-    DEFAULT_LENGTHS_MM,
-    SweepResult,
-    corrected_window_lab,
-    parse_lengths,
-    parse_rgb,
-    render_chart_patches,
-    sweep,
 )
 
 __all__ = [
@@ -64,13 +55,5 @@ __all__ = [
     "Quality",
     "estimate_noise_de00",
     "get_quality",
-    "measure_noise_de00",
     "pilot_spp",
-    "DEFAULT_LENGTHS_MM",
-    "SweepResult",
-    "corrected_window_lab",
-    "parse_lengths",
-    "parse_rgb",
-    "render_chart_patches",
-    "sweep",
 ]

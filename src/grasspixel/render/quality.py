@@ -17,10 +17,11 @@ target ``noise_de00`` and turns it into spp for a window of a given size:
 ``K`` is measured, not assumed, because it varies by a factor of 30 between material models and
 rooms (``docs/rendering.md``): :func:`pilot_spp` renders the window twice at ``pilot_spp`` and
 estimates the noise from the pixel differences (:func:`estimate_noise_de00`, far steadier than a
-single dE00 between two seeds), and :func:`grasspixel.render.sweep.sweep` does that for the
+single dE00 between two seeds), and :func:`grasspixel.measure.sweep.sweep` does that for the
 shortest and the longest length before choosing spp. :data:`NOISE_CONSTANT_DE00` is only the
 fallback of :meth:`Quality.spp_for` when no measurement is at hand (the worst case measured by
-``bench/render.py``). :func:`measure_noise_de00` measures the noise directly (two renders, one dE00).
+``bench/render.py``). :func:`grasspixel.measure.sweep.measure_noise_de00` measures the noise directly
+(two renders, one dE00).
 
 The chart is rendered once per viewpoint and its patch means feed the colour correction of every
 length, so it is given the same noise per patch mean as the window: :func:`chart_spp` scales spp by
@@ -44,7 +45,6 @@ __all__ = [
     "get_quality",
     "window_pixels",
     "noise_constant",
-    "measure_noise_de00",
     "estimate_noise_de00",
     "pilot_spp",
     "chart_spp",
@@ -85,7 +85,7 @@ class Quality:
         Bounds of the chosen spp.
     pilot_spp
         spp of the two pilot renders with which :func:`pilot_spp` measures the noise constant of
-        a scene when no spp is given (the default in :func:`grasspixel.render.sweep.sweep`). Not
+        a scene when no spp is given (the default in :func:`grasspixel.measure.sweep.sweep`). Not
         lower: with the TIFF clip, rare bright samples are cut more at low spp, so a 4 spp pilot
         measured K = 57 where 16 spp measured 106 (thin model, booth, 1 m, 0 deg).
     max_depth
@@ -158,41 +158,6 @@ def noise_constant(noise_de00: float, spp: int, window_px: Sequence[int]) -> flo
     return float(noise_de00) * math.sqrt(int(spp) * window_pixels(window_px))
 
 
-def measure_noise_de00(
-    scene: Any,
-    window_px: Sequence[int],
-    spp: int,
-    seeds: tuple[int, int] = (1, 2),
-    correction: Any = None,
-    max_depth: int = 64,
-    renderer: Any = None,
-) -> float:
-    """Render ``window_px`` of ``scene`` with two seeds; dE00 between the two window Lab values.
-
-    Parameters
-    ----------
-    scene
-        A scene for :func:`grasspixel.render.engine.render_window`.
-    window_px
-        Full-frame window.
-    spp
-        Samples per pixel of both renders.
-    seeds
-        The two seeds.
-    correction
-        A colour correction applied before measuring (None: the uncorrected render).
-    """
-    from grasspixel.color import delta_e00
-    from grasspixel.measure.window import image_to_lab
-    from grasspixel.render.engine import render_window
-
-    labs = [
-        image_to_lab(render_window(scene, window_px, spp, seed, max_depth, renderer), correction)
-        for seed in seeds
-    ]
-    return float(delta_e00(labs[0], labs[1]))
-
-
 def estimate_noise_de00(
     image_a: Any,
     image_b: Any,
@@ -210,7 +175,7 @@ def estimate_noise_de00(
     same random numbers for all channels, so channel noises are correlated). The noise is then the
     mean dE00 between ``Lab(m)`` and ``Lab(m + delta)`` over ``draws`` normal draws of ``delta``
     with that covariance, where ``m`` is the mean of both renders: what
-    :func:`measure_noise_de00` measures on average, with a relative error of about
+    :func:`grasspixel.measure.sweep.measure_noise_de00` measures on average, with a relative error of about
     ``1 / sqrt(pixels)`` instead of about 1/2.
 
     Parameters

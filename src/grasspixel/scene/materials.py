@@ -24,8 +24,8 @@ Three renderings of that description are offered, chosen by ``GrassMaterials(mod
     boundary as index-matched: at every scattering event inside a blade it samples the lamps and
     the sky through the boundary (a shadow ray weighted by the coat's transmission) instead of
     waiting for a random path to leave the blade and hit a 10 cm lamp by chance. Measured at
-    (1 m, 0 deg) in the ISO booth: 7 to 14 times less variance per sample than ``"refractive"`` at
-    the same cost (``docs/scene.md``). ``thindielectric`` models the two interfaces of a thin clear
+    (1 m, 0 deg) in the ISO booth at 256 spp: 3.6 times less variance per sample than
+    ``"refractive"`` (7 to 15 times at 8 spp) and 1.3 times cheaper per sample (``docs/scene.md``). ``thindielectric`` models the two interfaces of a thin clear
     sheet (reflectance ``2 R / (1 + R)``), so the coat is given the index :func:`coat_ior` whose
     sheet reflectance at normal incidence equals one interface of Table 2's index (1.49 -> 1.327,
     1.518 -> 1.345); the angular rise of the Fresnel term is kept. The coat is smooth: Table 2's

@@ -1,5 +1,8 @@
 """The length sweep of one viewpoint: chart once, the pixel window per length, Lab per length.
 
+It renders (the render stage) and measures the renders as photos are measured (this stage), so it
+lives in the measure stage, downstream of both ``render`` and ``measure.window``.
+
 This is Section 4.2 of the paper as a function: render the chart and the pixel in linear ACEScg,
 correct the render with the chart's 24 patches to the reference chart, crop the window around the
 pixel, average (spatial additive colour mixing) and convert to L*a*b* (Eq. 1, Eq. 2).
@@ -44,9 +47,11 @@ __all__ = [
     "corrected_window_lab",
     "split_seeds",
     "top_up_seeds",
+    "measure_noise_de00",
     "window_noise_de00",
     "chart_noise_de00",
     "CHART_PARTS",
+    "CHART_SHARE",
     "parse_lengths",
     "parse_rgb",
     "SweepResult",
@@ -309,9 +314,12 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     pixel and averaged (:func:`image_to_lab`). It is the default of :func:`sweep` because it is the
     only one that stays sane for the sub-surface model: there, converged pixels hold highlights
     (lamps seen through and off the glossy blades) far above 1, and the cube of the PlantCV
-    correction turns them into b* > 300 even without noise (``"unbiased"`` measured 318 and 290
-    with two seed sets at 0 mm; ``"per-pixel"`` on unclipped pixels gave L* < 0), while ``"tiff"``
-    gave (52, -8, 99) and (52, -8, 101). Clipping a noisy pixel is biased at low spp (a bright
+    correction turns them into b* > 300 even without noise (refractive model: ``"unbiased"``
+    measured 318 and 290 with two seed sets at 0 mm; ``"per-pixel"`` on unclipped pixels gave
+    L* < 0), while ``"tiff"`` gave (52, -8, 99) and (52, -8, 101). The clip of a noisy pixel is
+    biased low (a bright sample is cut), less as spp grows: with the default model at (1 m, 0 deg)
+    the 0 mm window read L* 78.9, 82.1, 83.1, 84.3 at 4, 16, 64, 256 spp, so compare renders at
+    similar spp (a calibration and its sweep use the same settings). Clipping a noisy pixel is biased at low spp (a bright
     sample is cut), which vanishes as spp grows; for the thin model at 96 spp the three estimators
     agree within about 1 dE00.
 
@@ -403,6 +411,9 @@ def window_noise_de00(parts: Sequence[ArrayLike], correction: Any, estimator: st
 
 #: The chart patches are rendered as this many independent parts (their mean is the chart).
 CHART_PARTS = 4
+#: With top-up, the chart is rendered again when its measured share of a length's noise is above this
+#: fraction of the target (its variance share is then at most 1/9).
+CHART_SHARE = 1.0 / 3.0
 
 
 def chart_noise_de00(image: ArrayLike, corrections: Sequence[Any], estimator: str) -> float:
@@ -422,6 +433,41 @@ def chart_noise_de00(image: ArrayLike, corrections: Sequence[Any], estimator: st
             for c in corrections]
     pairs = [float(delta_e00(a, b)) for a, b in combinations(labs, 2)]
     return float(np.mean(pairs)) / math.sqrt(len(labs))
+
+
+def measure_noise_de00(
+    scene: Any,
+    window_px: Sequence[int],
+    spp: int,
+    seeds: tuple[int, int] = (1, 2),
+    correction: Any = None,
+    max_depth: int = 64,
+    renderer: Any = None,
+) -> float:
+    """Render ``window_px`` of ``scene`` with two seeds; dE00 between the two window Lab values.
+
+    Parameters
+    ----------
+    scene
+        A scene for :func:`grasspixel.render.engine.render_window`.
+    window_px
+        Full-frame window.
+    spp
+        Samples per pixel of both renders.
+    seeds
+        The two seeds.
+    correction
+        A colour correction applied before measuring (None: the uncorrected render).
+    """
+    from grasspixel.color import delta_e00
+    from grasspixel.measure.window import image_to_lab
+    from grasspixel.render.engine import render_window
+
+    labs = [
+        image_to_lab(render_window(scene, window_px, spp, seed, max_depth, renderer), correction)
+        for seed in seeds
+    ]
+    return float(delta_e00(labs[0], labs[1]))
 
 
 def split_seeds(seed: int, count: int = 3) -> tuple[int, ...]:
@@ -515,7 +561,9 @@ def sweep(
     top_up
         Render a length again (once, with :func:`top_up_seeds`) when its measured noise is above
         1.25 x the quality's target, with the spp that the measurement says brings it to the
-        target. None (default): only when ``spp`` is None (the spp is the quality's to choose).
+        target; and the chart, once at the first length, when its share is above
+        :data:`CHART_SHARE` of the target. None (default): only when ``spp`` is None (the spp is
+        the quality's to choose).
     **scene_options
         Passed to ``build_scene`` (``camera``, ``pixel_top_height_m``).
 
@@ -638,6 +686,23 @@ def sweep(
             window_noise = window_noise_de00(parts, correction, estimator)
             chart_noise = chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator)
             target_noise = quality.noise_target_de00
+            if top_up and i == 0 and chart_noise > CHART_SHARE * target_noise:
+                # One chart serves every length and costs a twentieth of a window per sample: bring
+                # its share down to CHART_SHARE of the target once, rather than every window.
+                t_chart = time.perf_counter()
+                factor = (chart_noise / (CHART_SHARE * target_noise)) ** 2
+                extra = min(math.ceil((c_spp // CHART_PARTS) * (factor - 1.0)), 65536)
+                more = [render_chart_patches(chart_scene, extra, s, chart_depth, renderer)
+                        for s in top_up_seeds(seed, CHART_PARTS)]
+                weight = extra / (c_spp // CHART_PARTS + extra)
+                chart_parts = [(1.0 - weight) * a + weight * b for a, b in zip(chart_parts, more)]
+                c_spp = CHART_PARTS * (c_spp // CHART_PARTS + extra)
+                chart_rgb = np.mean(chart_parts, axis=0)
+                correction = fit_correction(chart_rgb, target, method=correction_method)
+                part_corrections = [fit_correction(p, target, method=correction_method) for p in chart_parts]
+                window_noise = window_noise_de00(parts, correction, estimator)
+                chart_noise = chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator)
+                seconds["chart"] += time.perf_counter() - t_chart
             total = math.hypot(window_noise, chart_noise)
             if top_up and total > 1.25 * target_noise and window_spp < quality.max_spp:
                 # the window's share of the budget left by the chart (at least a quarter of it)

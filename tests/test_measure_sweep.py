@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from grasspixel.errors import InputError
-from grasspixel.render.sweep import DEFAULT_LENGTHS_MM, parse_lengths, parse_rgb
+from grasspixel.measure.sweep import DEFAULT_LENGTHS_MM, parse_lengths, parse_rgb
 
 
 def test_default_lengths_are_the_papers():
@@ -114,7 +114,7 @@ def test_render_command_writes_exr_tiff_png(mitsuba, tmp_path):
 
 def test_sweep_chooses_spp_from_a_pilot_measurement(mitsuba):
     from grasspixel.render.quality import Quality
-    from grasspixel.render.sweep import CHART_NOISE_FACTOR, sweep
+    from grasspixel.measure.sweep import CHART_NOISE_FACTOR, sweep
     from grasspixel.scene import GrassMaterials, Viewpoint
 
     loose = Quality("loose", 2.0, min_spp=1, pilot_spp=2)
@@ -140,7 +140,7 @@ def test_measured_noise_predicts_the_difference_between_two_seeds(mitsuba):
     import numpy as np
 
     from grasspixel.color import delta_e00
-    from grasspixel.render.sweep import sweep
+    from grasspixel.measure.sweep import sweep
     from grasspixel.scene import GrassMaterials, Viewpoint
 
     lengths = (0.0, 3.75, 7.5, 11.25, 15.0)
@@ -159,7 +159,7 @@ def test_measured_noise_predicts_the_difference_between_two_seeds(mitsuba):
 
 def test_a_length_above_the_target_is_rendered_again_until_it_meets_it(mitsuba):
     from grasspixel.render.quality import Quality
-    from grasspixel.render.sweep import sweep
+    from grasspixel.measure.sweep import sweep
     from grasspixel.scene import GrassMaterials, Viewpoint
 
     # a pilot of 1 spp under-reads nothing here, but a 4x looser model constant (through the
