@@ -52,9 +52,10 @@ __all__ = [
 
 #: Noise constant K = dE00(two seeds) * sqrt(spp * window pixels) of the corrected window Lab, the
 #: worst case of the paper's 24 settings (12 viewpoints, ISO booth and classroom) with the default
-#: sub-surface materials, measured by ``bench/render.py`` (219 at (3 m, 90 deg) in the booth; the
-#: thin model's worst is 106). Only a fallback: :func:`pilot_spp` measures K per scene.
-NOISE_CONSTANT_DE00 = 220.0
+#: materials, measured by ``bench/render.py`` at 256 spp (429 at (3 m, 90 deg) in the booth; the
+#: classroom's worst is 87, the thin model's 246). Only a fallback: :func:`pilot_spp` measures K per
+#: scene, and :func:`grasspixel.measure.sweep.sweep` measures each length's noise.
+NOISE_CONSTANT_DE00 = 430.0
 
 
 def window_pixels(window_px: Sequence[int]) -> int:
