@@ -20,6 +20,7 @@ from grasspixel.calibrate.objective import Evaluator, MitsubaSimulator
 from grasspixel.calibrate.twin import TYPICAL_CAMERA, make_twin_reference, make_twin_target
 from grasspixel.errors import CalibrationError
 from grasspixel.render.cache import RenderCache
+from conftest import assert_same_as_a_fresh_load
 
 SPP = 2
 TWIN_SPP = 16
@@ -116,10 +117,15 @@ def test_in_place_colour_update_renders_what_a_fresh_load_renders(cache, mitsuba
     """The simulator's fast path (colours written into a loaded scene) equals the render stage."""
     fast = MitsubaSimulator("iso3664", 2.0, 30.0, spp=1, seed=5, cache=RenderCache(enabled=False, memory_entries=0),
                             materials=_materials(MODEL))
-    slow = MitsubaSimulator("iso3664", 2.0, 30.0, spp=1, seed=5, cache=RenderCache(enabled=False, memory_entries=0),
-                            materials=_materials(MODEL), use_render_stage=True)
+
+    def slow(yellow, green):
+        simulator = MitsubaSimulator("iso3664", 2.0, 30.0, spp=1, seed=5,
+                                     cache=RenderCache(enabled=False, memory_entries=0),
+                                     materials=_materials(MODEL), use_render_stage=True)
+        return simulator.window_image(yellow, green, 15.0)
+
     for yellow, green in [((1.0, 1.0, 0.0), (0.5, 1.0, 0.5)), ((1.3, 0.7, 0.4), (0.2, 1.4, 0.1))]:
-        np.testing.assert_array_equal(fast.window_image(yellow, green, 15.0), slow.window_image(yellow, green, 15.0))
+        assert_same_as_a_fresh_load(fast.window_image(yellow, green, 15.0), lambda: slow(yellow, green))
 
 
 @pytest.mark.slow

@@ -7,6 +7,7 @@ import pytest
 
 from grasspixel.color import acescg_to_lab, delta_e00
 from grasspixel.errors import InputError
+from conftest import assert_same_as_a_fresh_load
 from grasspixel.render.engine import Renderer, validate_window
 from grasspixel.scene import GrassMaterials
 
@@ -33,8 +34,10 @@ def test_same_seed_same_image_whatever_was_rendered_before(mitsuba):
     used = Renderer()
     used.render_window(scene, window, spp=2, seed=9, max_depth=8)
     after_other_seed = used.render_window(scene, window, spp=2, seed=2, max_depth=8)
-    fresh = Renderer().render_window(scene, window, spp=2, seed=2, max_depth=8)
-    np.testing.assert_array_equal(after_other_seed, fresh)
+    assert_same_as_a_fresh_load(after_other_seed,
+                                lambda: Renderer().render_window(scene, window, spp=2, seed=2, max_depth=8))
+    # and another seed does give another image
+    assert not np.array_equal(after_other_seed, used.render_window(scene, window, spp=2, seed=3, max_depth=8))
 
 
 def test_same_seed_same_image_other_seed_within_noise(mitsuba, furnace_scene):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import assert_same_as_a_fresh_load
 from grasspixel.color import delta_e00, get_chart
 from grasspixel.render.engine import Renderer
 from grasspixel.measure.sweep import measure_chart
@@ -31,8 +32,7 @@ def test_material_update_of_a_real_scene_equals_a_fresh_load(mitsuba, booth):
     renderer.render_window(first, window, 1, 7, 64)
     updated = renderer.render_window(second, window, 1, 7, 64)
     assert renderer.stats.loads == 1 and renderer.stats.parameter_updates == 1
-    fresh = Renderer().render_window(second, window, 1, 7, 64)
-    assert np.array_equal(updated, fresh)
+    assert_same_as_a_fresh_load(updated, lambda: Renderer().render_window(second, window, 1, 7, 64))
     # a change other than the scattering colors (the scattering radius) loads again
     radius = build_scene(design, 15.0, viewpoint, booth,
                          GrassMaterials(scattering_radius_mm=0.2), geometry=first.geometry)
