@@ -23,13 +23,6 @@ from grasspixel.scene import (
 )
 
 
-def _mitsuba():
-    # The package's own variant choice (LLVM found and DRJIT_LIBLLVM_PATH set, else scalar).
-    from grasspixel.render import ensure_mitsuba
-
-    return ensure_mitsuba()
-
-
 DESIGN = GrassPixelDesign()
 
 
@@ -62,8 +55,8 @@ def test_pixel_window_is_the_projected_foundation_top():
     assert 40 < x1 - x0 < 90
 
 
-def test_to_mitsuba_loads_renders_and_updates_colours_through_traverse():
-    mi = _mitsuba()
+def test_to_mitsuba_loads_renders_and_updates_colours_through_traverse(mitsuba):
+    mi = mitsuba
     scene = build_scene(DESIGN, 15.0, Viewpoint(1.0, 0.0), iso3664_booth(), GrassMaterials(model="thin"))
     loaded = mi.load_dict(scene.to_mitsuba(window_px=scene.pixel_window_px, spp=4, seed=0))
     image = np.array(mi.render(loaded))
@@ -141,9 +134,8 @@ def test_inconsistent_inputs_are_rejected():
         build_scene(DESIGN, 0.0, Viewpoint(1.0, 0.0), iso3664_booth(), exposure=-1.0)
 
 
-def test_mitsuba_scene_is_in_millimetres_around_the_pixel_top():
+def test_mitsuba_scene_is_in_millimetres_around_the_pixel_top(mitsuba):
     """Mitsuba's ray offsets (~1e-4 scene units x (1 + |p|)) must stay far below a 0.1 mm blade."""
-    _mitsuba()
     scene = build_scene(DESIGN, 7.5, Viewpoint(2.0, 30.0), iso3664_booth())
     frame = scene.frame
     assert frame.unit_m == 1e-3
@@ -157,9 +149,8 @@ def test_mitsuba_scene_is_in_millimetres_around_the_pixel_top():
     assert np.abs(blades).max() < 120.0  # |p| near the blades is tens of scene units
 
 
-def test_scene_camera_sensor_alone_matches_the_scene_frame():
+def test_scene_camera_sensor_alone_matches_the_scene_frame(mitsuba):
     """A renderer that reloads only the sensor (scene.camera.to_mitsuba) gets the same sensor."""
-    _mitsuba()
     scene = build_scene(DESIGN, 7.5, Viewpoint(1.0, 60.0), iso3664_booth())
     full = np.array(scene.to_mitsuba(window_px=(0, 0, 4, 4))["sensor"]["to_world"].matrix)
     sensor = scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, (0, 0, 4, 4), 4, 0)

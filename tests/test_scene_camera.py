@@ -11,13 +11,6 @@ from grasspixel.errors import InputError
 from grasspixel.scene.camera import PAPER_VIEWPOINTS, Camera, Viewpoint
 
 
-def _mitsuba():
-    # The package's own variant choice (LLVM found and DRJIT_LIBLLVM_PATH set, else scalar).
-    from grasspixel.render import ensure_mitsuba
-
-    return ensure_mitsuba()
-
-
 def test_paper_viewpoints_follow_the_frame_convention():
     assert len(PAPER_VIEWPOINTS) == 12
     on_x = Viewpoint(3.0, 0.0).position_m()
@@ -63,9 +56,9 @@ def test_window_validation_names_the_bad_value():
     assert camera.check_window(None) == (0, 0, 2470, 1636)
 
 
-def test_projection_matches_mitsuba_sensor_within_half_a_pixel():
+def test_projection_matches_mitsuba_sensor_within_half_a_pixel(mitsuba):
     """Render a small emitting sphere at known 3D points; its image centroid must match project()."""
-    mi = _mitsuba()
+    mi = mitsuba
     camera = Camera()
     target = np.array([0.0, 0.0, 0.3])
     cases = [

@@ -21,13 +21,6 @@ from grasspixel.scene import (
 )
 
 
-def _mitsuba():
-    # The package's own variant choice (LLVM found and DRJIT_LIBLLVM_PATH set, else scalar).
-    from grasspixel.render import ensure_mitsuba
-
-    return ensure_mitsuba()
-
-
 def _inside_convex(points, polygon):
     """Whether every point lies inside the convex polygon (any orientation)."""
     edges = np.roll(polygon, -1, axis=0) - polygon
@@ -61,8 +54,8 @@ def test_card_is_tilted_toward_the_camera_arc_at_the_pixel_top_height():
 
 
 @pytest.mark.parametrize("chart_name", ["spydercheckr24", "colorchecker-classic"])
-def test_every_paper_viewpoint_sees_all_24_patches(chart_name):
-    mi = _mitsuba()
+def test_every_paper_viewpoint_sees_all_24_patches(mitsuba, chart_name):
+    mi = mitsuba
     design = GrassPixelDesign()
     booth = iso3664_booth()
     camera = Camera()
@@ -115,9 +108,9 @@ def test_every_paper_viewpoint_sees_all_24_patches(chart_name):
     assert smallest >= 10
 
 
-def test_rendered_chart_reads_back_its_reflectances_in_the_patch_boxes():
+def test_rendered_chart_reads_back_its_reflectances_in_the_patch_boxes(mitsuba):
     """Chart alone under a uniform white sky: each patch box shows its own patch (orientation)."""
-    mi = _mitsuba()
+    mi = mitsuba
     scene = build_chart_scene(Viewpoint(1.0, 30.0), uniform((1.0, 1.0, 1.0)))
     assert scene.exposure == pytest.approx(1.0, rel=1e-5)
     window = scene.chart_window_px

@@ -23,13 +23,6 @@ from grasspixel.scene.lighting import (
 )
 
 
-def _mitsuba():
-    # The package's own variant choice (LLVM found and DRJIT_LIBLLVM_PATH set, else scalar).
-    from grasspixel.render import ensure_mitsuba
-
-    return ensure_mitsuba()
-
-
 def _irradiance_lx(mi, entries: dict, point, normal=(0.0, 0.0, 1.0), spp=4096, max_depth=16, seed=0):
     """Illuminance (lx) at ``point`` measured as E = pi L / rho on a rendered white diffuse patch.
 
@@ -112,8 +105,8 @@ def test_booth_is_set_to_2000_lux_and_reports_its_lamps():
     assert iso3664_booth(4000.0).lamp_luminance_cd_m2 == pytest.approx(2 * booth.lamp_luminance_cd_m2)
 
 
-def test_booth_illuminance_measured_by_mitsuba_within_2_percent():
-    mi = _mitsuba()
+def test_booth_illuminance_measured_by_mitsuba_within_2_percent(mitsuba):
+    mi = mitsuba
     booth = iso3664_booth()
     top = booth.pixel_top_m + [0.0, 0.0, 1e-4]
     direct = _irradiance_lx(mi, booth.to_mitsuba(), top, max_depth=2)
@@ -155,8 +148,8 @@ def test_gray_rec709_stays_gray_in_acescg(tmp_path):
     assert env.reference_illuminance_lx == pytest.approx(0.18 * math.pi, rel=2e-3)
 
 
-def test_radiance_hdr_files_read_like_exr(tmp_path):
-    mi = _mitsuba()
+def test_radiance_hdr_files_read_like_exr(mitsuba, tmp_path):
+    mi = mitsuba
     rgb = np.random.default_rng(1).uniform(0.1, 2.0, (16, 32, 3)).astype(np.float32)
     _write_exr(tmp_path / "map.exr", rgb)
     mi.Bitmap(rgb).write(str(tmp_path / "map.hdr"))  # RGBE: about 8 bits of mantissa
@@ -165,8 +158,8 @@ def test_radiance_hdr_files_read_like_exr(tmp_path):
     assert from_hdr.sha256 != from_exr.sha256
 
 
-def test_rotation_moves_a_bright_spot_as_documented(tmp_path):
-    mi = _mitsuba()
+def test_rotation_moves_a_bright_spot_as_documented(mitsuba, tmp_path):
+    mi = mitsuba
     height, width = 32, 64
     rgb = np.full((height, width, 3), 1e-3, np.float32)
     rgb[height // 2 - 1 : height // 2 + 1, width // 2 - 1 : width // 2 + 1] = 100.0  # centre, horizon
@@ -196,8 +189,8 @@ def test_rotation_moves_a_bright_spot_as_documented(tmp_path):
     assert radiance_toward(hdri(path2), west) > 50.0
 
 
-def test_packaged_hdris_are_scaled_to_their_documented_illuminance_and_agree_with_mitsuba():
-    mi = _mitsuba()
+def test_packaged_hdris_are_scaled_to_their_documented_illuminance_and_agree_with_mitsuba(mitsuba):
+    mi = mitsuba
     room, garden = classroom(), park()
     assert room.reference_illuminance_lx == pytest.approx(500.0, rel=1e-9)
     assert garden.reference_illuminance_lx == pytest.approx(10000.0, rel=1e-9)

@@ -25,13 +25,6 @@ from grasspixel.scene.materials import (
 )
 
 
-def _mitsuba():
-    # The package's own variant choice (LLVM found and DRJIT_LIBLLVM_PATH set, else scalar).
-    from grasspixel.render import ensure_mitsuba
-
-    return ensure_mitsuba()
-
-
 def _slab(mi, materials, part="yellow", thickness_mm=1.0, max_depth=1024, rr_depth=None,
           spp=64, seed=0, backing=False):
     """Mean radiance of the slab (per channel) and its standard error over the pixels.
@@ -141,9 +134,9 @@ def test_describe_changes_with_every_input():
 
 
 @pytest.mark.parametrize("model", MEDIA_MODELS)
-def test_slab_with_color_1_is_bright_and_converges_with_path_depth(model):
+def test_slab_with_color_1_is_bright_and_converges_with_path_depth(mitsuba, model):
     """A too-shallow path loses energy (a dark grass); the default depth has converged."""
-    mi = _mitsuba()
+    mi = mitsuba
     white = GrassMaterials(yellow_scattering_color=(1.0, 1.0, 1.0), model=model)
     results = {}
     for depth in (16, 64, 256, 1024, 4096):
@@ -167,17 +160,17 @@ def test_slab_with_color_1_is_bright_and_converges_with_path_depth(model):
     assert levels[0] < 0.1 and np.all(np.diff(levels) > 0.05)
 
 
-def test_rgb_channels_are_independent_and_follow_their_own_colour():
-    mi = _mitsuba()
+def test_rgb_channels_are_independent_and_follow_their_own_colour(mitsuba):
+    mi = mitsuba
     mixed, _ = _slab(mi, GrassMaterials(yellow_scattering_color=(1.0, 0.5, 0.0)), spp=64, seed=4)
     for channel, c in enumerate((1.0, 0.5, 0.0)):
         alone, error = _slab(mi, GrassMaterials(yellow_scattering_color=(c, c, c)), spp=64, seed=4)
         assert mixed[channel] == pytest.approx(alone[channel], abs=6 * error[channel] + 2e-3)
 
 
-def test_refractive_and_thin_models_agree_roughly_for_a_1mm_slab():
+def test_refractive_and_thin_models_agree_roughly_for_a_1mm_slab(mitsuba):
     """Recorded figures (docs/scene.md): dE00 of the thin model against the refractive model."""
-    mi = _mitsuba()
+    mi = mitsuba
     worst = 0.0
     for color in [(1.0, 1.0, 0.0), (1.0, 1.0, 1.0)]:
         full = GrassMaterials(yellow_scattering_color=color, model="refractive")
@@ -190,11 +183,11 @@ def test_refractive_and_thin_models_agree_roughly_for_a_1mm_slab():
     assert worst < 5.0
 
 
-def test_coated_slab_matches_the_thick_slab_albedo_of_its_colour():
+def test_coated_slab_matches_the_thick_slab_albedo_of_its_colour(mitsuba):
     """The default model's medium is index-matched, the case CKB16's albedo inversion was fitted for:
     a thick slab (10 mm, 100 mean free paths) over black reflects about A = 1 - 0.2**c plus the
     coat's own reflection, less what the coat reflects back in (1 - R at each crossing)."""
-    mi = _mitsuba()
+    mi = mitsuba
     for c in (0.5, 1.0):
         materials = GrassMaterials(yellow_scattering_color=(c, c, c))
         mean, error = _slab(mi, materials, thickness_mm=10.0, spp=64, seed=6, backing=True)

@@ -47,8 +47,6 @@ def materials_from_args(args: argparse.Namespace):
     from grasspixel.measure.sweep import parse_rgb
     from grasspixel.scene import GrassMaterials
 
-    from grasspixel.scene.materials import MATERIAL_MODELS
-
     yellow = parse_rgb(args.yellow, "--yellow")
     green = parse_rgb(args.green, "--green")
     model = getattr(args, "model", "subsurface")

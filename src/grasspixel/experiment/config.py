@@ -54,7 +54,6 @@ __all__ = [
     "SCHEMA",
 ]
 
-
 ENVIRONMENT_PRESETS = ("iso3664", "classroom", "park")
 CALIBRATION_METHODS = ("fast", "ga")
 CALIBRATION_MODES = ("per-viewpoint", "joint")

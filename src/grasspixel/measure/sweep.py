@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
 from grasspixel.render.engine import DEFAULT_MAX_DEPTH, FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer, default_renderer
-from grasspixel.render.quality import Quality, chart_spp, get_quality, pilot_spp
+from grasspixel.render.quality import CHART_MAX_SPP, Quality, chart_spp, get_quality, pilot_spp
 
 __all__ = [
     "DEFAULT_LENGTHS_MM",
@@ -319,9 +319,8 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     L* < 0), while ``"tiff"`` gave (52, -8, 99) and (52, -8, 101). The clip of a noisy pixel is
     biased low (a bright sample is cut), less as spp grows: with the default model at (1 m, 0 deg)
     the 0 mm window read L* 78.9, 82.1, 83.1, 84.3 at 4, 16, 64, 256 spp, so compare renders at
-    similar spp (a calibration and its sweep use the same settings). Clipping a noisy pixel is biased at low spp (a bright
-    sample is cut), which vanishes as spp grows; for the thin model at 96 spp the three estimators
-    agree within about 1 dE00.
+    similar spp (a calibration and its sweep use the same settings). For the thin model at 96 spp
+    the three estimators agree within about 1 dE00.
 
     Parameters
     ----------
@@ -468,6 +467,17 @@ def measure_noise_de00(
         for seed in seeds
     ]
     return float(delta_e00(labs[0], labs[1]))
+
+
+def _extra_spp(spp: int, noise: float, goal: float) -> int:
+    """Samples per render to add so that noise falling as 1 / sqrt(spp) reaches ``goal``."""
+    return math.ceil(spp * ((noise / goal) ** 2 - 1.0))
+
+
+def _pooled(parts: Sequence[NDArray], spp: int, more: Sequence[NDArray], extra: int) -> list[NDArray]:
+    """Renders of ``spp`` samples each pooled with independent renders of ``extra`` samples each."""
+    weight = extra / (spp + extra)
+    return [(1.0 - weight) * a + weight * b for a, b in zip(parts, more)]
 
 
 def split_seeds(seed: int, count: int = 3) -> tuple[int, ...]:
@@ -663,15 +673,24 @@ def sweep(
         t0 = time.perf_counter()
         chart_depth = int(explicit_depth if explicit_depth is not None
                           else getattr(chart_scene, "default_max_depth", depth))
+        def fit_chart(chart_parts):
+            """The chart (mean of its parts), its correction, and each part's correction."""
+            chart_rgb = np.mean(chart_parts, axis=0)
+            return (chart_rgb, fit_correction(chart_rgb, target, method=correction_method),
+                    [fit_correction(p, target, method=correction_method) for p in chart_parts])
+
+        def measured(parts):
+            """(window, chart) noise of the window Lab measured from ``parts``."""
+            return (window_noise_de00(parts, correction, estimator),
+                    chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator))
+
         chart_parts = [render_chart_patches(chart_scene, c_spp // CHART_PARTS, s, chart_depth, renderer)
                        for s in split_seeds(seed, CHART_PARTS)]
-        chart_rgb = np.mean(chart_parts, axis=0)
-        part_corrections = [fit_correction(p, target, method=correction_method) for p in chart_parts]
+        chart_rgb, correction, part_corrections = fit_chart(chart_parts)
         chart_image = None
         image_spp = window_spp if chart_image_spp is None else int(chart_image_spp)
         if image_spp > 0:
             chart_image = renderer.render_window(chart_scene, chart_window, image_spp, seed, chart_depth)
-        correction = fit_correction(chart_rgb, target, method=correction_method)
         seconds["chart"] = time.perf_counter() - t0
         if bar:
             bar.advance(task)
@@ -683,41 +702,32 @@ def sweep(
             # differences give the noise (three for the "unbiased" estimator's products)
             parts = [renderer.render_window(scene, window, part_spp, s, depth) for s in part_seeds]
             length_spp = window_spp
-            window_noise = window_noise_de00(parts, correction, estimator)
-            chart_noise = chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator)
+            window_noise, chart_noise = measured(parts)
             target_noise = quality.noise_target_de00
             if top_up and i == 0 and chart_noise > CHART_SHARE * target_noise:
                 # One chart serves every length and costs a twentieth of a window per sample: bring
                 # its share down to CHART_SHARE of the target once, rather than every window.
                 t_chart = time.perf_counter()
-                factor = (chart_noise / (CHART_SHARE * target_noise)) ** 2
-                extra = min(math.ceil((c_spp // CHART_PARTS) * (factor - 1.0)), 65536)
+                each = c_spp // CHART_PARTS
+                extra = min(_extra_spp(each, chart_noise, CHART_SHARE * target_noise), CHART_MAX_SPP)
                 more = [render_chart_patches(chart_scene, extra, s, chart_depth, renderer)
                         for s in top_up_seeds(seed, CHART_PARTS)]
-                weight = extra / (c_spp // CHART_PARTS + extra)
-                chart_parts = [(1.0 - weight) * a + weight * b for a, b in zip(chart_parts, more)]
-                c_spp = CHART_PARTS * (c_spp // CHART_PARTS + extra)
-                chart_rgb = np.mean(chart_parts, axis=0)
-                correction = fit_correction(chart_rgb, target, method=correction_method)
-                part_corrections = [fit_correction(p, target, method=correction_method) for p in chart_parts]
-                window_noise = window_noise_de00(parts, correction, estimator)
-                chart_noise = chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator)
+                chart_parts = _pooled(chart_parts, each, more, extra)
+                c_spp = CHART_PARTS * (each + extra)
+                chart_rgb, correction, part_corrections = fit_chart(chart_parts)
+                window_noise, chart_noise = measured(parts)
                 seconds["chart"] += time.perf_counter() - t_chart
-            total = math.hypot(window_noise, chart_noise)
-            if top_up and total > 1.25 * target_noise and window_spp < quality.max_spp:
+            if top_up and math.hypot(window_noise, chart_noise) > 1.25 * target_noise and window_spp < quality.max_spp:
                 # the window's share of the budget left by the chart (at least a quarter of it)
                 budget = math.sqrt(max(target_noise ** 2 - chart_noise ** 2, (0.5 * target_noise) ** 2))
-                factor = (window_noise / budget) ** 2
-                extra = min(math.ceil(window_spp * (factor - 1.0) / part_count), quality.max_spp)
+                extra = min(_extra_spp(part_spp, window_noise, budget), quality.max_spp)
                 if extra >= 1:
                     more = [renderer.render_window(scene, window, extra, s, depth)
                             for s in top_up_seeds(seed, part_count)]
-                    weight = extra / (part_spp + extra)
-                    parts = [(1.0 - weight) * a + weight * b for a, b in zip(parts, more)]
+                    parts = _pooled(parts, part_spp, more, extra)
                     length_spp = part_count * (part_spp + extra)
-                    window_noise = window_noise_de00(parts, correction, estimator)
-                    chart_noise = chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator)
-                    total = math.hypot(window_noise, chart_noise)
+                    window_noise, chart_noise = measured(parts)
+            total = math.hypot(window_noise, chart_noise)
             noise_rows.append({"length_mm": float(length), "spp": int(length_spp), "window": window_noise,
                                "chart": chart_noise, "total": total})
             labs[i] = corrected_window_lab(parts, correction, estimator)

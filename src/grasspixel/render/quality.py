@@ -40,6 +40,7 @@ from grasspixel.errors import InputError
 
 __all__ = [
     "NOISE_CONSTANT_DE00",
+    "CHART_MAX_SPP",
     "Quality",
     "QUALITY_PRESETS",
     "get_quality",
@@ -56,6 +57,8 @@ __all__ = [
 #: classroom's worst is 87, the thin model's 246). Only a fallback: :func:`pilot_spp` measures K per
 #: scene, and :func:`grasspixel.measure.sweep.sweep` measures each length's noise.
 NOISE_CONSTANT_DE00 = 430.0
+#: Largest spp of a chart render (its patches are small, so high spp stays cheap).
+CHART_MAX_SPP = 65536
 
 
 def window_pixels(window_px: Sequence[int]) -> int:
@@ -246,7 +249,7 @@ def pilot_spp(
 
 
 def chart_spp(window_spp: int, window_px: Sequence[int], patch_boxes_px: Any, inset: float = 0.25,
-              max_spp: int = 65536) -> int:
+              max_spp: int = CHART_MAX_SPP) -> int:
     """Chart spp giving each sampled patch mean the noise of the window mean.
 
     ``spp_chart = spp_window * window_pixels / pixels_per_patch``, with the patch area after the

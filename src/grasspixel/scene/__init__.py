@@ -16,7 +16,6 @@ Building Mitsuba dictionaries needs a Mitsuba variant set first
 """
 
 from grasspixel.scene.assemble import (
-    DEFAULT_SUBSURFACE_RR_DEPTH,
     PIXEL_SHAPE_IDS,
     SCENE_VERSION,
     SceneDescription,
@@ -42,8 +41,6 @@ from grasspixel.scene.lighting import (
     uniform,
 )
 from grasspixel.scene.materials import (
-    DEFAULT_SUBSURFACE_MAX_DEPTH,
-    DEFAULT_THIN_MAX_DEPTH,
     MATERIAL_MODELS,
     MIN_ALPHA,
     GrassMaterials,
@@ -60,9 +57,6 @@ __all__ = [
     "GrassMaterials",
     "MATERIAL_MODELS",
     "MIN_ALPHA",
-    "DEFAULT_SUBSURFACE_MAX_DEPTH",
-    "DEFAULT_SUBSURFACE_RR_DEPTH",
-    "DEFAULT_THIN_MAX_DEPTH",
     "scattering_color_to_albedo",
     "single_scattering_albedo",
     "Environment",

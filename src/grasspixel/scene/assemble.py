@@ -48,12 +48,11 @@ from grasspixel.scene._mitsuba import SceneFrame, require_mitsuba
 from grasspixel.scene.camera import Camera, Viewpoint, Window, bounding_window
 from grasspixel.scene.chart import ChartBoard, ChartPlacement, chart_board
 from grasspixel.scene.lighting import Environment
-from grasspixel.scene.materials import MODEL_PATH_DEPTHS, GrassMaterials
+from grasspixel.scene.materials import GrassMaterials
 
 __all__ = [
     "SCENE_VERSION",
     "PIXEL_SHAPE_IDS",
-    "DEFAULT_SUBSURFACE_RR_DEPTH",
     "SceneDescription",
     "build_scene",
     "build_chart_scene",
@@ -64,8 +63,6 @@ __all__ = [
 SCENE_VERSION = 1
 #: Mitsuba shape ids of the pixel parts.
 PIXEL_SHAPE_IDS = {"yellow": "pixel_yellow", "green": "pixel_green", "pin": "pixel_pin", "frame": "pixel_frame"}
-#: Russian roulette starts here in the sub-surface models (below it, paths are never cut short).
-DEFAULT_SUBSURFACE_RR_DEPTH = MODEL_PATH_DEPTHS["subsurface"][1]
 
 
 def mesh_to_mitsuba(name: str, vertices_m: ArrayLike, faces: ArrayLike, part_dict: dict):

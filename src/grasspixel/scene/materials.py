@@ -107,8 +107,6 @@ __all__ = [
     "MATERIAL_MODELS",
     "MEDIA_MODELS",
     "MODEL_PATH_DEPTHS",
-    "DEFAULT_SUBSURFACE_MAX_DEPTH",
-    "DEFAULT_THIN_MAX_DEPTH",
     "coat_ior",
     "scattering_color_to_albedo",
     "single_scattering_albedo",
@@ -126,10 +124,6 @@ MEDIA_MODELS = ("subsurface", "refractive")
 #: (max_depth, rr_depth) per model: path depth and the depth where Russian roulette starts,
 #: measured to converge (``docs/scene.md``).
 MODEL_PATH_DEPTHS = {"subsurface": (1024, 256), "refractive": (1024, 256), "thin": (32, 5)}
-#: Path depth for the media models; measured to converge (see the module docstring).
-DEFAULT_SUBSURFACE_MAX_DEPTH = MODEL_PATH_DEPTHS["subsurface"][0]
-#: Path depth for the thin model.
-DEFAULT_THIN_MAX_DEPTH = MODEL_PATH_DEPTHS["thin"][0]
 
 _PARTS = ("yellow", "green", "pin", "frame")
 
