@@ -30,6 +30,7 @@ from hypothesis import strategies as st
 
 from grasspixel.color import delta_e00
 from grasspixel.mapping import color_scale_mapping
+from grasspixel.mapping.scale import _RESIDUAL_LIMIT
 
 SETTINGS = settings(max_examples=60, deadline=None)
 
@@ -96,7 +97,9 @@ def check_references(mapping, unsolved_ok=False):
     achieved = delta_e00(g0, mapping.references)
     wanted = mapping.delta_e_ends * np.arange(mapping.levels) / (mapping.levels - 1)
     for n in range(1, mapping.levels - 1):
-        solved = abs(achieved[n] - wanted[n]) < 1e-6
+        # the mapping's own criterion: a residual above _RESIDUAL_LIMIT x max(1, dE00 of the ends) is
+        # a root finder stopped at a discontinuity (1e-6 here once let a 1e-8 miss count as solved)
+        solved = abs(achieved[n] - wanted[n]) <= _RESIDUAL_LIMIT * max(1.0, mapping.delta_e_ends)
         reported = any(p.startswith(f"Eq. 4 has no solution for G{n}:") for p in mapping.problems)
         if unsolved_ok:
             assert solved != reported
