@@ -20,7 +20,7 @@ from grasspixel.calibrate.objective import Evaluator, MitsubaSimulator
 from grasspixel.calibrate.twin import TYPICAL_CAMERA, make_twin_reference, make_twin_target
 from grasspixel.errors import CalibrationError
 from grasspixel.render.cache import RenderCache
-from conftest import assert_same_as_a_fresh_load
+from helpers import assert_same_as_a_fresh_load
 
 SPP = 2
 TWIN_SPP = 16

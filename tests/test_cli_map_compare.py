@@ -17,8 +17,7 @@ from grasspixel.commands.example import EXAMPLE_LAB, EXAMPLE_LAB_CG, example_pat
 from grasspixel.mapping import color_scale_mapping, compare_mappings, compare_series
 from grasspixel.tables import LabSeries, read_lab_table, write_lab_table
 
-from test_mapping import LENGTHS_21, grays, table4_like_cg
-from test_mapping_compare import table4_like_real
+from helpers import LENGTHS_21, grays, table4_like_cg, table4_like_real
 
 HEADER = "environment,distance_m,angle_deg,length_mm,L,a,b\n"
 GRASSPIXEL = Path(sys.executable).with_name("grasspixel")

@@ -8,8 +8,6 @@ the references and every distance independently of colour-science and of the cod
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -17,41 +15,7 @@ from grasspixel.color import delta_e00
 from grasspixel.errors import InputError
 from grasspixel.mapping import color_scale_mapping
 
-LENGTHS_21 = tuple(0.75 * i for i in range(21))  # 0 ... 15 mm, the paper's sweep
-
-
-def s_l(mean_l: float) -> float:
-    return 1.0 + 0.015 * (mean_l - 50.0) ** 2 / math.sqrt(20.0 + (mean_l - 50.0) ** 2)
-
-
-def gray_de(l1: float, l2: float) -> float:
-    """CIEDE2000 between two neutral grays, in closed form."""
-    return abs(l2 - l1) / s_l(0.5 * (l1 + l2))
-
-
-def gray_at(l_from: float, signed_de: float, lo: float = 0.0, hi: float = 100.0) -> float:
-    """The gray L with dE00 ``|signed_de|`` from ``l_from``, above it if positive (bisection)."""
-    if signed_de == 0:
-        return l_from
-    a, b = (l_from, hi) if signed_de > 0 else (lo, l_from)
-    target = abs(signed_de)
-    for _ in range(200):
-        mid = 0.5 * (a + b)
-        if (gray_de(l_from, mid) < target) == (signed_de > 0):
-            a = mid
-        else:
-            b = mid
-    return 0.5 * (a + b)
-
-
-def gray_references(l0: float, l_end: float, levels: int) -> list[float]:
-    """Eq. 4 on the gray axis: dE00(G0, Gn) = n/(N-1) dE00(G0, G(N-1)), solved by bisection."""
-    total = gray_de(l0, l_end)
-    return [l0] + [gray_at(l0, total * n / (levels - 1)) for n in range(1, levels - 1)] + [l_end]
-
-
-def grays(ls) -> np.ndarray:
-    return np.column_stack([np.asarray(ls, dtype=float), np.zeros(len(ls)), np.zeros(len(ls))])
+from helpers import LENGTHS_21, gray_at, gray_de, gray_references, grays, table4_like_cg
 
 
 def test_closed_form_matches_ciede2000_on_grays():
@@ -72,22 +36,6 @@ def test_references_on_the_gray_axis_solve_eq4():
     assert np.all(mapping.references[:, 1:] == 0.0)
     assert mapping.reference_t.tolist() == pytest.approx([(x - 40.0) / 20.0 for x in expected], abs=1e-11)
     assert mapping.segment_monotone
-
-
-def table4_like_cg():
-    """21 gray lengths built like the CG column of Table 4.
-
-    dE00(G0, G4) = 24 (ends 38 and 62, mean 50), so the references are 6 apart from G0. Each length
-    is placed at a chosen signed dE00 from one reference; a length within 3 of a reference is at least
-    ~3.4 from its neighbours, so by construction the lists are those of Table 4's CG column:
-    level 1: 9.00, 9.75, 10.50; level 2: 11.25; level 3: 12.00, 12.75, 13.50.
-    """
-    refs = gray_references(38.0, 62.0, 5)
-    placement = {i: (0, 0.125 * i) for i in range(12)}  # 0 ... 8.25 mm creep 0 -> 1.375 above G0
-    placement.update({12: (1, -1.8), 13: (1, 0.4), 14: (1, 1.9), 15: (2, -0.3)})
-    placement.update({16: (3, -1.5), 17: (3, 0.2), 18: (3, 2.5), 19: (3, 3.6), 20: (4, 0.0)})
-    ls = [gray_at(refs[level], offset) for level, offset in (placement[i] for i in range(21))]
-    return refs, placement, ls
 
 
 def test_table4_like_case_lists_choices_and_distances():

@@ -8,23 +8,7 @@ import pytest
 from grasspixel.errors import InputError
 from grasspixel.mapping import color_scale_mapping, compare_mappings, compare_series
 
-from test_mapping import LENGTHS_21, gray_at, gray_de, gray_references, grays, table4_like_cg
-
-
-def table4_like_real(level3_miss: float | None = None):
-    """21 gray lengths built like the real column of Table 4 (ends 38.5 and 61.5: dE00 23).
-
-    Lists by construction: level 1: 7.50 ... 10.50; level 2: 11.25, 12.00; level 3: 12.75, 13.50.
-    With ``level3_miss`` the 12.75 mm length is moved that far below G3, out of its list.
-    """
-    refs = gray_references(38.5, 61.5, 5)
-    placement = {i: (0, 0.2 * i) for i in range(10)}  # 0 ... 6.75 mm: up to 1.8 above G0
-    placement.update({10: (1, -2.6), 11: (1, -1.5), 12: (1, -0.5), 13: (1, 1.0), 14: (1, 2.4)})
-    placement.update({15: (2, -1.0), 16: (2, 1.5), 17: (3, -1.2), 18: (3, 0.8), 19: (3, 3.4), 20: (4, 0.0)})
-    if level3_miss is not None:
-        placement[17] = (3, -level3_miss)
-    ls = [gray_at(refs[level], offset) for level, offset in (placement[i] for i in range(21))]
-    return refs, ls
+from helpers import LENGTHS_21, gray_at, gray_de, gray_references, grays, table4_like_cg, table4_like_real
 
 
 def test_table4_like_real_lists():

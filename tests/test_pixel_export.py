@@ -7,7 +7,7 @@ import pytest
 
 from grasspixel.cli import main
 from grasspixel.pixel import PART_DISPLAY_COLORS, GrassPixelDesign, TriangleMesh, build_pixel
-from test_pixel_mesh import read_obj, read_ply
+from helpers import read_obj, read_ply
 
 
 def test_export_ply_has_every_part_with_its_colour(tmp_path, capsys):

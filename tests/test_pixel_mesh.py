@@ -8,62 +8,7 @@ import pytest
 from grasspixel.errors import InputError
 from grasspixel.pixel import TriangleMesh, box_mesh, write_obj_parts, write_ply_parts
 
-
-def read_ply(path):
-    """A minimal independent PLY reader (binary little-endian or ASCII, triangles)."""
-    data = path.read_bytes()
-    end = data.index(b"end_header\n") + len(b"end_header\n")
-    header = data[:end].decode("ascii").splitlines()
-    assert header[0] == "ply"
-    fmt = header[1].split()[1]
-    elements, comments = [], []
-    for line in header[2:]:
-        words = line.split()
-        if words[0] == "element":
-            elements.append([words[1], int(words[2]), []])
-        elif words[0] == "property":
-            elements[-1][2].append(words[1:])
-        elif words[0] == "comment":
-            comments.append(line)
-    (vname, nv, vprops), (fname, nf, fprops) = elements
-    assert (vname, fname) == ("vertex", "face")
-    assert fprops == [["list", "uchar", "int", "vertex_indices"]]
-    names = [p[-1] for p in vprops]
-    if fmt == "binary_little_endian":
-        types = {"float": "<f4", "double": "<f8", "uchar": "u1", "int": "<i4"}
-        vdtype = np.dtype([(p[1], types[p[0]]) for p in vprops])
-        vertices = np.frombuffer(data, dtype=vdtype, count=nv, offset=end)
-        fdtype = np.dtype([("n", "u1"), ("v", "<i4", (3,))])
-        faces = np.frombuffer(data, dtype=fdtype, count=nf, offset=end + nv * vdtype.itemsize)
-        assert end + nv * vdtype.itemsize + nf * fdtype.itemsize == len(data)
-        assert np.all(faces["n"] == 3)
-        xyz = np.column_stack([vertices["x"], vertices["y"], vertices["z"]]).astype(np.float64)
-        rgb = np.column_stack([vertices[c] for c in ("red", "green", "blue")]) if "red" in names else None
-        return xyz, faces["v"].astype(np.int64), rgb, comments
-    assert fmt == "ascii"
-    lines = data[end:].decode("ascii").split("\n")
-    table = np.array([line.split() for line in lines[:nv]], dtype=np.float64)
-    face_table = np.array([line.split() for line in lines[nv : nv + nf]], dtype=np.int64)
-    assert np.all(face_table[:, 0] == 3)
-    rgb = table[:, 3:6].astype(np.uint8) if "red" in names else None
-    return table[:, :3], face_table[:, 1:], rgb, comments
-
-
-def read_obj(path):
-    """A minimal independent OBJ reader: vertices, faces (0-based) and the faces of each group."""
-    vertices, groups, current = [], {}, None
-    for line in path.read_text().splitlines():
-        words = line.split()
-        if not words or words[0] == "#":
-            continue
-        if words[0] in ("o", "g"):
-            current = words[1]
-            groups.setdefault(current, [])
-        elif words[0] == "v":
-            vertices.append([float(w) for w in words[1:4]])
-        elif words[0] == "f":
-            groups[current].append([int(w.split("/")[0]) - 1 for w in words[1:]])
-    return np.array(vertices), {k: np.array(v, dtype=np.int64) for k, v in groups.items()}
+from helpers import read_obj, read_ply
 
 
 def test_box_is_closed_outward_and_exact():

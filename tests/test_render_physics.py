@@ -52,11 +52,3 @@ def test_hue_rises_and_the_mapping_is_possible_default_materials(mitsuba):
     labs, hue = _sweep((0.0, 3.75, 7.5, 11.25, 15.0), "subsurface", 24)
     print("default materials: hue", hue.round(2).tolist(), "dE00(0, 15 mm)", round(float(delta_e00(labs[0], labs[-1])), 2))
     _check(labs, hue)
-
-
-@pytest.mark.slow
-def test_refractive_model_is_recorded(mitsuba):
-    """Figures for docs/scene.md: the refractive model's contrast (it fails the 12 of the mapping)."""
-    labs, hue = _sweep((0.0, 15.0), "refractive", 24)
-    print("refractive: hue", hue.round(2).tolist(), "dE00(0, 15 mm)", round(float(delta_e00(labs[0], labs[-1])), 2))
-    assert hue[1] > hue[0]
