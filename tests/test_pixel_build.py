@@ -10,13 +10,13 @@ import pytest
 from grasspixel.errors import InputError
 from grasspixel.pixel import GrassPixelDesign, build_pixel, clear_caches, solve_green_grass
 
-DESIGN = GrassPixelDesign()
+PAPER_DESIGN = GrassPixelDesign()
 SWEEP_MM = np.round(np.arange(0.0, 15.0 + 1e-9, 0.75), 2)
 
 
 @pytest.fixture(scope="module")
 def sweep():
-    return {float(g): build_pixel(DESIGN, float(g)) for g in SWEEP_MM}
+    return {float(g): build_pixel(PAPER_DESIGN, float(g)) for g in SWEEP_MM}
 
 
 def _in_slit_footprint(xy, design, margin=1e-9):
@@ -31,7 +31,7 @@ def _in_slit_footprint(xy, design, margin=1e-9):
 def test_parts_and_bounding_boxes(sweep):
     pixel = sweep[7.5]
     assert list(pixel.parts) == ["yellow", "green", "pin", "frame"]
-    d = DESIGN
+    d = PAPER_DESIGN
     lo, hi = pixel.parts["yellow"].bounds()
     assert lo[2] == pytest.approx(-d.foundation_thickness_mm, abs=1e-12)
     assert hi[2] == pytest.approx(d.yellow_height_mm, abs=1e-12)
@@ -61,24 +61,24 @@ def test_slit_widths_and_lengths_measured_on_the_foundation_mesh(sweep):
     normals = mesh.face_normals()
     centroids = mesh.vertices[mesh.faces].mean(axis=1)
     below_top = centroids[:, 2] < 0.0
-    half = 0.5 * DESIGN.foundation_width_mm
+    half = 0.5 * PAPER_DESIGN.foundation_width_mm
     inner = below_top & (np.abs(centroids[:, 0]) < half - 1e-6) & (np.abs(centroids[:, 1]) < half - 1e-6)
     # Slit walls: vertical faces inside the footprint. The left wall of a slit faces +x.
     left = np.unique(np.round(centroids[inner & (normals[:, 0] > 0.999), 0], 9))
     right = np.unique(np.round(centroids[inner & (normals[:, 0] < -0.999), 0], 9))
     assert len(left) == len(right) == 3
     np.testing.assert_allclose(right - left, [5.70] * 3, atol=1e-9)
-    np.testing.assert_allclose(0.5 * (left + right), DESIGN.slit_centers_x_mm, atol=1e-9)
+    np.testing.assert_allclose(0.5 * (left + right), PAPER_DESIGN.slit_centers_x_mm, atol=1e-9)
     ends = np.unique(np.round(centroids[inner & (np.abs(normals[:, 1]) > 0.999), 1], 9))
     np.testing.assert_allclose(ends, [-12.0, 12.0], atol=1e-9)
     # Real openings: no top or bottom face over a slit.
     flat = np.abs(normals[:, 2]) > 0.999
-    assert not np.any(_in_slit_footprint(centroids[flat & (centroids[:, 2] <= 1e-9), :2], DESIGN, margin=-1e-6))
+    assert not np.any(_in_slit_footprint(centroids[flat & (centroids[:, 2] <= 1e-9), :2], PAPER_DESIGN, margin=-1e-6))
 
 
 def test_yellow_part_is_one_closed_solid_of_the_right_volume(sweep):
     mesh = sweep[0.0].parts["yellow"]
-    d = DESIGN
+    d = PAPER_DESIGN
     assert mesh.is_watertight() and mesh.degenerate_face_count() == 0
     m = d.yellow_section_vertices
     section = 0.5 * m * np.sin(2 * np.pi / m) * d.yellow_semi_major_mm * d.yellow_semi_minor_mm
@@ -102,9 +102,9 @@ def test_yellow_tips_are_at_10_mm(sweep):
     at_tip = np.isclose(z, 10.0, atol=1e-12)
     assert z.max() == pytest.approx(10.0, abs=1e-12)
     # Every blade has its whole tip cap (section + centre) at 10.0 mm.
-    assert at_tip.sum() == DESIGN.yellow_blade_count * (DESIGN.yellow_section_vertices + 1)
+    assert at_tip.sum() == PAPER_DESIGN.yellow_blade_count * (PAPER_DESIGN.yellow_section_vertices + 1)
     # Blades stand on solid foundation only: every base vertex on z = 0 lies outside the slits.
-    assert not np.any(_in_slit_footprint(mesh.vertices[np.abs(z) < 1e-12, :2], DESIGN, margin=-1e-6))
+    assert not np.any(_in_slit_footprint(mesh.vertices[np.abs(z) < 1e-12, :2], PAPER_DESIGN, margin=-1e-6))
 
 
 def test_highest_green_point_equals_requested_length_over_the_sweep(sweep):
@@ -123,7 +123,7 @@ def test_pin_rises_with_the_green_length(sweep):
     assert np.all(np.diff(free) > 0.0)
     # Bending lowers every tip, so the free length is never below the green length less the
     # half-thickness a tilted section adds.
-    assert np.all(free >= SWEEP_MM - 0.5 * DESIGN.green_blade_thickness_mm - 1e-6)
+    assert np.all(free >= SWEEP_MM - 0.5 * PAPER_DESIGN.green_blade_thickness_mm - 1e-6)
 
 
 def test_more_free_length_means_more_sag(sweep):
@@ -142,7 +142,7 @@ def test_more_free_length_means_more_sag(sweep):
 def test_straight_leaning_blades_sag_as_length_to_the_fourth():
     # Without natural curl a leaning blade is a cantilever under the load q sin(lean): in the
     # small-deflection regime its sag grows as L^4, so doubling the free length gives ~16x.
-    design = dataclasses.replace(DESIGN, green_curvature_max_per_mm=0.0, green_lean_length_mm=0.2)
+    design = dataclasses.replace(PAPER_DESIGN, green_curvature_max_per_mm=0.0, green_lean_length_mm=0.2)
     short, long = solve_green_grass(design, 7.0), solve_green_grass(design, 14.0)
     lean = build_pixel(design, 7.0).green_blades.lean_rad
     leaning = lean > np.deg2rad(3.0)
@@ -162,7 +162,7 @@ def test_blade_shape_changes_with_free_length(sweep):
 
 
 def test_green_blades_are_straight_inside_the_slits(sweep):
-    d = DESIGN
+    d = PAPER_DESIGN
     for g in (0.0, 7.5, 15.0):
         v = sweep[g].parts["green"].vertices
         inside = (v[:, 2] <= 0.0) & (v[:, 2] >= -d.foundation_thickness_mm)
@@ -175,7 +175,7 @@ def test_green_blades_are_straight_inside_the_slits(sweep):
 
 def test_green_mesh_topology_is_fixed_and_sane(sweep):
     faces = sweep[0.0].parts["green"].faces
-    d = DESIGN
+    d = PAPER_DESIGN
     for pixel in sweep.values():
         mesh = pixel.parts["green"]
         np.testing.assert_array_equal(mesh.faces, faces)
@@ -199,14 +199,14 @@ def test_every_part_is_closed_and_outward(sweep):
 
 
 def test_same_seed_same_blades_other_seed_other_blades():
-    first = build_pixel(DESIGN, 9.0)
+    first = build_pixel(PAPER_DESIGN, 9.0)
     clear_caches()
     again = build_pixel(GrassPixelDesign(), 9.0)
     for name in first.parts:
         assert first.parts[name] is not again.parts[name]
         np.testing.assert_array_equal(first.parts[name].vertices, again.parts[name].vertices)
         np.testing.assert_array_equal(first.parts[name].faces, again.parts[name].faces)
-    other = build_pixel(dataclasses.replace(DESIGN, seed=1), 9.0)
+    other = build_pixel(dataclasses.replace(PAPER_DESIGN, seed=1), 9.0)
     assert other.parts["green"].faces.shape == first.parts["green"].faces.shape
     assert np.abs(other.parts["green"].vertices - first.parts["green"].vertices).max() > 0.1
     assert np.abs(other.yellow_blades.center_mm - first.yellow_blades.center_mm).max() > 0.05
@@ -214,7 +214,7 @@ def test_same_seed_same_blades_other_seed_other_blades():
 
 
 def test_changed_dimensions_follow_through():
-    d = dataclasses.replace(DESIGN, slit_width_mm=4.0, slit_count=2, yellow_height_mm=8.0,
+    d = dataclasses.replace(PAPER_DESIGN, slit_width_mm=4.0, slit_count=2, yellow_height_mm=8.0,
                             max_green_length_mm=20.0, green_rows_per_slit=8, yellow_columns_per_slit=2)
     pixel = build_pixel(d, 20.0)
     assert pixel.parts["yellow"].bounds()[1][2] == pytest.approx(8.0)
@@ -224,7 +224,7 @@ def test_changed_dimensions_follow_through():
 
 
 def test_blades_can_bend_along_the_slits():
-    design = dataclasses.replace(DESIGN, green_bend_azimuth_deg=90.0, green_columns_per_slit=3,
+    design = dataclasses.replace(PAPER_DESIGN, green_bend_azimuth_deg=90.0, green_columns_per_slit=3,
                                  green_rows_per_slit=6, green_orientation_jitter_deg=10.0)
     pixel = build_pixel(design, 12.0)
     n = pixel.green_blades.bend_direction
@@ -238,13 +238,13 @@ def test_blades_can_bend_along_the_slits():
 @pytest.mark.parametrize("bad", [-0.1, 15.01, float("nan"), float("inf"), "long"])
 def test_green_length_outside_range_is_a_clear_error(bad):
     with pytest.raises(InputError) as info:
-        build_pixel(DESIGN, bad)
+        build_pixel(PAPER_DESIGN, bad)
     message = str(info.value)
     assert message.startswith(f"green_length_mm = {bad!r}: must")
     assert "[0, 15]" in message or "must be a number" in message
 
 
 def test_solve_green_grass_reports_the_pin_position():
-    shape = solve_green_grass(DESIGN, 12.0)
-    assert shape.pin_top_z_mm == pytest.approx(shape.free_length_mm - DESIGN.green_blade_length_mm)
+    shape = solve_green_grass(PAPER_DESIGN, 12.0)
+    assert shape.pin_top_z_mm == pytest.approx(shape.free_length_mm - PAPER_DESIGN.green_blade_length_mm)
     assert shape.highest_point_mm == pytest.approx(12.0, abs=1e-3)

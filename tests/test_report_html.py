@@ -1,6 +1,6 @@
 """The HTML report and `grasspixel report` on small results directories built here.
 
-The directories are written the way the experiment stage writes them (CONTRACTS.md, "Results
+The directories are written the way the experiment stage writes them (docs/experiment.md, "The results
 directory"): the Lab tables through grasspixel.tables, mapping.json through the mapping stage's
 color_scale_mapping, comparison.json through compare_series, plus hand-written calibration and chart
 check files and a few tiny PNG images. The tests read the report's contents back.

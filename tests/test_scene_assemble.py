@@ -23,11 +23,11 @@ from grasspixel.scene import (
 )
 
 
-DESIGN = GrassPixelDesign()
+PAPER_DESIGN = GrassPixelDesign()
 
 
 def test_meshes_are_placed_in_metres_with_the_foundation_top_on_the_axis():
-    scene = build_scene(DESIGN, 15.0, Viewpoint(1.0, 0.0), iso3664_booth())
+    scene = build_scene(PAPER_DESIGN, 15.0, Viewpoint(1.0, 0.0), iso3664_booth())
     parts = scene.pixel_parts_m()
     assert set(parts) == {"yellow", "green", "pin", "frame"}
     yellow = parts["yellow"][0]
@@ -43,8 +43,8 @@ def test_meshes_are_placed_in_metres_with_the_foundation_top_on_the_axis():
 def test_pixel_window_is_the_projected_foundation_top():
     camera = Camera()
     viewpoint = Viewpoint(2.0, 30.0)
-    scene = build_scene(DESIGN, 0.0, viewpoint, iso3664_booth())
-    h = DESIGN.foundation_width_mm / 2e3
+    scene = build_scene(PAPER_DESIGN, 0.0, viewpoint, iso3664_booth())
+    h = PAPER_DESIGN.foundation_width_mm / 2e3
     corners = np.array([[-h, -h, 0.3], [h, -h, 0.3], [h, h, 0.3], [-h, h, 0.3]])
     projected = camera.project(corners, viewpoint, (0, 0, 0.3))
     x0, y0, x1, y1 = scene.pixel_window_px
@@ -57,7 +57,7 @@ def test_pixel_window_is_the_projected_foundation_top():
 
 def test_to_mitsuba_loads_renders_and_updates_colours_through_traverse(mitsuba):
     mi = mitsuba
-    scene = build_scene(DESIGN, 15.0, Viewpoint(1.0, 0.0), iso3664_booth(), GrassMaterials(model="thin"))
+    scene = build_scene(PAPER_DESIGN, 15.0, Viewpoint(1.0, 0.0), iso3664_booth(), GrassMaterials(model="thin"))
     loaded = mi.load_dict(scene.to_mitsuba(window_px=scene.pixel_window_px, spp=4, seed=0))
     image = np.array(mi.render(loaded))
     x0, y0, x1, y1 = scene.pixel_window_px
@@ -73,7 +73,7 @@ def test_to_mitsuba_loads_renders_and_updates_colours_through_traverse(mitsuba):
     image_dark = np.array(mi.render(loaded, seed=0))
     assert image_dark.mean() < 0.6 * image.mean()
     # The sub-surface model's keys exist too.
-    full = build_scene(DESIGN, 15.0, Viewpoint(1.0, 0.0), iso3664_booth())
+    full = build_scene(PAPER_DESIGN, 15.0, Viewpoint(1.0, 0.0), iso3664_booth())
     loaded_full = mi.load_dict(full.to_mitsuba(window_px=(0, 0, 4, 4), spp=1))
     keys = mi.traverse(loaded_full).keys()
     assert all(key in keys for key in full.material_parameters())
@@ -84,33 +84,33 @@ def test_to_mitsuba_loads_renders_and_updates_colours_through_traverse(mitsuba):
 
 def test_describe_is_json_and_changes_with_every_input():
     booth = iso3664_booth()
-    base = build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), booth)
+    base = build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), booth)
     others = [
-        build_scene(DESIGN, 8.25, Viewpoint(1.0, 0.0), booth),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 30.0), booth),
-        build_scene(DESIGN, 7.5, Viewpoint(2.0, 0.0), booth),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0, 1.6), booth),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), classroom()),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), iso3664_booth(1900.0)),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, GrassMaterials(green_scattering_color=(0.5, 1.0, 0.6))),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, GrassMaterials(model="thin")),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, chart="colorchecker-classic"),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, camera=Camera(focal_length_mm=50.0)),
-        build_scene(dataclasses.replace(DESIGN, seed=DESIGN.seed + 1), 7.5, Viewpoint(1.0, 0.0), booth),
-        build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, exposure=0.002),
+        build_scene(PAPER_DESIGN, 8.25, Viewpoint(1.0, 0.0), booth),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 30.0), booth),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(2.0, 0.0), booth),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0, 1.6), booth),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), classroom()),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), iso3664_booth(1900.0)),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, GrassMaterials(green_scattering_color=(0.5, 1.0, 0.6))),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, GrassMaterials(model="thin")),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, chart="colorchecker-classic"),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, camera=Camera(focal_length_mm=50.0)),
+        build_scene(dataclasses.replace(PAPER_DESIGN, seed=PAPER_DESIGN.seed + 1), 7.5, Viewpoint(1.0, 0.0), booth),
+        build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), booth, exposure=0.002),
     ]
     texts = [json.dumps(s.describe(), sort_keys=True) for s in [base, *others]]
     assert len(set(texts)) == len(texts)
     # Same inputs, same description.
-    assert json.dumps(build_scene(DESIGN, 7.5, Viewpoint(1.0, 0.0), booth).describe(), sort_keys=True) == texts[0]
+    assert json.dumps(build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 0.0), booth).describe(), sort_keys=True) == texts[0]
 
 
 def test_chart_scene_is_shared_by_lengths_and_materials():
     booth = iso3664_booth()
-    a = build_scene(DESIGN, 0.0, Viewpoint(2.0, 60.0), booth).chart_scene()
-    b = build_scene(DESIGN, 15.0, Viewpoint(2.0, 60.0), booth, GrassMaterials(model="thin")).chart_scene()
+    a = build_scene(PAPER_DESIGN, 0.0, Viewpoint(2.0, 60.0), booth).chart_scene()
+    b = build_scene(PAPER_DESIGN, 15.0, Viewpoint(2.0, 60.0), booth, GrassMaterials(model="thin")).chart_scene()
     assert not a.has_pixel and a.describe() == b.describe()
-    c = build_chart_scene(Viewpoint(2.0, 60.0), booth, design=DESIGN)
+    c = build_chart_scene(Viewpoint(2.0, 60.0), booth, design=PAPER_DESIGN)
     assert c.describe() == a.describe()
     np.testing.assert_array_equal(c.chart_patch_boxes_px, a.chart_patch_boxes_px)
     assert a.to_mitsuba()["integrator"]["type"] == "path"
@@ -125,18 +125,18 @@ def test_default_exposure_renders_a_white_diffuser_on_the_pixel_top_at_1():
 
 def test_inconsistent_inputs_are_rejected():
     with pytest.raises(InputError, match="pixel_top_height_m"):
-        build_scene(DESIGN, 0.0, Viewpoint(1.0, 0.0), iso3664_booth(pixel_top_height_m=0.3), pixel_top_height_m=0.5)
+        build_scene(PAPER_DESIGN, 0.0, Viewpoint(1.0, 0.0), iso3664_booth(pixel_top_height_m=0.3), pixel_top_height_m=0.5)
     with pytest.raises(InputError, match="outside the room"):
-        build_scene(DESIGN, 0.0, Viewpoint(5.0, 0.0), iso3664_booth())
+        build_scene(PAPER_DESIGN, 0.0, Viewpoint(5.0, 0.0), iso3664_booth())
     with pytest.raises(InputError, match="geometry"):
-        build_scene(DESIGN, 3.0, Viewpoint(1.0, 0.0), iso3664_booth(), geometry=build_pixel(DESIGN, 0.0))
+        build_scene(PAPER_DESIGN, 3.0, Viewpoint(1.0, 0.0), iso3664_booth(), geometry=build_pixel(PAPER_DESIGN, 0.0))
     with pytest.raises(InputError, match="exposure"):
-        build_scene(DESIGN, 0.0, Viewpoint(1.0, 0.0), iso3664_booth(), exposure=-1.0)
+        build_scene(PAPER_DESIGN, 0.0, Viewpoint(1.0, 0.0), iso3664_booth(), exposure=-1.0)
 
 
 def test_mitsuba_scene_is_in_millimetres_around_the_pixel_top(mitsuba):
     """Mitsuba's ray offsets (~1e-4 scene units x (1 + |p|)) must stay far below a 0.1 mm blade."""
-    scene = build_scene(DESIGN, 7.5, Viewpoint(2.0, 30.0), iso3664_booth())
+    scene = build_scene(PAPER_DESIGN, 7.5, Viewpoint(2.0, 30.0), iso3664_booth())
     frame = scene.frame
     assert frame.unit_m == 1e-3
     np.testing.assert_allclose(frame.points(scene.target_m), 0.0)
@@ -151,7 +151,7 @@ def test_mitsuba_scene_is_in_millimetres_around_the_pixel_top(mitsuba):
 
 def test_scene_camera_sensor_alone_matches_the_scene_frame(mitsuba):
     """A renderer that reloads only the sensor (scene.camera.to_mitsuba) gets the same sensor."""
-    scene = build_scene(DESIGN, 7.5, Viewpoint(1.0, 60.0), iso3664_booth())
+    scene = build_scene(PAPER_DESIGN, 7.5, Viewpoint(1.0, 60.0), iso3664_booth())
     full = np.array(scene.to_mitsuba(window_px=(0, 0, 4, 4))["sensor"]["to_world"].matrix)
     sensor = scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, (0, 0, 4, 4), 4, 0)
     alone = np.array(sensor["to_world"].matrix)

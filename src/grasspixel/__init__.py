@@ -1,6 +1,6 @@
 """grasspixel: a physically rendered, calibrated digital twin of an artificial grass pixel.
 
-The package follows the data flow of the paper (see ``docs/`` and DESIGN.md): ``color`` ->
+The package follows the data flow of the paper (see ``docs/architecture.md``): ``color`` ->
 ``pixel`` -> ``scene`` -> ``render`` -> ``measure`` -> ``calibrate`` / ``mapping`` ->
 ``experiment`` -> ``report``. Each stage imports only the stages upstream of it.
 """

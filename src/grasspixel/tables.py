@@ -23,7 +23,7 @@ distance.
 References
 ----------
 Section 3.3 (measuring the Lab of a crop) and Section 5.2 (Lab per green-grass length, per camera
-position and environment) of the paper in ``shared/seed``.
+position and environment) of the paper (Tanaka et al., ``docs/index.md``).
 """
 
 from __future__ import annotations

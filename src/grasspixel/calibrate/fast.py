@@ -1,6 +1,6 @@
 """The fast calibrator (``method="fast"``): a per-channel image surrogate, verified by renders.
 
-Why it can be cheap (DESIGN.md, "Where speed comes from"). In an RGB renderer the expected
+Why it can be cheap (docs/architecture.md, "Where speed comes from"). In an RGB renderer the expected
 value of channel k of *every pixel* of a window depends only on the channel-k scattering colors
 (y_k, g_k) of the two grasses: light transport in one channel never sees the other channels'
 inputs. So the six-dimensional problem hides three two-dimensional response surfaces per pixel,

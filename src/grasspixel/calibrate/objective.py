@@ -26,7 +26,7 @@ Pieces, from the bottom up:
   correct each pixel, average, convert). It also hands out the raw window images, which the
   fast calibrator models.
 
-Channel independence (DESIGN.md, "Where speed comes from"): in an RGB renderer the expected
+Channel independence (docs/architecture.md, "Where speed comes from"): in an RGB renderer the expected
 value of channel k of every pixel depends only on the channel-k scattering colors (y_k, g_k).
 :class:`AnalyticSimulator` has that property by construction; the fast calibrator relies on it.
 """

@@ -9,7 +9,7 @@
 
 References
 ----------
-Sections 5.2 and 5.3.2, Tables 3 and 4 of the paper in ``shared/seed``.
+Sections 5.2 and 5.3.2, Tables 3 and 4 of the paper (Tanaka et al., ``docs/index.md``).
 """
 
 from __future__ import annotations
@@ -115,7 +115,7 @@ def compare_series(
 
     References
     ----------
-    Section 5.2 and Table 3 of the paper in ``shared/seed``.
+    Section 5.2 and Table 3 of the paper (Tanaka et al., ``docs/index.md``).
 
     Examples
     --------
@@ -270,7 +270,7 @@ def compare_mappings(
 
     References
     ----------
-    Section 5.3.2 and Table 4 of the paper in ``shared/seed``.
+    Section 5.3.2 and Table 4 of the paper (Tanaka et al., ``docs/index.md``).
 
     Examples
     --------

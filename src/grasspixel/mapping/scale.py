@@ -34,7 +34,7 @@ Choices where the paper is silent
 
 References
 ----------
-Section 5.3.1 and Eq. (4) of the paper in ``shared/seed`` (five levels, tolerance 3.0 after CGATS
+Section 5.3.1 and Eq. (4) of the paper (Tanaka et al., ``docs/index.md``) (five levels, tolerance 3.0 after CGATS
 [Com14]); G. Sharma, W. Wu, E. N. Dalal, Color Res. Appl. 30 (2005) 21-30 (CIEDE2000 and its
 discontinuity).
 """
@@ -275,7 +275,7 @@ def color_scale_mapping(
 
     References
     ----------
-    Section 5.3.1 and Eq. (4) of the paper in ``shared/seed``.
+    Section 5.3.1 and Eq. (4) of the paper (Tanaka et al., ``docs/index.md``).
 
     Examples
     --------

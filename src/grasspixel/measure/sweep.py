@@ -7,7 +7,7 @@ This is Section 4.2 of the paper as a function: render the chart and the pixel i
 correct the render with the chart's 24 patches to the reference chart, crop the window around the
 pixel, average (spatial additive colour mixing) and convert to L*a*b* (Eq. 1, Eq. 2).
 
-Where the time goes (DESIGN.md, "Where speed comes from"):
+Where the time goes (docs/architecture.md, "Where speed comes from"):
 
 - the chart depends neither on the green length nor on the grass materials, so it is rendered
   **once** per sweep (its window only, in a scene without the grass pixel) and its correction

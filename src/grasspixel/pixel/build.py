@@ -5,7 +5,7 @@
 1. ``yellow``: the printed foundation with slits and yellow blades (static, cached per design).
 2. ``green`` blades: placement (cached), then for the requested green length the free length of
    the blades above the foundation is found by root finding so that the HIGHEST point of the
-   green grass mesh stands exactly ``green_length_mm`` above the foundation top (DESIGN.md: the
+   green grass mesh stands exactly ``green_length_mm`` above the foundation top (docs/architecture.md: the
    green length is the height of the green tips above the base of the yellow grass); every blade's
    free part is an elastica bent by its own weight (:mod:`grasspixel.pixel.elastica`).
 3. ``pin``: the 24 x 24 x 65 mm pin whose top carries the blades' roots, so its top is at
@@ -68,7 +68,8 @@ PART_DISPLAY_COLORS = {
     "frame": (185, 188, 192),
 }
 
-# Root finding stops within this many mm of the requested height (the brief asks 0.01 mm).
+# Root finding stops within this many mm of the requested height: a hundredth of the 0.01 mm to
+# which the paper gives its lengths (0.00 to 15.00 mm).
 _HEIGHT_TOLERANCE_MM = 1e-4
 
 

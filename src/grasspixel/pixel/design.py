@@ -1,6 +1,6 @@
 """The physical design of the grass pixel: every dimension of Section 3.2 as a validated field.
 
-:class:`GrassPixelDesign` holds the paper's numbers as defaults (Section 3.2; DESIGN.md) and the
+:class:`GrassPixelDesign` holds the paper's numbers as defaults (Section 3.2; docs/pixel.md) and the
 choices the paper leaves open, each a field that can be changed:
 
 * Foundation (the printed yellow part's base): 33.5 x 33.5 x 15.0 mm, three through slits 5.70 mm
@@ -24,7 +24,8 @@ choices the paper leaves open, each a field that can be changed:
 * Pin: 24.0 x 24.0 x 65.0 mm (black PLA), below the foundation, moving along z.
 * Frame: aluminium, 110 x 110 x 300 mm: four square posts, top and bottom rails of the same square
   profile and a top plate with a square opening holding the foundation, its top flush with the
-  foundation top (so the pixel top stands at the frame height above the floor, as DESIGN.md says).
+  foundation top (so the pixel top stands at the frame height above the floor; docs/architecture.md,
+  "Conventions").
 
 Validation happens in ``__post_init__`` and raises :class:`grasspixel.errors.InputError` naming the
 field, the value and what is allowed.

@@ -1,7 +1,7 @@
 """Choosing and starting Mitsuba 3: variant selection and LLVM discovery.
 
 Mitsuba 3 renders in RGB mode with every input in linear ACEScg, so its output is linear ACEScg
-(DESIGN.md, "Conventions"). Three RGB variants matter here, in order of speed:
+(docs/architecture.md, "Conventions"). Three RGB variants matter here, in order of speed:
 
 1. ``cuda_ad_rgb`` when Dr.Jit can start its CUDA backend (an NVIDIA GPU and driver);
 2. ``llvm_ad_rgb`` when an LLVM shared library of version 16 or newer is found: Dr.Jit compiles

@@ -1,4 +1,4 @@
-"""A content-hash cache of rendered windows, on disk (DESIGN.md, "Where speed comes from").
+"""A content-hash cache of rendered windows, on disk (docs/architecture.md, "Where speed comes from").
 
 A calibration asks for the same render again and again: the GA keeps its elite, a surrogate
 method verifies at a point it already rendered, a second run of the same command repeats the first.

@@ -1,6 +1,6 @@
 """Rendering windows of a scene with Mitsuba 3, keeping loaded scenes between calls.
 
-Where the time goes (DESIGN.md, "Where speed comes from"): only the measured windows are rendered,
+Where the time goes (docs/architecture.md, "Where speed comes from"): only the measured windows are rendered,
 and a calibration renders the *same geometry* many times with only the grass scattering colors
 changed. :class:`Renderer` therefore keeps each loaded Mitsuba scene, keyed by the geometry part of
 ``scene.describe()`` (everything but the materials), and when a later call differs from the loaded

@@ -2,7 +2,7 @@
 
 The measured quantity is the mean colour of a window (Section 3.3: "spatial additive color
 mixing"), so its Monte Carlo noise falls with the *total* number of samples in the window,
-``spp * pixels`` (DESIGN.md, "Where speed comes from"). The noise is defined the way it matters
+``spp * pixels`` (docs/architecture.md, "Where speed comes from"). The noise is defined the way it matters
 downstream: the CIEDE2000 difference between the measured window Lab of two renders that differ
 only in their seed,
 

@@ -26,7 +26,7 @@ results give byte-identical files.
 
 References
 ----------
-Section 5.2 (Fig. 8), Section 5.3 (Eq. 4, Fig. 10, Table 4) of the paper in ``shared/seed``.
+Section 5.2 (Fig. 8), Section 5.3 (Eq. 4, Fig. 10, Table 4) of the paper (Tanaka et al., ``docs/index.md``).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ Fig. 10b/c), the viewpoint map, the calibration summary, the chart check and the
 
 References
 ----------
-Section 5 of the paper in ``shared/seed`` (Tables 3 and 4, Figs. 8 and 10).
+Section 5 of the paper (Tanaka et al., ``docs/index.md``) (Tables 3 and 4, Figs. 8 and 10).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Reading a results directory into one :class:`Results` object for the figures and the report.
 
-A results directory (``.notes/CONTRACTS.md``, "Results directory") is written by
+A results directory (``docs/experiment.md``, "The results directory") is written by
 :mod:`grasspixel.experiment`; this module only reads it. ``manifest.json`` is what makes a folder a
 results directory: without it :func:`load_results` raises a
 :class:`~grasspixel.errors.DataFileError` and nothing else is read. Every other file is optional --
@@ -23,7 +23,7 @@ What is read, and from where:
 
 References
 ----------
-Section 5 of the paper in ``shared/seed``: Table 3 (5.2), Table 4 and the mapping comparison (5.3.2),
+Section 5 of the paper (Tanaka et al., ``docs/index.md``): Table 3 (5.2), Table 4 and the mapping comparison (5.3.2),
 the chart check (5.1.2).
 """
 

@@ -6,7 +6,7 @@ d in {1, 2, 3} m and azimuths theta in {0, 30, 60, 90} deg; Section 5.1.2 render
 positions. The camera here is an ideal pinhole (Mitsuba's ``perspective`` sensor): depth of field at
 f/5.6 over a 34 mm pixel seen from 1 m or more is far below a pixel of blur.
 
-Frame (DESIGN.md, an assumption: the paper's figure is not available): world z up, metres; the
+Frame (docs/architecture.md, "Conventions"; an assumption: the paper's figure is not available): world z up, metres; the
 pixel's foundation top is centred on the z axis; theta = 0 puts the camera on +x (looking across
 the slits, which run along y), theta = 90 on +y (looking along them). The camera aims at the
 foundation-top centre with world z as its up direction.
@@ -19,7 +19,7 @@ than 15.6 mm: the developed image crops 0.2 % from the sensor's aspect ratio.
 Image coordinates (used by :meth:`Camera.project` and every window): x right, y down, origin at the
 top-left corner of the full frame, in pixels; pixel (i, j) covers [i, i+1) x [j, j+1), so its centre
 is at (i + 0.5, j + 0.5). Windows are half-open integer boxes ``(x0, y0, x1, y1)`` in those
-coordinates (CONTRACTS.md, ``grasspixel.measure.window``).
+coordinates (docs/architecture.md, "Conventions"; ``grasspixel.measure.window``).
 """
 
 from __future__ import annotations
