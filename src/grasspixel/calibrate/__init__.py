@@ -12,6 +12,8 @@
 
 from __future__ import annotations
 
+import sys
+import types
 from typing import Any, Callable, Sequence
 
 from grasspixel.calibrate.fast import FastSettings, calibrate_fast
@@ -107,3 +109,13 @@ def calibrate(
         else:
             raise InputError(f"target: expected an Evaluator or a CalibrationTarget, got {type(item).__name__}")
     return CALIBRATION_METHODS[method](evaluators, **options)
+
+
+class _CallablePackage(types.ModuleType):
+    """This package, callable: ``grasspixel.calibrate(...)`` is :func:`calibrate` (the public API)."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> CalibrationResult:
+        return calibrate(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
