@@ -7,7 +7,7 @@ import pytest
 
 from grasspixel.cli import main
 from grasspixel.color import delta_e00
-from grasspixel.tables import read_chart_table, read_lab_table
+from grasspixel.tables import COMPARISON_COLUMNS, MAPPING_COLUMNS, read_chart_table, read_lab_table
 
 
 @pytest.fixture(scope="module")
@@ -39,11 +39,15 @@ def test_quick_demo_results_are_consistent(demo_run):
 
     # Table 3 in comparison.json is the dE00 between the two Lab tables.
     comparison = json.loads((out / "comparison.json").read_text())
-    for entry in comparison["viewpoints"]:
+    for entry in comparison["comparisons"]:
         key = (entry["environment"], entry["distance_m"], entry["angle_deg"])
         expected = delta_e00(cg[key].labs, real[key].labs)
-        assert entry["series"]["mean_delta_e"] == pytest.approx(float(expected.mean()), abs=1e-9)
-        assert entry["series"]["max_delta_e"] == pytest.approx(float(expected.max()), abs=1e-9)
+        assert entry["mean_delta_e"] == pytest.approx(float(expected.mean()), abs=1e-9)
+        assert entry["max_delta_e"] == pytest.approx(float(expected.max()), abs=1e-9)
+    # mapping.csv and comparison.csv have the one schema that `map` and `compare` write too.
+    assert (out / "mapping.csv").read_text().splitlines()[0] == ",".join(MAPPING_COLUMNS)
+    assert (out / "comparison.csv").read_text().splitlines()[0] == ",".join(COMPARISON_COLUMNS)
+    assert len((out / "mapping.csv").read_text().splitlines()) == 1 + 4 * 5  # cg and real, 2 viewpoints, 5 levels
 
     # Each calibration reached the paper's stopping criterion, verified by a render.
     calibrations = json.loads((out / "calibration.json").read_text())["calibrations"]
@@ -61,7 +65,7 @@ def test_quick_demo_results_are_consistent(demo_run):
     html = (out / "report.html").read_text()
     assert "synthetic reference, not real measurements" in html
     assert "data:image/png;base64," in html and "http://" not in html and "https://" not in html
-    assert f"{comparison['viewpoints'][0]['series']['mean_delta_e']:.2f}" in html
+    assert f"{comparison['comparisons'][0]['mean_delta_e']:.2f}" in html
 
 
 def test_rerun_resumes_from_the_cache(demo_run, tmp_path):

@@ -1,4 +1,4 @@
-"""Measurement files: the tidy CSV tables that carry Lab series and reference charts.
+"""Every CSV table grasspixel reads or writes: one module, one writer per table, one schema.
 
 Two tables travel between the stages (and between labs: real data can be typed in by hand):
 
@@ -20,6 +20,21 @@ read gives back exactly the same numbers.
 Viewpoints are matched on the numbers, not their spelling: ``3``, ``3.0`` and ``3.00`` are the same
 distance.
 
+Three result tables are written from the mapping stage's results, with the same columns whichever
+command writes them (``map``, ``compare``, ``run``, ``demo``; ``docs/architecture.md``, "Tables"):
+
+- ``mapping.csv`` (:data:`MAPPING_COLUMNS`), one row per mapped series, viewpoint and level, from
+  :class:`ViewpointMapping`; ``source`` says which series was mapped (:data:`MAPPING_SOURCES`);
+- ``comparison.csv`` (:data:`COMPARISON_COLUMNS`), one row per viewpoint and level, from
+  :class:`ViewpointComparison` (Table 3 and Section 5.3.2);
+- ``chart_check.csv`` (:data:`CHART_CHECK_COLUMNS`), one row per viewpoint, from
+  :class:`ChartCheck` (Section 5.1.2).
+
+Their JSON companions (``mapping.json``, ``comparison.json``, ``chart_check.json``) are built here too
+(:func:`mapping_document`, :func:`comparison_document`, :func:`chart_check_document`); their keys
+are listed in ``docs/mapping.md``. This module only reads the mapping results' attributes, so it
+imports nothing downstream of it.
+
 References
 ----------
 Section 3.3 (measuring the Lab of a crop) and Section 5.2 (Lab per green-grass length, per camera
@@ -33,13 +48,13 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from grasspixel.errors import DataFileError, InputError
-from grasspixel.fileio import atomic_path
+from grasspixel.fileio import atomic_path, write_text
 
 __all__ = [
     "LAB_COLUMNS",
@@ -52,6 +67,22 @@ __all__ = [
     "write_lab_table",
     "read_chart_table",
     "write_chart_table",
+    "MAPPING_COLUMNS",
+    "MAPPING_SOURCES",
+    "COMPARISON_COLUMNS",
+    "CHART_CHECK_COLUMNS",
+    "ViewpointMapping",
+    "ViewpointComparison",
+    "ChartCheck",
+    "mapping_table_text",
+    "comparison_table_text",
+    "chart_check_table_text",
+    "write_mapping_table",
+    "write_comparison_table",
+    "write_chart_check_table",
+    "mapping_document",
+    "comparison_document",
+    "chart_check_document",
 ]
 
 #: Columns of the Lab table, in the order the writer uses.
@@ -599,3 +630,317 @@ def write_chart_table(path: str | os.PathLike, charts: Iterable[ChartMeasurement
                     )
     return Path(path)
 
+
+
+# --------------------------------------------------------------------------------------------------
+# Result tables: mapping.csv, comparison.csv, chart_check.csv and their JSON companions
+
+#: Columns of ``mapping.csv``: one row per mapped series, viewpoint and level.
+MAPPING_COLUMNS = (
+    "source",
+    "environment",
+    "distance_m",
+    "angle_deg",
+    "levels",
+    "tolerance",
+    "level",
+    "reference_L",
+    "reference_a",
+    "reference_b",
+    "lengths_mm",
+    "best_length_mm",
+    "best_delta_e",
+    "feasible",
+    "delta_e_ends",
+)
+#: Values of ``source`` in ``mapping.csv``: the renders of a run, its reference, or a Lab table given
+#: to ``grasspixel map``.
+MAPPING_SOURCES = ("cg", "real", "table")
+#: Columns of ``comparison.csv``: one row per viewpoint and level.
+COMPARISON_COLUMNS = (
+    "environment",
+    "distance_m",
+    "angle_deg",
+    "mean_delta_e",
+    "max_delta_e",
+    "max_delta_e_length_mm",
+    "level",
+    "cg_lengths_mm",
+    "real_lengths_mm",
+    "cg_best_length_mm",
+    "real_best_length_mm",
+    "cg_in_real_list",
+    "real_delta_e_at_cg",
+    "cg_feasible",
+    "real_feasible",
+)
+#: Columns of ``chart_check.csv``: one row per viewpoint.
+CHART_CHECK_COLUMNS = ("environment", "distance_m", "angle_deg", "mean_delta_e", "max_delta_e", "passed")
+
+
+def _number_cell(value: float | None) -> str:
+    """A float as text that reads back exactly; empty for None."""
+    return "" if value is None else repr(float(value))
+
+
+def _lengths_cell(lengths: Iterable[float]) -> str:
+    """Lengths joined by ';', each exact."""
+    return ";".join(repr(float(x)) for x in lengths)
+
+
+def _csv_text(columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def _viewpoint_dict(environment: str, distance_m: float, angle_deg: float) -> dict[str, Any]:
+    return {"environment": environment, "distance_m": float(distance_m), "angle_deg": float(angle_deg)}
+
+
+@dataclass(frozen=True)
+class ViewpointMapping:
+    """The colour-scale mapping of one series at one viewpoint: a block of rows of ``mapping.csv``.
+
+    Parameters
+    ----------
+    source
+        Which series was mapped, one of :data:`MAPPING_SOURCES`.
+    environment, distance_m, angle_deg
+        The viewpoint, as in :class:`LabSeries`.
+    mapping
+        A :class:`grasspixel.mapping.ColorScaleMapping`.
+    """
+
+    source: str
+    environment: str
+    distance_m: float
+    angle_deg: float
+    mapping: Any
+
+    def __post_init__(self) -> None:
+        if self.source not in MAPPING_SOURCES:
+            raise InputError(f"source {self.source!r}: not allowed; expected one of {', '.join(MAPPING_SOURCES)}")
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        """``(environment, distance_m, angle_deg)``."""
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    def to_dict(self) -> dict[str, Any]:
+        """One entry of ``mapping.json``'s ``mappings``: ``source``, the viewpoint, then
+        :meth:`ColorScaleMapping.to_dict`."""
+        return {"source": self.source, **_viewpoint_dict(*self.key), **self.mapping.to_dict()}
+
+
+@dataclass(frozen=True)
+class ViewpointComparison:
+    """CG against real at one viewpoint (Table 3, Section 5.3.2): a block of rows of ``comparison.csv``.
+
+    Parameters
+    ----------
+    environment, distance_m, angle_deg
+        The viewpoint.
+    series
+        :class:`grasspixel.mapping.SeriesComparison` (dE00 per length, mean, max).
+    cg_mapping, real_mapping
+        The two :class:`grasspixel.mapping.ColorScaleMapping`.
+    mapping
+        :class:`grasspixel.mapping.MappingComparison` of the two.
+    """
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    series: Any
+    cg_mapping: Any
+    real_mapping: Any
+    mapping: Any
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        """``(environment, distance_m, angle_deg)``."""
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    def to_dict(self) -> dict[str, Any]:
+        """One entry of ``comparison.json``'s ``comparisons`` (keys in ``docs/mapping.md``)."""
+        series, mapping = self.series, self.mapping
+        lengths = series.lengths_mm if series.lengths_mm is not None else self.real_mapping.lengths_mm
+        return {
+            **_viewpoint_dict(*self.key),
+            "lengths_mm": [float(v) for v in lengths],
+            "delta_e": series.delta_e.tolist(),
+            "mean_delta_e": series.mean_delta_e,
+            "max_delta_e": series.max_delta_e,
+            "max_delta_e_length_mm": series.max_length_mm,
+            "levels": mapping.levels,
+            "tolerance": mapping.tolerance,
+            "cg_feasible": mapping.cg_feasible,
+            "real_feasible": mapping.real_feasible,
+            "all_in_real_lists": mapping.all_in_real_lists,
+            "max_real_delta_e_at_cg": mapping.max_real_delta_e_at_cg,
+            "levels_detail": [d.to_dict() for d in mapping.levels_detail],
+            "cg_mapping": self.cg_mapping.to_dict(),
+            "real_mapping": self.real_mapping.to_dict(),
+        }
+
+
+@dataclass(frozen=True)
+class ChartCheck:
+    """The chart check of one viewpoint (Section 5.1.2): dE00 of the chart patches, reference vs CG
+    after correction; the paper keeps the mean below :attr:`limit_delta_e` (3.0)."""
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    mean_delta_e: float
+    max_delta_e: float
+    limit_delta_e: float = 3.0
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        """``(environment, distance_m, angle_deg)``."""
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    @property
+    def passed(self) -> bool:
+        """Whether the mean is below the limit."""
+        return bool(self.mean_delta_e < self.limit_delta_e)
+
+    def to_dict(self) -> dict[str, Any]:
+        """One entry of ``chart_check.json``'s ``viewpoints``."""
+        return {**_viewpoint_dict(*self.key), "mean_delta_e": float(self.mean_delta_e),
+                "max_delta_e": float(self.max_delta_e), "passed": self.passed}
+
+
+def mapping_table_text(entries: Iterable[ViewpointMapping]) -> str:
+    """``mapping.csv`` (:data:`MAPPING_COLUMNS`): one row per series, viewpoint and level.
+
+    Examples
+    --------
+    >>> from grasspixel.mapping import color_scale_mapping
+    >>> m = color_scale_mapping([0.0, 7.5, 15.0], [[60, 0, 0], [50, 0, 0], [40, 0, 0]], levels=3)
+    >>> lines = mapping_table_text([ViewpointMapping("table", "room", 3, 0, m)]).splitlines()
+    >>> lines[0] == ",".join(MAPPING_COLUMNS), len(lines)
+    (True, 4)
+    >>> lines[2].split(",")[:7], lines[2].split(",")[10:12]
+    (['table', 'room', '3.0', '0.0', '3', '3.0', '1'], ['7.5', '7.5'])
+    """
+    rows = []
+    for entry in entries:
+        m = entry.mapping
+        for n in range(m.levels):
+            rows.append([
+                entry.source,
+                entry.environment,
+                _number_cell(entry.distance_m),
+                _number_cell(entry.angle_deg),
+                m.levels,
+                _number_cell(m.tolerance),
+                n,
+                *(_number_cell(v) for v in m.references[n]),
+                _lengths_cell(m.candidates[n]),
+                _number_cell(m.best_lengths[n]),
+                _number_cell(m.best_delta_e[n]),
+                m.feasible,
+                _number_cell(m.delta_e_ends),
+            ])
+    return _csv_text(MAPPING_COLUMNS, rows)
+
+
+def comparison_table_text(entries: Iterable[ViewpointComparison]) -> str:
+    """``comparison.csv`` (:data:`COMPARISON_COLUMNS`): one row per viewpoint and level; the
+    viewpoint's Table 3 figures are repeated on each of its rows."""
+    rows = []
+    for entry in entries:
+        series, mapping = entry.series, entry.mapping
+        for d in mapping.levels_detail:
+            rows.append([
+                entry.environment,
+                _number_cell(entry.distance_m),
+                _number_cell(entry.angle_deg),
+                _number_cell(series.mean_delta_e),
+                _number_cell(series.max_delta_e),
+                _number_cell(series.max_length_mm),
+                d.level,
+                _lengths_cell(d.cg_lengths_mm),
+                _lengths_cell(d.real_lengths_mm),
+                _number_cell(d.cg_best_length_mm),
+                _number_cell(d.real_best_length_mm),
+                "" if d.cg_in_real_list is None else d.cg_in_real_list,
+                _number_cell(d.real_delta_e_at_cg),
+                mapping.cg_feasible,
+                mapping.real_feasible,
+            ])
+    return _csv_text(COMPARISON_COLUMNS, rows)
+
+
+def chart_check_table_text(checks: Iterable[ChartCheck]) -> str:
+    """``chart_check.csv`` (:data:`CHART_CHECK_COLUMNS`): one row per viewpoint.
+
+    Examples
+    --------
+    >>> print(chart_check_table_text([ChartCheck("iso3664", 1, 0, 0.42, 1.5)]), end="")
+    environment,distance_m,angle_deg,mean_delta_e,max_delta_e,passed
+    iso3664,1.0,0.0,0.42,1.5,True
+    """
+    rows = [[c.environment, _number_cell(c.distance_m), _number_cell(c.angle_deg), _number_cell(c.mean_delta_e),
+             _number_cell(c.max_delta_e), c.passed] for c in checks]
+    return _csv_text(CHART_CHECK_COLUMNS, rows)
+
+
+def write_mapping_table(path: str | os.PathLike, entries: Iterable[ViewpointMapping]) -> Path:
+    """Write ``mapping.csv`` (:func:`mapping_table_text`) atomically; returns ``path``."""
+    return write_text(path, mapping_table_text(entries))
+
+
+def write_comparison_table(path: str | os.PathLike, entries: Iterable[ViewpointComparison]) -> Path:
+    """Write ``comparison.csv`` (:func:`comparison_table_text`) atomically; returns ``path``."""
+    return write_text(path, comparison_table_text(entries))
+
+
+def write_chart_check_table(path: str | os.PathLike, checks: Iterable[ChartCheck]) -> Path:
+    """Write ``chart_check.csv`` (:func:`chart_check_table_text`) atomically; returns ``path``."""
+    return write_text(path, chart_check_table_text(checks))
+
+
+def mapping_document(entries: Sequence[ViewpointMapping], levels: int, tolerance: float,
+                     lab_tables: dict[str, str], version: str) -> dict[str, Any]:
+    """``mapping.json``: ``grasspixel_version``, ``lab_tables`` (source -> the Lab table mapped),
+    ``levels``, ``tolerance`` and ``mappings`` (one :meth:`ViewpointMapping.to_dict` per entry)."""
+    return {"grasspixel_version": version, "lab_tables": dict(lab_tables), "levels": levels,
+            "tolerance": tolerance, "mappings": [entry.to_dict() for entry in entries]}
+
+
+def comparison_document(entries: Sequence[ViewpointComparison], levels: int, tolerance: float,
+                        cg_source: str, real_source: str, version: str) -> dict[str, Any]:
+    """``comparison.json``: run information, a ``summary`` over the viewpoints and ``comparisons``
+    (one :meth:`ViewpointComparison.to_dict` per entry); keys in ``docs/mapping.md``."""
+    entries = list(entries)
+    if not entries:
+        raise InputError("comparison_document: no viewpoint to compare")
+    means = [e.series.mean_delta_e for e in entries]
+    return {
+        "grasspixel_version": version,
+        "cg_source": cg_source,
+        "real_source": real_source,
+        "levels": levels,
+        "tolerance": tolerance,
+        "summary": {
+            "viewpoints": len(entries),
+            "mean_delta_e_min": min(means),
+            "mean_delta_e_max": max(means),
+            "max_delta_e": max(e.series.max_delta_e for e in entries),
+            "viewpoints_all_in_real_lists": sum(bool(e.mapping.all_in_real_lists) for e in entries),
+        },
+        "comparisons": [entry.to_dict() for entry in entries],
+    }
+
+
+def chart_check_document(checks: Sequence[ChartCheck]) -> dict[str, Any]:
+    """``chart_check.json``: ``viewpoints``, one :meth:`ChartCheck.to_dict` per viewpoint."""
+    return {"viewpoints": [check.to_dict() for check in checks]}

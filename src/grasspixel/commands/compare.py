@@ -3,7 +3,8 @@
 Both files are Lab tables with the same viewpoints and, per viewpoint, the same lengths. For each
 viewpoint: dE00 per length with its mean and maximum (Table 3), the colour-scale mapping of both, and
 per level whether the CG choice is in the real list with the dE00 between the real Lab at the CG
-choice and the real reference. Writes ``comparison.csv`` and ``comparison.json`` into ``--out``
+choice and the real reference. Writes ``comparison.csv`` (:data:`grasspixel.tables.COMPARISON_COLUMNS`)
+and ``comparison.json`` into ``--out`` through the one writer of each in :mod:`grasspixel.tables`
 (keys in ``docs/mapping.md``); nothing is written when an input is bad.
 """
 
@@ -19,10 +20,7 @@ from grasspixel import __version__
 from grasspixel.commands.map import (
     add_mapping_options,
     check_levels_tolerance,
-    csv_text,
-    lengths_text,
     make_console,
-    number_text,
     short_lengths,
     viewpoint_title,
     write_outputs,
@@ -37,28 +35,19 @@ from grasspixel.mapping import (
     compare_series,
 )
 from grasspixel.mapping.compare import LENGTH_MATCH_MM
-from grasspixel.tables import LabSeries, read_lab_table
+from grasspixel.tables import (
+    COMPARISON_COLUMNS,
+    LabSeries,
+    ViewpointComparison,
+    comparison_document,
+    comparison_table_text,
+    read_lab_table,
+)
 
 __all__ = ["register", "run", "run_compare", "pair_series", "COMPARISON_CSV_COLUMNS"]
 
-#: Columns of ``comparison.csv``: one row per viewpoint and level.
-COMPARISON_CSV_COLUMNS = (
-    "environment",
-    "distance_m",
-    "angle_deg",
-    "mean_delta_e",
-    "max_delta_e",
-    "max_delta_e_length_mm",
-    "level",
-    "cg_lengths_mm",
-    "real_lengths_mm",
-    "cg_best_length_mm",
-    "real_best_length_mm",
-    "cg_in_real_list",
-    "real_delta_e_at_cg",
-    "cg_feasible",
-    "real_feasible",
-)
+#: Columns of ``comparison.csv`` (the one schema, :data:`grasspixel.tables.COMPARISON_COLUMNS`).
+COMPARISON_CSV_COLUMNS = COMPARISON_COLUMNS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -118,53 +107,10 @@ def pair_series(
 Result = tuple[LabSeries, SeriesComparison, ColorScaleMapping, ColorScaleMapping, MappingComparison]
 
 
-def _record(result: Result) -> dict[str, Any]:
+def _entry(result: Result) -> ViewpointComparison:
     real, series_cmp, cg_map, real_map, map_cmp = result
-    return {
-        "environment": real.environment,
-        "distance_m": real.distance_m,
-        "angle_deg": real.angle_deg,
-        "lengths_mm": real.lengths_mm.tolist(),
-        "delta_e": series_cmp.delta_e.tolist(),
-        "mean_delta_e": series_cmp.mean_delta_e,
-        "max_delta_e": series_cmp.max_delta_e,
-        "max_delta_e_length_mm": series_cmp.max_length_mm,
-        "levels": map_cmp.levels,
-        "tolerance": map_cmp.tolerance,
-        "cg_feasible": map_cmp.cg_feasible,
-        "real_feasible": map_cmp.real_feasible,
-        "all_in_real_lists": map_cmp.all_in_real_lists,
-        "max_real_delta_e_at_cg": map_cmp.max_real_delta_e_at_cg,
-        "levels_detail": [d.to_dict() for d in map_cmp.levels_detail],
-        "cg_mapping": cg_map.to_dict(),
-        "real_mapping": real_map.to_dict(),
-    }
-
-
-def _csv(results: list[Result]) -> str:
-    rows = []
-    for real, series_cmp, _, _, map_cmp in results:
-        for d in map_cmp.levels_detail:
-            rows.append(
-                [
-                    real.environment,
-                    number_text(real.distance_m),
-                    number_text(real.angle_deg),
-                    number_text(series_cmp.mean_delta_e),
-                    number_text(series_cmp.max_delta_e),
-                    number_text(series_cmp.max_length_mm),
-                    d.level,
-                    lengths_text(d.cg_lengths_mm),
-                    lengths_text(d.real_lengths_mm),
-                    number_text(d.cg_best_length_mm),
-                    number_text(d.real_best_length_mm),
-                    "" if d.cg_in_real_list is None else d.cg_in_real_list,
-                    number_text(d.real_delta_e_at_cg),
-                    map_cmp.cg_feasible,
-                    map_cmp.real_feasible,
-                ]
-            )
-    return csv_text(COMPARISON_CSV_COLUMNS, rows)
+    return ViewpointComparison(real.environment, real.distance_m, real.angle_deg, series_cmp, cg_map, real_map,
+                               map_cmp)
 
 
 def _verdict(feasible: bool) -> str:
@@ -235,23 +181,9 @@ def run_compare(
         cg_map = color_scale_mapping(real.lengths_mm, cg.labs, levels, tolerance)
         real_map = color_scale_mapping(real.lengths_mm, real.labs, levels, tolerance)
         results.append((real, series_cmp, cg_map, real_map, compare_mappings(cg_map, real_map)))
-    means = [r[1].mean_delta_e for r in results]
-    document = {
-        "grasspixel_version": __version__,
-        "cg_source": str(cg_table),
-        "real_source": str(real_table),
-        "levels": levels,
-        "tolerance": tolerance,
-        "summary": {
-            "viewpoints": len(results),
-            "mean_delta_e_min": min(means),
-            "mean_delta_e_max": max(means),
-            "max_delta_e": max(r[1].max_delta_e for r in results),
-            "viewpoints_all_in_real_lists": sum(r[4].all_in_real_lists for r in results),
-        },
-        "comparisons": [_record(r) for r in results],
-    }
-    paths = write_outputs(out, {"comparison.csv": _csv(results), "comparison.json": document})
+    entries = [_entry(r) for r in results]
+    document = comparison_document(entries, levels, tolerance, str(cg_table), str(real_table), __version__)
+    paths = write_outputs(out, {"comparison.csv": comparison_table_text(entries), "comparison.json": document})
     console = console or make_console()
     _print(console, results, tolerance)
     for path in paths:

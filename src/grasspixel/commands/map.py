@@ -1,16 +1,15 @@
 """``grasspixel map LAB.csv``: the colour-scale mapping of every viewpoint in a Lab table.
 
 One mapping (Section 5.3.1, Eq. 4) per ``(environment, distance_m, angle_deg)`` in the file. Prints a
-Table 4-style table per viewpoint and writes ``mapping.csv`` (one row per viewpoint and level) and
-``mapping.json`` into ``--out``. Every input is read and every mapping computed before anything is
+Table 4-style table per viewpoint and writes ``mapping.csv`` (one row per viewpoint and level, the
+schema of :data:`grasspixel.tables.MAPPING_COLUMNS` with ``source`` = ``table``) and ``mapping.json``
+into ``--out``, through the one writer of each in :mod:`grasspixel.tables`. Every input is read and every mapping computed before anything is
 written, so a bad file or value leaves no output behind. See ``docs/mapping.md``.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import math
 import sys
 from pathlib import Path
@@ -20,7 +19,14 @@ from grasspixel import __version__
 from grasspixel.errors import DataFileError, InputError
 from grasspixel.fileio import write_json, write_text
 from grasspixel.mapping import ColorScaleMapping, color_scale_mapping
-from grasspixel.tables import LabSeries, read_lab_table
+from grasspixel.tables import (
+    MAPPING_COLUMNS,
+    LabSeries,
+    ViewpointMapping,
+    mapping_document,
+    mapping_table_text,
+    read_lab_table,
+)
 
 __all__ = [
     "register",
@@ -34,24 +40,8 @@ __all__ = [
     "MAPPING_CSV_COLUMNS",
 ]
 
-#: Columns of ``mapping.csv``.
-MAPPING_CSV_COLUMNS = (
-    "environment",
-    "distance_m",
-    "angle_deg",
-    "levels",
-    "tolerance",
-    "level",
-    "reference_L",
-    "reference_a",
-    "reference_b",
-    "lengths_mm",
-    "best_length_mm",
-    "best_delta_e",
-    "feasible",
-    "delta_e_ends",
-)
-
+#: Columns of ``mapping.csv`` (the one schema, :data:`grasspixel.tables.MAPPING_COLUMNS`).
+MAPPING_CSV_COLUMNS = MAPPING_COLUMNS
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -90,56 +80,19 @@ def map_all(series_list: Iterable[LabSeries], levels: int, tolerance: float) -> 
     return [(s, color_scale_mapping(s.lengths_mm, s.labs, levels, tolerance)) for s in series_list]
 
 
-def mapping_record(series: LabSeries, mapping: ColorScaleMapping) -> dict[str, Any]:
-    """One entry of ``mapping.json``'s ``mappings``: the viewpoint, then :meth:`ColorScaleMapping.to_dict`."""
-    return {
-        "environment": series.environment,
-        "distance_m": series.distance_m,
-        "angle_deg": series.angle_deg,
-        **mapping.to_dict(),
-    }
+def viewpoint_mapping(series: LabSeries, mapping: ColorScaleMapping, source: str = "table") -> ViewpointMapping:
+    """The mapping of ``series`` as the table writers take it."""
+    return ViewpointMapping(source, series.environment, series.distance_m, series.angle_deg, mapping)
 
 
-def number_text(value: float | None) -> str:
-    """A float as CSV text that reads back exactly; empty for None."""
-    return "" if value is None else repr(float(value))
-
-
-def lengths_text(lengths: Sequence[float]) -> str:
-    """Lengths joined by ';' (exact), as in ``mapping.csv`` and ``comparison.csv``."""
-    return ";".join(repr(float(x)) for x in lengths)
-
-
-def csv_text(columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
-    writer.writerows(rows)
-    return buffer.getvalue()
+def mapping_record(series: LabSeries, mapping: ColorScaleMapping, source: str = "table") -> dict[str, Any]:
+    """One entry of ``mapping.json``'s ``mappings`` (:meth:`grasspixel.tables.ViewpointMapping.to_dict`)."""
+    return viewpoint_mapping(series, mapping, source).to_dict()
 
 
 def mapping_csv_text(results: Sequence[tuple[LabSeries, ColorScaleMapping]]) -> str:
-    """``mapping.csv``: one row per viewpoint and level."""
-    rows = []
-    for series, m in results:
-        for n in range(m.levels):
-            rows.append(
-                [
-                    series.environment,
-                    number_text(series.distance_m),
-                    number_text(series.angle_deg),
-                    m.levels,
-                    number_text(m.tolerance),
-                    n,
-                    *(number_text(v) for v in m.references[n]),
-                    lengths_text(m.candidates[n]),
-                    number_text(m.best_lengths[n]),
-                    number_text(m.best_delta_e[n]),
-                    m.feasible,
-                    number_text(m.delta_e_ends),
-                ]
-            )
-    return csv_text(MAPPING_CSV_COLUMNS, rows)
+    """``mapping.csv``: one row per viewpoint and level (:func:`grasspixel.tables.mapping_table_text`)."""
+    return mapping_table_text([viewpoint_mapping(s, m) for s, m in results])
 
 
 def write_outputs(out: Path, files: dict[str, str | dict]) -> list[Path]:
@@ -216,13 +169,8 @@ def run_map(
     check_levels_tolerance(levels, tolerance)
     series_list = read_lab_table(lab_table)
     results = map_all(series_list, levels, tolerance)
-    document = {
-        "grasspixel_version": __version__,
-        "source": str(lab_table),
-        "levels": levels,
-        "tolerance": tolerance,
-        "mappings": [mapping_record(s, m) for s, m in results],
-    }
+    document = mapping_document([viewpoint_mapping(s, m) for s, m in results], levels, tolerance,
+                                {"table": str(lab_table)}, __version__)
     paths = write_outputs(out, {"mapping.csv": mapping_csv_text(results), "mapping.json": document})
     console = console or make_console()
     for series, m in results:

@@ -1,46 +1,82 @@
 """The runner: the paper's whole Section 5 for every environment and viewpoint of an experiment.
 
-For each environment and viewpoint, named steps in order (pvlib's ModelChain style):
+:class:`ExperimentChain` chains named steps, as pvlib's ``ModelChain`` does; each is a method with
+typed inputs and outputs (the dataclasses below) and each can be replaced by a callable of the same
+signature (``ExperimentChain(config, reference=my_reference)``):
 
-1. ``reference``: the measurements to compare with: read from the Lab and chart tables, or made
-   by the simulator from hidden materials with camera perturbations (a *synthetic* reference, as
-   the demo uses; every output then says so);
-2. ``calibrate``: fit M_Y, M_G to the reference at the calibration lengths D (Section 4.3), per
-   viewpoint or jointly, with held-out viewpoints predicted (beyond the paper);
-3. ``sweep``: render and measure every length with the calibrated materials, corrected to the
-   reference chart (Section 4.2); in prediction mode (no reference) with the default materials,
-   corrected to the datasheet chart;
-4. ``compare``: Table 3 (dE00 per length, mean and max), the chart check (mean dE00 of the 24
-   patches, real vs CG, Section 5.1.2), the colour-scale mappings of CG and reference (Section
-   5.3.1) and their comparison (Section 5.3.2).
+1. ``reference`` (:class:`RunState` -> :class:`Reference`): the measurements to compare with, made by
+   the method of :data:`REFERENCE_METHODS` that the experiment asks for: read from the Lab and chart
+   tables (``"measurements"``), or made by the simulator from hidden materials with camera
+   perturbations (``"rgb"``, a *synthetic* reference as the demo uses; every output then says so);
+   none in prediction mode;
+2. ``calibrate`` (evaluators by viewpoint -> :class:`Calibration`): fit M_Y, M_G to the reference at
+   the calibration lengths D (Section 4.3), per viewpoint, or jointly with
+   :func:`grasspixel.calibrate.joint.calibrate_joint` and the held-out viewpoints predicted (beyond
+   the paper);
+3. ``sweep`` (one viewpoint -> :class:`SweepOutcome`): render and measure every length with the
+   calibrated materials, corrected to the reference chart (Section 4.2); in prediction mode with the
+   default materials, corrected to the datasheet chart;
+4. ``compare`` (-> :class:`Comparison`): Table 3 (dE00 per length, mean and max) and the chart check
+   (mean dE00 of the 24 patches, real vs CG after correction, Section 5.1.2);
+5. ``map`` (-> :class:`Mapping`): the colour-scale mappings of CG and reference (Section 5.3.1) and
+   their comparison (Section 5.3.2);
+6. ``report``: figures and ``report.html`` from the results directory (:mod:`grasspixel.report`).
 
-Every render goes through the content-hash render cache, so a run stopped at any moment (Ctrl-C,
-``kill -9``) and started again redoes no finished render. Result files are written atomically at the
-end; the report is built last.
+Per viewpoint, each viewpoint is calibrated, swept and its loaded scenes released before the next,
+so memory stays bounded; a joint fit needs every viewpoint's evaluator at once. The result files
+are written (atomically, through the one writer of each table in :mod:`grasspixel.tables`) after
+the ``map`` step, the report last. Every render goes through the content-hash render cache, so a run
+stopped at any moment (Ctrl-C, ``kill -9``) and started again redoes no finished render.
 """
 
 from __future__ import annotations
 
 import contextlib
 import datetime as dt
-import json
 import platform
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
 from grasspixel import __version__
-from grasspixel.errors import ConfigError, GrassPixelError
+from grasspixel.errors import ConfigError
 from grasspixel.experiment.config import ExperimentConfig
-from grasspixel.fileio import write_json, write_text
+from grasspixel.fileio import write_json
 
-__all__ = ["RunSummary", "run_experiment", "SYNTHETIC_NOTICE", "image_stem"]
+__all__ = [
+    "RunSummary",
+    "run_experiment",
+    "SYNTHETIC_NOTICE",
+    "image_stem",
+    "ExperimentChain",
+    "View",
+    "SimulatorSettings",
+    "RunState",
+    "Reference",
+    "Calibration",
+    "SweepOutcome",
+    "Comparison",
+    "Mapping",
+    "REFERENCE_METHODS",
+    "reference_from_measurements",
+    "reference_from_twin",
+    "camera_perturbation",
+]
 
 #: Said plainly in the manifest, the console and the report whenever the reference is simulated.
 SYNTHETIC_NOTICE = "synthetic reference, not real measurements"
+
+#: Progress units of one calibration (its verification renders, as the bar counts them).
+CALIBRATION_PROGRESS_UNITS = 12
+#: Patches of the chart a synthetic reference measures per viewpoint (progress units).
+REFERENCE_CHART_PATCHES = 24
+#: The chart check passes when the mean dE00 of the patches is below this (Section 5.1.2).
+CHART_CHECK_LIMIT_DELTA_E = 3.0
+
+Key = tuple[str, float, float]
 
 
 def image_stem(environment: str, distance_m: float, angle_deg: float, length_mm: float) -> str:
@@ -52,6 +88,166 @@ def image_stem(environment: str, distance_m: float, angle_deg: float, length_mm:
     'iso3664_d1.00_t0.00_L7.50'
     """
     return f"{environment}_d{distance_m:.2f}_t{angle_deg:.2f}_L{length_mm:.2f}"
+
+
+# --------------------------------------------------------------------------------------------------
+# The data the steps pass on
+
+
+@dataclass(frozen=True)
+class View:
+    """One environment and camera position of a run.
+
+    Examples
+    --------
+    >>> View("iso3664", 1.0, 0.0).key, View("iso3664", 1.0, 0.0).label
+    (('iso3664', 1.0, 0.0), 'iso3664 d=1 theta=0')
+    """
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+
+    @property
+    def key(self) -> Key:
+        """``(environment, distance_m, angle_deg)``, as :attr:`grasspixel.tables.LabSeries.key`."""
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    @property
+    def label(self) -> str:
+        """Short text for the progress bar."""
+        return f"{self.environment} d={self.distance_m:g} theta={self.angle_deg:g}"
+
+
+@dataclass(frozen=True)
+class SimulatorSettings:
+    """How every viewpoint of a run is rendered: sampling, scene and cache (one place for the options
+    that the evaluators and the synthetic reference share)."""
+
+    spp: int | None
+    quality: str
+    seed: int
+    design: Any
+    materials: Any
+    chart: str
+    height_m: float
+    cache: Any
+
+    @classmethod
+    def from_config(cls, config: ExperimentConfig, design: Any, cache: Any) -> "SimulatorSettings":
+        """The settings an experiment asks for."""
+        from grasspixel.scene import GrassMaterials
+
+        return cls(spp=config.spp, quality=config.quality_preset, seed=config.seed, design=design,
+                   materials=GrassMaterials(model=config.material_model,
+                                            scattering_radius_mm=config.scattering_radius_mm),
+                   chart=config.chart, height_m=config.camera_height_m, cache=cache)
+
+    def evaluator_options(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`grasspixel.calibrate.make_evaluator_factory`."""
+        return dict(spp=self.spp, quality=self.quality, seed=self.seed, design=self.design,
+                    materials=self.materials, chart=self.chart, height_m=self.height_m, cache=self.cache)
+
+    def twin_options(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`grasspixel.calibrate.twin.make_twin_reference` (the twin has
+        its own seed and takes the height from the viewpoint)."""
+        return dict(spp=self.spp, quality=self.quality, design=self.design, materials=self.materials,
+                    chart=self.chart, cache=self.cache)
+
+
+@dataclass
+class RunState:
+    """What every step of a run sees: the experiment, the scene parts and the progress display."""
+
+    config: ExperimentConfig
+    out_dir: Path
+    cache: Any
+    design: Any
+    environments: dict[str, Any]
+    views: list[View]
+    simulator: SimulatorSettings
+    progress: Any
+
+    @property
+    def lengths_mm(self) -> list[float]:
+        """The green lengths of every series."""
+        return list(self.config.lengths_mm)
+
+
+@dataclass
+class Reference:
+    """The reference measurements by viewpoint (empty in prediction mode).
+
+    ``settings`` is what the manifest records about a synthetic reference (None for measured data).
+    """
+
+    series: dict[Key, Any] = field(default_factory=dict)
+    charts: dict[Key, Any] = field(default_factory=dict)
+    settings: dict[str, Any] | None = None
+
+    def __bool__(self) -> bool:
+        return bool(self.series)
+
+
+@dataclass
+class Calibration:
+    """Fitted materials by viewpoint, and the records of ``calibration.json``."""
+
+    results: dict[Key, Any] = field(default_factory=dict)
+    records: list[dict[str, Any]] = field(default_factory=list)
+    holdouts: list[dict[str, Any]] = field(default_factory=list)
+
+    def extend(self, other: "Calibration") -> None:
+        """Add another step's fits (per-viewpoint mode calibrates one viewpoint at a time)."""
+        self.results.update(other.results)
+        self.records.extend(other.records)
+        self.holdouts.extend(other.holdouts)
+
+
+@dataclass
+class SweepOutcome:
+    """One viewpoint measured over the lengths.
+
+    Attributes
+    ----------
+    view
+        The viewpoint.
+    series
+        :class:`grasspixel.tables.LabSeries` of the CG Lab per length.
+    chart
+        :class:`grasspixel.tables.ChartMeasurement`: the rendered chart's patch means before correction.
+    chart_residual_delta_e
+        dE00 of each chart patch after the correction to the reference chart (the chart check).
+    windows
+        The rendered window image of each length (linear ACEScg).
+    """
+
+    view: View
+    series: Any
+    chart: Any
+    chart_residual_delta_e: np.ndarray
+    windows: dict[float, np.ndarray]
+
+
+@dataclass
+class Comparison:
+    """CG against the reference: Table 3 and the chart check, by viewpoint."""
+
+    series: dict[Key, Any] = field(default_factory=dict)  # grasspixel.mapping.SeriesComparison
+    chart_checks: list[Any] = field(default_factory=list)  # grasspixel.tables.ChartCheck
+
+    def table3(self) -> list[dict[str, Any]]:
+        """Table 3 rows: the viewpoint and :meth:`SeriesComparison.to_dict`."""
+        return [{"environment": key[0], "distance_m": key[1], "angle_deg": key[2], **s.to_dict()}
+                for key, s in self.series.items()]
+
+
+@dataclass
+class Mapping:
+    """The colour-scale mappings (``mapping.csv``) and their comparison (``comparison.csv``)."""
+
+    mappings: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointMapping
+    comparisons: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointComparison
 
 
 @dataclass
@@ -67,55 +263,406 @@ class RunSummary:
     table3: list[dict[str, Any]] = field(default_factory=list)
 
 
-@dataclass
-class _View:
-    environment: str
-    distance_m: float
-    angle_deg: float
-    evaluator: Any = None
-    reference: Any = None  # LabSeries or None
-    reference_chart: Any = None  # ChartMeasurement or None
-    calibration: Any = None
-    cg_series: Any = None
-
-    @property
-    def key(self) -> tuple[str, float, float]:
-        return (self.environment, self.distance_m, self.angle_deg)
+# --------------------------------------------------------------------------------------------------
+# Reference methods
 
 
-class _Steps:
-    """A rich progress display over the named steps, with counts of renders and cache hits."""
+def camera_perturbation(spec: Any) -> Any:
+    """The :class:`grasspixel.calibrate.twin.CameraPerturbation` of a synthetic reference's settings;
+    the noise floor is a twentieth of the relative noise (a dark-signal level well below it)."""
+    from grasspixel.calibrate.twin import CameraPerturbation
 
-    def __init__(self, total: int, console: Any, enabled: bool) -> None:
-        self.total = total
-        self.console = console
-        self.enabled = enabled
-        self._progress = None
-        self._task = None
+    return CameraPerturbation(exposure_gain=spec.exposure, white_balance_gains=spec.white_balance,
+                              noise_relative=spec.noise, noise_floor=spec.noise / 20.0)
 
-    def __enter__(self) -> "_Steps":
-        if self.enabled:
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                                       TimeElapsedColumn, TimeRemainingColumn)
 
-            self._progress = Progress(TextColumn("{task.description:<48}"), BarColumn(), MofNCompleteColumn(),
-                                      TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                                      console=self.console, transient=False)
-            self._progress.__enter__()
-            self._task = self._progress.add_task("starting", total=self.total)
-        return self
+def reference_from_measurements(state: RunState) -> Reference:
+    """The Lab and chart tables of ``[measurements]``, checked to hold every viewpoint and length."""
+    from grasspixel.tables import read_chart_table, read_lab_table
 
-    def __exit__(self, *exc: Any) -> None:
-        if self._progress is not None:
-            self._progress.__exit__(*exc)
+    config = state.config
+    series = {s.key: s for s in read_lab_table(config.measurements_lab)}
+    charts = {c.key: c for c in read_chart_table(config.measurements_chart)}
+    reference = Reference()
+    for view in state.views:
+        for name, table, path in (("Lab", series, config.measurements_lab),
+                                  ("chart", charts, config.measurements_chart)):
+            if view.key not in table:
+                raise ConfigError(
+                    f"measurements: the {name} table {str(path)!r} has no rows for environment "
+                    f"{view.environment!r} at d={view.distance_m:g} m, theta={view.angle_deg:g} deg; "
+                    f"it has: " + ", ".join(f"{k[0]} d={k[1]:g} theta={k[2]:g}" for k in sorted(table))
+                )
+        measured = series[view.key]
+        missing = [v for v in config.lengths_mm if not np.any(np.isclose(measured.lengths_mm, v, atol=1e-6))]
+        if missing:
+            raise ConfigError(
+                f"measurements.lab: {view.environment} d={view.distance_m:g} m theta={view.angle_deg:g} deg "
+                f"lacks the lengths {', '.join(f'{v:g}' for v in missing)} mm of [lengths]"
+            )
+        reference.series[view.key] = measured
+        reference.charts[view.key] = charts[view.key]
+    return reference
 
-    def describe(self, text: str) -> None:
-        if self._progress is not None:
-            self._progress.update(self._task, description=text)
 
-    def advance(self, steps: float = 1.0) -> None:
-        if self._progress is not None:
-            self._progress.advance(self._task, steps)
+def reference_from_twin(state: RunState) -> Reference:
+    """Synthetic measurements: the simulator renders each viewpoint with the hidden materials of
+    ``[synthetic_reference]`` and perturbs the images as a camera would."""
+    from grasspixel.calibrate.twin import describe_perturbation, make_twin_reference
+
+    spec = state.config.synthetic_reference
+    perturbation = camera_perturbation(spec)
+    reference = Reference(settings={
+        "hidden_yellow": list(spec.yellow),
+        "hidden_green": list(spec.green),
+        "perturbation": describe_perturbation(perturbation),
+        "seed": spec.seed,
+    })
+    for view in state.views:
+        state.progress.describe(f"reference  {view.label}")
+        series, charts = make_twin_reference(
+            state.environments[view.environment], [(view.distance_m, view.angle_deg)], spec.yellow, spec.green,
+            state.lengths_mm, perturbation, seed=spec.seed, environment_name=view.environment,
+            **state.simulator.twin_options())
+        reference.series[view.key], reference.charts[view.key] = series[0], charts[0]
+        state.progress.advance(len(state.lengths_mm) + REFERENCE_CHART_PATCHES)
+    return reference
+
+
+#: Reference methods by name (colour-science style: one function per method, one dispatcher,
+#: :meth:`ExperimentChain.reference`).
+REFERENCE_METHODS: dict[str, Callable[[RunState], Reference]] = {
+    "measurements": reference_from_measurements,
+    "rgb": reference_from_twin,
+}
+
+
+def reference_method(config: ExperimentConfig) -> str | None:
+    """The name in :data:`REFERENCE_METHODS` an experiment asks for; None in prediction mode."""
+    if config.measurements_lab is not None:
+        return "measurements"
+    if config.synthetic_reference is not None:
+        return getattr(config.synthetic_reference, "kind", "rgb")
+    return None
+
+
+# --------------------------------------------------------------------------------------------------
+# The chain
+
+
+Step = Callable[..., Any]
+
+
+class ExperimentChain:
+    """The paper's Section 5 as a chain of named, swappable steps (pvlib's ``ModelChain`` style).
+
+    Parameters
+    ----------
+    config
+        A validated experiment (:func:`grasspixel.experiment.load_experiment`).
+    reference, calibrate, sweep, compare, map, report
+        Replacements of the steps of the same name: callables with the signature of the method
+        (without ``self``). None keeps the method.
+
+    Examples
+    --------
+    A reference of one's own instead of the experiment's (here: the measured tables read some other
+    way) is one argument::
+
+        chain = ExperimentChain(config, reference=lambda state: my_reference(state))
+        summary = chain.run(out_dir="results/mine")
+    """
+
+    STEPS = ("reference", "calibrate", "sweep", "compare", "map", "report")
+
+    def __init__(self, config: ExperimentConfig, *, reference: Step | None = None, calibrate: Step | None = None,
+                 sweep: Step | None = None, compare: Step | None = None, map: Step | None = None,
+                 report: Step | None = None) -> None:
+        self.config = config
+        replacements = dict(reference=reference, calibrate=calibrate, sweep=sweep, compare=compare, map=map,
+                            report=report)
+        for name, step in replacements.items():
+            if step is not None:
+                if not callable(step):
+                    raise ConfigError(f"{name}: a step must be callable, got {type(step).__name__}")
+                setattr(self, name, step)
+
+    # ---------------------------------------------------------------------------------------- steps
+
+    def reference(self, state: RunState) -> Reference:
+        """Step 1: the reference measurements, by the method of :data:`REFERENCE_METHODS` the
+        experiment asks for (an empty :class:`Reference` in prediction mode)."""
+        name = reference_method(state.config)
+        if name is None:
+            return Reference()
+        if name not in REFERENCE_METHODS:
+            raise ConfigError(f"synthetic_reference.kind: {name!r} is not available; allowed: "
+                              f"{', '.join(k for k in REFERENCE_METHODS if k != 'measurements')}")
+        return REFERENCE_METHODS[name](state)
+
+    def calibrate(self, state: RunState, evaluators: dict[Key, Any]) -> Calibration:
+        """Step 2: fit M_Y, M_G (Section 4.3) with the experiment's method.
+
+        Per viewpoint, ``evaluators`` holds one viewpoint; jointly, all of them: one pair is fitted
+        by :func:`~grasspixel.calibrate.joint.calibrate_joint` on the viewpoints not held out, and
+        each held-out viewpoint is predicted (:func:`~grasspixel.calibrate.joint.holdout_prediction`).
+        """
+        from grasspixel.calibrate import calibrate
+        from grasspixel.calibrate.joint import calibrate_joint, holdout_prediction
+
+        config = state.config
+        outcome = Calibration()
+        if config.calibration_mode == "per-viewpoint":
+            for key, evaluator in evaluators.items():
+                state.progress.describe(f"calibrate  {View(*key).label}")
+                result = calibrate(evaluator, method=config.calibration_method)
+                outcome.results[key] = result
+                outcome.records.append(result.to_dict())
+                state.progress.advance(CALIBRATION_PROGRESS_UNITS)
+            return outcome
+        fitted = [e for (_, d, a), e in evaluators.items() if (d, a) not in config.holdout]
+        state.progress.describe(f"calibrate  joint over {len(fitted)} viewpoints")
+        result = calibrate_joint(fitted, method=config.calibration_method)
+        outcome.records.append(result.to_dict())
+        for (environment, d, a), evaluator in evaluators.items():
+            outcome.results[(environment, d, a)] = result
+            if (d, a) in config.holdout:
+                prediction = holdout_prediction(fitted + [evaluator], evaluator, method=config.calibration_method,
+                                                levels=config.levels, tolerance=config.tolerance)
+                outcome.holdouts.append(prediction.to_dict())
+        state.progress.advance(CALIBRATION_PROGRESS_UNITS * len(evaluators))
+        return outcome
+
+    def sweep(self, state: RunState, view: View, evaluator: Any, calibration: Any | None) -> SweepOutcome:
+        """Step 3: render and measure every length of one viewpoint with the calibrated materials
+        (the default materials without a calibration), then release its loaded scenes."""
+        from grasspixel.measure.window import patch_means
+        from grasspixel.scene import GrassMaterials
+        from grasspixel.tables import ChartMeasurement, LabSeries
+
+        state.progress.describe(f"sweep      {view.label}")
+        default = GrassMaterials()
+        yellow = calibration.yellow if calibration is not None else default.yellow_scattering_color
+        green = calibration.green if calibration is not None else default.green_scattering_color
+        labs, windows = [], {}
+        for length in state.lengths_mm:
+            image = evaluator.image(yellow, green, length)
+            labs.append(evaluator.measure(image))
+            windows[length] = image
+            state.progress.advance(1)
+        series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(state.lengths_mm, float),
+                           np.array(labs))
+        chart_image, boxes = evaluator.simulator.chart_image()
+        rgb = patch_means(evaluator.develop(chart_image), boxes, inset=evaluator.patch_inset)
+        chart = ChartMeasurement(view.environment, view.distance_m, view.angle_deg,
+                                 tuple(evaluator.target.chart.patch_ids), rgb)
+        residual = np.asarray(evaluator.correction.residual_delta_e, float)
+        release = getattr(evaluator.simulator, "release", None)
+        if release is not None:
+            release()
+        return SweepOutcome(view, series, chart, residual, windows)
+
+    def compare(self, state: RunState, reference: Reference, sweeps: Sequence[SweepOutcome]) -> Comparison:
+        """Step 4: Table 3 (dE00 of CG against the reference per length, Section 5.2) and the chart
+        check (Section 5.1.2) of every viewpoint with a reference."""
+        from grasspixel.mapping import compare_series
+        from grasspixel.tables import ChartCheck
+
+        outcome = Comparison()
+        for sweep in sweeps:
+            key = sweep.view.key
+            if key not in reference.series:
+                continue
+            cg = sweep.series
+            outcome.series[key] = compare_series(cg.labs, reference_labs_at(reference.series[key], cg.lengths_mm),
+                                                 cg.lengths_mm)
+            residual = sweep.chart_residual_delta_e
+            outcome.chart_checks.append(ChartCheck(*key, float(residual.mean()), float(residual.max()),
+                                                   CHART_CHECK_LIMIT_DELTA_E))
+        return outcome
+
+    def map(self, state: RunState, reference: Reference, sweeps: Sequence[SweepOutcome],
+            comparison: Comparison) -> Mapping:
+        """Step 5: the colour-scale mapping of the CG and reference series (Section 5.3.1, Eq. 4) and,
+        per viewpoint with a reference, whether the CG choices fall in the real lists (5.3.2)."""
+        from grasspixel.mapping import color_scale_mapping, compare_mappings
+        from grasspixel.tables import ViewpointComparison, ViewpointMapping
+
+        config = state.config
+        outcome = Mapping()
+        for sweep in sweeps:
+            key, lengths = sweep.view.key, sweep.series.lengths_mm
+            cg = color_scale_mapping(lengths, sweep.series.labs, config.levels, config.tolerance)
+            outcome.mappings.append(ViewpointMapping("cg", *key, cg))
+            if key not in reference.series:
+                continue
+            real_labs = reference_labs_at(reference.series[key], lengths)
+            real = color_scale_mapping(lengths, real_labs, config.levels, config.tolerance)
+            outcome.mappings.append(ViewpointMapping("real", *key, real))
+            outcome.comparisons.append(ViewpointComparison(*key, comparison.series[key], cg, real,
+                                                           compare_mappings(cg, real)))
+        return outcome
+
+    def report(self, state: RunState) -> Path | None:
+        """Step 6: figures and ``report.html`` from the results directory."""
+        from grasspixel.report import build_report
+
+        return build_report(state.out_dir)
+
+    # ------------------------------------------------------------------------------------ the chain
+
+    def evaluator(self, state: RunState, view: View, reference: Reference) -> Any:
+        """The evaluator of one viewpoint: its simulator measured against its reference, or, in
+        prediction mode, against the datasheet chart (:func:`prediction_target`)."""
+        from grasspixel.calibrate import make_evaluator_factory
+        from grasspixel.calibrate.objective import CalibrationTarget
+
+        factory = make_evaluator_factory(environment=state.environments[view.environment],
+                                         **state.simulator.evaluator_options())
+        if view.key in reference.series:
+            target = CalibrationTarget(reference.series[view.key], reference.charts[view.key],
+                                       state.config.calibration_lengths_mm)
+        else:
+            target = prediction_target(view, state.lengths_mm, state.config.chart)
+        return factory(target)
+
+    def calibrate_and_sweep(self, state: RunState, reference: Reference) -> tuple[Calibration, list[SweepOutcome]]:
+        """Steps 2 and 3 in the order that keeps memory bounded: per viewpoint, one viewpoint after
+        the other; jointly, every evaluator first, one fit, then the sweeps."""
+        calibration, sweeps = Calibration(), []
+        if not reference or state.config.calibration_mode == "per-viewpoint":
+            for view in state.views:
+                evaluator = self.evaluator(state, view, reference)
+                if reference:
+                    calibration.extend(self.calibrate(state, {view.key: evaluator}))
+                sweeps.append(self.sweep(state, view, evaluator, calibration.results.get(view.key)))
+            return calibration, sweeps
+        evaluators = {view.key: self.evaluator(state, view, reference) for view in state.views}
+        calibration.extend(self.calibrate(state, evaluators))
+        for view in state.views:
+            sweeps.append(self.sweep(state, view, evaluators[view.key], calibration.results.get(view.key)))
+        return calibration, sweeps
+
+    def prepare(self, out_dir: str | Path | None, cache_dir: str | Path | None, progress: Any) -> RunState:
+        """The run's state: results directory, render cache, design, environments and viewpoints."""
+        from grasspixel.render.cache import RenderCache
+
+        config = self.config
+        out = Path(out_dir) if out_dir is not None else config.output
+        if out.exists() and not out.is_dir():
+            raise ConfigError(f"output: {str(out)!r} exists and is not a directory")
+        cache = RenderCache(cache_dir)
+        design = _design(config)
+        environments = {spec.name: _environment(spec) for spec in config.environments}
+        views = [View(name, d, a) for name in environments for d, a in config.viewpoints]
+        return RunState(config=config, out_dir=out, cache=cache, design=design, environments=environments,
+                        views=views, simulator=SimulatorSettings.from_config(config, design, cache),
+                        progress=progress)
+
+    def run(self, out_dir: str | Path | None = None, cache_dir: str | Path | None = None, console: Any = None,
+            progress: bool = True, report: bool = True, command_hint: str = "grasspixel run") -> RunSummary:
+        """Run every step and write the results directory (see ``docs/experiment.md``)."""
+        from rich.console import Console
+
+        config = self.config
+        console = console or Console(stderr=True)
+        started_wall = time.perf_counter()
+        started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+        display = _Progress(0, console, progress)
+        state = self.prepare(out_dir, cache_dir, display)
+        lengths = len(state.lengths_mm)
+        per_view = (lengths + (lengths + REFERENCE_CHART_PATCHES if config.synthetic_reference is not None else 0)
+                    + (CALIBRATION_PROGRESS_UNITS if config.has_reference else 0))
+        display.total = len(state.views) * per_view
+        with _interrupt_message(console, command_hint), display:
+            reference = self.reference(state)
+            calibration, sweeps = self.calibrate_and_sweep(state, reference)
+        comparison = self.compare(state, reference, sweeps)
+        mapping = self.map(state, reference, sweeps, comparison)
+        write_results(state, reference, calibration, sweeps, comparison, mapping)
+        finished = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+        write_json(state.out_dir / "manifest.json",
+                   manifest(state, reference, started, finished, time.perf_counter() - started_wall))
+        report_path = self.report(state) if report else None
+        return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,
+                          cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - started_wall,
+                          synthetic_reference=config.synthetic_reference is not None,
+                          table3=comparison.table3())
+
+
+def run_experiment(
+    config: ExperimentConfig,
+    out_dir: str | Path | None = None,
+    cache_dir: str | Path | None = None,
+    console: Any = None,
+    progress: bool = True,
+    report: bool = True,
+    command_hint: str = "grasspixel run",
+) -> RunSummary:
+    """Run an experiment and write its results directory (see ``docs/experiment.md``).
+
+    ``ExperimentChain(config).run(...)``: the default steps; build an :class:`ExperimentChain` to
+    replace one.
+
+    Parameters
+    ----------
+    config
+        A validated experiment (:func:`grasspixel.experiment.load_experiment`).
+    out_dir
+        Results directory (default ``config.output``).
+    cache_dir
+        Render cache folder (default ``$XDG_CACHE_HOME/grasspixel``).
+    console
+        A ``rich.console.Console`` for messages (default: a new one on stderr).
+    progress
+        Show progress bars.
+    report
+        Build figures and ``report.html`` at the end.
+    command_hint
+        The command that resumes the run, for the message after Ctrl-C.
+
+    Returns
+    -------
+    RunSummary
+    """
+    return ExperimentChain(config).run(out_dir=out_dir, cache_dir=cache_dir, console=console, progress=progress,
+                                       report=report, command_hint=command_hint)
+
+
+# --------------------------------------------------------------------------------------------------
+# Helpers of the steps
+
+
+def prediction_target(view: View, lengths: Sequence[float], chart_name: str) -> Any:
+    """A prediction target: the datasheet chart as the correction target, no measured Lab.
+
+    The evaluator only uses the target's chart in prediction mode; the Lab rows are a neutral
+    placeholder never compared with anything.
+    """
+    from grasspixel.calibrate import CalibrationTarget
+    from grasspixel.color import get_chart
+    from grasspixel.tables import ChartMeasurement, LabSeries
+
+    chart = get_chart(chart_name)
+    series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(lengths, float),
+                       np.tile([50.0, 0.0, 0.0], (len(lengths), 1)))
+    measurement = ChartMeasurement(view.environment, view.distance_m, view.angle_deg, tuple(chart.patch_ids),
+                                   np.asarray(chart.reflectance_acescg, float))
+    return CalibrationTarget(series, measurement, (float(lengths[0]),))
+
+
+def reference_labs_at(series: Any, lengths: Sequence[float]) -> np.ndarray:
+    """The reference Lab at each of ``lengths`` (the nearest measured length; the reference step has
+    checked that every length of the run is measured).
+
+    Examples
+    --------
+    >>> from grasspixel.tables import LabSeries
+    >>> s = LabSeries("room", 3.0, 0.0, [0.0, 7.5, 15.0], [[60, 0, 45], [52, -8, 40], [40, -20, 30]])
+    >>> reference_labs_at(s, [15.0, 0.0])[:, 0].tolist()
+    [40.0, 60.0]
+    """
+    return np.array([series.labs[int(np.argmin(np.abs(series.lengths_mm - length)))] for length in lengths])
 
 
 def _environment(spec: Any) -> Any:
@@ -135,55 +682,77 @@ def _design(config: ExperimentConfig) -> Any:
         raise ConfigError(f"design: {error}") from None
 
 
-def _placeholder_target(view: _View, lengths: Sequence[float], chart_name: str) -> Any:
-    """A prediction target: the datasheet chart as the correction target, no measured Lab.
+def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
+                  comparison: Comparison, mapping: Mapping) -> None:
+    """The results directory's tables and images (``docs/experiment.md``), each through its one
+    writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically."""
+    from grasspixel.render.output import write_exr, write_png_preview
+    from grasspixel.tables import (
+        chart_check_document,
+        comparison_document,
+        comparison_table_text,
+        mapping_document,
+        write_chart_check_table,
+        write_chart_table,
+        write_lab_table,
+        write_mapping_table,
+    )
+    from grasspixel.fileio import write_text
 
-    The evaluator only uses the target's chart in prediction mode; the Lab rows are a neutral
-    placeholder never compared with anything.
-    """
-    from grasspixel.calibrate import CalibrationTarget
-    from grasspixel.color import get_chart
-    from grasspixel.tables import ChartMeasurement, LabSeries
-
-    chart = get_chart(chart_name)
-    series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(lengths, float),
-                       np.tile([50.0, 0.0, 0.0], (len(lengths), 1)))
-    measurement = ChartMeasurement(view.environment, view.distance_m, view.angle_deg, tuple(chart.patch_ids),
-                                   np.asarray(chart.reflectance_acescg, float))
-    return CalibrationTarget(series, measurement, (float(lengths[0]),))
-
-
-def _load_reference(config: ExperimentConfig, views: list[_View]) -> None:
-    from grasspixel.tables import read_chart_table, read_lab_table
-
-    series = {s.key: s for s in read_lab_table(config.measurements_lab)}
-    charts = {c.key: c for c in read_chart_table(config.measurements_chart)}
-    for view in views:
-        for name, table, path in (("Lab", series, config.measurements_lab),
-                                  ("chart", charts, config.measurements_chart)):
-            if view.key not in table:
-                raise ConfigError(
-                    f"measurements: the {name} table {str(path)!r} has no rows for environment "
-                    f"{view.environment!r} at d={view.distance_m:g} m, theta={view.angle_deg:g} deg; "
-                    f"it has: " + ", ".join(f"{k[0]} d={k[1]:g} theta={k[2]:g}" for k in sorted(table))
-                )
-        view.reference = series[view.key]
-        view.reference_chart = charts[view.key]
-        missing = [v for v in config.lengths_mm if not np.any(np.isclose(view.reference.lengths_mm, v, atol=1e-6))]
-        if missing:
-            raise ConfigError(
-                f"measurements.lab: {view.environment} d={view.distance_m:g} m theta={view.angle_deg:g} deg "
-                f"lacks the lengths {', '.join(f'{v:g}' for v in missing)} mm of [lengths]"
-            )
+    config, out = state.config, state.out_dir
+    out.mkdir(parents=True, exist_ok=True)
+    write_lab_table(out / "lab.csv", [s.series for s in sweeps])
+    write_chart_table(out / "chart.csv", [s.chart for s in sweeps])
+    lab_tables = {"cg": "lab.csv"}
+    if reference:
+        keys = [s.view.key for s in sweeps if s.view.key in reference.series]
+        write_lab_table(out / "lab_real.csv", [reference.series[k] for k in keys])
+        write_chart_table(out / "chart_real.csv", [reference.charts[k] for k in keys])
+        lab_tables["real"] = "lab_real.csv"
+        write_json(out / "comparison.json", _jsonable(comparison_document(
+            mapping.comparisons, config.levels, config.tolerance, "lab.csv", "lab_real.csv", __version__)))
+        write_text(out / "comparison.csv", comparison_table_text(mapping.comparisons))
+        write_json(out / "chart_check.json", _jsonable(chart_check_document(comparison.chart_checks)))
+        write_chart_check_table(out / "chart_check.csv", comparison.chart_checks)
+        write_json(out / "calibration.json", _jsonable({"calibrations": calibration.records,
+                                                         "holdouts": calibration.holdouts}))
+    write_json(out / "mapping.json", _jsonable(mapping_document(mapping.mappings, config.levels, config.tolerance,
+                                                                lab_tables, __version__)))
+    write_mapping_table(out / "mapping.csv", mapping.mappings)
+    images = out / "images"
+    for sweep in sweeps:
+        for length, image in sweep.windows.items():
+            stem = image_stem(*sweep.view.key, length)
+            write_exr(images / f"{stem}.exr", image)
+            write_png_preview(images / f"{stem}.png", np.clip(image, 0.0, None))
 
 
-def _simulator_options(config: ExperimentConfig, design: Any, cache: Any) -> dict[str, Any]:
-    from grasspixel.scene import GrassMaterials
-
-    return dict(spp=config.spp, quality=config.quality_preset, seed=config.seed, design=design,
-                materials=GrassMaterials(model=config.material_model,
-                                         scattering_radius_mm=config.scattering_radius_mm),
-                chart=config.chart, height_m=config.camera_height_m, cache=cache)
+def manifest(state: RunState, reference: Reference, started: str, finished: str, wall_s: float) -> dict[str, Any]:
+    """``manifest.json``: the experiment as read, versions, seeds, times and render counts."""
+    config = state.config
+    synthetic = config.synthetic_reference is not None
+    return {
+        "experiment": _jsonable(config.source),
+        "name": config.name,
+        "mode": config.mode,
+        "synthetic_reference": synthetic,
+        "notice": SYNTHETIC_NOTICE if synthetic else None,
+        "synthetic_reference_settings": reference.settings if synthetic else None,
+        "versions": _versions(),
+        "seeds": {"render": config.seed, "reference": config.synthetic_reference.seed if synthetic else None},
+        "quality": {"preset": config.quality_preset, "spp": config.spp, "material_model": config.material_model},
+        "started": started,
+        "finished": finished,
+        "wall_s": round(wall_s, 3),
+        "renders": state.cache.stats.misses,
+        "cache_hits": state.cache.stats.hits,
+        "cache_dir": str(state.cache.directory),
+        "viewpoints": [{"environment": v.environment, "distance_m": v.distance_m, "angle_deg": v.angle_deg}
+                       for v in state.views],
+        "lengths_mm": state.lengths_mm,
+        "levels": config.levels,
+        "tolerance": config.tolerance,
+    }
 
 
 def _jsonable(value: Any) -> Any:
@@ -212,6 +781,43 @@ def _versions() -> dict[str, str]:
     return versions
 
 
+class _Progress:
+    """A rich progress display over the named steps (a no-op when disabled)."""
+
+    def __init__(self, total: int, console: Any, enabled: bool) -> None:
+        self.total = total
+        self.console = console
+        self.enabled = enabled
+        self._progress = None
+        self._task = None
+
+    def __enter__(self) -> "_Progress":
+        if self.enabled:
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                       TimeElapsedColumn, TimeRemainingColumn)
+
+            self._progress = Progress(TextColumn("{task.description:<48}"), BarColumn(), MofNCompleteColumn(),
+                                      TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                      console=self.console, transient=False)
+            self._progress.__enter__()
+            self._task = self._progress.add_task("starting", total=self.total)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._progress is not None:
+            self._progress.__exit__(*exc)
+
+    def describe(self, text: str) -> None:
+        """Show what the run is doing now."""
+        if self._progress is not None:
+            self._progress.update(self._task, description=text)
+
+    def advance(self, steps: float = 1.0) -> None:
+        """Count finished work."""
+        if self._progress is not None:
+            self._progress.advance(self._task, steps)
+
+
 @contextlib.contextmanager
 def _interrupt_message(console: Any, command_hint: str) -> Iterator[None]:
     try:
@@ -220,293 +826,3 @@ def _interrupt_message(console: Any, command_hint: str) -> Iterator[None]:
         console.print(f"[yellow]interrupted.[/] Finished renders are cached; run `{command_hint}` again to "
                       "resume where it stopped.")
         raise
-
-
-def run_experiment(
-    config: ExperimentConfig,
-    out_dir: str | Path | None = None,
-    cache_dir: str | Path | None = None,
-    console: Any = None,
-    progress: bool = True,
-    report: bool = True,
-    command_hint: str = "grasspixel run",
-) -> RunSummary:
-    """Run an experiment and write its results directory (see ``docs/experiment.md``).
-
-    Parameters
-    ----------
-    config
-        A validated experiment (:func:`grasspixel.experiment.load_experiment`).
-    out_dir
-        Results directory (default ``config.output``).
-    cache_dir
-        Render cache folder (default ``$XDG_CACHE_HOME/grasspixel``).
-    console
-        A ``rich.console.Console`` for messages (default: a new one on stderr).
-    progress
-        Show progress bars.
-    report
-        Build figures and ``report.html`` at the end.
-
-    Returns
-    -------
-    RunSummary
-    """
-    from rich.console import Console
-
-    from grasspixel.calibrate import calibrate, make_evaluator_factory
-    from grasspixel.calibrate.joint import holdout_prediction
-    from grasspixel.calibrate.objective import CalibrationTarget
-    from grasspixel.calibrate.twin import CameraPerturbation, describe_perturbation, make_twin_reference
-    from grasspixel.render.cache import RenderCache
-    from grasspixel.render.output import write_exr, write_png_preview
-
-    console = console or Console(stderr=True)
-    out = Path(out_dir) if out_dir is not None else config.output
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"output: {str(out)!r} exists and is not a directory")
-    started_wall = time.perf_counter()
-    started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-    cache = RenderCache(cache_dir)
-    design = _design(config)
-    environments = {spec.name: _environment(spec) for spec in config.environments}
-    views = [_View(name, d, a) for name in environments for d, a in config.viewpoints]
-    lengths = list(config.lengths_mm)
-    synthetic = config.synthetic_reference is not None
-    if config.measurements_lab is not None:
-        _load_reference(config, views)
-    options = _simulator_options(config, design, cache)
-
-    renders_per_view = len(lengths) + (len(lengths) + 24 if synthetic else 0) + (12 if config.has_reference else 0)
-    with _interrupt_message(console, command_hint), \
-            _Steps(len(views) * renders_per_view, console, progress) as steps:
-        # 1. reference
-        if synthetic:
-            spec = config.synthetic_reference
-            perturbation = CameraPerturbation(exposure_gain=spec.exposure, white_balance_gains=spec.white_balance,
-                                              noise_relative=spec.noise, noise_floor=spec.noise / 20.0)
-            for view in views:
-                steps.describe(f"reference  {view.environment} d={view.distance_m:g} theta={view.angle_deg:g}")
-                series, charts = make_twin_reference(
-                    environments[view.environment], [(view.distance_m, view.angle_deg)], spec.yellow, spec.green,
-                    lengths, perturbation, seed=spec.seed, environment_name=view.environment,
-                    **{k: v for k, v in options.items() if k not in ("seed", "height_m")})
-                view.reference, view.reference_chart = series[0], charts[0]
-                steps.advance(len(lengths) + 24)
-
-        # 2-3. calibrate and sweep. Per viewpoint, each viewpoint is finished (calibrated, swept,
-        # its chart measured) and its loaded scenes released before the next, so memory stays
-        # bounded; a joint fit needs every viewpoint's evaluator at once.
-        from grasspixel.scene import GrassMaterials
-        from grasspixel.tables import LabSeries
-
-        calibrations: list[dict[str, Any]] = []
-        holdouts: list[dict[str, Any]] = []
-        default = GrassMaterials()
-        images_dir = out / "images"
-        window_images: dict[tuple[str, float, float, float], np.ndarray] = {}
-        chart_means = []
-
-        def evaluator_for(view: _View) -> Any:
-            factory = make_evaluator_factory(environment=environments[view.environment], **options)
-            if view.reference is not None:
-                target = CalibrationTarget(view.reference, view.reference_chart, config.calibration_lengths_mm)
-            else:
-                target = _placeholder_target(view, lengths, config.chart)
-            return factory(target)
-
-        def sweep(view: _View) -> None:
-            steps.describe(f"sweep      {view.environment} d={view.distance_m:g} theta={view.angle_deg:g}")
-            yellow = view.calibration.yellow if view.calibration is not None else default.yellow_scattering_color
-            green = view.calibration.green if view.calibration is not None else default.green_scattering_color
-            labs = []
-            for length in lengths:
-                image = view.evaluator.image(yellow, green, length)
-                labs.append(view.evaluator.measure(image))
-                window_images[view.key + (length,)] = image
-                steps.advance(1)
-            view.cg_series = LabSeries(view.environment, view.distance_m, view.angle_deg,
-                                       np.asarray(lengths, float), np.array(labs))
-            chart_means.append(_rendered_chart(view))
-            view.evaluator.correction  # fitted (kept) before the scenes go
-            release = getattr(view.evaluator.simulator, "release", None)
-            if release is not None:
-                release()
-
-        if not config.has_reference or config.calibration_mode == "per-viewpoint":
-            for view in views:
-                view.evaluator = evaluator_for(view)
-                if config.has_reference:
-                    steps.describe(f"calibrate  {view.environment} d={view.distance_m:g} theta={view.angle_deg:g}")
-                    view.calibration = calibrate(view.evaluator, method=config.calibration_method)
-                    calibrations.append(view.calibration.to_dict())
-                    steps.advance(12)
-                sweep(view)
-        else:
-            for view in views:
-                view.evaluator = evaluator_for(view)
-            fitted = [v for v in views if (v.distance_m, v.angle_deg) not in config.holdout]
-            steps.describe(f"calibrate  joint over {len(fitted)} viewpoints")
-            if config.calibration_method == "fast":
-                result = calibrate([v.evaluator for v in fitted], method="fast", require_criterion=False)
-            else:
-                result = calibrate([v.evaluator for v in fitted], method=config.calibration_method)
-            result.settings["joint"] = True
-            calibrations.append(result.to_dict())
-            for view in views:
-                view.calibration = result
-                if (view.distance_m, view.angle_deg) in config.holdout:
-                    prediction = holdout_prediction([v.evaluator for v in fitted] + [view.evaluator],
-                                                    view.evaluator, method=config.calibration_method,
-                                                    levels=config.levels, tolerance=config.tolerance)
-                    holdouts.append(prediction.to_dict())
-            steps.advance(12 * len(views))
-            for view in views:
-                sweep(view)
-
-    # 4. compare, map, check: pure computation on the measured series.
-    results = _analyse(config, views)
-    _write_results(config, out, views, results, calibrations, holdouts, chart_means, window_images, images_dir,
-                   write_exr, write_png_preview)
-    finished = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-    renders = cache.stats.misses
-    manifest = {
-        "experiment": _jsonable(config.source),
-        "name": config.name,
-        "mode": config.mode,
-        "synthetic_reference": synthetic,
-        "notice": SYNTHETIC_NOTICE if synthetic else None,
-        "synthetic_reference_settings": None if not synthetic else {
-            "hidden_yellow": list(config.synthetic_reference.yellow),
-            "hidden_green": list(config.synthetic_reference.green),
-            "perturbation": describe_perturbation(perturbation),
-            "seed": config.synthetic_reference.seed,
-        },
-        "versions": _versions(),
-        "seeds": {"render": config.seed,
-                  "reference": None if not synthetic else config.synthetic_reference.seed},
-        "quality": {"preset": config.quality_preset, "spp": config.spp, "material_model": config.material_model},
-        "started": started,
-        "finished": finished,
-        "wall_s": round(time.perf_counter() - started_wall, 3),
-        "renders": renders,
-        "cache_hits": cache.stats.hits,
-        "cache_dir": str(cache.directory),
-        "viewpoints": [{"environment": v.environment, "distance_m": v.distance_m, "angle_deg": v.angle_deg}
-                       for v in views],
-        "lengths_mm": lengths,
-        "levels": config.levels,
-        "tolerance": config.tolerance,
-    }
-    write_json(out / "manifest.json", manifest)
-    report_path = None
-    if report:
-        from grasspixel.report import build_report
-
-        report_path = build_report(out)
-    return RunSummary(out_dir=out, report=report_path, renders=renders, cache_hits=cache.stats.hits,
-                      wall_s=time.perf_counter() - started_wall, synthetic_reference=synthetic,
-                      table3=results["table3"])
-
-
-def _rendered_chart(view: _View) -> Any:
-    from grasspixel.measure.window import patch_means
-    from grasspixel.tables import ChartMeasurement
-
-    evaluator = view.evaluator
-    image, boxes = evaluator.simulator.chart_image()
-    rgb = patch_means(evaluator.develop(image), boxes, inset=evaluator.patch_inset)
-    return ChartMeasurement(view.environment, view.distance_m, view.angle_deg,
-                            tuple(view.evaluator.target.chart.patch_ids), rgb)
-
-
-def _analyse(config: ExperimentConfig, views: list[_View]) -> dict[str, Any]:
-    from grasspixel.mapping import color_scale_mapping, compare_mappings, compare_series
-
-    table3, mappings, comparisons, checks = [], [], [], []
-    for view in views:
-        head = {"environment": view.environment, "distance_m": view.distance_m, "angle_deg": view.angle_deg}
-        cg = color_scale_mapping(view.cg_series.lengths_mm, view.cg_series.labs, config.levels, config.tolerance)
-        mappings.append(dict(head, source="cg", **_mapping_entry(cg)))
-        if view.reference is None:
-            continue
-        real_labs = _labs_at(view.reference, view.cg_series.lengths_mm)
-        series = compare_series(view.cg_series.labs, real_labs, view.cg_series.lengths_mm)
-        real = color_scale_mapping(view.cg_series.lengths_mm, real_labs, config.levels, config.tolerance)
-        mappings.append(dict(head, source="real", **_mapping_entry(real)))
-        comparison = compare_mappings(cg, real)
-        entry = dict(head, **series.to_dict())
-        table3.append(entry)
-        comparisons.append(dict(head, series=series.to_dict(), mapping=comparison.to_dict()))
-        residual = np.asarray(view.evaluator.correction.residual_delta_e, float)
-        checks.append(dict(head, mean_delta_e=float(residual.mean()), max_delta_e=float(residual.max()),
-                           passed=bool(residual.mean() < 3.0)))
-    return {"table3": table3, "mappings": mappings, "comparisons": comparisons, "chart_checks": checks}
-
-
-def _labs_at(series: Any, lengths: Sequence[float]) -> np.ndarray:
-    rows = []
-    for length in lengths:
-        index = int(np.argmin(np.abs(series.lengths_mm - length)))
-        rows.append(series.labs[index])
-    return np.array(rows)
-
-
-def _mapping_entry(mapping: Any) -> dict[str, Any]:
-    data = mapping.to_dict()
-    for key in ("environment", "distance_m", "angle_deg"):
-        data.pop(key, None)
-    return data
-
-
-def _write_results(config, out, views, results, calibrations, holdouts, chart_means, window_images, images_dir,
-                   write_exr, write_png_preview) -> None:
-    from grasspixel.tables import write_chart_table, write_lab_table
-
-    out.mkdir(parents=True, exist_ok=True)
-    write_lab_table(out / "lab.csv", [v.cg_series for v in views])
-    write_chart_table(out / "chart.csv", chart_means)
-    if any(v.reference is not None for v in views):
-        write_lab_table(out / "lab_real.csv", [v.reference for v in views if v.reference is not None])
-        write_chart_table(out / "chart_real.csv", [v.reference_chart for v in views if v.reference is not None])
-        write_json(out / "comparison.json", _jsonable({"viewpoints": results["comparisons"]}))
-        write_text(out / "comparison.csv", _table_csv(results["table3"], ("environment", "distance_m", "angle_deg",
-                                                                          "mean_delta_e", "max_delta_e")))
-        write_json(out / "chart_check.json", _jsonable({"viewpoints": results["chart_checks"]}))
-        write_text(out / "chart_check.csv", _table_csv(results["chart_checks"], ("environment", "distance_m",
-                                                                                "angle_deg", "mean_delta_e",
-                                                                                "max_delta_e", "passed")))
-        write_json(out / "calibration.json", _jsonable({"calibrations": calibrations, "holdouts": holdouts}))
-    write_json(out / "mapping.json", _jsonable({"mappings": results["mappings"]}))
-    write_text(out / "mapping.csv", _mapping_csv(results["mappings"]))
-    for (environment, distance, angle, length), image in window_images.items():
-        stem = image_stem(environment, distance, angle, length)
-        write_exr(images_dir / f"{stem}.exr", image)
-        write_png_preview(images_dir / f"{stem}.png", np.clip(image, 0.0, None))
-
-
-def _table_csv(rows: list[dict[str, Any]], columns: Sequence[str]) -> str:
-    lines = [",".join(columns)]
-    for row in rows:
-        lines.append(",".join(_cell(row.get(c)) for c in columns))
-    return "\n".join(lines) + "\n"
-
-
-def _cell(value: Any) -> str:
-    if isinstance(value, float):
-        return repr(round(value, 6))
-    return str(value)
-
-
-def _mapping_csv(entries: list[dict[str, Any]]) -> str:
-    lines = ["source,environment,distance_m,angle_deg,level,lengths_mm,best_length_mm,best_delta_e,feasible"]
-    for entry in entries:
-        for level in entry.get("levels_detail", []):
-            lengths = ";".join(f"{v:g}" for v in level.get("lengths_mm", []))
-            best = level.get("best_length_mm")
-            best_de = level.get("best_delta_e")
-            lines.append(",".join([entry["source"], entry["environment"], _cell(entry["distance_m"]),
-                                   _cell(entry["angle_deg"]), str(level["level"]), lengths,
-                                   "" if best is None else f"{best:g}",
-                                   "" if best_de is None else _cell(float(best_de)), str(entry["feasible"])]))
-    return "\n".join(lines) + "\n"
