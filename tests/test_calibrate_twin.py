@@ -119,9 +119,10 @@ def test_in_place_colour_update_renders_what_a_fresh_load_renders(cache, mitsuba
                             materials=_materials(MODEL))
 
     def slow(yellow, green):
+        # a new simulator: a new Renderer, so a fresh load of the scene with these colours
         simulator = MitsubaSimulator("iso3664", 2.0, 30.0, spp=1, seed=5,
                                      cache=RenderCache(enabled=False, memory_entries=0),
-                                     materials=_materials(MODEL), use_render_stage=True)
+                                     materials=_materials(MODEL))
         return simulator.window_image(yellow, green, 15.0)
 
     for yellow, green in [((1.0, 1.0, 0.0), (0.5, 1.0, 0.5)), ((1.3, 0.7, 0.4), (0.2, 1.4, 0.1))]:

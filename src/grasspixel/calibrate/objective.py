@@ -34,8 +34,6 @@ value of channel k of every pixel depends only on the channel-k scattering color
 from __future__ import annotations
 
 import dataclasses
-import json
-import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Protocol, Sequence
 
@@ -45,6 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 from grasspixel.color import delta_e00, fit_correction, get_chart
 from grasspixel.color.correction import ColorCorrection
 from grasspixel.errors import CalibrationError, InputError
+from grasspixel.measure.measurement import TIFF_CLIP
 from grasspixel.measure.window import image_to_lab, patch_means
 from grasspixel.tables import ChartMeasurement, LabSeries
 
@@ -355,7 +354,14 @@ class AnalyticSimulator:
 
 
 class MitsubaSimulator:
-    """Renders one viewpoint with the project's scene and render stages, through the render cache.
+    """Renders one viewpoint through the one measurement, :class:`grasspixel.measure.measurement.ViewpointMeasurement`.
+
+    The calibrator's candidates are measured exactly as ``grasspixel sweep`` and the sweep step of
+    ``grasspixel run`` measure (same renders, chart, correction and estimator), at a fixed spp per
+    viewpoint (no top-up: the Lab must be a smooth function of the colours, with common random
+    numbers). Every render goes through the render cache and one :class:`grasspixel.render.Renderer`,
+    which writes a candidate's colours into the loaded scene (``mi.traverse``) instead of loading it
+    again.
 
     Parameters
     ----------
@@ -365,15 +371,14 @@ class MitsubaSimulator:
     distance_m, angle_deg
         The viewpoint (camera height 1.7 m unless ``height_m`` is given).
     spp
-        Samples per pixel of the pixel window; None: from ``quality`` and the window's size
-        (:meth:`grasspixel.render.quality.Quality.spp_for`). The chart gets the spp that gives
-        its patch means the window's noise (:func:`grasspixel.render.quality.chart_spp`).
+        Samples per pixel of the pixel window; None: the measurement's rule (pilot renders for
+        ``quality``'s noise target, :meth:`~grasspixel.measure.measurement.ViewpointMeasurement.window_spp`).
     quality
         Preset name (``draft``, ``default``, ``final``) used when ``spp`` is None.
     seed
-        Sampler seed, fixed across candidates (common random numbers).
+        Measurement seed, fixed across candidates (common random numbers).
     max_depth
-        Path depth; None: the quality's, else the materials' ``default_max_depth``.
+        Path depth; None: the measurement's rule (the quality's, else the materials' own).
     design, materials, camera, chart
         Scene inputs; ``materials`` is the template whose scattering colors are replaced.
     cache
@@ -381,175 +386,129 @@ class MitsubaSimulator:
     environment_name
         Name written into tables (default: the environment's own name).
     chart_spp
-        Samples per pixel of the chart render; None: the render stage's rule (the window's noise
-        per patch mean, :func:`grasspixel.render.quality.chart_spp`).
-    use_render_stage
-        Render every window through :meth:`grasspixel.render.Renderer.render_window` (a fresh
-        load per material change) instead of the in-place colour update; same images, slower.
+        Samples per pixel of the whole-chart image of :meth:`chart_image` (the synthetic reference's
+        photo); None: the measurement's chart rule (:func:`grasspixel.render.quality.chart_spp`).
+    settings
+        A :class:`~grasspixel.measure.measurement.MeasurementSettings` instead of ``spp``,
+        ``quality``, ``seed``, ``max_depth``, ``chart``.
     """
 
     def __init__(self, environment: Any, distance_m: float, angle_deg: float, *, spp: int | None = None,
                  quality: str = "default", seed: int = 0, max_depth: int | None = None, design: Any = None,
                  materials: Any = None, camera: Any = None, chart: str = "spydercheckr24",
                  height_m: float | None = None, cache: Any = None, environment_name: str | None = None,
-                 use_render_stage: bool = False, chart_spp: int | None = None) -> None:
+                 chart_spp: int | None = None, settings: Any = None) -> None:
         from grasspixel import scene as scene_stage
-        from grasspixel.pixel import GrassPixelDesign
-        from grasspixel.render import Renderer
+        from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
         from grasspixel.render.cache import RenderCache
-        from grasspixel.render.quality import get_quality
 
         if isinstance(environment, str):
             environment = scene_stage.environment_from_name(environment)
         self.environment = environment_name or str(getattr(environment, "name", "environment"))
-        self._scene_stage = scene_stage
         self._environment = environment
         self.distance_m = float(distance_m)
         self.angle_deg = float(angle_deg)
         viewpoint_kwargs = {} if height_m is None else {"height_m": float(height_m)}
         self.viewpoint = scene_stage.Viewpoint(self.distance_m, self.angle_deg, **viewpoint_kwargs)
-        self.quality = get_quality(quality)
-        self.design = design if design is not None else GrassPixelDesign()
-        self.materials = materials if materials is not None else scene_stage.GrassMaterials()
-        if max_depth is not None:
-            self.max_depth = int(max_depth)
-        elif self.quality.max_depth is not None:
-            self.max_depth = int(self.quality.max_depth)
-        else:
-            self.max_depth = int(getattr(self.materials, "default_max_depth", 64))
-        self.seed = int(seed)
+        if settings is None:
+            settings = MeasurementSettings(quality=quality, spp=spp, seed=seed, max_depth=max_depth, chart=chart)
+        self.settings = settings
+        self.quality = settings.quality
+        self.seed = int(settings.seed)
+        self.chart = settings.chart
         self.camera = camera
-        self.chart = chart
         self.cache = cache if cache is not None else RenderCache()
-        # Own loaded-scene cache: the two calibration lengths and the chart stay loaded, and
-        # changing materials is a parameter update (render stage), not a reload.
-        self.renderer = Renderer(max_scenes=4)
-        self.render_seconds = 0.0
-        self.renders = 0  # renders actually traced (cache misses)
-        self._window: tuple[int, int, int, int] | None = None
-        self._spp = None if spp is None else int(spp)
+        self.measurement = ViewpointMeasurement(
+            environment, self.viewpoint, settings, design=design, materials=materials, cache=self.cache,
+            **({} if camera is None else {"camera": camera}))
+        self.design = self.measurement.design
+        self.materials = self.measurement.materials
         self._chart_spp = None if chart_spp is None else int(chart_spp)
-        self._base_scenes: dict[float, Any] = {}
-        self._loaded_materials: str | None = None
-        self._loaded: dict[float, tuple[Any, Any]] = {}
-        self.use_render_stage = bool(use_render_stage)
-        self._chart_scene: Any = None
+        self._twins: dict[int, Any] = {}
 
-    def _scene_options(self) -> dict:
-        return {} if self.camera is None else {"camera": self.camera}
+    @property
+    def renderer(self) -> Any:
+        return self.measurement.renderer
 
-    def _scene(self, length_mm: float, yellow: Sequence[float], green: Sequence[float]) -> Any:
-        materials = dataclasses.replace(
-            self.materials,
-            yellow_scattering_color=tuple(float(v) for v in yellow),
-            green_scattering_color=tuple(float(v) for v in green),
-        )
-        key = round(float(length_mm), 6)
-        base = self._base_scenes.get(key)
-        if base is None:
-            # The geometry (blade physics, meshes) is built once per length; candidates only
-            # swap the materials.
-            base = self._scene_stage.build_scene(self.design, float(length_mm), self.viewpoint, self._environment,
-                                                 self.materials, chart=self.chart, **self._scene_options())
-            self._base_scenes[key] = base
-        return base.with_materials(materials)
+    @property
+    def max_depth(self) -> int:
+        return self.settings.depth_for(self.measurement.scene(0.0))
 
-    def _render(self, scene: Any, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
-        from grasspixel.render import active_variant, ensure_mitsuba
-        from grasspixel.render.cache import render_key
+    @property
+    def renders(self) -> int:
+        """Renders actually traced (cache misses)."""
+        return int(self.cache.stats.misses)
 
-        ensure_mitsuba()
-        window = tuple(int(v) for v in window)
-        description = scene.describe()
-        key = render_key(description, window, spp, seed, self.max_depth, str(active_variant()))
-        height, width = window[3] - window[1], window[2] - window[0]
+    @property
+    def render_seconds(self) -> float:
+        return float(self.measurement.render_seconds)
 
-        def render() -> NDArray[np.float32]:
-            start = time.perf_counter()
-            if description.get("kind") == "pixel" and not self.use_render_stage:
-                image = self._render_updated(scene, window, spp, seed)
-            else:
-                # The render stage's in-place update cannot see into the mesh objects that carry
-                # the grass BSDFs and media (a loaded scene would keep its old materials), so it
-                # is given a fresh start whenever the materials change.
-                materials = json.dumps(description.get("materials"), sort_keys=True, default=repr)
-                if materials != self._loaded_materials:
-                    self.renderer.clear()
-                    self._loaded_materials = materials
-                image = self.renderer.render_window(scene, window, spp, seed, self.max_depth)
-            self.render_seconds += time.perf_counter() - start
-            self.renders += 1
-            return image
+    def _materials(self, yellow: Sequence[float], green: Sequence[float]) -> Any:
+        return dataclasses.replace(self.materials, yellow_scattering_color=tuple(float(v) for v in yellow),
+                                   green_scattering_color=tuple(float(v) for v in green))
 
-        return self.cache.get_or_render(key, render, shape=(height, width, 3))
+    def _for_seed(self, seed: int | None) -> Any:
+        """The measurement at another seed (the synthetic reference's), sharing renderer and cache."""
+        from grasspixel.measure.measurement import ViewpointMeasurement
 
-    def _render_updated(self, scene: Any, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
-        """Render a pixel scene, loading its geometry once per length and writing only the
-        scattering colours into the loaded scene (``scene.material_parameters`` through
-        ``mi.traverse``) for every later candidate: the same image as a fresh load (a test checks
-        it bit for bit), without rebuilding the Mitsuba meshes."""
-        from grasspixel.render import ensure_mitsuba
-        from grasspixel.render.engine import without_sampler_seed
-
-        mi = ensure_mitsuba()
-        key = round(float(scene.green_length_mm), 6)
-        loaded = self._loaded.get(key)
-        if loaded is None:
-            scene_dict = scene.to_mitsuba(window_px=window, spp=spp, seed=seed, max_depth=self.max_depth)
-            scene_dict.pop("sensor")
-            mi_scene = mi.load_dict(scene_dict)
-            loaded = (mi_scene, mi.traverse(mi_scene))
-            self._loaded[key] = loaded
-        mi_scene, params = loaded
-        for name, value in scene.material_parameters().items():
-            params[name] = type(params[name])(*value)
-        params.update()
-        sensor = mi.load_dict(without_sampler_seed(scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, window, spp, seed)))
-        image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)[..., :3]
-        height, width = window[3] - window[1], window[2] - window[0]
-        if image.shape != (height, width, 3):
-            raise CalibrationError(f"render: expected a {width} x {height} window, Mitsuba returned {image.shape}")
-        return np.ascontiguousarray(image)
+        if seed is None or int(seed) == self.seed:
+            return self.measurement
+        if int(seed) not in self._twins:
+            base = self.measurement
+            self._twins[int(seed)] = ViewpointMeasurement(
+                base.environment, base.viewpoint, self.settings.with_seed(int(seed)), design=base.design,
+                materials=base.materials, renderer=base.renderer, cache=self.cache, **base.scene_options)
+        return self._twins[int(seed)]
 
     def release(self) -> None:
-        """Drop the loaded Mitsuba scenes (one per length, each with its meshes): a run over many
-        viewpoints keeps memory bounded by releasing each viewpoint once it is measured."""
-        self._loaded.clear()
-        self._base_scenes.clear()
-        self._loaded_materials = None
-        self._chart_scene = None
-        self.renderer.clear()
+        """Drop the loaded Mitsuba scenes: a run over many viewpoints keeps memory bounded."""
+        self.measurement.release()
+        for twin in self._twins.values():
+            twin.release()
 
     def window_px(self) -> tuple[int, int, int, int]:
-        """The pixel window (the projected foundation top; independent of length and materials)."""
-        if self._window is None:
-            scene = self._scene(0.0, self.materials.yellow_scattering_color, self.materials.green_scattering_color)
-            self._window = tuple(int(v) for v in scene.pixel_window_px)  # type: ignore[assignment]
-        return self._window  # type: ignore[return-value]
+        """The measured window (independent of length and materials)."""
+        return self.measurement.window_px()
 
     @property
     def spp(self) -> int:
-        """Samples per pixel of the pixel window."""
-        if self._spp is None:
-            self._spp = int(self.quality.spp_for(self.window_px()))
-        return self._spp
+        """Samples per pixel of the pixel window (all its parts together)."""
+        return int(self.measurement.window_spp()[0])
 
     def window_image(self, yellow: Sequence[float], green: Sequence[float], length_mm: float,
                      seed: int | None = None) -> NDArray[np.float32]:
-        scene = self._scene(length_mm, yellow, green)
-        return self._render(scene, scene.pixel_window_px, self.spp, self.seed if seed is None else int(seed))
+        """The measured window image: the mean of the measurement's independent renders (float64,
+        averaged as :func:`grasspixel.measure.sweep.corrected_window_lab` averages them, so that
+        :meth:`Evaluator.measure` of it is :meth:`window_lab` to the last digit)."""
+        parts = self._for_seed(seed).window_parts(length_mm, self._materials(yellow, green))
+        return np.stack([np.asarray(p, dtype=np.float64) for p in parts]).mean(axis=0)
+
+    def window_lab(self, yellow: Sequence[float], green: Sequence[float], length_mm: float,
+                   target_chart_rgb: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Lab of a candidate, measured as ``grasspixel sweep`` measures (no top-up)."""
+        return self.measurement.measure_length(length_mm, self._materials(yellow, green), target_chart_rgb).lab
+
+    def chart_correction(self, target_chart_rgb: ArrayLike, method: str | None = None) -> ColorCorrection:
+        """The measurement's correction of its rendered chart to ``target_chart_rgb``."""
+        if method is not None and method != self.settings.correction_method:
+            raise InputError(f"correction_method: {method!r} differs from the measurement's "
+                             f"{self.settings.correction_method!r}")
+        return self.measurement.corrections(target_chart_rgb)[0]
+
+    def chart_rgb(self) -> NDArray[np.float64]:
+        """The rendered chart's patch means (linear ACEScg) of the measurement."""
+        return self.measurement.chart().rgb
 
     def chart_image(self, seed: int | None = None) -> tuple[NDArray[np.float32], NDArray[np.float64]]:
+        """A render of the whole chart window and the patch boxes in its coordinates."""
         from grasspixel.render.quality import chart_spp
 
-        if self._chart_scene is None:
-            self._chart_scene = self._scene_stage.build_chart_scene(
-                viewpoint=self.viewpoint, environment=self._environment, chart=self.chart, **self._scene_options())
-        scene = self._chart_scene
+        measurement = self._for_seed(seed)
+        scene = measurement.chart_scene
         boxes = np.asarray(scene.chart_patch_boxes_px, dtype=np.float64).reshape(-1, 4)
         window = tuple(int(v) for v in scene.chart_window_px)
         spp = self._chart_spp if self._chart_spp is not None else chart_spp(self.spp, self.window_px(), boxes)
-        image = self._render(scene, window, spp, self.seed if seed is None else int(seed))
+        image = measurement.chart_image(spp)
         local = boxes - np.array([window[0], window[1], window[0], window[1]], dtype=np.float64)
         return image, local
 
@@ -566,6 +525,7 @@ class MitsubaSimulator:
             "seed": self.seed,
             "max_depth": self.max_depth,
             "chart": self.chart,
+            "measurement": self.settings.as_dict(),
             "cache_dir": str(self.cache.directory),
         }
 
@@ -623,7 +583,7 @@ class Evaluator:
 
     def __init__(self, simulator: Simulator, target: CalibrationTarget, correction_method: str | None = "plantcv",
                  chart_name: str = "spydercheckr24", patch_inset: float = 0.25,
-                 white_level: float | None = 1.0) -> None:
+                 white_level: float | None = TIFF_CLIP) -> None:
         self.simulator = simulator
         self.white_level = None if white_level is None else float(white_level)
         self.target = target
@@ -640,7 +600,11 @@ class Evaluator:
     def correction(self) -> ColorCorrection | None:
         """The correction from the simulated chart to the real chart (fitted on first use)."""
         if not self._correction_ready:
-            if self.correction_method is not None:
+            own = getattr(self.simulator, "chart_correction", None)
+            if self.correction_method is not None and callable(own):
+                # the simulator measures as grasspixel sweep does: its chart, its correction
+                self._correction = own(_chart_in_order(self.target.chart, self.chart_name), self.correction_method)
+            elif self.correction_method is not None:
                 image, boxes = self.simulator.chart_image()
                 rendered = patch_means(self.develop(image), boxes, inset=self.patch_inset)
                 real = _chart_in_order(self.target.chart, self.chart_name)
@@ -655,11 +619,14 @@ class Evaluator:
 
     def image(self, yellow: Sequence[float], green: Sequence[float], length_mm: float) -> NDArray[np.float32]:
         """The raw window image at the calibration seed (counted once per distinct request)."""
+        self._count(yellow, green, length_mm)
+        return self.simulator.window_image(yellow, green, length_mm)
+
+    def _count(self, yellow: Sequence[float], green: Sequence[float], length_mm: float) -> None:
         key = (tuple(round(float(v), 12) for v in yellow), tuple(round(float(v), 12) for v in green),
                round(float(length_mm), 6))
         self.requests += 1
         self._seen.add(key)
-        return self.simulator.window_image(yellow, green, length_mm)
 
     def develop(self, image: ArrayLike) -> NDArray[np.float64]:
         """The render as the paper measured it: clipped to [0, ``white_level``].
@@ -683,6 +650,15 @@ class Evaluator:
              lengths_mm: Sequence[float] | None = None) -> NDArray[np.float64]:
         """Corrected-and-measured Lab at each length, shape (n, 3)."""
         lengths = self.target.lengths_mm if lengths_mm is None else tuple(lengths_mm)
+        own = getattr(self.simulator, "window_lab", None)
+        if callable(own) and self.correction_method is not None:
+            # one measurement: the simulator's, the same as grasspixel sweep's at these settings
+            real = _chart_in_order(self.target.chart, self.chart_name)
+            rows = []
+            for length in lengths:
+                self._count(yellow, green, length)
+                rows.append(own(yellow, green, length, real))
+            return np.array(rows)
         return np.array([self.measure(self.image(yellow, green, length)) for length in lengths])
 
     def delta_e(self, yellow: Sequence[float], green: Sequence[float],

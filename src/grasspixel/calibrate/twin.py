@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from grasspixel.calibrate.objective import DEFAULT_LENGTHS_MM, CalibrationTarget, MitsubaSimulator, Simulator
 from grasspixel.color import get_chart
 from grasspixel.errors import InputError
+from grasspixel.measure.measurement import DEFAULT_LENGTHS_MM as SWEEP_LENGTHS_MM, TIFF_CLIP
 from grasspixel.measure.window import image_to_lab, patch_means
 from grasspixel.tables import ChartMeasurement, LabSeries
 
@@ -63,7 +64,7 @@ class CameraPerturbation:
     white_balance_gains: tuple[float, float, float] = (1.0, 1.0, 1.0)
     noise_relative: float = 0.0
     noise_floor: float = 0.0
-    white_level: float | None = 1.0
+    white_level: float | None = TIFF_CLIP
 
     def __post_init__(self) -> None:
         gains = tuple(float(v) for v in self.white_balance_gains)
@@ -200,7 +201,7 @@ def make_twin_reference(
         ``write_lab_table`` / ``write_chart_table``.
     """
     if lengths_mm is None:
-        lengths_mm = np.round(np.arange(21) * 0.75, 2)
+        lengths_mm = SWEEP_LENGTHS_MM
     series_list, charts = [], []
     for viewpoint in viewpoints:
         if hasattr(viewpoint, "distance_m"):

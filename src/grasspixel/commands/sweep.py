@@ -5,7 +5,10 @@ chart (to the datasheet chart, or to the reference chart of ``--chart``), and wr
 (the Lab table), ``chart.csv`` (the rendered chart's patch means), the window images
 (``windows/pixel_<length>mm.exr`` and ``.png``; ``windows/chart.exr`` and ``.png``, a 4 spp
 picture of the chart for looking: its means come from separate renders of the patches) and
-``sweep.json``.
+``sweep.json`` (settings, spp, noise per length, renders traced and cache hits).
+
+Every render goes through the content-hash render cache (``--cache``, default the user cache
+folder), so a sweep killed at any moment and started again redoes no finished render.
 """
 
 from __future__ import annotations
@@ -39,6 +42,8 @@ def register(subparsers) -> None:
     parser.add_argument("--chart", default=None,
                         help="reference chart table (CSV) to correct to; default: the datasheet chart")
     parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--cache", default=None,
+                        help="render cache folder (default: $XDG_CACHE_HOME/grasspixel/renders)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
 
@@ -48,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.render.backend import active_variant, ensure_mitsuba
     from grasspixel.render.output import write_exr, write_png_preview
-    from grasspixel.measure.sweep import parse_lengths, reference_chart_rgb, sweep
+    from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
+    from grasspixel.measure.sweep import parse_lengths, reference_chart_rgb
+    from grasspixel.render.cache import RenderCache
     from grasspixel.scene import environment_from_name
     from grasspixel.tables import write_chart_table, write_lab_table
 
@@ -63,9 +70,10 @@ def run(args: argparse.Namespace) -> int:
     if args.chart is not None:
         target = reference_chart_rgb(args.chart, environment.name, viewpoint.distance_m, viewpoint.angle_deg)
 
-    result = sweep(environment, viewpoint, lengths, materials=materials, design=design, spp=args.spp,
-                   quality=quality, seed=args.seed, max_depth=args.max_depth, target_chart_rgb=target,
-                   chart_image_spp=CHART_PREVIEW_SPP, progress=not args.no_progress)
+    settings = MeasurementSettings(quality=quality, spp=args.spp, seed=args.seed, max_depth=args.max_depth)
+    measurement = ViewpointMeasurement(environment, viewpoint, settings, design=design, materials=materials,
+                                       target_chart_rgb=target, cache=RenderCache(args.cache))
+    result = measurement.sweep(lengths, chart_image_spp=CHART_PREVIEW_SPP, progress=not args.no_progress)
 
     out = Path(args.out)
     write_lab_table(out / "lab.csv", [result.series])
@@ -82,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
         "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
         "lengths_mm": list(lengths), "spp": result.spp, "chart_spp": result.chart_spp,
         "seed": result.seed, "max_depth": result.max_depth, "quality": quality.name,
-        "noise_constant": result.noise_constant, "estimator": "tiff",
+        "noise_constant": result.noise_constant, "estimator": settings.estimator,
+        "settings": settings.as_dict(), "renders": result.renders, "cache_hits": result.cache_hits,
         "noise_target_de00": quality.noise_target_de00,
         "noise_de00_measured": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}
                                 for row in result.noise_de00],
@@ -95,5 +104,6 @@ def run(args: argparse.Namespace) -> int:
     total = result.seconds["total"]
     print(f"{environment.name} d={viewpoint.distance_m:g} m theta={viewpoint.angle_deg:g} deg: "
           f"{len(lengths)} lengths at {result.spp} spp in {total:.1f} s, measured noise dE00 <= "
-          f"{result.max_noise_de00:.3f} (target {quality.noise_target_de00:g}) -> {out / 'lab.csv'}")
+          f"{result.max_noise_de00:.3f} (target {quality.noise_target_de00:g}); {result.renders} renders, "
+          f"{result.cache_hits} cache hits -> {out / 'lab.csv'}")
     return 0

@@ -77,6 +77,7 @@ class _View:
     reference_chart: Any = None  # ChartMeasurement or None
     calibration: Any = None
     cg_series: Any = None
+    noise: Any = None  # per length: the measured noise of the sweep (grasspixel.measure.measurement)
 
     @property
     def key(self) -> tuple[str, float, float]:
@@ -297,8 +298,9 @@ def run_experiment(
         # 2-3. calibrate and sweep. Per viewpoint, each viewpoint is finished (calibrated, swept,
         # its chart measured) and its loaded scenes released before the next, so memory stays
         # bounded; a joint fit needs every viewpoint's evaluator at once.
+        from grasspixel.calibrate.objective import _chart_in_order
         from grasspixel.scene import GrassMaterials
-        from grasspixel.tables import LabSeries
+        from grasspixel.tables import ChartMeasurement, LabSeries
 
         calibrations: list[dict[str, Any]] = []
         holdouts: list[dict[str, Any]] = []
@@ -316,22 +318,25 @@ def run_experiment(
             return factory(target)
 
         def sweep(view: _View) -> None:
+            # The one measurement (grasspixel.measure.measurement), as `grasspixel sweep` runs it
+            # at these settings: the calibrated colours, corrected to the reference chart.
             steps.describe(f"sweep      {view.environment} d={view.distance_m:g} theta={view.angle_deg:g}")
+            simulator = view.evaluator.simulator
             yellow = view.calibration.yellow if view.calibration is not None else default.yellow_scattering_color
             green = view.calibration.green if view.calibration is not None else default.green_scattering_color
-            labs = []
-            for length in lengths:
-                image = view.evaluator.image(yellow, green, length)
-                labs.append(view.evaluator.measure(image))
+            materials = simulator._materials(yellow, green)
+            target = _chart_in_order(view.evaluator.target.chart, config.chart)
+            result = simulator.measurement.sweep(lengths, materials=materials, target_chart_rgb=target,
+                                                 chart_image_spp=0, on_length=lambda length, image: steps.advance(1))
+            for length, image in zip(lengths, result.windows):
                 window_images[view.key + (length,)] = image
-                steps.advance(1)
             view.cg_series = LabSeries(view.environment, view.distance_m, view.angle_deg,
-                                       np.asarray(lengths, float), np.array(labs))
-            chart_means.append(_rendered_chart(view))
+                                       np.asarray(lengths, float), result.series.labs)
+            view.noise = result.noise_de00
+            chart_means.append(ChartMeasurement(view.environment, view.distance_m, view.angle_deg,
+                                                tuple(view.evaluator.target.chart.patch_ids), result.chart.rgb))
             view.evaluator.correction  # fitted (kept) before the scenes go
-            release = getattr(view.evaluator.simulator, "release", None)
-            if release is not None:
-                release()
+            simulator.release()
 
         if not config.has_reference or config.calibration_mode == "per-viewpoint":
             for view in views:
@@ -407,17 +412,6 @@ def run_experiment(
     return RunSummary(out_dir=out, report=report_path, renders=renders, cache_hits=cache.stats.hits,
                       wall_s=time.perf_counter() - started_wall, synthetic_reference=synthetic,
                       table3=results["table3"])
-
-
-def _rendered_chart(view: _View) -> Any:
-    from grasspixel.measure.window import patch_means
-    from grasspixel.tables import ChartMeasurement
-
-    evaluator = view.evaluator
-    image, boxes = evaluator.simulator.chart_image()
-    rgb = patch_means(evaluator.develop(image), boxes, inset=evaluator.patch_inset)
-    return ChartMeasurement(view.environment, view.distance_m, view.angle_deg,
-                            tuple(view.evaluator.target.chart.patch_ids), rgb)
 
 
 def _analyse(config: ExperimentConfig, views: list[_View]) -> dict[str, Any]:

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 import re
-import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -35,8 +34,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
-from grasspixel.render.engine import DEFAULT_MAX_DEPTH, FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer, default_renderer
-from grasspixel.render.quality import CHART_MAX_SPP, Quality, chart_spp, get_quality, pilot_spp
+from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
+from grasspixel.measure.measurement import (DEFAULT_LENGTHS_MM, ESTIMATORS, TIFF_CLIP, MeasurementSettings,
+                                            ViewpointMeasurement)
+from grasspixel.render.quality import Quality
 
 __all__ = [
     "DEFAULT_LENGTHS_MM",
@@ -57,13 +58,13 @@ __all__ = [
     "SweepResult",
     "measure_chart",
     "patch_windows",
-    "render_chart_patches",
+    "chart_patch_crops",
+    "MeasurementSettings",
+    "ViewpointMeasurement",
     "reference_chart_rgb",
     "sweep",
 ]
 
-#: The paper's lengths: 0 to 15 mm every 0.75 mm (Section 5.1.1), 21 values.
-DEFAULT_LENGTHS_MM: tuple[float, ...] = tuple(round(0.75 * i, 10) for i in range(21))
 #: Centres of the paper's GA search ranges (Section 5.1.2): yellow (1, 1, 0), green (0.5, 1, 0.5).
 DEFAULT_YELLOW = (1.0, 1.0, 0.0)
 DEFAULT_GREEN = (0.5, 1.0, 0.5)
@@ -170,6 +171,10 @@ class SweepResult:
         The noise each length's Lab was *measured* to have, from its own renders (see
         :func:`sweep`): one dict per length with ``window``, ``chart`` and ``total`` (the expected
         dE00 between the Lab of two sweeps with other seeds) and ``spp`` (after any top-up).
+    renders, cache_hits
+        Renders traced and renders found in the render cache by this sweep.
+    settings
+        The :class:`grasspixel.measure.measurement.MeasurementSettings` used.
     """
 
     series: Any
@@ -186,6 +191,9 @@ class SweepResult:
     noise_constant: float | None = None
     seconds: dict[str, Any] = field(default_factory=dict)
     noise_de00: list[dict[str, float]] = field(default_factory=list)
+    renders: int = 0
+    cache_hits: int = 0
+    settings: Any = None
 
     @property
     def max_noise_de00(self) -> float:
@@ -230,29 +238,25 @@ def patch_windows(patch_boxes_px: ArrayLike, inset: float = 0.25) -> list[tuple[
     return windows
 
 
-def render_chart_patches(chart_scene: Any, spp: int, seed: int, max_depth: int,
-                         renderer: Renderer | None = None, inset: float = 0.25) -> NDArray[np.float64]:
-    """Patch means (n, 3) of the chart, rendering only the sampled inner part of each patch.
+def chart_patch_crops(chart_scene: Any, inset: float = 0.25) -> list[tuple[tuple[int, int, int, int], tuple[int, int, int, int]]]:
+    """(render crop, sampled patch window) of every patch: what the chart measurement renders.
 
-    Equal to :func:`measure_chart` of a render of the whole card, at a fraction of the samples
-    (the inner quarter of each patch is about 4 % of the card's bounding box at 1 m).
+    Only the sampled inner part of each patch is rendered (about 4 % of the card's bounding box at
+    1 m). Dr.Jit compiles a kernel per film crop size (the size enters the kernel as a constant), so
+    every patch is rendered in a crop of the same size, the largest inner patch, placed over the
+    patch and clamped into the frame; only the patch's own pixels are averaged.
     """
-    renderer = renderer or default_renderer()
     windows = patch_windows(chart_scene.chart_patch_boxes_px, inset)
-    # Dr.Jit compiles a kernel per film crop size (the size enters the kernel as a constant), so
-    # every patch is rendered in a crop of the same size, the largest inner patch, placed over
-    # the patch and clamped into the frame; only the patch's own pixels are averaged.
     width = max(w[2] - w[0] for w in windows)
     height = max(w[3] - w[1] for w in windows)
     frame_w = int(getattr(getattr(chart_scene, "camera", None), "width_px", FRAME_WIDTH_PX))
     frame_h = int(getattr(getattr(chart_scene, "camera", None), "height_px", FRAME_HEIGHT_PX))
-    means = np.empty((len(windows), 3))
-    for i, (x0, y0, x1, y1) in enumerate(windows):
+    crops = []
+    for x0, y0, x1, y1 in windows:
         cx0 = min(max(0, x0), frame_w - width)
         cy0 = min(max(0, y0), frame_h - height)
-        image = renderer.render_window(chart_scene, (cx0, cy0, cx0 + width, cy0 + height), spp, seed, max_depth)
-        means[i] = image[y0 - cy0:y1 - cy0, x0 - cx0:x1 - cx0].reshape(-1, 3).astype(np.float64).mean(axis=0)
-    return means
+        crops.append(((cx0, cy0, cx0 + width, cy0 + height), (x0, y0, x1, y1)))
+    return crops
 
 
 def reference_chart_rgb(path: Any, environment_name: str, distance_m: float, angle_deg: float,
@@ -283,16 +287,12 @@ def reference_chart_rgb(path: Any, environment_name: str, distance_m: float, ang
     )
 
 
-#: Measurement estimators of :func:`sweep`: see :func:`corrected_window_lab`.
-ESTIMATORS = ("tiff", "unbiased", "per-pixel")
 #: Factor on the window's noise constant for the chart's share of the measurement noise (see sweep).
 CHART_NOISE_FACTOR = math.sqrt(2.0)
-#: Largest value a 16-bit TIFF holds at the scene's exposure (a white diffuser on the pixel top = 1).
-TIFF_CLIP = 1.0
 
 
 def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
-                         estimator: str = "tiff") -> NDArray[np.float64]:
+                         estimator: str = "tiff", clip: float | None = TIFF_CLIP) -> NDArray[np.float64]:
     """Lab of the colour-corrected mean of a window from independent renders of it.
 
     The paper corrects every pixel, then averages (Section 4.2; :func:`image_to_lab`). Its PlantCV
@@ -351,13 +351,13 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     stack = np.stack([np.asarray(img, dtype=np.float64) for img in images])
     mean_image = stack.mean(axis=0)
     if correction is None:
-        if estimator == "tiff":
-            mean_image = np.clip(mean_image, 0.0, TIFF_CLIP)
+        if estimator == "tiff" and clip is not None:
+            mean_image = np.clip(mean_image, 0.0, clip)
         return acescg_to_lab(mean_image.reshape(-1, 3).mean(axis=0))
     if estimator == "per-pixel":
         return image_to_lab(mean_image, correction)
     if estimator == "tiff":
-        return image_to_lab(np.clip(mean_image, 0.0, TIFF_CLIP), correction)
+        return image_to_lab(mean_image if clip is None else np.clip(mean_image, 0.0, clip), correction)
     method = getattr(correction, "method", None)
     if method in ("linear", "affine"):
         return acescg_to_lab(correction.apply(mean_image.reshape(-1, 3).mean(axis=0)))
@@ -391,7 +391,8 @@ def top_up_seeds(seed: int, count: int = 2) -> tuple[int, ...]:
     return tuple((value + 2**31) % 2**32 for value in split_seeds(seed, count))
 
 
-def window_noise_de00(parts: Sequence[ArrayLike], correction: Any, estimator: str) -> float:
+def window_noise_de00(parts: Sequence[ArrayLike], correction: Any, estimator: str,
+                      clip_level: float | None = TIFF_CLIP) -> float:
     """Measured noise of a window Lab from the independent renders it was averaged from.
 
     :func:`.quality.estimate_noise_de00` of the first two renders (the expected dE00 between the
@@ -403,7 +404,7 @@ def window_noise_de00(parts: Sequence[ArrayLike], correction: Any, estimator: st
 
     if len(parts) < 2:
         return math.nan
-    clip = TIFF_CLIP if estimator == "tiff" else None
+    clip = clip_level if estimator == "tiff" else None
     pair = estimate_noise_de00(parts[0], parts[1], correction, clip=clip)
     return float(pair / math.sqrt(len(parts)))
 
@@ -415,7 +416,8 @@ CHART_PARTS = 4
 CHART_SHARE = 1.0 / 3.0
 
 
-def chart_noise_de00(image: ArrayLike, corrections: Sequence[Any], estimator: str) -> float:
+def chart_noise_de00(image: ArrayLike, corrections: Sequence[Any], estimator: str,
+                     clip_level: float | None = TIFF_CLIP) -> float:
     """Measured share of the chart's noise in a window Lab.
 
     ``corrections`` are fitted to ``P`` independent parts of the chart render (:data:`CHART_PARTS`):
@@ -428,7 +430,7 @@ def chart_noise_de00(image: ArrayLike, corrections: Sequence[Any], estimator: st
 
     from grasspixel.color import delta_e00
 
-    labs = [corrected_window_lab([image], c, "per-pixel" if estimator == "unbiased" else estimator)
+    labs = [corrected_window_lab([image], c, "per-pixel" if estimator == "unbiased" else estimator, clip_level)
             for c in corrections]
     pairs = [float(delta_e00(a, b)) for a, b in combinations(labs, 2)]
     return float(np.mean(pairs)) / math.sqrt(len(labs))
@@ -521,9 +523,14 @@ def sweep(
     progress: bool = False,
     on_length: Callable[[float, NDArray[np.float32]], None] | None = None,
     top_up: bool | None = None,
+    cache: Any = None,
+    settings: MeasurementSettings | None = None,
     **scene_options: Any,
 ) -> SweepResult:
     """Render and measure one viewpoint over the green lengths (Section 4.2).
+
+    A wrapper of :meth:`grasspixel.measure.measurement.ViewpointMeasurement.sweep`, the one
+    measurement that ``grasspixel run`` and the calibrator use too.
 
     Parameters
     ----------
@@ -538,42 +545,26 @@ def sweep(
         :class:`grasspixel.scene.GrassMaterials` (default: the centres of the GA ranges).
     design
         :class:`grasspixel.pixel.GrassPixelDesign` (default: the paper's).
-    spp
-        Samples per pixel of the pixel windows; None: measured for ``quality``'s noise target by
-        pilot renders of the shortest and longest length (:func:`.quality.pilot_spp`).
-    quality
-        Preset name or :class:`Quality` (used when ``spp`` is None, and for the path depth).
-    seed
-        Sampler seed, the same for every length (common random numbers).
-    max_depth
-        Path depth (default: the quality's, else the materials' ``default_max_depth``).
-    chart
-        Chart name (``spydercheckr24`` or ``colorchecker-classic``).
+    spp, quality, seed, max_depth, chart, correction_method, estimator, top_up
+        The :class:`~grasspixel.measure.measurement.MeasurementSettings` (ignored when ``settings``
+        is given): spp of a window (None: pilot renders choose it for the quality's noise target),
+        the measurement seed, the path depth (None: the quality's, else the materials' own), the
+        chart, the correction (``plantcv``, the paper's), the estimator (``"tiff"``: clipped to the
+        16-bit TIFF range as the paper's renders were, then corrected per pixel), and whether a
+        length above the noise target is rendered again (None: when spp is the quality's).
     target_chart_rgb
         (n, 3) linear ACEScg target of the correction; None: the datasheet ``reflectance_acescg``.
-    correction_method
-        A :data:`grasspixel.color.CORRECTION_METHODS` name (``plantcv``, the paper's).
-    estimator
-        How the corrected window Lab is measured (:func:`corrected_window_lab`): ``"tiff"``
-        (default: clipped to the 16-bit TIFF range as the paper's renders were, then corrected per
-        pixel), ``"unbiased"`` (each length rendered as three independent renders of a third of
-        the spp) or ``"per-pixel"``.
     chart_image_spp
-        spp of the image of the whole chart window in the result (for looking and for measuring it
-        as a photo; the patch means come from renders of the patches' inner parts only,
-        :func:`render_chart_patches`): None (default) uses the window spp, 0 renders no image.
+        spp of the image of the whole chart window in the result (for looking; the patch means come
+        from renders of the patches' inner parts): None uses the window spp, 0 renders no image.
     renderer
-        Renderer whose scene cache to use (default: the process-wide one).
+        Renderer whose scene cache to use (default: a new one).
     progress
         Show a rich progress bar.
     on_length
-        Called as ``on_length(length_mm, window_image)`` after each window render.
-    top_up
-        Render a length again (once, with :func:`top_up_seeds`) when its measured noise is above
-        1.25 x the quality's target, with the spp that the measurement says brings it to the
-        target; and the chart, once at the first length, when its share is above
-        :data:`CHART_SHARE` of the target. None (default): only when ``spp`` is None (the spp is
-        the quality's to choose).
+        Called as ``on_length(length_mm, window_image)`` after each length.
+    cache
+        :class:`grasspixel.render.cache.RenderCache` every render goes through (default: memory only).
     **scene_options
         Passed to ``build_scene`` (``camera``, ``pixel_top_height_m``).
 
@@ -581,170 +572,21 @@ def sweep(
     for ``"unbiased"``) independent renders whose average is measured and whose per-pixel
     differences give the window's noise (:func:`window_noise_de00`), and the chart patches as
     :data:`CHART_PARTS` parts whose corrections give the chart's share (:func:`chart_noise_de00`);
-    ``SweepResult.noise_de00`` holds both and their quadrature sum. The pilot's noise model
-    ``K / sqrt(spp * pixels)`` assumes a per-sample variance that does not change with spp, which
-    the booth's lamps break: rare samples that see a lamp through a glossy blade are clipped by the
-    TIFF range at low spp and counted at high spp, so a 16 spp pilot can under-read K by 2 to 3
-    times. The measured noise (and the top-up) is what holds the target.
+    ``SweepResult.noise_de00`` holds both and their quadrature sum.
 
     Returns
     -------
     SweepResult
     """
-    from grasspixel.color import fit_correction, get_chart
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.scene import GrassMaterials, build_chart_scene, build_scene, environment_from_name
-    from grasspixel.tables import ChartMeasurement, LabSeries
+    from grasspixel.scene import GrassMaterials
 
-    renderer = renderer or default_renderer()
-    quality = get_quality(quality)
-    design = GrassPixelDesign() if design is None else design
-    materials = GrassMaterials() if materials is None else materials
-    explicit_depth = max_depth if max_depth is not None else quality.max_depth
-    depth = int(explicit_depth if explicit_depth is not None else materials.default_max_depth)
-    if isinstance(environment, str):
-        environment = environment_from_name(environment)
-    lengths = tuple(float(v) for v in lengths_mm)
-    if not lengths:
-        raise InputError("lengths_mm: at least one length is needed")
-    for length in lengths:
-        if not (0.0 <= length <= design.max_green_length_mm):
-            raise InputError(
-                f"lengths_mm: {length!r} is outside [0, {design.max_green_length_mm:g}] mm"
-            )
-    if estimator not in ESTIMATORS:
-        raise InputError(f"estimator: {estimator!r}; allowed: {', '.join(ESTIMATORS)}")
-    chart_data = get_chart(chart)
-    if target_chart_rgb is None:
-        target = np.asarray(chart_data.reflectance_acescg, dtype=float)
-    else:
-        target = np.asarray(target_chart_rgb, dtype=float)
-        if target.shape != (len(chart_data.patch_ids), 3):
-            raise InputError(
-                f"target_chart_rgb: expected shape ({len(chart_data.patch_ids)}, 3), got {target.shape}"
-            )
-
-    # All scenes are built before anything is rendered, so bad input fails before the work.
-    started = time.perf_counter()
-    chart_scene = build_chart_scene(viewpoint=viewpoint, environment=environment, chart=chart, **scene_options)
-    scenes = [
-        build_scene(design, length, viewpoint, environment, materials, chart=chart, **scene_options)
-        for length in lengths
-    ]
-    window0 = tuple(int(v) for v in scenes[0].pixel_window_px)
-    noise_k = None
-    explicit_chart_depth = explicit_depth if explicit_depth is not None else getattr(chart_scene, "default_max_depth", depth)
-    if spp is not None:
-        window_spp = int(spp)
-    else:
-        # The target is on the measured (corrected) Lab, and the correction scales the noise (by
-        # about 2 in the ISO booth), so the pilot measures it through a correction fitted to a pilot
-        # render of the chart patches (seeds apart from the real ones).
-        pilot_chart = render_chart_patches(
-            chart_scene, chart_spp(quality.pilot_spp, window0, chart_scene.chart_patch_boxes_px),
-            1_000_003, int(explicit_chart_depth), renderer)
-        pilot_correction = fit_correction(pilot_chart, target, method=correction_method)
-        pilots = [scenes[0]] if len(scenes) == 1 else [scenes[0], scenes[-1]]
-        window_spp, noise_k = pilot_spp(pilots, window0, quality, quality.pilot_spp, max_depth=depth,
-                                        renderer=renderer, correction=pilot_correction,
-                                        clip=TIFF_CLIP if estimator == "tiff" else None)
-        # The chart is re-rendered with every other seed too, and its noise reaches the Lab through
-        # the correction: with chart_spp's equal noise per patch mean it added about as much as
-        # the window's (bench --verify: 0.21 between seeds where the window alone predicted 0.1),
-        # so the window is given half the variance budget, which doubles both spp.
-        window_spp = quality.spp_for(window0, noise_k * CHART_NOISE_FACTOR)
-    chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
-    patch_boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=float)
-    part_count = 3 if estimator == "unbiased" else 2
-    part_spp = max(1, math.ceil(window_spp / part_count))
-    part_seeds = split_seeds(seed, part_count)
-    window_spp = part_count * part_spp
-    c_spp = CHART_PARTS * math.ceil(chart_spp(window_spp, window0, patch_boxes) / CHART_PARTS)
-    if top_up is None:
-        top_up = spp is None
-    seconds: dict[str, Any] = {"build_scenes_and_pilot": time.perf_counter() - started, "lengths": []}
-
-    windows: list[NDArray[np.float32]] = []
-    boxes: list[tuple[int, int, int, int]] = []
-    labs = np.zeros((len(lengths), 3))
-    with _progress(progress) as bar:
-        task = bar.add_task(f"{environment.name} d={viewpoint.distance_m:g} m "
-                            f"theta={viewpoint.angle_deg:g} deg", total=len(lengths) + 1) if bar else None
-        t0 = time.perf_counter()
-        chart_depth = int(explicit_depth if explicit_depth is not None
-                          else getattr(chart_scene, "default_max_depth", depth))
-        def fit_chart(chart_parts):
-            """The chart (mean of its parts), its correction, and each part's correction."""
-            chart_rgb = np.mean(chart_parts, axis=0)
-            return (chart_rgb, fit_correction(chart_rgb, target, method=correction_method),
-                    [fit_correction(p, target, method=correction_method) for p in chart_parts])
-
-        def measured(parts):
-            """(window, chart) noise of the window Lab measured from ``parts``."""
-            return (window_noise_de00(parts, correction, estimator),
-                    chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator))
-
-        chart_parts = [render_chart_patches(chart_scene, c_spp // CHART_PARTS, s, chart_depth, renderer)
-                       for s in split_seeds(seed, CHART_PARTS)]
-        chart_rgb, correction, part_corrections = fit_chart(chart_parts)
-        chart_image = None
-        image_spp = window_spp if chart_image_spp is None else int(chart_image_spp)
-        if image_spp > 0:
-            chart_image = renderer.render_window(chart_scene, chart_window, image_spp, seed, chart_depth)
-        seconds["chart"] = time.perf_counter() - t0
-        if bar:
-            bar.advance(task)
-        noise_rows: list[dict[str, float]] = []
-        for i, (length, scene) in enumerate(zip(lengths, scenes)):
-            t0 = time.perf_counter()
-            window = tuple(int(v) for v in scene.pixel_window_px)
-            # independent renders of a part of the samples each: their average is measured, their
-            # differences give the noise (three for the "unbiased" estimator's products)
-            parts = [renderer.render_window(scene, window, part_spp, s, depth) for s in part_seeds]
-            length_spp = window_spp
-            window_noise, chart_noise = measured(parts)
-            target_noise = quality.noise_target_de00
-            if top_up and i == 0 and chart_noise > CHART_SHARE * target_noise:
-                # One chart serves every length and costs a twentieth of a window per sample: bring
-                # its share down to CHART_SHARE of the target once, rather than every window.
-                t_chart = time.perf_counter()
-                each = c_spp // CHART_PARTS
-                extra = min(_extra_spp(each, chart_noise, CHART_SHARE * target_noise), CHART_MAX_SPP)
-                more = [render_chart_patches(chart_scene, extra, s, chart_depth, renderer)
-                        for s in top_up_seeds(seed, CHART_PARTS)]
-                chart_parts = _pooled(chart_parts, each, more, extra)
-                c_spp = CHART_PARTS * (each + extra)
-                chart_rgb, correction, part_corrections = fit_chart(chart_parts)
-                window_noise, chart_noise = measured(parts)
-                seconds["chart"] += time.perf_counter() - t_chart
-            if top_up and math.hypot(window_noise, chart_noise) > 1.25 * target_noise and window_spp < quality.max_spp:
-                # the window's share of the budget left by the chart (at least a quarter of it)
-                budget = math.sqrt(max(target_noise ** 2 - chart_noise ** 2, (0.5 * target_noise) ** 2))
-                extra = min(_extra_spp(part_spp, window_noise, budget), quality.max_spp)
-                if extra >= 1:
-                    more = [renderer.render_window(scene, window, extra, s, depth)
-                            for s in top_up_seeds(seed, part_count)]
-                    parts = _pooled(parts, part_spp, more, extra)
-                    length_spp = part_count * (part_spp + extra)
-                    window_noise, chart_noise = measured(parts)
-            total = math.hypot(window_noise, chart_noise)
-            noise_rows.append({"length_mm": float(length), "spp": int(length_spp), "window": window_noise,
-                               "chart": chart_noise, "total": total})
-            labs[i] = corrected_window_lab(parts, correction, estimator)
-            image = np.mean(parts, axis=0).astype(np.float32)
-            windows.append(image)
-            boxes.append(window)
-            seconds["lengths"].append(time.perf_counter() - t0)
-            if on_length is not None:
-                on_length(length, image)
-            if bar:
-                bar.advance(task)
-    seconds["total"] = time.perf_counter() - started
-    series = LabSeries(environment.name, float(viewpoint.distance_m), float(viewpoint.angle_deg),
-                       np.asarray(lengths), labs)
-    chart_measurement = ChartMeasurement(environment.name, float(viewpoint.distance_m),
-                                         float(viewpoint.angle_deg), tuple(chart_data.patch_ids), chart_rgb)
-    return SweepResult(series=series, chart=chart_measurement, correction=correction, windows=windows,
-                       window_px=boxes, chart_image=chart_image, chart_window_px=chart_window,
-                       spp=window_spp, chart_spp=c_spp, seed=int(seed), max_depth=depth,
-                       noise_constant=noise_k, seconds=seconds, noise_de00=noise_rows)
+    if settings is None:
+        settings = MeasurementSettings(quality=quality, spp=spp, seed=seed, max_depth=max_depth,
+                                       estimator=estimator, correction_method=correction_method, chart=chart,
+                                       top_up=top_up)
+    measurement = ViewpointMeasurement(
+        environment, viewpoint, settings, design=GrassPixelDesign() if design is None else design,
+        materials=GrassMaterials() if materials is None else materials, target_chart_rgb=target_chart_rgb,
+        renderer=renderer, cache=cache, **scene_options)
+    return measurement.sweep(lengths_mm, progress=progress, on_length=on_length, chart_image_spp=chart_image_spp)

@@ -229,19 +229,26 @@ def pilot_spp(
     renderer: Any = None,
     seeds: tuple[int, int] = (1_000_001, 1_000_002),
     clip: float | None = None,
+    render: Any = None,
 ) -> tuple[int, float]:
     """Measure the noise constant on pilot renders and return (spp for the target, K).
 
     Each scene (for example the shortest and the longest green length of a sweep) is rendered
     twice at ``spp`` with ``seeds`` (kept apart from the seeds of real renders); K is the largest
-    ``estimate_noise_de00 * sqrt(spp * pixels)`` among them.
+    ``estimate_noise_de00 * sqrt(spp * pixels)`` among them. ``render(scene, window, spp, seed,
+    max_depth)`` renders (default :func:`grasspixel.render.engine.render_window` with ``renderer``;
+    the measurement passes its cached render).
     """
     from grasspixel.render.engine import render_window
+
+    if render is None:
+        def render(scene, window, spp, seed, depth):
+            return render_window(scene, window, spp, seed, depth, renderer)
 
     constants = []
     for scene in scenes:
         depth = max_depth if max_depth is not None else getattr(scene, "default_max_depth", 64)
-        pair = [render_window(scene, window_px, spp, seed, depth, renderer) for seed in seeds]
+        pair = [render(scene, window_px, spp, seed, depth) for seed in seeds]
         noise = estimate_noise_de00(pair[0], pair[1], correction, clip=clip)
         constants.append(noise_constant(noise, spp, window_px))
     constant = max(constants)

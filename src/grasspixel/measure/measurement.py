@@ -1,0 +1,498 @@
+"""One measurement of a rendered viewpoint: its chart, its correction and the Lab of its window.
+
+Every command that turns renders into Lab goes through :class:`ViewpointMeasurement`:
+``grasspixel sweep`` and the sweep step of ``grasspixel run`` (:meth:`ViewpointMeasurement.sweep`),
+the calibrator's evaluator (:class:`grasspixel.calibrate.objective.MitsubaSimulator`, which
+measures candidate materials with :meth:`ViewpointMeasurement.measure_length`) and the synthetic
+reference (:mod:`grasspixel.calibrate.twin`, which renders through :meth:`ViewpointMeasurement.render`).
+So the same settings give the same Lab to the last digit whichever command asks.
+
+What is fixed here, once:
+
+- the settings (:class:`MeasurementSettings`): quality or spp, seed, path depth, estimator, clip
+  level, correction method;
+- the path-depth rule (:meth:`MeasurementSettings.depth_for`): an explicit depth, else the quality's,
+  else the scene's own (``default_max_depth``: deep for the sub-surface model);
+- the clip level (:data:`TIFF_CLIP`, the 16-bit TIFF range of the paper's renders and photos);
+- the default lengths (:data:`DEFAULT_LENGTHS_MM`, the paper's 21);
+- the spp rule: an explicit spp, else pilot renders at the design's shortest and longest length
+  with the model's reference colours (:data:`PILOT_YELLOW`, :data:`PILOT_GREEN`), so every
+  candidate of a calibration and the sweep of its result share one spp per viewpoint and model
+  (common random numbers), whatever lengths or colours are measured;
+- every render goes through the content-hash render cache (:class:`grasspixel.render.cache.RenderCache`)
+  and one :class:`grasspixel.render.Renderer`, so a command killed at any moment and started again
+  redoes no finished render.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from grasspixel.errors import InputError
+from grasspixel.render.quality import Quality, get_quality
+
+__all__ = [
+    "DEFAULT_LENGTHS_MM",
+    "TIFF_CLIP",
+    "ESTIMATORS",
+    "PILOT_YELLOW",
+    "PILOT_GREEN",
+    "MeasurementSettings",
+    "LengthMeasurement",
+    "ChartState",
+    "ViewpointMeasurement",
+]
+
+#: The paper's lengths: 0 to 15 mm every 0.75 mm (Section 5.1.1), 21 values.
+DEFAULT_LENGTHS_MM: tuple[float, ...] = tuple(round(0.75 * i, 10) for i in range(21))
+#: Largest value a 16-bit TIFF holds at the scene's exposure (a white diffuser on the pixel top = 1).
+TIFF_CLIP = 1.0
+#: Measurement estimators (see :func:`grasspixel.measure.sweep.corrected_window_lab`).
+ESTIMATORS = ("tiff", "unbiased", "per-pixel")
+#: Colours of the pilot renders that choose spp: the centres of the paper's GA ranges (Section
+#: 5.1.2), so spp depends on the viewpoint and the model, never on the colours being measured.
+PILOT_YELLOW = (1.0, 1.0, 0.0)
+PILOT_GREEN = (0.5, 1.0, 0.5)
+#: Seeds of the pilot renders, kept apart from the seeds of real renders.
+PILOT_SEEDS = (1_000_001, 1_000_002)
+PILOT_CHART_SEED = 1_000_003
+
+
+@dataclass(frozen=True)
+class MeasurementSettings:
+    """How a viewpoint is rendered and measured (one object for every command).
+
+    Parameters
+    ----------
+    quality
+        Preset name (``draft``, ``default``, ``final``) or :class:`grasspixel.render.quality.Quality`:
+        the noise target when ``spp`` is None, and a path depth if the preset has one.
+    spp
+        Samples per pixel of a pixel window (all its parts together); None: chosen by pilot renders
+        for the quality's noise target.
+    seed
+        Measurement seed; the independent parts of a render use :func:`split_seeds` of it.
+    max_depth
+        Path depth; None: :meth:`depth_for`'s rule.
+    estimator
+        One of :data:`ESTIMATORS`.
+    clip_level
+        Pixels are clipped to [0, clip_level] before the correction (the 16-bit TIFF range); None:
+        not clipped.
+    correction_method
+        A :data:`grasspixel.color.CORRECTION_METHODS` name (``plantcv``: the paper's).
+    chart
+        Chart name.
+    top_up
+        Render a length again when its measured noise is above the target (None: only when the
+        spp is the quality's to choose). Never used by the calibrator (its Lab must be a smooth
+        function of the colours).
+    """
+
+    quality: str | Quality = "default"
+    spp: int | None = None
+    seed: int = 0
+    max_depth: int | None = None
+    estimator: str = "tiff"
+    clip_level: float | None = TIFF_CLIP
+    correction_method: str = "plantcv"
+    chart: str = "spydercheckr24"
+    top_up: bool | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "quality", get_quality(self.quality))
+        if self.spp is not None and (int(self.spp) != self.spp or self.spp < 1):
+            raise InputError(f"spp: {self.spp!r} must be an integer >= 1 (or None: from the quality)")
+        if int(self.seed) != self.seed or not 0 <= self.seed < 2**30:
+            raise InputError(f"seed: {self.seed!r} must be an integer in [0, 2**30)")
+        if self.max_depth is not None and not (self.max_depth == -1 or self.max_depth >= 1):
+            raise InputError(f"max_depth: {self.max_depth!r} must be >= 1 (or -1 for unlimited)")
+        if self.estimator not in ESTIMATORS:
+            raise InputError(f"estimator: {self.estimator!r}; allowed: {', '.join(ESTIMATORS)}")
+        if self.clip_level is not None and not (math.isfinite(self.clip_level) and self.clip_level > 0):
+            raise InputError(f"clip_level: {self.clip_level!r} must be > 0 (or None: no clip)")
+
+    def depth_for(self, scene: Any) -> int:
+        """The path depth of ``scene``: explicit, else the quality's, else the scene's own."""
+        if self.max_depth is not None:
+            return int(self.max_depth)
+        if self.quality.max_depth is not None:
+            return int(self.quality.max_depth)
+        return int(getattr(scene, "default_max_depth", 64))
+
+    @property
+    def part_count(self) -> int:
+        """Independent renders per window (three for the ``unbiased`` estimator's products)."""
+        return 3 if self.estimator == "unbiased" else 2
+
+    def with_seed(self, seed: int) -> "MeasurementSettings":
+        return dataclasses.replace(self, seed=int(seed))
+
+    def as_dict(self) -> dict[str, Any]:
+        data = dataclasses.asdict(self)
+        data["quality"] = self.quality.name
+        return data
+
+
+@dataclass
+class ChartState:
+    """The rendered chart of a viewpoint: its parts, their mean and the spp they used."""
+
+    parts: list[NDArray[np.float64]]
+    spp: int
+    seconds: float = 0.0
+
+    @property
+    def rgb(self) -> NDArray[np.float64]:
+        return np.mean(self.parts, axis=0)
+
+
+@dataclass
+class LengthMeasurement:
+    """The measurement of one length: its Lab, mean image, noise and sampling."""
+
+    length_mm: float
+    lab: NDArray[np.float64]
+    image: NDArray[np.float32]
+    window_px: tuple[int, int, int, int]
+    spp: int
+    noise: dict[str, float] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+class ViewpointMeasurement:
+    """Renders and measures one environment and viewpoint (see the module docstring).
+
+    Parameters
+    ----------
+    environment
+        An ``Environment`` or a name/path for ``environment_from_name``.
+    viewpoint
+        A :class:`grasspixel.scene.Viewpoint`.
+    settings
+        :class:`MeasurementSettings` (default: the defaults).
+    design, materials
+        The pixel and the template materials (default: the paper's design, the default model).
+    target_chart_rgb
+        (n, 3) linear ACEScg target of the correction; None: the datasheet ``reflectance_acescg``.
+    renderer
+        The :class:`grasspixel.render.Renderer` (default: a new one keeping 4 loaded scenes).
+    cache
+        A :class:`grasspixel.render.cache.RenderCache` (default: memory only, nothing on disk).
+    **scene_options
+        Passed to ``build_scene`` (``camera``, ``pixel_top_height_m``).
+    """
+
+    def __init__(self, environment: Any, viewpoint: Any, settings: MeasurementSettings | None = None, *,
+                 design: Any = None, materials: Any = None, target_chart_rgb: ArrayLike | None = None,
+                 renderer: Any = None, cache: Any = None, **scene_options: Any) -> None:
+        from grasspixel.color import get_chart
+        from grasspixel.pixel import GrassPixelDesign
+        from grasspixel.render.cache import RenderCache
+        from grasspixel.render.engine import Renderer
+        from grasspixel.scene import GrassMaterials, environment_from_name
+
+        self.settings = settings if settings is not None else MeasurementSettings()
+        self.environment = environment_from_name(environment) if isinstance(environment, str) else environment
+        self.viewpoint = viewpoint
+        self.design = GrassPixelDesign() if design is None else design
+        self.materials = GrassMaterials() if materials is None else materials
+        self.renderer = renderer if renderer is not None else Renderer(max_scenes=4)
+        self.cache = cache if cache is not None else RenderCache(enabled=False, memory_entries=0)
+        self.scene_options = dict(scene_options)
+        self.chart_data = get_chart(self.settings.chart)
+        self.target_chart_rgb = self._check_target(target_chart_rgb)
+        self._scenes: dict[float, Any] = {}
+        self._chart_scene: Any = None
+        self._chart: ChartState | None = None
+        self._spp: tuple[int, float | None] | None = None
+        self._corrections: dict[bytes, tuple[Any, list[Any]]] = {}
+        self.render_seconds = 0.0
+
+    # --- inputs --------------------------------------------------------------------------------
+    def _check_target(self, target: ArrayLike | None) -> NDArray[np.float64]:
+        if target is None:
+            return np.asarray(self.chart_data.reflectance_acescg, dtype=float)
+        array = np.asarray(target, dtype=float)
+        if array.shape != (len(self.chart_data.patch_ids), 3):
+            raise InputError(
+                f"target_chart_rgb: expected shape ({len(self.chart_data.patch_ids)}, 3), got {array.shape}"
+            )
+        return array
+
+    def check_lengths(self, lengths_mm: Sequence[float]) -> tuple[float, ...]:
+        """The lengths as floats, each checked against the design's range."""
+        lengths = tuple(float(v) for v in lengths_mm)
+        if not lengths:
+            raise InputError("lengths_mm: at least one length is needed")
+        for length in lengths:
+            if not (0.0 <= length <= self.design.max_green_length_mm):
+                raise InputError(f"lengths_mm: {length!r} is outside [0, {self.design.max_green_length_mm:g}] mm")
+        return lengths
+
+    def scene(self, length_mm: float, materials: Any = None) -> Any:
+        """The pixel scene at ``length_mm`` (geometry built once per length) with ``materials``."""
+        from grasspixel.scene import build_scene
+
+        key = round(float(length_mm), 6)
+        base = self._scenes.get(key)
+        if base is None:
+            base = build_scene(self.design, float(length_mm), self.viewpoint, self.environment, self.materials,
+                               chart=self.settings.chart, **self.scene_options)
+            self._scenes[key] = base
+        return base if materials is None else base.with_materials(materials)
+
+    @property
+    def chart_scene(self) -> Any:
+        from grasspixel.scene import build_chart_scene
+
+        if self._chart_scene is None:
+            self._chart_scene = build_chart_scene(viewpoint=self.viewpoint, environment=self.environment,
+                                                  chart=self.settings.chart, **self.scene_options)
+        return self._chart_scene
+
+    def window_px(self) -> tuple[int, int, int, int]:
+        """The measured window (full-frame px; the same for every length and material)."""
+        return measured_window(self.scene(0.0))
+
+    def release(self) -> None:
+        """Drop the built scenes and the loaded Mitsuba scenes (the chart and spp are kept)."""
+        self._scenes.clear()
+        self._chart_scene = None
+        self.renderer.clear()
+
+    # --- rendering -----------------------------------------------------------------------------
+    def render(self, scene: Any, window_px: Sequence[int], spp: int, seed: int, max_depth: int | None = None) -> NDArray[np.float32]:
+        """One window of ``scene`` through the render cache (the only render call of the measurement)."""
+        from grasspixel.render.backend import active_variant, ensure_mitsuba
+        from grasspixel.render.cache import render_key
+
+        ensure_mitsuba()
+        window = tuple(int(v) for v in window_px)
+        depth = self.settings.depth_for(scene) if max_depth is None else int(max_depth)
+        key = render_key(scene.describe(), window, int(spp), int(seed), depth, str(active_variant()))
+
+        def render() -> NDArray[np.float32]:
+            start = time.perf_counter()
+            image = self.renderer.render_window(scene, window, int(spp), int(seed), depth)
+            self.render_seconds += time.perf_counter() - start
+            return image
+
+        return self.cache.get_or_render(key, render, shape=(window[3] - window[1], window[2] - window[0], 3))
+
+    def render_chart_patches(self, spp: int, seed: int) -> NDArray[np.float64]:
+        """Patch means (n, 3) of the chart, rendering only the sampled inner part of each patch."""
+        from grasspixel.measure.sweep import chart_patch_crops
+
+        scene = self.chart_scene
+        depth = self.settings.depth_for(scene)
+        means = []
+        for crop, (x0, y0, x1, y1) in chart_patch_crops(scene):
+            image = self.render(scene, crop, spp, seed, depth)
+            means.append(image[y0 - crop[1]:y1 - crop[1], x0 - crop[0]:x1 - crop[0]]
+                         .reshape(-1, 3).astype(np.float64).mean(axis=0))
+        return np.array(means)
+
+    def chart_image(self, spp: int, seed: int | None = None) -> NDArray[np.float32]:
+        """A render of the whole chart window (for looking, and for the synthetic reference's photo)."""
+        scene = self.chart_scene
+        return self.render(scene, scene.chart_window_px, spp, self.settings.seed if seed is None else seed)
+
+    # --- sampling ------------------------------------------------------------------------------
+    def window_spp(self) -> tuple[int, float | None]:
+        """(spp of a window, all parts together; the measured noise constant K or None).
+
+        An explicit spp is used as it is (rounded up to a multiple of the parts); else the rule of
+        the module docstring: pilot renders at the shortest and longest length with the model's
+        pilot colours, measured through a correction fitted to a pilot chart.
+        """
+        from grasspixel.color import fit_correction
+        from grasspixel.measure.sweep import CHART_NOISE_FACTOR
+        from grasspixel.render.quality import chart_spp, pilot_spp
+
+        if self._spp is None:
+            settings = self.settings
+            parts = settings.part_count
+            if settings.spp is not None:
+                spp, constant = int(settings.spp), None
+            else:
+                quality = settings.quality
+                window = self.window_px()
+                chart = self.chart_scene
+                pilot_chart = self.render_chart_patches(
+                    chart_spp(quality.pilot_spp, window, chart.chart_patch_boxes_px), PILOT_CHART_SEED)
+                correction = fit_correction(pilot_chart, self.target_chart_rgb, method=settings.correction_method)
+                pilot_materials = dataclasses.replace(self.materials, yellow_scattering_color=PILOT_YELLOW,
+                                                      green_scattering_color=PILOT_GREEN)
+                lengths = (0.0, float(self.design.max_green_length_mm))
+                scenes = [self.scene(length, pilot_materials) for length in lengths]
+                _, constant = pilot_spp(scenes, window, quality, quality.pilot_spp, correction=correction,
+                                        max_depth=settings.depth_for(scenes[0]), render=self.render,
+                                        seeds=PILOT_SEEDS, clip=settings.clip_level if settings.estimator == "tiff" else None)
+                # the chart's noise reaches the Lab through the correction: half the variance budget
+                spp = quality.spp_for(window, constant * CHART_NOISE_FACTOR)
+            self._spp = (parts * max(1, math.ceil(spp / parts)), constant)
+        return self._spp
+
+    def chart(self) -> ChartState:
+        """The chart, rendered once per viewpoint (its patches' inner parts, in parts)."""
+        from grasspixel.measure.sweep import CHART_PARTS, split_seeds
+        from grasspixel.render.quality import chart_spp
+
+        if self._chart is None:
+            start = time.perf_counter()
+            spp, _ = self.window_spp()
+            scene = self.chart_scene
+            total = CHART_PARTS * math.ceil(chart_spp(spp, self.window_px(), scene.chart_patch_boxes_px) / CHART_PARTS)
+            each = total // CHART_PARTS
+            parts = [self.render_chart_patches(each, s) for s in split_seeds(self.settings.seed, CHART_PARTS)]
+            self._chart = ChartState(parts=parts, spp=total, seconds=time.perf_counter() - start)
+        return self._chart
+
+    def corrections(self, target_chart_rgb: ArrayLike | None = None) -> tuple[Any, list[Any]]:
+        """(correction of the chart to the target, the correction of each chart part)."""
+        from grasspixel.color import fit_correction
+
+        target = self.target_chart_rgb if target_chart_rgb is None else self._check_target(target_chart_rgb)
+        chart = self.chart()
+        key = target.tobytes() + np.asarray(chart.rgb).tobytes()
+        if key not in self._corrections:
+            method = self.settings.correction_method
+            self._corrections[key] = (fit_correction(chart.rgb, target, method=method),
+                                      [fit_correction(p, target, method=method) for p in chart.parts])
+        return self._corrections[key]
+
+    # --- measuring -----------------------------------------------------------------------------
+    def window_parts(self, length_mm: float, materials: Any = None, seed: int | None = None) -> list[NDArray[np.float32]]:
+        """The independent renders of a length's window at the measurement's spp (no top-up)."""
+        from grasspixel.measure.sweep import split_seeds
+
+        spp, _ = self.window_spp()
+        count = self.settings.part_count
+        scene = self.scene(length_mm, materials)
+        window = measured_window(scene)
+        base = self.settings.seed if seed is None else int(seed)
+        return [self.render(scene, window, spp // count, s) for s in split_seeds(base, count)]
+
+    def measure_length(self, length_mm: float, materials: Any = None, target_chart_rgb: ArrayLike | None = None,
+                       top_up: bool = False) -> LengthMeasurement:
+        """Lab of one length: render its parts, correct, average, convert; noise measured from the parts.
+
+        With ``top_up`` a length whose measured noise is above 1.25 x the quality's target is
+        rendered once more (:func:`grasspixel.measure.sweep.top_up_seeds`) with the samples its
+        measurement says it lacks, and the chart once when its share is above ``CHART_SHARE``.
+        """
+        from grasspixel.measure.sweep import (CHART_PARTS, CHART_SHARE, _extra_spp, _pooled, chart_noise_de00,
+                                              corrected_window_lab, top_up_seeds, window_noise_de00)
+        from grasspixel.render.quality import CHART_MAX_SPP
+
+        start = time.perf_counter()
+        settings = self.settings
+        estimator, clip = settings.estimator, settings.clip_level
+        quality = settings.quality
+        target = self.target_chart_rgb if target_chart_rgb is None else self._check_target(target_chart_rgb)
+        spp, _ = self.window_spp()
+        count = settings.part_count
+        part_spp = spp // count
+        scene = self.scene(length_mm, materials)
+        window = measured_window(scene)
+        parts = self.window_parts(length_mm, materials)
+        correction, part_corrections = self.corrections(target)
+
+        def measured(parts):
+            return (window_noise_de00(parts, correction, estimator, clip),
+                    chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator, clip))
+
+        window_noise, chart_noise = measured(parts)
+        goal = quality.noise_target_de00
+        length_spp = spp
+        if top_up and chart_noise > CHART_SHARE * goal:
+            # One chart serves every length: bring its share down once, rather than every window.
+            chart = self.chart()
+            each = chart.spp // CHART_PARTS
+            extra = min(_extra_spp(each, chart_noise, CHART_SHARE * goal), CHART_MAX_SPP)
+            more = [self.render_chart_patches(extra, s) for s in top_up_seeds(settings.seed, CHART_PARTS)]
+            chart.parts = _pooled(chart.parts, each, more, extra)
+            chart.spp = CHART_PARTS * (each + extra)
+            self._corrections.clear()
+            correction, part_corrections = self.corrections(target)
+            window_noise, chart_noise = measured(parts)
+        if top_up and math.hypot(window_noise, chart_noise) > 1.25 * goal and spp < quality.max_spp:
+            budget = math.sqrt(max(goal ** 2 - chart_noise ** 2, (0.5 * goal) ** 2))
+            extra = min(_extra_spp(part_spp, window_noise, budget), quality.max_spp)
+            if extra >= 1:
+                more = [self.render(scene, window, extra, s) for s in top_up_seeds(settings.seed, count)]
+                parts = _pooled(parts, part_spp, more, extra)
+                length_spp = count * (part_spp + extra)
+                window_noise, chart_noise = measured(parts)
+        lab = corrected_window_lab(parts, correction, estimator, clip)
+        noise = {"length_mm": float(length_mm), "spp": int(length_spp), "window": window_noise,
+                 "chart": chart_noise, "total": math.hypot(window_noise, chart_noise)}
+        return LengthMeasurement(float(length_mm), lab, np.mean(parts, axis=0).astype(np.float32), window,
+                                 int(length_spp), noise, time.perf_counter() - start)
+
+    def sweep(self, lengths_mm: Sequence[float] = DEFAULT_LENGTHS_MM, materials: Any = None,
+              target_chart_rgb: ArrayLike | None = None, progress: bool = False,
+              on_length: Callable[[float, NDArray[np.float32]], None] | None = None,
+              chart_image_spp: int | None = None) -> Any:
+        """Every length of one viewpoint (Section 4.2); see :func:`grasspixel.measure.sweep.sweep`."""
+        from grasspixel.measure.sweep import SweepResult, _progress
+        from grasspixel.tables import ChartMeasurement, LabSeries
+
+        started = time.perf_counter()
+        lengths = self.check_lengths(lengths_mm)
+        materials = self.materials if materials is None else materials
+        for length in lengths:  # bad input fails before any render
+            self.scene(length, materials)
+        settings = self.settings
+        hits, misses = self.cache.stats.hits, self.cache.stats.misses
+        spp, constant = self.window_spp()
+        top_up = settings.top_up if settings.top_up is not None else settings.spp is None
+        seconds: dict[str, Any] = {"build_scenes_and_pilot": time.perf_counter() - started, "lengths": []}
+        results: list[LengthMeasurement] = []
+        with _progress(progress) as bar:
+            task = bar.add_task(f"{self.environment.name} d={self.viewpoint.distance_m:g} m "
+                                f"theta={self.viewpoint.angle_deg:g} deg", total=len(lengths) + 1) if bar else None
+            t0 = time.perf_counter()
+            self.chart()
+            chart_image = None
+            image_spp = spp if chart_image_spp is None else int(chart_image_spp)
+            if image_spp > 0:
+                chart_image = self.chart_image(image_spp)
+            seconds["chart"] = time.perf_counter() - t0
+            if bar:
+                bar.advance(task)
+            for length in lengths:
+                result = self.measure_length(length, materials, target_chart_rgb, top_up=top_up)
+                results.append(result)
+                seconds["lengths"].append(result.seconds)
+                if on_length is not None:
+                    on_length(length, result.image)
+                if bar:
+                    bar.advance(task)
+        seconds["total"] = time.perf_counter() - started
+        correction, _ = self.corrections(target_chart_rgb)
+        chart = self.chart()
+        env, d, a = self.environment.name, float(self.viewpoint.distance_m), float(self.viewpoint.angle_deg)
+        series = LabSeries(env, d, a, np.asarray(lengths), np.array([r.lab for r in results]))
+        chart_measurement = ChartMeasurement(env, d, a, tuple(self.chart_data.patch_ids), chart.rgb)
+        return SweepResult(series=series, chart=chart_measurement, correction=correction,
+                           windows=[r.image for r in results], window_px=[r.window_px for r in results],
+                           chart_image=chart_image, chart_window_px=tuple(int(v) for v in self.chart_scene.chart_window_px),
+                           spp=spp, chart_spp=chart.spp, seed=settings.seed,
+                           max_depth=settings.depth_for(self.scene(lengths[0])), noise_constant=constant,
+                           seconds=seconds, noise_de00=[r.noise for r in results],
+                           renders=self.cache.stats.misses - misses, cache_hits=self.cache.stats.hits - hits,
+                           settings=settings)
+
+
+def measured_window(scene: Any) -> tuple[int, int, int, int]:
+    """The full-frame window measured in ``scene``: the scene's pixel window."""
+    return tuple(int(v) for v in scene.pixel_window_px)  # type: ignore[return-value]
