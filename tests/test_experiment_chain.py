@@ -1,9 +1,12 @@
 """The runner as a chain of named, swappable steps (docs/experiment.md, "The steps in Python").
 
 The whole chain runs here without Mitsuba: the evaluators are built on the closed-form
-:class:`~grasspixel.calibrate.AnalyticSimulator` (a subclass replaces one method) and the reference
-step is replaced by twin measurements of that simulator with hidden materials. Everything else is
-the default chain: calibration, sweep, Table 3, chart check, mappings, the result files.
+:class:`~grasspixel.calibrate.AnalyticSimulator` (a subclass replaces the evaluator and the sweep,
+which measures each length with the evaluator as the calibrator does, since the default sweep
+step goes through the Mitsuba measurement) and the reference step is replaced by twin
+measurements of that simulator with hidden materials. Everything else is the default chain:
+calibration, Table 3, chart check, mappings, the result files. The default sweep step is checked
+against ``grasspixel sweep`` in ``tests/test_measure_one_path.py`` and end to end by the demo.
 """
 
 from __future__ import annotations
@@ -61,6 +64,20 @@ class AnalyticChain(ExperimentChain):
         else:
             target = prediction_target(view, state.lengths_mm, state.config.chart)
         return Evaluator(_simulator(view), target)
+
+    def sweep(self, state, view, evaluator, calibration):
+        from grasspixel.measure.window import patch_means
+        from grasspixel.tables import ChartMeasurement, LabSeries
+
+        images = {length: evaluator.image(calibration.yellow if calibration else (1.0, 1.0, 0.0),
+                                          calibration.green if calibration else (0.5, 1.0, 0.5), length)
+                  for length in state.lengths_mm}
+        labs = np.array([evaluator.measure(image) for image in images.values()])
+        chart_image, boxes = evaluator.simulator.chart_image()
+        chart = ChartMeasurement(*view.key, tuple(evaluator.target.chart.patch_ids),
+                                 patch_means(evaluator.develop(chart_image), boxes, inset=evaluator.patch_inset))
+        return SweepOutcome(view, LabSeries(*view.key, state.lengths_mm, labs), chart,
+                            np.asarray(evaluator.correction.residual_delta_e), images)
 
 
 def analytic_reference(state):
@@ -132,7 +149,7 @@ def test_each_step_can_be_replaced(tmp_path):
 
     def sweep(state, view, evaluator, calibration):
         seen.append(("sweep", view.key))
-        outcome = ExperimentChain.sweep(chain, state, view, evaluator, calibration)
+        outcome = AnalyticChain.sweep(chain, state, view, evaluator, calibration)
         assert isinstance(outcome, SweepOutcome)
         return outcome
 

@@ -220,6 +220,8 @@ class SweepOutcome:
         dE00 of each chart patch after the correction to the reference chart (the chart check).
     windows
         The rendered window image of each length (linear ACEScg).
+    noise_de00
+        Per length, the noise the measurement measured (``grasspixel.measure.measurement``).
     """
 
     view: View
@@ -227,6 +229,7 @@ class SweepOutcome:
     chart: Any
     chart_residual_delta_e: np.ndarray
     windows: dict[float, np.ndarray]
+    noise_de00: list[dict[str, float]] = field(default_factory=list)
 
 
 @dataclass
@@ -435,32 +438,30 @@ class ExperimentChain:
 
     def sweep(self, state: RunState, view: View, evaluator: Any, calibration: Any | None) -> SweepOutcome:
         """Step 3: render and measure every length of one viewpoint with the calibrated materials
-        (the default materials without a calibration), then release its loaded scenes."""
-        from grasspixel.measure.window import patch_means
+        (the default materials without a calibration), corrected to the reference chart, through the
+        one measurement (:class:`grasspixel.measure.measurement.ViewpointMeasurement`, as
+        ``grasspixel sweep`` runs it at these settings); then release its loaded scenes."""
+        from grasspixel.calibrate.objective import _chart_in_order
         from grasspixel.scene import GrassMaterials
         from grasspixel.tables import ChartMeasurement, LabSeries
 
         state.progress.describe(f"sweep      {view.label}")
+        simulator = evaluator.simulator
         default = GrassMaterials()
         yellow = calibration.yellow if calibration is not None else default.yellow_scattering_color
         green = calibration.green if calibration is not None else default.green_scattering_color
-        labs, windows = [], {}
-        for length in state.lengths_mm:
-            image = evaluator.image(yellow, green, length)
-            labs.append(evaluator.measure(image))
-            windows[length] = image
-            state.progress.advance(1)
+        target = _chart_in_order(evaluator.target.chart, state.config.chart)
+        result = simulator.measurement.sweep(state.lengths_mm, materials=simulator._materials(yellow, green),
+                                             target_chart_rgb=target, chart_image_spp=0,
+                                             on_length=lambda length, image: state.progress.advance(1))
         series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(state.lengths_mm, float),
-                           np.array(labs))
-        chart_image, boxes = evaluator.simulator.chart_image()
-        rgb = patch_means(evaluator.develop(chart_image), boxes, inset=evaluator.patch_inset)
+                           result.series.labs)
         chart = ChartMeasurement(view.environment, view.distance_m, view.angle_deg,
-                                 tuple(evaluator.target.chart.patch_ids), rgb)
-        residual = np.asarray(evaluator.correction.residual_delta_e, float)
-        release = getattr(evaluator.simulator, "release", None)
-        if release is not None:
-            release()
-        return SweepOutcome(view, series, chart, residual, windows)
+                                 tuple(evaluator.target.chart.patch_ids), result.chart.rgb)
+        residual = np.asarray(evaluator.correction.residual_delta_e, float)  # fitted before the scenes go
+        simulator.release()
+        return SweepOutcome(view, series, chart, residual, dict(zip(state.lengths_mm, result.windows)),
+                            list(result.noise_de00))
 
     def compare(self, state: RunState, reference: Reference, sweeps: Sequence[SweepOutcome]) -> Comparison:
         """Step 4: Table 3 (dE00 of CG against the reference per length, Section 5.2) and the chart
