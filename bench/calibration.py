@@ -1,4 +1,4 @@
-"""Benchmark: the paper's GA against the fast calibrator on the same twin targets (issue 4).
+"""Benchmark: the paper's GA against the fast calibrator on the same twin targets (docs/calibration.md).
 
 For each viewpoint, a twin target is rendered with hidden materials (its own seed) and perturbed
 by a camera (:data:`grasspixel.calibrate.twin.TYPICAL_CAMERA`); then the GA with the paper's

@@ -1,4 +1,4 @@
-"""Twin tests on the real renderer (issue 4): hidden materials, a camera, and the fast calibrator.
+"""Twin tests on the real renderer : hidden materials, a camera, and the fast calibrator.
 
 A target is rendered with hidden materials at the twin's own seed, perturbed as a camera would
 (exposure, white balance on image and chart, sensor noise) and measured like real photos. From

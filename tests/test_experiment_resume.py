@@ -1,4 +1,4 @@
-"""A run killed with SIGKILL mid-way and started again redoes no finished render (issue 5)."""
+"""A run killed with SIGKILL mid-way and started again redoes no finished render (docs/experiment.md, "Resuming and the render cache")."""
 
 import json
 import os

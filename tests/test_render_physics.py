@@ -1,4 +1,4 @@
-"""Physics sanity of the whole render + measure chain (issue 3): at (1 m, 0 deg) in the ISO booth the
+"""Physics sanity of the whole render + measure chain: at (1 m, 0 deg) in the ISO booth the
 window Lab turns from yellow toward green as the green grass grows, and the change from 0 to 15 mm is
 large enough for the paper's five-level mapping (dE00 >= 12, Section 5.3.1).
 

@@ -1,4 +1,4 @@
-"""The result of a calibration and its ``calibration.json`` form (issue 4)."""
+"""The result of a calibration and its ``calibration.json`` form (keys in ``docs/calibration.md``)."""
 
 from __future__ import annotations
 
@@ -84,7 +84,7 @@ class CalibrationResult:
                    yellow=[float(v) for v in solution[:3]], green=[float(v) for v in solution[3:6]], **fields)
 
     def to_dict(self) -> dict[str, Any]:
-        """The calibration.json object (keys of issue 4, then ``criterion_met`` and extras)."""
+        """The calibration.json object (the keys of ``docs/calibration.md``, then ``criterion_met`` and extras)."""
         data = {
             "method": self.method,
             "settings": self.settings,

@@ -162,17 +162,7 @@ def make_twin_reference(
     lengths_mm: Sequence[float] | None = None,
     perturbation: CameraPerturbation = TYPICAL_CAMERA,
     seed: int = TWIN_SEED_OFFSET,
-    *,
-    spp: int | None = None,
-    quality: str = "default",
-    max_depth: int | None = None,
-    design: Any = None,
-    materials: Any = None,
-    camera: Any = None,
-    chart: str = "spydercheckr24",
-    cache: Any = None,
-    environment_name: str | None = None,
-    chart_spp: int | None = None,
+    **simulator_options: Any,
 ) -> tuple[list[LabSeries], list[ChartMeasurement]]:
     """Synthetic real measurements of several viewpoints, rendered with hidden materials.
 
@@ -181,7 +171,8 @@ def make_twin_reference(
     environment
         Environment name or path, or an Environment object.
     viewpoints
-        ``(distance_m, angle_deg)`` pairs or :class:`grasspixel.scene.Viewpoint` objects.
+        ``(distance_m, angle_deg)`` pairs or :class:`grasspixel.scene.Viewpoint` objects (whose
+        ``height_m`` is the camera height).
     hidden_yellow, hidden_green
         Hidden scattering colors.
     lengths_mm
@@ -190,8 +181,11 @@ def make_twin_reference(
         The camera; :data:`TYPICAL_CAMERA` by default.
     seed
         Render and noise seed of the twin (keep it away from the calibration's seed).
-    spp, quality, max_depth, design, materials, camera, chart, cache, chart_spp
-        Passed to :class:`grasspixel.calibrate.objective.MitsubaSimulator`.
+    **simulator_options
+        How to render, passed to :class:`grasspixel.calibrate.objective.MitsubaSimulator` (``spp``,
+        ``quality``, ``max_depth``, ``design``, ``materials``, ``camera``, ``chart``, ``cache``,
+        ``environment_name``, ``chart_spp``, ...; not its seed, which is ``seed``, nor the height,
+        which comes with the viewpoint).
 
     Returns
     -------
@@ -200,6 +194,10 @@ def make_twin_reference(
         :func:`grasspixel.tables.read_chart_table` return for real files: write them with
         ``write_lab_table`` / ``write_chart_table``.
     """
+    for name in ("seed", "height_m"):
+        if name in simulator_options:
+            raise InputError(f"{name}: not a rendering option of make_twin_reference (the twin's seed is "
+                             "`seed`; the camera height comes with each viewpoint)")
     if lengths_mm is None:
         lengths_mm = SWEEP_LENGTHS_MM
     series_list, charts = [], []
@@ -210,13 +208,10 @@ def make_twin_reference(
         else:
             distance, angle = (float(v) for v in viewpoint)
             height = None
-        simulator = MitsubaSimulator(environment, distance, angle, spp=spp, quality=quality, seed=int(seed),
-                                     max_depth=max_depth,
-                                     design=design, materials=materials, camera=camera, chart=chart,
-                                     height_m=height, cache=cache, environment_name=environment_name,
-                                     chart_spp=chart_spp)
+        simulator = MitsubaSimulator(environment, distance, angle, seed=int(seed), height_m=height,
+                                     **simulator_options)
         target = make_twin_target(simulator, hidden_yellow, hidden_green, lengths_mm, perturbation,
-                                  seed=int(seed), chart_name=chart)
+                                  seed=int(seed), chart_name=simulator.chart)
         series_list.append(target.series)
         charts.append(target.chart)
     return series_list, charts

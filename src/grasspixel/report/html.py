@@ -47,7 +47,7 @@ __all__ = ["build_report", "render_html", "table4_rows", "CHART_CHECK_LIMIT", "S
 
 #: The chart check's pass mark (Section 5.1.2): mean dE00 of the 24 patches below 3.0.
 CHART_CHECK_LIMIT = 3.0
-#: What every output of a run on a synthetic reference says (issue 5).
+#: What every output of a run on a synthetic reference says (docs/experiment.md).
 SYNTHETIC_NOTICE = "synthetic reference, not real measurements"
 
 _CSS = """
@@ -356,7 +356,7 @@ def _section_viewpoints(results: Results, figures: FigureSet) -> str:
 
 
 def _calibration_viewpoints(calibration: dict) -> list[tuple[str, dict]]:
-    """(label, {length: dE00}) per viewpoint of a calibration object (issue 4's ``delta_e``)."""
+    """(label, {length: dE00}) per viewpoint of a calibration object (its ``delta_e``, docs/calibration.md)."""
     delta = calibration.get("delta_e")
     viewpoints = calibration.get("viewpoints") or []
 

@@ -404,7 +404,7 @@ def _load_calibrations(results: Results) -> None:
         return
     data = _read_json(path)
     if isinstance(data, dict) and "calibrations" not in data and "method" in data:
-        data = [data]  # a single calibration.json of issue 4
+        data = [data]  # a calibration.json of `grasspixel calibrate`: one calibration object
     results.calibrations = _entries(data, ("calibrations",), path)
 
 
