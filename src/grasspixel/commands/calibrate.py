@@ -17,12 +17,15 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Sequence
 
 from grasspixel.errors import InputError
 from grasspixel.scene.materials import MATERIAL_MODELS
 
-__all__ = ["register", "run", "parse_viewpoint", "parse_lengths_list"]
+__all__ = ["register", "run", "read_targets", "fit", "parse_viewpoint", "parse_lengths_list", "CHART_NAME"]
+
+#: The chart of the reference chart table (the paper's SpyderCheckr 24).
+CHART_NAME = "spydercheckr24"
 
 
 def register(subparsers) -> None:
@@ -137,27 +140,17 @@ def _progress_display(enabled: bool):
                     console=Console(stderr=True), transient=False)
 
 
-def run(args: argparse.Namespace) -> int:
-    from grasspixel.calibrate import calibrate
-    from grasspixel.calibrate.joint import calibrate_joint, holdout_prediction
-    from grasspixel.calibrate.objective import CalibrationTarget, make_evaluator_factory
+def read_targets(args: argparse.Namespace, lengths: Sequence[float]) -> tuple[list[Any], tuple[float, float] | None]:
+    """The calibration targets the options ask for, read and checked before anything is rendered,
+    and the held-out viewpoint (None without ``--holdout``)."""
+    from grasspixel.calibrate.objective import CalibrationTarget
     from grasspixel.color import get_chart
-    from grasspixel.fileio import write_json
-    from grasspixel.render.cache import RenderCache
-    from grasspixel.render.quality import get_quality
     from grasspixel.tables import read_chart_table, read_lab_table
 
-    lengths = parse_lengths_list(args.lengths)
-    if args.spp is not None and args.spp < 1:
-        raise InputError(f"--spp: {args.spp} must be an integer >= 1")
-    quality = get_quality(args.quality)
     wanted = [parse_viewpoint(v) for v in (args.viewpoint or [])]
     holdout = parse_viewpoint(args.holdout, "--holdout") if args.holdout else None
-
-    # Read and check everything before rendering anything.
     series_all = read_lab_table(args.measurements, min_lengths=1)
-    chart_name = "spydercheckr24"
-    charts_all = read_chart_table(args.chart, patch_ids=get_chart(chart_name).patch_ids)
+    charts_all = read_chart_table(args.chart, patch_ids=get_chart(CHART_NAME).patch_ids)
     environment_key = args.environment
     names = {s.environment for s in series_all}
     if environment_key not in names and Path(environment_key).stem in names:
@@ -191,16 +184,44 @@ def run(args: argparse.Namespace) -> int:
         targets.append(CalibrationTarget(series, chart, lengths))
     if holdout is not None and len(targets) < 2:
         raise InputError("--holdout: needs at least one other viewpoint to calibrate on")
+    return targets, holdout
 
-    from grasspixel.scene import environment_from_name
+
+def fit(args: argparse.Namespace, evaluators: Sequence[Any], holdout: tuple[float, float] | None,
+        progress: Callable[[dict], None]) -> tuple[list[Any], dict | None]:
+    """The calibrations the options ask for: one per viewpoint, one joint (``--joint``), or one on
+    the others with the held-out viewpoint predicted (``--holdout``); and the holdout's entry."""
+    from grasspixel.calibrate import calibrate
+    from grasspixel.calibrate.joint import calibrate_joint, holdout_prediction
+
+    if holdout is not None:
+        held = next(ev for ev in evaluators if _same(ev.target.distance_m, holdout[0])
+                    and _same(ev.target.angle_deg, holdout[1]))
+        prediction = holdout_prediction(evaluators, held, method=args.method, progress=progress)
+        return [prediction.calibration], prediction.to_dict()
+    if args.joint and len(evaluators) > 1:
+        return [calibrate_joint(evaluators, method=args.method, progress=progress)], None
+    return [calibrate([ev], method=args.method, progress=progress) for ev in evaluators], None
+
+
+def run(args: argparse.Namespace) -> int:
+    from grasspixel.calibrate.objective import make_evaluator_factory
+    from grasspixel.fileio import write_json
+    from grasspixel.render.cache import RenderCache
+    from grasspixel.render.quality import get_quality
+    from grasspixel.scene import GrassMaterials, environment_from_name
+
+    lengths = parse_lengths_list(args.lengths)
+    if args.spp is not None and args.spp < 1:
+        raise InputError(f"--spp: {args.spp} must be an integer >= 1")
+    quality = get_quality(args.quality)
+    targets, holdout = read_targets(args, lengths)  # everything checked before anything is rendered
 
     environment = environment_from_name(args.environment)
     cache = RenderCache(args.cache, enabled=not args.no_cache)
-    from grasspixel.scene import GrassMaterials
-
     factory = make_evaluator_factory(environment=environment, spp=args.spp, quality=quality.name, seed=args.seed,
                                      max_depth=args.max_depth, cache=cache, correction_method=args.correction,
-                                     chart=chart_name, materials=GrassMaterials(model=args.model))
+                                     chart=CHART_NAME, materials=GrassMaterials(model=args.model))
     evaluators = [factory(t) for t in targets]
 
     out = Path(args.out)
@@ -215,17 +236,7 @@ def run(args: argparse.Namespace) -> int:
             bar.update(task, description=f"{args.method}: step {step}, {entry.get('renders')} renders, "
                                           f"best max dE00 {best:.3f}")
 
-        holdout_entry = None
-        if holdout is not None:
-            held = next(ev for ev in evaluators if _same(ev.target.distance_m, holdout[0])
-                        and _same(ev.target.angle_deg, holdout[1]))
-            prediction = holdout_prediction(evaluators, held, method=args.method, progress=progress)
-            results = [prediction.calibration]
-            holdout_entry = prediction.to_dict()
-        elif args.joint and len(evaluators) > 1:
-            results = [calibrate_joint(evaluators, method=args.method, progress=progress)]
-        else:
-            results = [calibrate([ev], method=args.method, progress=progress) for ev in evaluators]
+        results, holdout_entry = fit(args, evaluators, holdout, progress)
     for result in results:
         result.settings["cache"] = cache.stats.as_dict()
     if len(results) == 1:
