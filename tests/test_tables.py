@@ -219,3 +219,67 @@ def test_star_headers_and_the_decimal_comma_hint(tmp_path):
     bad = lab_file(tmp_path, GOOD_ROWS[:1] + ["room,3,0,7.5,52,5,-8,40"] + GOOD_ROWS[2:])
     with pytest.raises(DataFileError, match=r"row 3: has 8 values, the header has 7 columns \(a decimal comma\?"):
         read_lab_table(bad)
+
+
+# --- the result tables: one writer, one schema ------------------------------------------------------
+
+
+def _mapping_rows(text):
+    import csv
+    import io
+
+    return list(csv.DictReader(io.StringIO(text)))
+
+
+def test_mapping_table_reads_back_the_mapping_exactly():
+    from grasspixel.mapping import color_scale_mapping
+    from grasspixel.tables import MAPPING_COLUMNS, ViewpointMapping, mapping_table_text
+
+    lengths = np.linspace(0.0, 15.0, 11)
+    labs = np.column_stack([np.linspace(70, 45, 11), np.linspace(-2, -30, 11), np.linspace(55, 30, 11)])
+    m = color_scale_mapping(lengths, labs, levels=5, tolerance=3.0)
+    rows = _mapping_rows(mapping_table_text([ViewpointMapping("cg", "room", 3.0, 0.0, m)]))
+    assert tuple(rows[0]) == MAPPING_COLUMNS and len(rows) == 5
+    for n, row in enumerate(rows):
+        assert [float(row[c]) for c in ("reference_L", "reference_a", "reference_b")] == m.references[n].tolist()
+        assert [float(v) for v in row["lengths_mm"].split(";")] == list(m.candidates[n])
+        assert float(row["best_delta_e"]) == m.best_delta_e[n] and float(row["delta_e_ends"]) == m.delta_e_ends
+
+
+def test_map_and_compare_commands_write_the_tables_of_the_one_writer(tmp_path):
+    from grasspixel.commands.compare import run_compare
+    from grasspixel.commands.map import run_map
+    from grasspixel.tables import COMPARISON_COLUMNS, MAPPING_COLUMNS
+
+    lengths = np.linspace(0.0, 15.0, 11)
+    cg_labs = np.column_stack([np.linspace(70, 45, 11), np.linspace(-2, -30, 11), np.linspace(55, 30, 11)])
+    write_lab_table(tmp_path / "cg.csv", [LabSeries("room", 3.0, 0.0, lengths, cg_labs)])
+    write_lab_table(tmp_path / "real.csv", [LabSeries("room", 3.0, 0.0, lengths, cg_labs + [0.5, 0.2, -0.3])])
+    quiet = _quiet_console()
+    run_map(tmp_path / "cg.csv", 5, 3.0, tmp_path / "map", console=quiet)
+    run_compare(tmp_path / "cg.csv", tmp_path / "real.csv", 5, 3.0, tmp_path / "compare", console=quiet)
+    rows = _mapping_rows((tmp_path / "map" / "mapping.csv").read_text())
+    assert tuple(rows[0]) == MAPPING_COLUMNS and {r["source"] for r in rows} == {"table"}
+    rows = _mapping_rows((tmp_path / "compare" / "comparison.csv").read_text())
+    assert tuple(rows[0]) == COMPARISON_COLUMNS and len(rows) == 5
+
+
+def _quiet_console():
+    import io
+
+    from rich.console import Console
+
+    return Console(file=io.StringIO())
+
+
+def test_a_mapping_source_outside_the_vocabulary_is_refused():
+    from grasspixel.tables import ViewpointMapping
+
+    with pytest.raises(InputError, match="source 'photos': not allowed; expected one of cg, real, table"):
+        ViewpointMapping("photos", "room", 3.0, 0.0, None)
+
+
+def test_chart_check_passes_below_the_papers_limit():
+    from grasspixel.tables import ChartCheck
+
+    assert ChartCheck("room", 1.0, 0.0, 2.99, 5.0).passed and not ChartCheck("room", 1.0, 0.0, 3.0, 3.1).passed
