@@ -121,38 +121,39 @@ class View:
 
 @dataclass(frozen=True)
 class SimulatorSettings:
-    """How every viewpoint of a run is rendered: sampling, scene and cache (one place for the options
-    that the evaluators and the synthetic reference share)."""
+    """How every viewpoint of a run is rendered: the sampling (a
+    :class:`grasspixel.measure.measurement.MeasurementSettings`: spp or quality, seed, chart), the
+    scene parts and the cache, in one place for the evaluators and the synthetic reference."""
 
-    spp: int | None
-    quality: str
-    seed: int
+    sampling: Any
     design: Any
     materials: Any
-    chart: str
     height_m: float
     cache: Any
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, design: Any, cache: Any) -> "SimulatorSettings":
         """The settings an experiment asks for."""
+        from grasspixel.measure.measurement import MeasurementSettings
         from grasspixel.scene import GrassMaterials
 
-        return cls(spp=config.spp, quality=config.quality_preset, seed=config.seed, design=design,
+        return cls(sampling=MeasurementSettings(quality=config.quality_preset, spp=config.spp, seed=config.seed,
+                                                chart=config.chart),
+                   design=design,
                    materials=GrassMaterials(model=config.material_model,
                                             scattering_radius_mm=config.scattering_radius_mm),
-                   chart=config.chart, height_m=config.camera_height_m, cache=cache)
+                   height_m=config.camera_height_m, cache=cache)
 
     def evaluator_options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`grasspixel.calibrate.make_evaluator_factory`."""
-        return dict(spp=self.spp, quality=self.quality, seed=self.seed, design=self.design,
-                    materials=self.materials, chart=self.chart, height_m=self.height_m, cache=self.cache)
+        return dict(settings=self.sampling, chart=self.sampling.chart, design=self.design,
+                    materials=self.materials, height_m=self.height_m, cache=self.cache)
 
     def twin_options(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`grasspixel.calibrate.twin.make_twin_reference` (the twin has
-        its own seed and takes the height from the viewpoint)."""
-        return dict(spp=self.spp, quality=self.quality, design=self.design, materials=self.materials,
-                    chart=self.chart, cache=self.cache)
+        """Keyword arguments of :func:`grasspixel.calibrate.twin.make_twin_reference`: the sampling
+        but not its seed (the twin renders at its own) nor the height (it comes with the viewpoint)."""
+        return dict(spp=self.sampling.spp, quality=self.sampling.quality, chart=self.sampling.chart,
+                    design=self.design, materials=self.materials, cache=self.cache)
 
 
 @dataclass
