@@ -15,20 +15,21 @@ import numpy as np
 import pytest
 
 
-def assert_same_as_a_fresh_load(image, fresh_render: Callable[[], "np.ndarray"], loads: int = 4) -> None:
-    """``image`` is bit for bit the render of some fresh load of the same scene and seed.
+def assert_same_as_a_fresh_load(image, fresh_render: Callable[[], "np.ndarray"], loads: int = 2) -> None:
+    """``image`` is bit for bit the render of every one of ``loads`` fresh loads of the same scene.
 
-    Mitsuba does not always give the same image for two fresh loads of the whole pixel scene with
-    the same seed: measured at (2 m, 30 deg) in the booth, 1 spp, a 24 x 16 px window, 3 to 4 in 12
-    pairs of loads differed (always in the same way, one sample of 5.3; also with one Dr.Jit thread,
-    and for the refractive model too), as if a tie between coincident surfaces were resolved either
-    way. So the image is compared with up to ``loads`` fresh loads and must equal one of them
-    exactly.
+    Two fresh loads of the same scene dictionary with the same seed give the same image since the
+    render stage loads scenes without Mitsuba's mesh merging, whose shape and emitter order
+    changed from load to load (:func:`grasspixel.render.backend.load_scene_dict`). Before, 2 of 8
+    processes rendered another image (the booth's two lamps swapped), and this helper had to accept
+    any one of four loads.
     """
-    for _ in range(loads):
-        if np.array_equal(image, fresh_render()):
-            return
-    raise AssertionError(f"the image equals none of {loads} fresh loads of the same scene and seed")
+    for number in range(loads):
+        fresh = fresh_render()
+        assert np.array_equal(image, fresh), (
+            f"fresh load {number + 1} of {loads} differs from the image in "
+            f"{int(np.sum(np.any(image != fresh, axis=-1)))} pixels"
+        )
 
 
 @pytest.fixture(scope="session")

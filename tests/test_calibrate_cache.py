@@ -76,13 +76,42 @@ def test_corrupt_entry_is_ignored_and_rendered_again(tmp_path, damage):
     elif damage == "garbage":
         path.write_bytes(b"not an npz file")
     shape = (4, 6, 3) if damage == "wrong_shape" else (4, 5, 3)
-    fresh = np.full(shape, 0.5, dtype=np.float32)
+    # the same inputs render the same image (a flipped byte leaves the stored checksum, which
+    # the re-render is checked against); a wrong-shape entry cannot be this request's render
+    fresh = np.full(shape, 0.25 if damage == "flip" else 0.5, dtype=np.float32)
     got = RenderCache(tmp_path, memory_entries=0)
     result = got.get_or_render(key, lambda: fresh, shape=shape)
     assert np.array_equal(result, fresh)
     assert got.stats.corrupt == 1 and got.stats.misses == 1
     # The re-rendered entry replaced the corrupt one.
     assert np.array_equal(RenderCache(tmp_path, memory_entries=0).load(key, shape), fresh)
+    assert got.stats.verified == (1 if damage == "flip" else 0)
+
+
+def test_one_key_never_names_two_images(tmp_path):
+    """A re-render that differs from the stored digest, or a verified hit that differs, is an error."""
+    from grasspixel.render.cache import CacheConflictError
+
+    key = _key()
+    image = np.full((4, 5, 3), 0.25, dtype=np.float32)
+    RenderCache(tmp_path).store(key, image)
+    path = RenderCache(tmp_path).path_for(key)
+    data = bytearray(path.read_bytes())
+    at = bytes(data).find(np.float32(0.25).tobytes() * 4)
+    data[at] ^= 0xFF  # damage the image, keep its stored checksum
+    path.write_bytes(bytes(data))
+    other = np.full((4, 5, 3), 0.5, dtype=np.float32)
+    cache = RenderCache(tmp_path, memory_entries=0)
+    with pytest.raises(CacheConflictError, match="names two images"):
+        cache.get_or_render(key, lambda: other, shape=(4, 5, 3))
+    assert cache.stats.conflicts == 1 and cache.stats.corrupt == 1
+    # verify mode renders every hit again and compares
+    RenderCache(tmp_path / "v").store(key, image)
+    checked = RenderCache(tmp_path / "v", memory_entries=0, verify=True)
+    assert np.array_equal(checked.get_or_render(key, lambda: image.copy(), shape=(4, 5, 3)), image)
+    assert checked.stats.verified == 1 and checked.stats.hits == 1
+    with pytest.raises(CacheConflictError):
+        checked.get_or_render(key, lambda: other, shape=(4, 5, 3))
 
 
 def test_default_folder_follows_the_platform():

@@ -489,7 +489,7 @@ class MitsubaSimulator:
         ``mi.traverse``) for every later candidate: the same image as a fresh load (a test checks
         it bit for bit), without rebuilding the Mitsuba meshes."""
         from grasspixel.render import ensure_mitsuba
-        from grasspixel.render.engine import without_sampler_seed
+        from grasspixel.render.backend import load_scene_dict
 
         mi = ensure_mitsuba()
         key = round(float(scene.green_length_mm), 6)
@@ -497,14 +497,15 @@ class MitsubaSimulator:
         if loaded is None:
             scene_dict = scene.to_mitsuba(window_px=window, spp=spp, seed=seed, max_depth=self.max_depth)
             scene_dict.pop("sensor")
-            mi_scene = mi.load_dict(scene_dict)
+            mi_scene = load_scene_dict(scene_dict)
             loaded = (mi_scene, mi.traverse(mi_scene))
             self._loaded[key] = loaded
         mi_scene, params = loaded
         for name, value in scene.material_parameters().items():
             params[name] = type(params[name])(*value)
         params.update()
-        sensor = mi.load_dict(without_sampler_seed(scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, window, spp, seed)))
+        sensor = self.renderer.sensor_for(scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, window, spp, seed),
+                                          window)
         image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)[..., :3]
         height, width = window[3] - window[1], window[2] - window[0]
         if image.shape != (height, width, 3):

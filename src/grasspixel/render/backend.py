@@ -41,6 +41,7 @@ __all__ = [
     "select_variant",
     "ensure_mitsuba",
     "active_variant",
+    "load_scene_dict",
 ]
 
 logger = logging.getLogger(__name__)
@@ -296,3 +297,35 @@ def ensure_mitsuba(variant: str | None = None) -> ModuleType:
 def active_variant() -> str | None:
     """The variant this process renders with, or None before :func:`ensure_mitsuba`."""
     return None if _state["variant"] is None else str(_state["variant"])
+
+
+def load_scene_dict(scene_dict: dict, variant: str | None = None):
+    """Load a Mitsuba scene dictionary so that the same dictionary always gives the same scene.
+
+    ``mi.load_dict`` by default runs Mitsuba's scene optimisation, which merges meshes that share
+    a BSDF into one shape (the ``merge`` shape plugin). It groups them in a
+    ``std::unordered_map`` keyed partly by object pointers, so the order of the scene's shapes
+    *and of its emitters* depends on where the objects happen to lie in memory: it changes from one
+    load to the next, also in one process and with one thread. With two booth lamps, the light
+    sampler picks lamp 0 or lamp 1 for the same random number depending on that order, so two
+    loads of one dictionary gave two different (equally valid) images with the same seed: at
+    (2 m, 30 deg), 1 spp, the 70 x 40 px window of the 0 mm pixel differed in every pixel, by
+    1.5 % in window mean, in 2 of 8 fresh processes (measured; docs/rendering.md). This loads
+    with ``optimize=False``: the shapes and emitters keep the dictionary's order, and 8 of 8
+    processes gave the same image bit for bit; the booth's six walls stay six shapes, which did
+    not measurably change the render time.
+
+    Parameters
+    ----------
+    scene_dict
+        A complete Mitsuba scene dictionary (``type: scene``) or any object dictionary.
+    variant
+        Variant for :func:`ensure_mitsuba` (default: the active or chosen one).
+
+    Returns
+    -------
+    mitsuba.Scene
+        The loaded scene (or object).
+    """
+    mi = ensure_mitsuba(variant)
+    return mi.load_dict(scene_dict, optimize=False)

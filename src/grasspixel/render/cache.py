@@ -17,6 +17,13 @@ rename: :func:`grasspixel.fileio.atomic_path`), so a crash never leaves half an 
 checks the key, the checksum, the shape and that every value is finite; an entry that fails is
 counted as ``corrupt``, ignored and rendered again (and overwritten).
 
+One key never names two images, and the cache checks it whenever it can: when an entry is
+written over an existing one (a corrupt entry whose stored checksum is still readable, or an entry
+another process wrote meanwhile), the stored SHA-256 of the image must equal that of the new
+render; with ``verify=True`` (or ``GRASSPIXEL_CACHE_VERIFY=1``) every hit is also rendered again
+and compared. A mismatch is a :class:`CacheConflictError` (the same inputs rendered two images:
+the renderer is not deterministic), counted as ``conflicts``.
+
 The folder defaults to the platform's user cache folder: ``$XDG_CACHE_HOME/grasspixel/renders``
 (``~/.cache/grasspixel/renders``) on Linux, ``~/Library/Caches/grasspixel/renders`` on macOS,
 ``%LOCALAPPDATA%\\grasspixel\\Cache\\renders`` on Windows; the environment variable
@@ -38,6 +45,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from grasspixel.errors import RenderError
 from grasspixel.fileio import atomic_path
 
 __all__ = [
@@ -46,10 +54,16 @@ __all__ = [
     "render_key",
     "CacheStats",
     "RenderCache",
+    "CacheConflictError",
 ]
 
 #: Bumped whenever the entry layout or the meaning of a key changes.
-CACHE_FORMAT_VERSION = 2  # 2: the seed is given to mi.render only (without_sampler_seed)
+CACHE_FORMAT_VERSION = 3  # 2: the seed is given to mi.render only (without_sampler_seed)
+# 3: scenes loaded without Mitsuba's mesh merging (load_scene_dict): a key names one image only
+
+
+class CacheConflictError(RenderError):
+    """One cache key was found to name two different images (the render is not deterministic)."""
 
 
 def default_cache_dir(environ: dict[str, str] | None = None, platform: str | None = None) -> Path:
@@ -179,6 +193,8 @@ class CacheStats:
     misses: int = 0
     corrupt: int = 0
     writes: int = 0
+    verified: int = 0
+    conflicts: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -216,9 +232,12 @@ class RenderCache:
     """
 
     def __init__(self, directory: str | os.PathLike | None = None, enabled: bool = True,
-                 memory_entries: int = 64) -> None:
+                 memory_entries: int = 64, verify: bool | None = None) -> None:
         self.directory = Path(directory) if directory is not None else default_cache_dir()
         self.enabled = bool(enabled)
+        if verify is None:
+            verify = os.environ.get("GRASSPIXEL_CACHE_VERIFY", "") not in ("", "0")
+        self.verify = bool(verify)
         self.memory_entries = int(memory_entries)
         self.stats = CacheStats()
         self._memory: OrderedDict[str, NDArray[np.float32]] = OrderedDict()
@@ -275,6 +294,8 @@ class RenderCache:
         """Write ``image`` under ``key`` (atomically); kept in memory as well."""
         array = np.ascontiguousarray(image, dtype=np.float32)
         array.setflags(write=False)
+        if self.enabled:
+            self._check_same_as_stored(key, array)
         self._remember(key, array)
         if not self.enabled:
             return
@@ -293,8 +314,55 @@ class RenderCache:
         image = self.load(key, shape)
         if image is not None:
             self.stats.hits += 1
+            if self.verify:
+                self._check_digest(key, _checksum(image), np.ascontiguousarray(render(), dtype=np.float32))
             return image
         self.stats.misses += 1
         image = np.ascontiguousarray(render(), dtype=np.float32)
         self.store(key, image)
         return self._memory.get(key, image)
+
+    def stored_checksum(self, key: str, shape: tuple[int, ...] | None = None) -> str | None:
+        """The image SHA-256 stored in the entry of ``key``, when it can vouch for an image.
+
+        None when the entry is absent or unreadable, or when it holds an intact image of a shape
+        other than ``shape`` (an entry that cannot be a render of this request). Read even when
+        the image bytes are damaged: the stored checksum still names the image the entry held.
+        """
+        path = self.path_for(key)
+        if not self.enabled or not path.is_file():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if str(data["key"]) != key:
+                    return None
+                checksum = str(data["checksum"])
+                try:
+                    stored = np.array(data["image"], dtype=np.float32)
+                except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+                    stored = None
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+            return None
+        if len(checksum) != 64:
+            return None
+        intact = stored is not None and _checksum(stored) == checksum
+        if intact and shape is not None and tuple(stored.shape) != tuple(shape):
+            return None
+        return checksum
+
+    def _check_same_as_stored(self, key: str, image: NDArray[np.float32]) -> None:
+        stored = self.stored_checksum(key, image.shape)
+        if stored is not None:
+            self._check_digest(key, stored, image)
+
+    def _check_digest(self, key: str, stored: str, image: NDArray[np.float32]) -> None:
+        """Raise :class:`CacheConflictError` when ``image`` is not the image of digest ``stored``."""
+        self.stats.verified += 1
+        new = _checksum(image)
+        if new != stored:
+            self.stats.conflicts += 1
+            raise CacheConflictError(
+                f"render cache {self.directory}: key {key[:12]}... names two images (stored SHA-256 "
+                f"{stored[:12]}..., rendered again {new[:12]}...): the same scene, window, spp and seed "
+                "rendered differently; the renderer is not deterministic here (please report it)"
+            )

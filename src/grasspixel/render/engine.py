@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasspixel.errors import InputError, RenderError
-from grasspixel.render.backend import ensure_mitsuba
+from grasspixel.render.backend import ensure_mitsuba, load_scene_dict
 
 __all__ = [
     "FRAME_WIDTH_PX",
@@ -316,7 +316,7 @@ class Renderer:
         mi = ensure_mitsuba(self.variant)
         start = time.perf_counter()
         try:
-            scene = mi.load_dict(rest)
+            scene = load_scene_dict(rest, self.variant)
         except Exception as error:  # Mitsuba raises RuntimeError with its parser's message
             raise RenderError(f"scene: Mitsuba could not load the scene: {error}") from error
         params = mi.traverse(scene)
@@ -488,37 +488,53 @@ class Renderer:
         chart patches. For a ``perspective`` sensor a crop at another position is exactly the crop
         at the first position with the principal point shifted by the difference (in film-size
         fractions; an ideal pinhole's image plane just slides), and the principal point is a
-        traversable, opaque parameter: the sensor of the first window is kept and its principal
-        point moved. Checked to 1e-7 against a fresh sensor (``tests/test_render_engine.py``).
+        traversable, opaque parameter: one sensor per crop size, anchored at the frame origin, is
+        kept and its principal point moved onto each window (:meth:`_anchored_sensor`). Checked to
+        1e-7 against a fresh sensor (``tests/test_render_engine.py``).
         """
         mi = ensure_mitsuba(self.variant)
         sensor_dict = without_sampler_seed(sensor_dict)
         film = sensor_dict.get("film", {})
         movable = sensor_dict.get("type") == "perspective" and "crop_offset_x" in film and "crop_offset_y" in film
-        key = None
         if movable and self.reuse_sensors:
-            base = dict(sensor_dict, film={k: v for k, v in film.items() if k not in ("crop_offset_x", "crop_offset_y")})
-            base["sampler"] = {k: v for k, v in sensor_dict.get("sampler", {}).items() if k != "seed"}
-            key = json.dumps(_canonical(base), sort_keys=True, default=repr)
-            cached = self._sensors.get(key)
-            if cached is not None:
-                sensor, params, bx, by = cached
-                width, height = _film_frame_size(sensor_dict)
-                x_offset = float(sensor_dict.get("principal_point_offset_x", 0.0)) + (window[0] - bx) / width
-                y_offset = float(sensor_dict.get("principal_point_offset_y", 0.0)) + (window[1] - by) / height
-                params["principal_point_offset_x"] = x_offset
-                params["principal_point_offset_y"] = y_offset
-                params.update()
-                self._sensors.move_to_end(key)
-                return sensor
+            return self._anchored_sensor(sensor_dict, window)
         try:
-            sensor = mi.load_dict(sensor_dict)
+            return mi.load_dict(sensor_dict)
         except Exception as error:
             raise RenderError(f"scene: Mitsuba could not load the sensor: {error}") from error
-        if key is not None:
-            self._sensors[key] = (sensor, mi.traverse(sensor), int(film["crop_offset_x"]), int(film["crop_offset_y"]))
+
+    def sensor_for(self, sensor_dict: dict, window: tuple[int, int, int, int]) -> Any:
+        """The loaded sensor this renderer uses for ``window`` (for callers that render themselves)."""
+        return self._sensor(sensor_dict, tuple(int(v) for v in window))
+
+    def _anchored_sensor(self, sensor_dict: dict, window: tuple[int, int, int, int]) -> Any:
+        """The sensor of a crop at the frame origin, its principal point moved onto ``window``.
+
+        Every window of a crop size is rendered by this one computation, the first as well as any
+        later one, so a window's image does not depend on which window was rendered before: moving
+        the principal point from another first window's crop gave values differing in the last
+        float32 bit (measured) and one cache key two images.
+        """
+        mi = ensure_mitsuba(self.variant)
+        film = sensor_dict["film"]
+        base = dict(sensor_dict, film=dict(film, crop_offset_x=0, crop_offset_y=0))
+        key = json.dumps(_canonical(base), sort_keys=True, default=repr)
+        cached = self._sensors.get(key)
+        if cached is None:
+            try:
+                sensor = mi.load_dict(base)
+            except Exception as error:
+                raise RenderError(f"scene: Mitsuba could not load the sensor: {error}") from error
+            cached = (sensor, mi.traverse(sensor), 0, 0)
+            self._sensors[key] = cached
             while len(self._sensors) > 16:
                 self._sensors.popitem(last=False)
+        sensor, params, _, _ = cached
+        width, height = _film_frame_size(sensor_dict)
+        params["principal_point_offset_x"] = float(sensor_dict.get("principal_point_offset_x", 0.0)) + window[0] / width
+        params["principal_point_offset_y"] = float(sensor_dict.get("principal_point_offset_y", 0.0)) + window[1] / height
+        params.update()
+        self._sensors.move_to_end(key)
         return sensor
 
     def render_window(self, scene: SceneLike, window_px: Sequence[int] | None, spp: int, seed: int = 0,
