@@ -15,7 +15,15 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
-__all__ = ["atomic_path", "write_text", "write_json", "read_toml"]
+__all__ = [
+    "atomic_path",
+    "write_text",
+    "write_json",
+    "read_toml",
+    "check_writable_dir",
+    "check_writable_file",
+    "remove_stale_temporaries",
+]
 
 
 @contextlib.contextmanager
@@ -59,6 +67,156 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
+
+
+def _existing_base(path: Path, option: str, shown: Path | None = None) -> Path:
+    """The nearest existing folder at or above ``path``; an existing file on the way is an error."""
+    from grasspixel.errors import InputError
+
+    shown = path if shown is None else shown
+
+    base = path
+    while not base.exists():
+        if base.parent == base:
+            break
+        base = base.parent
+    if base.exists() and not base.is_dir():
+        if base == shown:
+            raise InputError(f"{option} {str(shown)!r}: is a file; expected a folder (created when missing)")
+        raise InputError(f"{option} {str(shown)!r}: is below {str(base)!r}, which is a file, not a folder")
+    return base
+
+
+def _probe_writable(folder: Path, path: Path, option: str) -> None:
+    """Create and remove a file in ``folder``: the only test that also holds for root, ACLs, read-only mounts."""
+    from grasspixel.errors import InputError
+
+    try:
+        fd, name = tempfile.mkstemp(prefix=".grasspixel-write-check.", dir=folder)
+    except OSError as error:
+        raise InputError(
+            f"{option} {str(path)!r}: cannot be written ({error.strerror or error} in {str(folder)!r}); "
+            "expected a folder this user can write"
+        ) from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(name)
+
+
+def check_writable_dir(path: str | os.PathLike, option: str = "--out") -> Path:
+    """Check, before any work, that ``path`` is (or can be created as) a folder this process can write.
+
+    Nothing is created: when the folder is missing, its nearest existing parent is checked. Every
+    command calls it (and :func:`check_writable_file`) for each output and cache location while
+    checking its arguments, so that a bad location costs no render (issue 12).
+
+    Parameters
+    ----------
+    path
+        The folder.
+    option
+        The option or key that named it, for the message (``"--out"``, ``"--cache"``).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InputError
+        One line: the option, the path and why it cannot be written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> check_writable_dir(d / "new" / "deeper") == d / "new" / "deeper"
+    True
+    >>> _ = (d / "f").write_text("x")
+    >>> check_writable_dir(d / "f")
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: --out '...f': is a file; expected a folder (created when missing)
+    """
+    folder = Path(path)
+    base = _existing_base(folder, option)
+    _probe_writable(base, folder, option)
+    return folder
+
+
+def check_writable_file(path: str | os.PathLike, option: str = "--out") -> Path:
+    """Check, before any work, that the file ``path`` can be written (replaced atomically).
+
+    Its folder must be writable (:func:`check_writable_dir`; an atomic write renames a temporary
+    file in it) and ``path`` must not be a folder.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> check_writable_file(d / "pixel.ply").name
+    'pixel.ply'
+    >>> check_writable_file(d)
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: --out '...': is a folder; expected a file name
+    """
+    from grasspixel.errors import InputError
+
+    file = Path(path)
+    if file.is_dir():
+        raise InputError(f"{option} {str(file)!r}: is a folder; expected a file name")
+    base = _existing_base(file.parent, option, shown=file)
+    _probe_writable(base, file, option)
+    return file
+
+
+def remove_stale_temporaries(folder: str | os.PathLike, older_than_s: float = 0.0) -> list[Path]:
+    """Remove the temporary files :func:`atomic_path` leaves when a process is killed mid-write.
+
+    They are named ``.<final name>.<random><suffix>`` beside the final file; a ``kill -9`` between
+    creating one and renaming it leaves it behind. Only files of that pattern directly in
+    ``folder`` and its subfolders are removed, and only those older than ``older_than_s`` seconds
+    (another process may be writing one right now).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files removed.
+    """
+    import time
+
+    root = Path(folder)
+    removed: list[Path] = []
+    if not root.is_dir():
+        return removed
+    now = time.time()
+    for candidate in root.rglob(".*"):
+        if not candidate.is_file() or not _looks_temporary(candidate):
+            continue
+        with contextlib.suppress(OSError):
+            if now - candidate.stat().st_mtime >= older_than_s:
+                candidate.unlink()
+                removed.append(candidate)
+    return removed
+
+
+def _looks_temporary(path: Path) -> bool:
+    """``.<name><suffix>.<8 random characters><suffix>`` (atomic_path's mkstemp) or a write probe.
+
+    Examples
+    --------
+    >>> _looks_temporary(Path(".lab.csv.k3j_9x2a.csv")), _looks_temporary(Path(".hidden.csv"))
+    (True, False)
+    """
+    import re
+
+    match = re.fullmatch(r"\.(?P<name>.+)\.[A-Za-z0-9_]{8}(?P<suffix>\.[^.]*)?", path.name)
+    if match is None:
+        return False
+    if match["name"] == "grasspixel-write-check" and not match["suffix"]:
+        return True
+    return bool(match["suffix"]) and match["name"].endswith(match["suffix"])
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:

@@ -142,8 +142,8 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.calibrate.joint import calibrate_joint, holdout_prediction
     from grasspixel.calibrate.objective import CalibrationTarget, make_evaluator_factory
     from grasspixel.color import get_chart
-    from grasspixel.fileio import write_json
-    from grasspixel.render.cache import RenderCache
+    from grasspixel.fileio import check_writable_dir, write_json
+    from grasspixel.render.cache import RenderCache, default_cache_dir
     from grasspixel.render.quality import get_quality
     from grasspixel.tables import read_chart_table, read_lab_table
 
@@ -153,6 +153,9 @@ def run(args: argparse.Namespace) -> int:
     quality = get_quality(args.quality)
     wanted = [parse_viewpoint(v) for v in (args.viewpoint or [])]
     holdout = parse_viewpoint(args.holdout, "--holdout") if args.holdout else None
+    check_writable_dir(args.out, "--out")
+    if not args.no_cache:
+        check_writable_dir(args.cache if args.cache is not None else default_cache_dir(), "--cache")
 
     # Read and check everything before rendering anything.
     series_all = read_lab_table(args.measurements, min_lengths=1)

@@ -28,6 +28,7 @@ from grasspixel.commands.map import (
     write_outputs,
 )
 from grasspixel.errors import DataFileError
+from grasspixel.fileio import check_writable_dir
 from grasspixel.mapping import (
     ColorScaleMapping,
     MappingComparison,
@@ -226,6 +227,7 @@ def run_compare(
 ) -> tuple[list[Result], list[Path]]:
     """Read both tables, compare every viewpoint, write the outputs and print the tables."""
     check_levels_tolerance(levels, tolerance)
+    check_writable_dir(out, "--out")
     cg_list = read_lab_table(cg_table)
     real_list = read_lab_table(real_table)
     results: list[Result] = []

@@ -66,12 +66,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from grasspixel.commands.run import print_summary
+    from grasspixel.commands.run import check_output_locations, print_summary
     from grasspixel.experiment import parse_experiment
     from grasspixel.experiment.runner import SYNTHETIC_NOTICE, run_experiment
 
     data = demo_experiment(quick=args.quick)
     config = parse_experiment(data, Path.cwd(), default_name=data["experiment"]["name"])
+    check_output_locations(args.out if args.out is not None else config.output, args.cache)
     console = Console(stderr=True)
     console.print(f"grasspixel demo{' --quick' if args.quick else ''}: the paper's experiment on its digital twin "
                   f"({SYNTHETIC_NOTICE}).")

@@ -40,6 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build the pixel and write the requested parts; return 0."""
+    from grasspixel.fileio import check_writable_file
     from grasspixel.pixel import (
         PART_DISPLAY_COLORS,
         PART_NAMES,
@@ -53,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     suffix = out.suffix.lower()
     if suffix not in (".ply", ".obj"):
         raise InputError(f"--out {str(out)!r}: the extension must be .ply or .obj, got {suffix or 'none'!r}")
+    check_writable_file(out, "--out")
     names = [name.strip() for name in str(args.parts).split(",") if name.strip()]
     unknown = [name for name in names if name not in PART_NAMES]
     if unknown or not names:

@@ -18,7 +18,7 @@ from typing import Any, Iterable, Sequence
 
 from grasspixel import __version__
 from grasspixel.errors import DataFileError, InputError
-from grasspixel.fileio import write_json, write_text
+from grasspixel.fileio import check_writable_dir, write_json, write_text
 from grasspixel.mapping import ColorScaleMapping, color_scale_mapping
 from grasspixel.tables import LabSeries, read_lab_table
 
@@ -214,6 +214,7 @@ def run_map(
 ) -> tuple[list[tuple[LabSeries, ColorScaleMapping]], list[Path]]:
     """Read, map, write and print; returns the results and the paths written."""
     check_levels_tolerance(levels, tolerance)
+    check_writable_dir(out, "--out")
     series_list = read_lab_table(lab_table)
     results = map_all(series_list, levels, tolerance)
     document = {

@@ -38,12 +38,14 @@ def run(args: argparse.Namespace) -> int:
     from rich.progress import Progress
 
     from grasspixel.errors import InputError
+    from grasspixel.fileio import check_writable_dir
     from grasspixel.measure.contact_sheet import sheet_entry, write_contact_sheet
     from grasspixel.measure.session import load_session, measure_session
     from grasspixel.tables import write_chart_table, write_lab_table
 
     if args.thumbnail_width < 32:
         raise InputError(f"--thumbnail-width: {args.thumbnail_width!r} must be >= 32 px")
+    check_writable_dir(args.out, "--out")
     session = load_session(args.session)
     console = Console(stderr=True)
     rows: dict[str, list] = {}

@@ -96,7 +96,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from grasspixel.fileio import write_json
+    from grasspixel.fileio import check_writable_dir, write_json
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.render.backend import active_variant, ensure_mitsuba
     from grasspixel.render.engine import default_renderer
@@ -116,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
             exposure = float(args.exposure)
         except ValueError:
             raise InputError(f"--exposure: {args.exposure!r} is not a number of stops or auto") from None
+    check_writable_dir(args.out, "--out")
     ensure_mitsuba()
     environment = environment_from_name(args.environment)
     design = GrassPixelDesign()

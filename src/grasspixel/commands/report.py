@@ -27,6 +27,12 @@ def run(args: argparse.Namespace) -> int:
 
     if args.max_levels < 2:
         raise InputError(f"--max-levels: {args.max_levels} is too few; allowed: a whole number >= 2")
+    from pathlib import Path
+
+    from grasspixel.fileio import check_writable_dir
+
+    if Path(args.directory).is_dir():  # a missing directory is the reader's one-line error
+        check_writable_dir(args.directory, "DIR")
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),

@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-__all__ = ["register", "run", "print_summary"]
+__all__ = ["register", "run", "print_summary", "check_output_locations"]
+
+
+def check_output_locations(out: Path, cache: Path | None, out_option: str = "--out") -> None:
+    """The results directory and the render cache can be written (before anything renders)."""
+    from grasspixel.fileio import check_writable_dir
+    from grasspixel.render.cache import default_cache_dir
+
+    check_writable_dir(out, out_option)
+    check_writable_dir(cache if cache is not None else default_cache_dir(), "--cache")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -53,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.experiment.runner import run_experiment
 
     config = load_experiment(args.experiment)
+    check_output_locations(args.out if args.out is not None else config.output, args.cache,
+                           "--out" if args.out is not None else "experiment.output")
     console = Console(stderr=True)
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,

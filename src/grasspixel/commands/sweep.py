@@ -44,7 +44,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from grasspixel.fileio import write_json
+    from grasspixel.fileio import check_writable_dir, write_json
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.render.backend import active_variant, ensure_mitsuba
     from grasspixel.render.output import write_exr, write_png_preview
@@ -57,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
     materials = materials_from_args(args)
     design = GrassPixelDesign()
     lengths = parse_lengths(args.lengths, design.max_green_length_mm)
+    check_writable_dir(args.out, "--out")
     ensure_mitsuba()
     environment = environment_from_name(args.environment)
     target = None
