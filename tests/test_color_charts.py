@@ -50,3 +50,52 @@ def test_unknown_chart_names_allowed_ones():
         get_chart("macbeth")
     with pytest.raises(InputError, match="patch 24 does not exist"):
         get_chart().patch_rect_mm(24)
+
+
+# --- measured charts must be plausible (issue 12) -------------------------------------------------
+
+def _datasheet():
+    from grasspixel.color import get_chart
+
+    chart = get_chart("spydercheckr24")
+    return chart, chart.reflectance_acescg.copy()
+
+
+@pytest.mark.parametrize("damage, patch, fragment", [
+    (lambda rgb: rgb.__setitem__((0, 0), 1e6), "A1", "above 100"),
+    (lambda rgb: rgb.__setitem__((8, 2), -0.01), "B3", "negative"),
+    (lambda rgb: rgb.__setitem__(4, 0.0), "A5", "zero in every channel"),
+    (lambda rgb: rgb.__setitem__((9, 1), np.inf), "B4", "not a finite number"),
+    (lambda rgb: rgb.__setitem__((12, 0), 3.0 * rgb[0, 0]), "C1", "times the white patch A1"),
+    (lambda rgb: rgb.__setitem__([2, 3], rgb[[3, 2]]), "A4", "gray ramp"),
+])
+def test_implausible_patches_are_named_one_per_line(damage, patch, fragment):
+    from grasspixel.color.charts import chart_measurement_problems
+
+    chart, rgb = _datasheet()
+    damage(rgb)
+    problems = chart_measurement_problems(rgb, chart.patch_ids)
+    assert [chart.patch_ids[i] for i, _ in problems] == [patch]
+    assert fragment in problems[0][1] and "\n" not in problems[0][1]
+
+
+def test_a_plausible_chart_under_any_light_level_passes():
+    from grasspixel.color.charts import chart_measurement_problems
+
+    chart, rgb = _datasheet()
+    for gain in (0.01, 1.0, 50.0):  # exposure scales every patch alike
+        assert chart_measurement_problems(rgb * gain * np.array([1.1, 1.0, 0.8]), chart.patch_ids) == []
+
+
+def test_chart_table_with_bad_patches_is_one_line_per_patch(tmp_path):
+    from grasspixel.errors import DataFileError
+    from grasspixel.tables import ChartMeasurement, read_chart_table, write_chart_table
+
+    chart, rgb = _datasheet()
+    rgb[0, 0], rgb[3] = 1e6, 0.0
+    path = write_chart_table(tmp_path / "chart.csv", [ChartMeasurement("iso3664", 2.0, 30.0, chart.patch_ids, rgb)])
+    with pytest.raises(DataFileError) as info:
+        read_chart_table(path)
+    lines = str(info.value).splitlines()
+    assert "2 patch(es) are not a plausible chart measurement" in lines[0]
+    assert lines[1].strip().startswith("row 2, patch A1:") and lines[2].strip().startswith("row 5, patch A4:")

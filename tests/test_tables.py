@@ -164,8 +164,27 @@ CHART_HEADER = "environment,distance_m,angle_deg,patch_id,R,G,B\n"
 SPYDER_IDS = [f"{row}{col}" for row in "ABCD" for col in range(1, 7)]
 
 
+def _spyder_rgb():
+    from grasspixel.color import get_chart
+
+    chart = get_chart("spydercheckr24")
+    return dict(zip(chart.patch_ids, chart.reflectance_acescg.tolist()))
+
+
 def chart_rows(ids, environment="room", distance="3", angle="0"):
-    return [f"{environment},{distance},{angle},{p},{0.01 * i},{0.02 * i},{0.03 * i}" for i, p in enumerate(ids)]
+    """Rows of a plausible chart: the datasheet's values for SpyderCheckr ids, small ones otherwise."""
+    known = _spyder_rgb()
+    rows = []
+    for i, p in enumerate(ids):
+        r, g, b = known.get(p, (0.1 + 0.01 * i, 0.2 + 0.01 * i, 0.3 + 0.01 * i))
+        rows.append(f"{environment},{distance},{angle},{p},{r!r},{g!r},{b!r}")
+    return rows
+
+
+def _with_value(rows, index, column, text):
+    cells = rows[index].split(",")
+    cells[column] = text
+    return rows[:index] + [",".join(cells)] + rows[index + 1:]
 
 
 def test_chart_table_reads_all_patches_in_chart_order(tmp_path):
@@ -173,9 +192,10 @@ def test_chart_table_reads_all_patches_in_chart_order(tmp_path):
     charts = read_chart_table(write(tmp_path, CHART_HEADER + "\n".join(rows) + "\n", "chart.csv"))
     assert [c.key for c in charts] == [("room", 3.0, 0.0), ("room", 1.0, 0.0)]
     assert charts[0].patch_ids == tuple(SPYDER_IDS)
-    # The file listed the patches in reverse: D6 (first row, i = 0) must come last.
-    assert charts[0].rgb[-1].tolist() == [0.0, 0.0, 0.0]
-    assert charts[0].rgb[0].tolist() == pytest.approx([0.23, 0.46, 0.69])
+    # The file listed the patches in reverse: D6 (its first row) must come last, A1 first.
+    known = _spyder_rgb()
+    assert charts[0].rgb[-1].tolist() == known["D6"]
+    assert charts[0].rgb[0].tolist() == known["A1"]
 
 
 @pytest.mark.parametrize(
@@ -184,7 +204,7 @@ def test_chart_table_reads_all_patches_in_chart_order(tmp_path):
         (chart_rows(SPYDER_IDS[:-1]), ["row 2", "column patch_id", "lacks patch(es) D6", "all 24"]),
         (chart_rows(SPYDER_IDS) + chart_rows(["A1"]), ["row 26", "column patch_id", "duplicate of row 2"]),
         (chart_rows(SPYDER_IDS[:-1] + ["Z9"]), ["row 25", "'Z9' is not a patch"]),
-        ([r.replace(",0.0,0.0,0.0", ",0.0,x,0.0") for r in chart_rows(SPYDER_IDS)], ["row 2", "column G", "'x'"]),
+        (_with_value(chart_rows(SPYDER_IDS), 0, 5, "x"), ["row 2", "column G", "'x'"]),
     ],
 )
 def test_bad_chart_files(tmp_path, rows, fragments):

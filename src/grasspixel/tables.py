@@ -500,8 +500,30 @@ def read_chart_table(
                 f"{', '.join(missing)} of {source}; every viewpoint needs all {len(expected)} patches"
             )
         rgb = np.array([group[p][0] for p in expected])
+        _check_chart_plausible(path, key, expected, rgb, [group[p][1] for p in expected])
         result.append(ChartMeasurement(key[0], key[1], key[2], expected, rgb))
     return result
+
+
+def _check_chart_plausible(path: Path, key: tuple[str, float, float], patch_ids: Sequence[str],
+                           rgb: NDArray[np.float64], lines: Sequence[int]) -> None:
+    """A reference chart must be a plausible measurement: one line per bad patch otherwise.
+
+    The rules are :func:`grasspixel.color.charts.chart_measurement_problems` (finite, >= 0, not
+    all zero, at most ``CHART_RGB_MAX``, no patch far above the white, a gray ramp that darkens).
+    """
+    try:
+        from grasspixel.color.charts import chart_measurement_problems  # noqa: PLC0415 (color is upstream)
+    except ImportError:  # pragma: no cover
+        return
+    problems = chart_measurement_problems(rgb, patch_ids)
+    if not problems:
+        return
+    details = [f"  row {lines[i]}, patch {patch_ids[i]}: {text}" for i, text in problems]
+    raise DataFileError(
+        f"{path}: {_describe(key)}: {len(problems)} patch(es) are not a plausible chart measurement:\n"
+        + "\n".join(details)
+    )
 
 
 # --------------------------------------------------------------------------------------------------

@@ -31,7 +31,29 @@ from numpy.typing import NDArray
 from grasspixel.color.spaces import lab_to_acescg
 from grasspixel.errors import InputError
 
-__all__ = ["Chart", "CHARTS", "get_chart", "CHART_NAMES"]
+__all__ = [
+    "Chart",
+    "CHARTS",
+    "get_chart",
+    "CHART_NAMES",
+    "CHART_RGB_MAX",
+    "PATCH_OVER_WHITE_MAX",
+    "NEUTRAL_CHROMA_MAX",
+    "chart_measurement_problems",
+]
+
+#: Largest linear ACEScg value a measured chart patch mean may have. Photos read 0..1 (16-bit TIFFs
+#: times their recorded scale) and the renders' exposure puts a white diffuser near 1, so a mean of
+#: 100 would be an exposure error of more than 6.6 stops: a unit or a typing mistake (R = 1e6 gave
+#: L* = -1.5e7 through the colour correction).
+CHART_RGB_MAX = 100.0
+#: A patch may be at most this many times the chart's white (its brightest neutral patch) in any
+#: channel: every patch of a printed chart reflects less than its white card; twice allows glare and
+#: uneven light across the card, but not a patch from another photo or a swapped column.
+PATCH_OVER_WHITE_MAX = 2.0
+#: Datasheet chroma C*ab below which a patch counts as a neutral of the gray ramp (the SpyderCheckr's
+#: and the ColorChecker's six grays have C*ab <= 3.4; the least chromatic colour patch has 15).
+NEUTRAL_CHROMA_MAX = 6.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +92,13 @@ class Chart:
     reflectance_acescg: NDArray[np.float64] = field(init=False)
 
     def __post_init__(self) -> None:
+        lab = np.asarray(self.lab, dtype=np.float64)
+        if lab.shape != (len(self.patch_ids), 3) or not np.all(np.isfinite(lab)) or not (
+                np.all((lab[:, 0] >= 0) & (lab[:, 0] <= 100)) and np.all(np.abs(lab[:, 1:]) <= 128)):
+            from grasspixel.errors import DataFileError
+
+            raise DataFileError(f"chart {self.name!r}: its datasheet L*a*b* must be finite, L* in [0, 100] and "
+                                f"|a*|, |b*| <= 128 for each of its {len(self.patch_ids)} patches")
         object.__setattr__(self, "reflectance_acescg", lab_to_acescg(self.lab))
         for array in (self.lab, self.grid, self.reflectance_acescg):
             array.setflags(write=False)
@@ -180,6 +209,95 @@ def _colorchecker_classic() -> Chart:
             (height_mm - (4 * patch_mm + 3 * gutter_mm)) / 2,
         ),
     )
+
+
+def _luminance_acescg(rgb: NDArray[np.float64]) -> NDArray[np.float64]:
+    # Y of the ACEScg (AP1) primaries, D60 white: the second row of the AP1 -> XYZ matrix
+    return np.asarray(rgb, dtype=np.float64) @ np.array([0.2722287168, 0.6740817658, 0.0536895174])
+
+
+def chart_measurement_problems(rgb, patch_ids, chart: "Chart | str | None" = None) -> list[tuple[int, str]]:
+    """What makes a measured chart (patch means, linear ACEScg) implausible, one entry per bad patch.
+
+    Checks, in order, for every patch: finite values, no negative value, not zero in every channel,
+    no value above :data:`CHART_RGB_MAX`; then, when ``chart`` (or the patch ids) names a known
+    chart: no channel above :data:`PATCH_OVER_WHITE_MAX` times the chart's white (its brightest
+    datasheet neutral) and a gray ramp that darkens in the datasheet's order (each neutral's
+    luminance below the previous one's).
+
+    Parameters
+    ----------
+    rgb
+        (n, 3) patch means.
+    patch_ids
+        The n patch ids, in the order of ``rgb``.
+    chart
+        A :class:`Chart`, its name, or None: the chart is recognised when ``patch_ids`` are a known
+        chart's ids (then the ramp is checked); otherwise only the per-patch checks run.
+
+    Returns
+    -------
+    list of (int, str)
+        ``(patch index, what is wrong)``, at most one per patch; empty when the chart is plausible.
+
+    Examples
+    --------
+    >>> c = get_chart("spydercheckr24")
+    >>> chart_measurement_problems(c.reflectance_acescg, c.patch_ids, c)
+    []
+    >>> bad = c.reflectance_acescg.copy(); bad[0, 0] = 1e6; bad[5] = 0.0
+    >>> [(c.patch_ids[i], text.split(":")[0]) for i, text in chart_measurement_problems(bad, c.patch_ids, c)]
+    [('A1', 'R = 1e+06 is above 100'), ('A6', 'zero in every channel')]
+    """
+    values = np.asarray(rgb, dtype=np.float64).reshape(-1, 3)
+    ids = tuple(str(p) for p in patch_ids)
+    problems: dict[int, str] = {}
+    for i, patch in enumerate(values):
+        for channel, value in zip("RGB", patch):
+            if not np.isfinite(value):
+                problems[i] = f"{channel} = {value!r} is not a finite number"
+            elif value < 0:
+                problems[i] = f"{channel} = {value:.6g} is negative; a patch mean is >= 0"
+            elif value > CHART_RGB_MAX:
+                problems[i] = (f"{channel} = {value:.6g} is above {CHART_RGB_MAX:g}: not a linear ACEScg patch "
+                               "mean (a white diffuser reads about 1)")
+            if i in problems:
+                break
+        else:
+            if not np.any(patch > 0):
+                problems[i] = "zero in every channel: not a measured patch (even the black patch reflects light)"
+    if isinstance(chart, str):
+        chart = get_chart(chart)
+    if chart is None:
+        chart = next((get_chart(name) for name in CHARTS if set(get_chart(name).patch_ids) == set(ids)), None)
+    if chart is None or set(chart.patch_ids) != set(ids):
+        return sorted(problems.items())
+    order = [ids.index(p) for p in chart.patch_ids]
+    chroma = np.hypot(chart.lab[:, 1], chart.lab[:, 2])
+    neutrals = sorted((i for i in range(chart.patch_count) if chroma[i] < NEUTRAL_CHROMA_MAX),
+                      key=lambda i: -chart.lab[i, 0])
+    if not neutrals or order[neutrals[0]] in problems:
+        return sorted(problems.items())
+    white = values[order[neutrals[0]]]
+    luminance = _luminance_acescg(values)
+    for i in range(chart.patch_count):
+        index = order[i]
+        over = [c for c, v, w in zip("RGB", values[index], white) if v > PATCH_OVER_WHITE_MAX * w]
+        if over and i != neutrals[0] and index not in problems:
+            c = over[0]
+            k = "RGB".index(c)
+            problems[index] = (f"{c} = {values[index][k]:.6g} is more than {PATCH_OVER_WHITE_MAX:g} times the "
+                               f"white patch {chart.patch_ids[neutrals[0]]}'s {white[k]:.6g}: no patch of a "
+                               "printed chart reflects more than its white")
+    ramp = [n for n in neutrals if order[n] not in problems]
+    for previous, current in zip(ramp, ramp[1:]):
+        a, b = order[previous], order[current]
+        if not luminance[b] < luminance[a]:
+            problems[b] = (f"luminance {luminance[b]:.6g} is not below {chart.patch_ids[previous]}'s "
+                           f"{luminance[a]:.6g}: the gray ramp "
+                           f"{', '.join(chart.patch_ids[n] for n in neutrals)} must darken in that order "
+                           "(patches swapped or from another photo?)")
+    return sorted(problems.items())
 
 
 CHARTS = {"spydercheckr24": _spydercheckr24, "colorchecker-classic": _colorchecker_classic}
