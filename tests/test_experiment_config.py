@@ -10,8 +10,26 @@ from grasspixel.errors import ConfigError
 from grasspixel.experiment.config import load_experiment, parse_experiment
 
 
+#: What every experiment must state (there are no defaults for what to render).
+PAPER_VIEWS = {"environments": [{"preset": "iso3664"}],
+               "viewpoints": {"distances_m": [1.0, 2.0, 3.0], "angles_deg": [0, 30, 60, 90]}}
+
+
 def parse(data, tmp_path=Path("/tmp")):
-    return parse_experiment(data, tmp_path, validate_design=False)
+    full = {k: v for k, v in PAPER_VIEWS.items() if k not in data}
+    if "viewpoints" in data:
+        full["viewpoints"] = dict(PAPER_VIEWS["viewpoints"], **data["viewpoints"])
+    return parse_experiment({**data, **full}, tmp_path, validate_design=False)
+
+
+@pytest.mark.parametrize("data, message", [
+    ({}, r"environments: missing; an experiment must say what to render"),
+    ({"environments": [{"preset": "iso3664"}]}, r"viewpoints: missing"),
+    ({"environments": [{"preset": "iso3664"}], "viewpoints": {"distances_m": [1.0]}}, r"viewpoints\.angles_deg: missing"),
+])
+def test_an_experiment_without_environments_or_viewpoints_is_an_error(data, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_experiment(data, Path("/tmp"), validate_design=False)
 
 
 def test_defaults_are_the_papers_experiment():
@@ -79,7 +97,9 @@ tolerance = 2.0
         ({"viewpoints": {"distances_m": [-1.0]}}, r"viewpoints\.distances_m\[0\]: -1\.0 is not allowed; expected a number > 0"),
         ({"viewpoints": {"distances_m": [1.0, 1.0]}}, "without duplicates"),
         ({"lengths": {"step_mm": 0}}, r"lengths\.step_mm: 0 is not allowed"),
-        ({"lengths": {"step_mm": 0.7}}, "a step that divides"),
+        ({"lengths": {"step_mm": 0.7}}, r"step 0\.7 does not divide 15 - 0 = 15 mm \(the last length would be 14\.7"),
+        ({"lengths": {"stop_mm": 99.0}}, r"lengths\.stop_mm: 99\.0 is not allowed; expected a number >= 0 and <= 15 \(mm\)"),
+        ({"viewpoints": {"angles_deg": [400]}}, r"viewpoints\.angles_deg\[0\]: 400 is not allowed; expected a number >= -360 and <= 360"),
         ({"lengths": {"stop_mm": 1.0, "step_mm": 1.0}}, "at least 3 lengths"),
         ({"environments": [{"preset": "office"}]}, r"environments\[0\]\.preset: 'office' is not allowed; expected one of 'iso3664'"),
         ({"environments": [{"preset": "park", "hdri": "x.exr"}]}, "exactly one of 'preset' or 'hdri'"),
@@ -93,7 +113,8 @@ tolerance = 2.0
         ({"calibration": {"lengths_mm": [0, 14.9]}}, "lengths of the"),
         ({"calibration": {"holdout": [[1, 0]]}}, "need mode = 'joint'"),
         ({"calibration": {"mode": "joint", "holdout": [[5, 0]]}}, "a viewpoint of"),
-        ({"mapping": {"levels": 1}}, r"mapping\.levels: 1 is not allowed; expected an integer >= 2"),
+        ({"mapping": {"levels": 1}}, r"mapping\.levels: 1 is not allowed; expected a whole number from 2 to 21"),
+        ({"mapping": {"levels": 22}}, r"mapping\.levels: 22 is not allowed; expected a whole number from 2 to 21, the number of lengths"),
         ({"mapping": {"tolerance": -3}}, r"mapping\.tolerance: -3"),
         ({"synthetic_reference": {"yellow": [1, 1]}}, "a list of 3 numbers"),
         ({"synthetic_reference": {"green": [0.5, 2.5, 0.5]}}, r"green\[1\]: 2\.5"),
@@ -112,18 +133,22 @@ def test_file_errors_name_the_file(tmp_path):
         load_experiment(bad)
     with pytest.raises(ConfigError, match="cannot read"):
         load_experiment(tmp_path / "absent.toml")
-    bad.write_text("[mapping]\nlevels = 'five'\n")
+    bad.write_text("[[environments]]\npreset = 'iso3664'\n[viewpoints]\ndistances_m = [1.0]\nangles_deg = [0]\n"
+                   "[mapping]\nlevels = 'five'\n")
     with pytest.raises(ConfigError, match=r"bad\.toml: mapping\.levels: 'five'"):
         load_experiment(bad)
 
 
 @settings(max_examples=60, deadline=None)
 @given(
-    start=st.integers(0, 10), count=st.integers(2, 30), step=st.sampled_from([0.25, 0.5, 0.75, 1.0, 1.5])
+    start=st.integers(0, 10), count=st.integers(2, 20), step=st.sampled_from([0.25, 0.5, 0.75, 1.0, 1.5])
 )
 def test_length_sweeps_are_exact_and_evenly_spaced(start, count, step):
+    from hypothesis import assume
+
     stop = start + count * step
-    config = parse({"lengths": {"start_mm": start, "stop_mm": stop, "step_mm": step}})
+    assume(stop <= 15.0)  # the length rule: 0 to 15 mm
+    config = parse({"lengths": {"start_mm": start, "stop_mm": stop, "step_mm": step}, "mapping": {"levels": 3}})
     assert len(config.lengths_mm) == count + 1
     assert config.lengths_mm[0] == start and config.lengths_mm[-1] == pytest.approx(stop)
 

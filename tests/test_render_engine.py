@@ -127,3 +127,35 @@ def test_moved_sensor_renders_exactly_like_a_fresh_one(mitsuba, furnace_scene):
         assert 0 < a[..., 0].mean() < 1  # each window crosses the sphere's silhouette
         assert np.allclose(a, b, atol=1e-5)
     assert len(reused._sensors) == 1
+
+
+def test_large_sample_counts_render_in_passes_below_the_wavefront_limit(mitsuba, furnace_scene, monkeypatch):
+    """Above MAX_SAMPLES_PER_PASS a render is the sample-weighted mean of passes (issue 12)."""
+    from grasspixel.render import engine
+
+    scene = furnace_scene(rho=(0.2, 0.5, 0.8))
+    one_pass = Renderer().render_window(scene, CENTRE, spp=32, seed=5)
+    calls = []
+    real_render = mitsuba.render
+
+    def counting_render(*args, **kwargs):
+        calls.append(kwargs["spp"])
+        return real_render(*args, **kwargs)
+
+    monkeypatch.setattr(engine, "MAX_SAMPLES_PER_PASS", 20_000)  # 64 x 32 px: 9 spp per pass
+    monkeypatch.setattr(mitsuba, "render", counting_render)
+    passes = Renderer().render_window(scene, CENTRE, spp=32, seed=5)
+    assert calls == [8, 8, 8, 8] and all(c * 64 * 32 <= 20_000 for c in calls)
+    assert np.array_equal(passes, Renderer().render_window(scene, CENTRE, spp=32, seed=5))  # deterministic
+    # the same estimate as one pass: the furnace's albedo within the noise of both
+    pixels = passes.reshape(-1, 3).astype(np.float64)
+    sigma = pixels.std(axis=0, ddof=1) / np.sqrt(len(pixels))
+    assert np.all(np.abs(pixels.mean(axis=0) - np.array([0.2, 0.5, 0.8])) <= 4 * sigma + 1e-6)
+    assert not np.array_equal(passes, one_pass)
+
+
+def test_more_spp_than_the_stated_limit_is_one_line(mitsuba, furnace_scene):
+    from grasspixel.render.engine import MAX_SPP
+
+    with pytest.raises(InputError, match=r"above the limit of 16777216"):
+        Renderer().render_window(furnace_scene(), CENTRE, spp=MAX_SPP + 1, seed=0)

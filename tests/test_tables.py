@@ -136,7 +136,7 @@ def lab_series(draw):
     environment = draw(names)
     distance = draw(st.floats(min_value=1e-3, max_value=100.0))
     angle = draw(st.floats(min_value=-360.0, max_value=360.0))
-    lengths = draw(st.lists(st.floats(min_value=0.0, max_value=1e3), min_size=3, max_size=25, unique=True))
+    lengths = draw(st.lists(st.floats(min_value=0.0, max_value=15.0), min_size=3, max_size=25, unique=True))
     n = len(lengths)
     labs = np.column_stack(
         [

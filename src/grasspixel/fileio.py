@@ -232,7 +232,12 @@ def write_json(path: str | os.PathLike, data: Any) -> Path:
 
 
 def read_toml(path: str | os.PathLike, kind: str) -> dict[str, Any]:
-    """Read a TOML file; a missing file or a syntax error is one :class:`ConfigError` line.
+    """Read a TOML file; a missing file, a wrong encoding or a syntax error is one :class:`ConfigError` line.
+
+    TOML is UTF-8 (TOML 1.0); a UTF-8 byte-order mark is accepted and dropped, as the CSV reader
+    does. A file in UTF-16 (it starts with a byte-order mark or has NUL bytes), in another 8-bit
+    encoding such as Latin-1, or a binary file (an image given by mistake) is refused with a line
+    that says so, not a traceback.
 
     ``kind`` names the file in messages ("experiment file", "photo session file").
     """
@@ -244,10 +249,34 @@ def read_toml(path: str | os.PathLike, kind: str) -> dict[str, Any]:
         import tomli as tomllib
     file = Path(path)
     try:
-        text = file.read_text(encoding="utf-8")
+        data = file.read_bytes()
     except OSError as error:
         raise ConfigError(f"{file}: cannot read the {kind} ({error.strerror})") from None
+    text = _decode_toml(data, file, kind)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{file}: not valid TOML ({error})") from None
+
+
+def _decode_toml(data: bytes, file: Path, kind: str) -> str:
+    """The text of a TOML file's bytes (UTF-8, an optional BOM dropped), or one ConfigError line."""
+    import codecs
+
+    from grasspixel.errors import ConfigError
+
+    if data.startswith(codecs.BOM_UTF8):
+        data = data[len(codecs.BOM_UTF8):]
+    elif data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE, codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE)):
+        raise ConfigError(f"{file}: the {kind} is UTF-16 or UTF-32 encoded; TOML must be UTF-8 "
+                          "(save it as UTF-8 in your editor)")
+    if b"\x00" in data:
+        raise ConfigError(f"{file}: the {kind} is a binary file (it holds NUL bytes), not TOML text; "
+                          "expected a UTF-8 TOML file")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(
+            f"{file}: the {kind} is not UTF-8 (byte 0x{data[error.start]:02x} at offset {error.start}: "
+            "Latin-1 or another 8-bit encoding, or not a text file); TOML must be UTF-8"
+        ) from None

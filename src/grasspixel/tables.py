@@ -324,11 +324,20 @@ def _number(
     return value
 
 
+def _ruled(path: Path, row: _Row, column: str, quantity: str) -> float:
+    """A cell checked against the one rule of its quantity (:data:`grasspixel.validation.RULES`)."""
+    from grasspixel.validation import RULES
+
+    rule = RULES[quantity]
+    return _number(path, row, column, low=rule.low, high=rule.high, low_inclusive=not rule.low_open,
+                   allowed=rule.allowed())
+
+
 def _viewpoint(path: Path, row: _Row) -> tuple[str, float, float]:
     return (
         _text(path, row, "environment"),
-        _number(path, row, "distance_m", low=0.0, low_inclusive=False, allowed="a distance in metres > 0"),
-        _number(path, row, "angle_deg", allowed="a finite angle in degrees"),
+        _ruled(path, row, "distance_m", "distance_m"),
+        _ruled(path, row, "angle_deg", "angle_deg"),
     )
 
 
@@ -380,7 +389,7 @@ def read_lab_table(path: str | os.PathLike, min_lengths: int = 3) -> list[LabSer
     ab_allowed = f"a number within [-{AB_LIMIT:g}, {AB_LIMIT:g}]"
     for row in rows:
         key = _viewpoint(path, row)
-        length = _number(path, row, "length_mm", low=0.0, allowed="a length in mm >= 0")
+        length = _ruled(path, row, "length_mm", "length_mm")
         lab = (
             _number(path, row, "L", low=L_RANGE[0], high=L_RANGE[1], allowed=lab_allowed),
             _number(path, row, "a", low=-AB_LIMIT, high=AB_LIMIT, allowed=ab_allowed),

@@ -1,16 +1,200 @@
-"""Checks of values read from TOML files (experiment files, photo sessions).
+"""Checks of input values: one rule per quantity, shared by every command and file reader.
 
-Every message names the key, the value and what is allowed, as one :class:`ConfigError` line.
+Every message names the key or option, the value and what is allowed, as one line. The rules of
+the physical quantities (:data:`RULES`: distance, angle, green length, camera height, samples per
+pixel, seed) are stated once here and applied by the command-line options, the experiment file
+and the table readers alike, so ``render --angle-deg 400`` is refused exactly as
+``viewpoints.angles_deg = [400]`` is; lengths given as a range must land on STOP
+(:func:`lengths_from_range`); colour levels are limited by the number of lengths
+(:func:`check_levels`).
+
+TOML checks (:func:`number`, :func:`string`, ...) raise :class:`ConfigError`; the quantity rules
+raise the error class they are given (:class:`InputError` for options by default).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
-from grasspixel.errors import ConfigError
+from grasspixel.errors import ConfigError, InputError
 
-__all__ = ["fail", "check_keys", "number", "string"]
+__all__ = [
+    "fail",
+    "check_keys",
+    "number",
+    "string",
+    "Rule",
+    "RULES",
+    "check_quantity",
+    "lengths_from_range",
+    "check_levels",
+    "LENGTH_RANGE_TOLERANCE_MM",
+]
+
+
+@dataclass(frozen=True)
+class Rule:
+    """The allowed values of one quantity.
+
+    Attributes
+    ----------
+    quantity, unit
+        Name and unit (for messages).
+    low, high
+        Bounds (None: unbounded); ``low_open`` excludes ``low`` itself.
+    integer
+        Whole numbers only.
+    why
+        Why the bounds are what they are (documentation).
+    """
+
+    quantity: str
+    unit: str
+    low: float | None
+    high: float | None
+    low_open: bool = False
+    integer: bool = False
+    why: str = ""
+
+    def allowed(self) -> str:
+        """What is allowed, in words.
+
+        Examples
+        --------
+        >>> RULES["angle_deg"].allowed()
+        'a number >= -360 and <= 360 (deg)'
+        """
+        kind = "an integer" if self.integer else "a number"
+        bounds = []
+        if self.low is not None:
+            bounds.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            bounds.append(f"<= {self.high:g}")
+        return f"{kind} {' and '.join(bounds)} ({self.unit})" if bounds else f"{kind} ({self.unit})"
+
+    def check(self, name: str, value: Any, error: type[Exception] = InputError) -> float:
+        """``value`` as a float (int for integer rules), or ``error`` naming ``name`` and the rule."""
+        ok = not isinstance(value, bool)
+        try:
+            number_value = float(value)
+        except (TypeError, ValueError):
+            ok = False
+            number_value = math.nan
+        ok = ok and math.isfinite(number_value)
+        if ok and self.integer:
+            ok = number_value == int(number_value)
+        if ok and self.low is not None:
+            ok = number_value > self.low if self.low_open else number_value >= self.low
+        if ok and self.high is not None:
+            ok = number_value <= self.high
+        if not ok:
+            raise error(f"{name}: {value!r} is not allowed; expected {self.allowed()}")
+        return int(number_value) if self.integer else number_value
+
+
+#: The one rule of each quantity. The bounds are sanity limits of the digital twin, not physics:
+RULES: dict[str, Rule] = {
+    "distance_m": Rule("distance", "m", 0.0, 100.0, low_open=True,
+                       why="a camera in front of the pixel (> 0) and within a large hall (100 m)"),
+    "angle_deg": Rule("azimuth angle", "deg", -360.0, 360.0,
+                      why="one turn either way; a larger number is a typing mistake, not a view"),
+    "length_mm": Rule("green grass length", "mm", 0.0, 15.0,
+                      why="the paper's pixel: the green grass rises 0 to 15 mm above the foundation "
+                          "(GrassPixelDesign.max_green_length_mm)"),
+    "camera_height_m": Rule("camera height", "m", 0.0, 20.0, low_open=True,
+                            why="above the floor, below the roof of a hall"),
+    "spp": Rule("samples per pixel", "samples", 1, 2**24, integer=True,
+                why="at least one sample; 2**24 is the render stage's MAX_SPP"),
+    "seed": Rule("sampler seed", "integer", 0, 2**32 - 1, integer=True,
+                 why="Mitsuba's seeds are 32-bit unsigned integers"),
+}
+
+
+def check_quantity(quantity: str, name: str, value: Any, error: type[Exception] = InputError,
+                   high: float | None = None) -> float:
+    """Check ``value`` of option or key ``name`` against the rule of ``quantity``.
+
+    ``high`` replaces the rule's upper bound where the input itself states a tighter one (a design
+    whose maximum green length is not 15 mm).
+
+    Examples
+    --------
+    >>> check_quantity("angle_deg", "--angle-deg", 30)
+    30.0
+    >>> check_quantity("angle_deg", "--angle-deg", 400)
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: --angle-deg: 400 is not allowed; expected a number >= -360 and <= 360 (deg)
+    """
+    rule = RULES[quantity]
+    if high is not None:
+        rule = Rule(rule.quantity, rule.unit, rule.low, high, rule.low_open, rule.integer, rule.why)
+    return rule.check(name, value, error)
+
+
+#: How far the last length of START:STOP:STEP may miss STOP and still count as STOP (rounding).
+LENGTH_RANGE_TOLERANCE_MM = 1e-6
+
+
+def lengths_from_range(start: float, stop: float, step: float, name: str,
+                       error: type[Exception] = InputError) -> tuple[float, ...]:
+    """The lengths START, START + STEP, ..., STOP; STEP must divide STOP - START.
+
+    A range whose last step would stop short of STOP (``0:15:0.7`` ends at 14.7) is an error, not a
+    silent truncation: the user asked for STOP.
+
+    Examples
+    --------
+    >>> lengths_from_range(0, 15, 0.75, "--lengths")[-1], len(lengths_from_range(0, 15, 0.75, "--lengths"))
+    (15.0, 21)
+    >>> lengths_from_range(0, 15, 0.7, "--lengths")
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: --lengths: step 0.7 does not divide 15 - 0 = 15 mm (the last length would be 14.7, not 15); expected a step such as 0.75 or 0.5
+    """
+    if not (math.isfinite(step) and step > 0):
+        raise error(f"{name}: step {step!r} is not allowed; expected a number > 0 (mm)")
+    if not stop >= start:
+        raise error(f"{name}: stop {stop:g} is below start {start:g}; expected START <= STOP")
+    count = (stop - start) / step
+    if count > 10000:
+        raise error(f"{name}: {start:g}:{stop:g}:{step:g} gives {math.floor(count) + 1} lengths; at most 10001 allowed")
+    steps = round(count)
+    if abs(start + steps * step - stop) > LENGTH_RANGE_TOLERANCE_MM:
+        last = start + math.floor(count + 1e-9) * step
+        span = stop - start
+        suggestions = [s for s in (0.75, 0.5, 1.5, 1.0, 0.25) if abs(span / s - round(span / s)) < 1e-9] or [span]
+        raise error(
+            f"{name}: step {step:g} does not divide {stop:g} - {start:g} = {span:g} mm (the last length would be "
+            f"{round(last, 6):g}, not {stop:g}); expected a step such as "
+            + " or ".join(f"{s:g}" for s in suggestions[:2])
+        )
+    return tuple(round(start + i * step, 6) for i in range(int(steps) + 1))
+
+
+def check_levels(levels: Any, length_count: int, name: str = "--levels",
+                 error: type[Exception] = InputError, where: str = "") -> int:
+    """Colour levels N: a whole number from 2 to the number of lengths.
+
+    Each level lists the lengths that show it and every level needs a length of its own to be
+    shown at all, so more levels than lengths can never be a mapping (and cost memory: ``map
+    --levels 10000`` took 6.4 GB).
+
+    Examples
+    --------
+    >>> check_levels(5, 21)
+    5
+    >>> check_levels(10000, 11, where=" of (iso3664, 1 m, 0 deg)")
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: --levels: 10000 is not allowed; expected a whole number from 2 to 11, the number of lengths of (iso3664, 1 m, 0 deg)
+    """
+    if isinstance(levels, bool) or not isinstance(levels, int) or not 2 <= levels <= max(2, int(length_count)):
+        raise error(f"{name}: {levels!r} is not allowed; expected a whole number from 2 to {int(length_count)}, "
+                    f"the number of lengths{where}")
+    return int(levels)
 
 
 def fail(key: str, value: Any, allowed: str) -> ConfigError:

@@ -541,6 +541,7 @@ class MitsubaSimulator:
         return self._render(scene, scene.pixel_window_px, self.spp, self.seed if seed is None else int(seed))
 
     def chart_image(self, seed: int | None = None) -> tuple[NDArray[np.float32], NDArray[np.float64]]:
+        from grasspixel.measure.sweep import render_chart_patch_image
         from grasspixel.render.quality import chart_spp
 
         if self._chart_scene is None:
@@ -550,7 +551,9 @@ class MitsubaSimulator:
         boxes = np.asarray(scene.chart_patch_boxes_px, dtype=np.float64).reshape(-1, 4)
         window = tuple(int(v) for v in scene.chart_window_px)
         spp = self._chart_spp if self._chart_spp is not None else chart_spp(self.spp, self.window_px(), boxes)
-        image = self._render(scene, window, spp, self.seed if seed is None else int(seed))
+        seed = self.seed if seed is None else int(seed)
+        # chart_spp is the spp of the patches' measured inner parts: only they are rendered
+        image = render_chart_patch_image(scene, lambda crop: self._render(scene, crop, spp, seed))
         local = boxes - np.array([window[0], window[1], window[0], window[1]], dtype=np.float64)
         return image, local
 

@@ -64,14 +64,15 @@ def parse_viewpoint(text: str, option: str = "--viewpoint") -> tuple[float, floa
     >>> parse_viewpoint("1,30")
     (1.0, 30.0)
     """
+    from grasspixel.validation import check_quantity
+
     parts = [p.strip() for p in str(text).split(",")]
     try:
         distance, angle = (float(p) for p in parts)
     except ValueError:
         raise InputError(f"{option}: {text!r} is not D,T (distance in m, angle in degrees), e.g. 1,30") from None
-    if not (math.isfinite(distance) and distance > 0 and math.isfinite(angle)):
-        raise InputError(f"{option}: {text!r} needs a distance > 0 m and a finite angle")
-    return distance, angle
+    return (check_quantity("distance_m", f"{option} distance", distance),
+            check_quantity("angle_deg", f"{option} angle", angle))
 
 
 def parse_lengths_list(text: str) -> tuple[float, ...]:
@@ -86,9 +87,11 @@ def parse_lengths_list(text: str) -> tuple[float, ...]:
         values = tuple(float(p) for p in str(text).split(",") if p.strip())
     except ValueError:
         raise InputError(f"--lengths: {text!r} is not a comma list of lengths in mm, e.g. 0,15") from None
-    if not values or any(not math.isfinite(v) or v < 0 for v in values) or len(set(values)) != len(values):
-        raise InputError(f"--lengths: {text!r} must list distinct lengths >= 0 mm")
-    return values
+    from grasspixel.validation import check_quantity
+
+    if not values or len(set(values)) != len(values):
+        raise InputError(f"--lengths: {text!r} must list distinct lengths")
+    return tuple(check_quantity("length_mm", "--lengths", v) for v in values)
 
 
 #: Plausible measured Lab of a grass pixel: L* of a reflective surface, chroma of real colours.
@@ -147,9 +150,12 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.render.quality import get_quality
     from grasspixel.tables import read_chart_table, read_lab_table
 
+    from grasspixel.validation import check_quantity
+
     lengths = parse_lengths_list(args.lengths)
-    if args.spp is not None and args.spp < 1:
-        raise InputError(f"--spp: {args.spp} must be an integer >= 1")
+    if args.spp is not None:
+        check_quantity("spp", "--spp", args.spp)
+    check_quantity("seed", "--seed", args.seed)
     quality = get_quality(args.quality)
     wanted = [parse_viewpoint(v) for v in (args.viewpoint or [])]
     holdout = parse_viewpoint(args.holdout, "--holdout") if args.holdout else None

@@ -17,6 +17,7 @@ import numpy as np
 
 from grasspixel import __version__
 from grasspixel.commands.map import (
+    check_levels_for_series,
     add_mapping_options,
     check_levels_tolerance,
     csv_text,
@@ -230,8 +231,10 @@ def run_compare(
     check_writable_dir(out, "--out")
     cg_list = read_lab_table(cg_table)
     real_list = read_lab_table(real_table)
+    pairs = pair_series(cg_table, cg_list, real_table, real_list)
+    check_levels_for_series(levels, real_list)
     results: list[Result] = []
-    for cg, real in pair_series(cg_table, cg_list, real_table, real_list):
+    for cg, real in pairs:
         series_cmp = compare_series(cg.labs, real.labs, real.lengths_mm)
         # Map CG on the real lengths (equal within LENGTH_MATCH_MM) so that choices match exactly.
         cg_map = color_scale_mapping(real.lengths_mm, cg.labs, levels, tolerance)

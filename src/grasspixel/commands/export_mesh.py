@@ -59,6 +59,9 @@ def run(args: argparse.Namespace) -> int:
     unknown = [name for name in names if name not in PART_NAMES]
     if unknown or not names:
         raise InputError(f"--parts {args.parts!r}: allowed parts are {', '.join(PART_NAMES)}")
+    from grasspixel.validation import check_quantity
+
+    check_quantity("length_mm", "--length-mm", args.length_mm)
     design = GrassPixelDesign()
     if args.seed is not None:
         if args.seed < 0:

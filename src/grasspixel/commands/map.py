@@ -85,6 +85,21 @@ def check_levels_tolerance(levels: int, tolerance: float) -> None:
         raise InputError(f"--tolerance {tolerance}: not allowed; expected a finite dE00 > 0")
 
 
+def check_levels_for_series(levels: int, series_list: Iterable[LabSeries]) -> None:
+    """``--levels`` is at most the number of lengths of the file's longest series.
+
+    (:func:`grasspixel.validation.check_levels`.) A series with fewer lengths than levels is still
+    mapped and reported impossible; more levels than any series has lengths is never a mapping.
+    """
+    from grasspixel.validation import check_levels
+
+    series_list = list(series_list)
+    longest = max(series_list, key=lambda s: len(s.lengths_mm))
+    check_levels(levels, len(longest.lengths_mm), "--levels",
+                 where=f" of the longest series ({longest.environment}, {longest.distance_m:g} m, "
+                       f"{longest.angle_deg:g} deg)")
+
+
 def map_all(series_list: Iterable[LabSeries], levels: int, tolerance: float) -> list[tuple[LabSeries, ColorScaleMapping]]:
     """The mapping of every series."""
     return [(s, color_scale_mapping(s.lengths_mm, s.labs, levels, tolerance)) for s in series_list]
@@ -216,6 +231,7 @@ def run_map(
     check_levels_tolerance(levels, tolerance)
     check_writable_dir(out, "--out")
     series_list = read_lab_table(lab_table)
+    check_levels_for_series(levels, series_list)
     results = map_all(series_list, levels, tolerance)
     document = {
         "grasspixel_version": __version__,

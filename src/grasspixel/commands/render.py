@@ -58,21 +58,23 @@ def materials_from_args(args: argparse.Namespace):
 def check_viewpoint_args(args: argparse.Namespace):
     """A Viewpoint from ``--distance-m`` and ``--angle-deg`` (distance > 0)."""
     from grasspixel.scene import Viewpoint
+    from grasspixel.validation import check_quantity
 
-    if not args.distance_m > 0:
-        raise InputError(f"--distance-m: {args.distance_m!r} must be > 0 (metres from the pixel axis)")
-    return Viewpoint(args.distance_m, args.angle_deg)
+    distance = check_quantity("distance_m", "--distance-m", args.distance_m)
+    angle = check_quantity("angle_deg", "--angle-deg", args.angle_deg)
+    return Viewpoint(distance, angle)
 
 
 def check_sampling_args(args: argparse.Namespace):
     """The Quality, and checks of ``--spp``, ``--seed``, ``--max-depth``."""
     from grasspixel.render.quality import get_quality
 
+    from grasspixel.validation import check_quantity
+
     quality = get_quality(args.quality)
-    if args.spp is not None and args.spp < 1:
-        raise InputError(f"--spp: {args.spp!r} must be >= 1")
-    if not 0 <= args.seed < 2**32:
-        raise InputError(f"--seed: {args.seed!r} must be in [0, 2**32)")
+    if args.spp is not None:
+        check_quantity("spp", "--spp", args.spp)
+    check_quantity("seed", "--seed", args.seed)
     if args.max_depth is not None and not (args.max_depth >= 1 or args.max_depth == -1):
         raise InputError(f"--max-depth: {args.max_depth!r} must be >= 1 (or -1 for unlimited)")
     return quality
@@ -104,9 +106,12 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.scene import build_scene, environment_from_name
 
     # Everything is validated and built before any rendering or writing.
+    from grasspixel.validation import check_quantity
+
     viewpoint = check_viewpoint_args(args)
     quality = check_sampling_args(args)
     materials = materials_from_args(args)
+    check_quantity("length_mm", "--length-mm", args.length_mm)
     windows = [w.strip() for w in args.windows.split(",") if w.strip()]
     if not args.full_frame and (not windows or any(w not in ("pixel", "chart") for w in windows)):
         raise InputError(f"--windows: {args.windows!r}; allowed: pixel, chart, or pixel,chart")

@@ -40,6 +40,7 @@ from typing import Any, Callable, Mapping
 
 from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
+from grasspixel.validation import RULES, check_levels, check_quantity, lengths_from_range
 from grasspixel.scene.materials import MATERIAL_MODELS
 from grasspixel.validation import check_keys, fail, number, string
 
@@ -68,6 +69,16 @@ def _integer(key: str, value: Any, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise fail(key, value, f"an integer >= {low}")
     return int(value)
+
+
+def _quantity_list(quantity: str, key: str, value: Any) -> tuple[float, ...]:
+    """A non-empty list without duplicates, each entry obeying the rule of ``quantity``."""
+    if not isinstance(value, list) or not value:
+        raise fail(key, value, f"a non-empty list of numbers, each {RULES[quantity].allowed()}")
+    numbers = tuple(check_quantity(quantity, f"{key}[{i}]", v, ConfigError) for i, v in enumerate(value))
+    if len(set(numbers)) != len(numbers):
+        raise fail(key, value, "a list without duplicates")
+    return numbers
 
 
 def _number_list(key: str, value: Any, low: float | None = None, high: float | None = None,
@@ -215,18 +226,16 @@ class ExperimentConfig:
         return "calibrated" if self.has_reference else "prediction"
 
 
-def _lengths(table: dict[str, Any]) -> tuple[float, ...]:
-    start = number("lengths.start_mm", table.get("start_mm", 0.0), 0.0)
-    stop = number("lengths.stop_mm", table.get("stop_mm", 15.0), 0.0)
+def _lengths(table: dict[str, Any], max_length_mm: float | None = None) -> tuple[float, ...]:
+    start = check_quantity("length_mm", "lengths.start_mm", table.get("start_mm", 0.0), ConfigError, max_length_mm)
+    stop = check_quantity("length_mm", "lengths.stop_mm", table.get("stop_mm", 15.0), ConfigError, max_length_mm)
     step = number("lengths.step_mm", table.get("step_mm", 0.75), 0.0, low_open=True)
     if stop <= start:
         raise fail("lengths.stop_mm", stop, f"a length greater than start_mm = {start}")
-    count = (stop - start) / step
-    if abs(count - round(count)) > 1e-6:
-        raise fail("lengths.step_mm", step, f"a step that divides stop_mm - start_mm = {stop - start}")
-    if round(count) + 1 < 3:
+    lengths = lengths_from_range(start, stop, step, "lengths.step_mm", ConfigError)
+    if len(lengths) < 3:
         raise fail("lengths.step_mm", step, "a step giving at least 3 lengths (the mapping needs 3)")
-    return tuple(round(start + i * step, 6) for i in range(int(round(count)) + 1))
+    return lengths
 
 
 def _design(table: Any, validate: Callable[[dict[str, Any]], None] | None) -> dict[str, Any]:
@@ -293,7 +302,13 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
     design = _design(data.get("design", {}),
                      _validate_design_with_pixel_stage if validate_design else None)
 
-    raw_envs = data.get("environments", [{"preset": "iso3664"}])
+    # No defaults for what to render: an empty file once started the paper's whole 12-viewpoint run
+    # (hours) without a word.
+    for section, example in (("environments", '[[environments]] preset = "iso3664"'),
+                             ("viewpoints", "[viewpoints] distances_m = [1.0], angles_deg = [0]")):
+        if section not in data:
+            raise ConfigError(f"{section}: missing; an experiment must say what to render, for example {example}")
+    raw_envs = data.get("environments")
     if not isinstance(raw_envs, list) or not raw_envs:
         raise fail("environments", raw_envs, "a non-empty array of tables [[environments]]")
     environments = []
@@ -322,17 +337,21 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         raise fail("environments", names, "environments with distinct names")
 
     views = check_keys("viewpoints", data.get("viewpoints", {}), SCHEMA["viewpoints"])
-    distances = _number_list("viewpoints.distances_m", views.get("distances_m", [1.0, 2.0, 3.0]), 0.0,
-                             100.0, low_open=True)
-    angles = _number_list("viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]), -360.0, 360.0)
-    height = number("viewpoints.camera_height_m", views.get("camera_height_m", 1.7), 0.0, 20.0, low_open=True)
+    for key in ("distances_m", "angles_deg"):
+        if key not in views:
+            raise ConfigError(f"viewpoints.{key}: missing; give the list of {key.split('_')[0]} to render")
+    distances = _quantity_list("distance_m", "viewpoints.distances_m", views.get("distances_m", [1.0, 2.0, 3.0]))
+    angles = _quantity_list("angle_deg", "viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]))
+    height = check_quantity("camera_height_m", "viewpoints.camera_height_m", views.get("camera_height_m", 1.7),
+                            ConfigError)
 
-    lengths = _lengths(check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]))
+    max_length = design.get("max_green_length_mm") if isinstance(design.get("max_green_length_mm"), (int, float)) else None
+    lengths = _lengths(check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]), max_length)
 
     quality = check_keys("quality", data.get("quality", {}), SCHEMA["quality"])
     preset = string("quality.preset", quality.get("preset", "default"), QUALITY_PRESETS)
-    spp = _integer("quality.spp", quality["spp"], 1) if "spp" in quality else None
-    seed = _integer("quality.seed", quality.get("seed", 0), 0)
+    spp = int(check_quantity("spp", "quality.spp", quality["spp"], ConfigError)) if "spp" in quality else None
+    seed = int(check_quantity("seed", "quality.seed", quality.get("seed", 0), ConfigError))
 
     measurements = check_keys("measurements", data.get("measurements", {}), SCHEMA["measurements"])
     lab_path = chart_path = None
@@ -386,7 +405,8 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         raise ConfigError("calibration.holdout: held-out viewpoints need mode = 'joint'")
 
     mapping = check_keys("mapping", data.get("mapping", {}), SCHEMA["mapping"])
-    levels = _integer("mapping.levels", mapping.get("levels", 5), 2)
+    levels = check_levels(mapping.get("levels", 5), len(lengths), "mapping.levels", ConfigError,
+                          " in [lengths]")
     tolerance = number("mapping.tolerance", mapping.get("tolerance", 3.0), 0.0, low_open=True)
 
     return ExperimentConfig(

@@ -58,6 +58,7 @@ __all__ = [
     "measure_chart",
     "patch_windows",
     "render_chart_patches",
+    "render_chart_patch_image",
     "reference_chart_rgb",
     "sweep",
 ]
@@ -73,6 +74,10 @@ _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 
 def parse_lengths(text: str, max_length_mm: float | None = None) -> tuple[float, ...]:
     """Parse ``START:STOP:STEP`` (inclusive of STOP) or a comma list of lengths in mm.
+
+    STEP must divide STOP - START (:func:`grasspixel.validation.lengths_from_range`: ``0:15:0.7``
+    is an error, it would stop at 14.7), and every length must obey the length rule
+    (:data:`grasspixel.validation.RULES`, bounded above by ``max_length_mm`` when given).
 
     Parameters
     ----------
@@ -93,18 +98,13 @@ def parse_lengths(text: str, max_length_mm: float | None = None) -> tuple[float,
     >>> parse_lengths("15, 0, 7.5")
     (0.0, 7.5, 15.0)
     """
+    from grasspixel.validation import check_quantity, lengths_from_range
+
     raw = str(text).strip()
     range_match = re.fullmatch(rf"\s*({_NUMBER})\s*:\s*({_NUMBER})\s*:\s*({_NUMBER})\s*", raw)
     if range_match:
         start, stop, step = (float(v) for v in range_match.groups())
-        if not step > 0 or stop < start:
-            raise InputError(
-                f"--lengths: {text!r} needs START <= STOP and STEP > 0 (for example 0:15:0.75)"
-            )
-        count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        if count > 10000:
-            raise InputError(f"--lengths: {text!r} gives {count} lengths; at most 10000 allowed")
-        values = [round(start + i * step, 10) for i in range(count)]
+        values = list(lengths_from_range(start, stop, step, "--lengths"))
     elif re.fullmatch(rf"\s*{_NUMBER}(?:\s*,\s*{_NUMBER})*\s*", raw):
         values = [float(v) for v in raw.split(",")]
     else:
@@ -112,9 +112,8 @@ def parse_lengths(text: str, max_length_mm: float | None = None) -> tuple[float,
             f"--lengths: {text!r} is not START:STOP:STEP (for example 0:15:0.75) or a comma list of mm"
         )
     lengths = tuple(sorted(set(values)))
-    if lengths[0] < 0 or (max_length_mm is not None and lengths[-1] > max_length_mm + 1e-9):
-        upper = "" if max_length_mm is None else f", {max_length_mm:g}"
-        raise InputError(f"--lengths: {text!r} has a length outside [0{upper}] mm")
+    for length in lengths:
+        check_quantity("length_mm", "--lengths", length, high=max_length_mm)
     return lengths
 
 
@@ -253,6 +252,39 @@ def render_chart_patches(chart_scene: Any, spp: int, seed: int, max_depth: int,
         image = renderer.render_window(chart_scene, (cx0, cy0, cx0 + width, cy0 + height), spp, seed, max_depth)
         means[i] = image[y0 - cy0:y1 - cy0, x0 - cx0:x1 - cx0].reshape(-1, 3).astype(np.float64).mean(axis=0)
     return means
+
+
+def render_chart_patch_image(chart_scene: Any, render: Callable[[tuple[int, int, int, int]], NDArray[np.float32]],
+                             inset: float = 0.25) -> NDArray[np.float32]:
+    """The chart window with only the sampled inner part of each patch rendered (zero elsewhere).
+
+    :func:`grasspixel.render.quality.chart_spp` gives a patch mean the window's noise *for the
+    pixels that are averaged*, which is often tens of thousands of spp; rendering the whole chart
+    window at that spp, as the calibration's chart image did, asked Mitsuba for 2,437,864,008
+    samples at (2 m, 30 deg) with the default quality (29,867 spp x 358 x 228 px), 8.5 times the
+    samples of the patches' inner parts, and crashed it. The image is for measuring with
+    :func:`grasspixel.measure.window.patch_means` at an inset of at least ``inset`` (its pixels
+    are exactly those): the patch means equal those of a whole-window render of the same spp in
+    expectation. Same crop-size scheme as :func:`render_chart_patches`; ``render(window_px)``
+    renders one full-frame window at the caller's spp and seed (through its cache).
+    """
+    window = tuple(int(v) for v in chart_scene.chart_window_px)
+    inner = patch_windows(chart_scene.chart_patch_boxes_px, inset)
+    width = max(w[2] - w[0] for w in inner)
+    height = max(w[3] - w[1] for w in inner)
+    frame_w = int(getattr(getattr(chart_scene, "camera", None), "width_px", FRAME_WIDTH_PX))
+    frame_h = int(getattr(getattr(chart_scene, "camera", None), "height_px", FRAME_HEIGHT_PX))
+    image = np.zeros((window[3] - window[1], window[2] - window[0], 3), dtype=np.float32)
+    for x0, y0, x1, y1 in inner:
+        cx0 = min(max(0, x0), frame_w - width)
+        cy0 = min(max(0, y0), frame_h - height)
+        crop = render((cx0, cy0, cx0 + width, cy0 + height))
+        # the patch's own pixels, clipped to the chart window
+        px0, py0, px1, py1 = max(x0, window[0]), max(y0, window[1]), min(x1, window[2]), min(y1, window[3])
+        if px1 > px0 and py1 > py0:
+            image[py0 - window[1]:py1 - window[1], px0 - window[0]:px1 - window[0]] = \
+                crop[py0 - cy0:py1 - cy0, px0 - cx0:px1 - cx0]
+    return image
 
 
 def reference_chart_rgb(path: Any, environment_name: str, distance_m: float, angle_deg: float,

@@ -51,6 +51,10 @@ __all__ = [
     "render_frame",
     "validate_window",
     "without_sampler_seed",
+    "MAX_SAMPLES_PER_PASS",
+    "MAX_SPP",
+    "pass_plan",
+    "pass_seed",
 ]
 
 logger = logging.getLogger(__name__)
@@ -543,7 +547,7 @@ class Renderer:
         mi = ensure_mitsuba(self.variant)
         mi_scene, sensor, (x0, y0, x1, y1) = self.prepare(scene, window_px, spp, seed, max_depth)
         start = time.perf_counter()
-        image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)
+        image = _render_in_passes(mi, mi_scene, sensor, int(spp), int(seed), (x1 - x0) * (y1 - y0))
         self.stats.render_seconds += time.perf_counter() - start
         self.stats.renders += 1
         self.stats.samples += int(spp) * (x1 - x0) * (y1 - y0)
@@ -554,6 +558,71 @@ class Renderer:
                 "scene's film does not crop to the window (does to_mitsuba honour window_px?)"
             )
         return np.ascontiguousarray(image)
+
+
+#: Most samples (spp x pixels) given to one ``mi.render`` call. Mitsuba runs a render as one
+#: wavefront of 32-bit sample indices and splits one above 2**32 samples itself, and that crashed
+#: the process (exit 139) at 2.4e9 samples (a chart window at 29,867 spp) and at
+#: ``render --spp 2000000``; 2**28 keeps every wavefront 16 times below that limit (and its
+#: per-sample buffers a few GB at most) at a cost of one extra kernel launch per 2.7e8 samples.
+MAX_SAMPLES_PER_PASS = 2**28
+#: Largest spp of one render: above it even a single pixel would need more than 2**24 passes' worth
+#: of bookkeeping; no measurement here needs more than CHART_MAX_SPP (65,536).
+MAX_SPP = 2**24
+
+
+def pass_plan(spp: int, pixels: int, max_samples: int = MAX_SAMPLES_PER_PASS) -> list[int]:
+    """The spp of each pass of a render of ``spp`` samples per pixel over ``pixels`` pixels.
+
+    One pass when ``spp * pixels`` fits in ``max_samples``; otherwise equal passes (the first ones
+    one sample larger), each below the limit.
+
+    Examples
+    --------
+    >>> pass_plan(16, 2800)
+    [16]
+    >>> pass_plan(29867, 81624)
+    [2987, 2987, 2987, 2987, 2987, 2987, 2987, 2986, 2986, 2986]
+    """
+    if int(spp) > MAX_SPP:
+        raise InputError(f"spp: {spp} samples per pixel is above the limit of {MAX_SPP} (2**24) for one render")
+    per_pass = max(1, int(max_samples) // max(1, int(pixels)))
+    if int(spp) * int(pixels) <= max_samples or per_pass >= spp:
+        return [int(spp)]
+    count = -(-int(spp) // per_pass)
+    base, extra = divmod(int(spp), count)
+    return [base + 1] * extra + [base] * (count - extra)
+
+
+def pass_seed(seed: int, index: int) -> int:
+    """Sampler seed of pass ``index`` of a render with ``seed``: the seed itself for the first pass.
+
+    Later passes step by a large odd constant (the golden-ratio increment), so their samples are
+    independent of the first pass and of the small seeds of other measurements.
+
+    Examples
+    --------
+    >>> pass_seed(7, 0), pass_seed(7, 1)
+    (7, 2654435768)
+    """
+    return (int(seed) + int(index) * 2654435761) % 2**32
+
+
+def _render_in_passes(mi: Any, mi_scene: Any, sensor: Any, spp: int, seed: int, pixels: int) -> NDArray[np.float32]:
+    """``mi.render`` of ``spp`` samples per pixel in passes below :data:`MAX_SAMPLES_PER_PASS`.
+
+    A render that fits in one pass is exactly ``mi.render(spp, seed)``; a larger one is the
+    sample-weighted mean of passes with :func:`pass_seed` seeds (the same image every time).
+    """
+    plan = pass_plan(spp, pixels, MAX_SAMPLES_PER_PASS)
+    if len(plan) == 1:
+        return np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)
+    total = None
+    for index, count in enumerate(plan):
+        image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(count), seed=pass_seed(seed, index)),
+                         dtype=np.float64)
+        total = image * count if total is None else total + image * count
+    return (total / float(sum(plan))).astype(np.float32)
 
 
 _default: dict[str, Renderer] = {}
