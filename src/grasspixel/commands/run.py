@@ -49,7 +49,9 @@ def print_summary(summary, console) -> None:
             table.add_row(row["environment"], f"{row['distance_m']:g}", f"{row['angle_deg']:g}",
                           f"{row['mean_delta_e']:.2f}", f"{row['max_delta_e']:.2f}")
         console.print(table)
-    console.print(f"{summary.renders} renders, {summary.cache_hits} cache hits, {summary.wall_s:.0f} s.")
+    corrupt = getattr(summary, "cache_corrupt", 0)
+    broken = f", {corrupt} corrupt cache entr{'y' if corrupt == 1 else 'ies'} rendered again" if corrupt else ""
+    console.print(f"{summary.renders} renders, {summary.cache_hits} cache hits{broken}, {summary.wall_s:.0f} s.")
     console.print(f"Results: {summary.out_dir}", soft_wrap=True)
     if summary.report is not None:
         console.print(f"Report: {summary.report}", soft_wrap=True)

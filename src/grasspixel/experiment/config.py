@@ -113,14 +113,14 @@ SCHEMA: dict[str, dict[str, str]] = {
         "name": "label used in tables (default: the preset or the HDRI file stem)",
     },
     "viewpoints": {
-        "distances_m": "horizontal camera distances d (m, > 0)",
-        "angles_deg": "camera azimuths theta (deg, 0 = across the slits, 90 = along them)",
+        "distances_m": "horizontal camera distances d (m, > 0 and <= 100); required",
+        "angles_deg": "camera azimuths theta (deg, -360 to 360, 0 = across the slits, 90 = along them); required",
         "camera_height_m": "camera height (default 1.7)",
     },
     "lengths": {
         "start_mm": "shortest green-grass length (default 0)",
         "stop_mm": "longest green-grass length (default 15)",
-        "step_mm": "step (default 0.75)",
+        "step_mm": "step (default 0.75); it must divide stop_mm - start_mm (0:15:0.7 is an error, not a sweep ending at 14.7)",
     },
     "quality": {
         "preset": "draft, default or final (noise targets of the renderer)",
@@ -146,7 +146,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "holdout": "viewpoints [[d, theta], ...] left out of a joint fit and predicted",
     },
     "mapping": {
-        "levels": "number of color-scale levels N (default 5)",
+        "levels": "number of color-scale levels N, from 2 to the number of lengths (default 5)",
         "tolerance": "dE00 tolerance (default 3.0, CGATS)",
     },
 }

@@ -35,6 +35,8 @@ import numpy as np
 from grasspixel import __version__
 from grasspixel.errors import ConfigError, GrassPixelError
 from grasspixel.experiment.config import ExperimentConfig
+from grasspixel.experiment.plan import make_plan, record_run
+from grasspixel.experiment.store import clean_up_interrupted, new_run_id, staged_results
 from grasspixel.fileio import write_json, write_text
 
 __all__ = ["RunSummary", "run_experiment", "SYNTHETIC_NOTICE", "image_stem"]
@@ -65,6 +67,7 @@ class RunSummary:
     wall_s: float
     synthetic_reference: bool
     table3: list[dict[str, Any]] = field(default_factory=list)
+    cache_corrupt: int = 0
 
 
 @dataclass
@@ -268,6 +271,8 @@ def run_experiment(
     started_wall = time.perf_counter()
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     cache = RenderCache(cache_dir)
+    for line in clean_up_interrupted(out):
+        console.print(f"[yellow]{line}[/]")
     design = _design(config)
     environments = {spec.name: _environment(spec) for spec in config.environments}
     views = [_View(name, d, a) for name in environments for d, a in config.viewpoints]
@@ -276,6 +281,8 @@ def run_experiment(
     if config.measurements_lab is not None:
         _load_reference(config, views)
     options = _simulator_options(config, design, cache)
+    plan = make_plan(config, cache)
+    console.print(plan.describe(), soft_wrap=True)
 
     renders_per_view = len(lengths) + (len(lengths) + 24 if synthetic else 0) + (12 if config.has_reference else 0)
     with _interrupt_message(console, command_hint), \
@@ -303,7 +310,6 @@ def run_experiment(
         calibrations: list[dict[str, Any]] = []
         holdouts: list[dict[str, Any]] = []
         default = GrassMaterials()
-        images_dir = out / "images"
         window_images: dict[tuple[str, float, float, float], np.ndarray] = {}
         chart_means = []
 
@@ -366,8 +372,10 @@ def run_experiment(
 
     # 4. compare, map, check: pure computation on the measured series.
     results = _analyse(config, views)
-    _write_results(config, out, views, results, calibrations, holdouts, chart_means, window_images, images_dir,
-                   write_exr, write_png_preview)
+    run_id = new_run_id()
+    if cache.stats.corrupt:
+        console.print(f"[yellow]{cache.stats.corrupt} corrupt render cache entr{'y was' if cache.stats.corrupt == 1 else 'ies were'} "
+                      "found and rendered again.[/]")
     finished = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     renders = cache.stats.misses
     manifest = {
@@ -397,8 +405,16 @@ def run_experiment(
         "lengths_mm": lengths,
         "levels": config.levels,
         "tolerance": config.tolerance,
+        "run_id": run_id,
+        "cache_corrupt": cache.stats.corrupt,
+        "plan": plan.as_dict(),
     }
-    write_json(out / "manifest.json", manifest)
+    # every file of the run is written into a staging folder swapped in whole (store.py)
+    with staged_results(out, run_id) as stage:
+        _write_results(config, stage, views, results, calibrations, holdouts, chart_means, window_images,
+                       stage / "images", write_exr, write_png_preview)
+        write_json(stage / "manifest.json", manifest)
+    record_run(config, cache, time.perf_counter() - started_wall)
     report_path = None
     if report:
         from grasspixel.report import build_report
@@ -406,7 +422,7 @@ def run_experiment(
         report_path = build_report(out)
     return RunSummary(out_dir=out, report=report_path, renders=renders, cache_hits=cache.stats.hits,
                       wall_s=time.perf_counter() - started_wall, synthetic_reference=synthetic,
-                      table3=results["table3"])
+                      table3=results["table3"], cache_corrupt=cache.stats.corrupt)
 
 
 def _rendered_chart(view: _View) -> Any:

@@ -240,7 +240,13 @@ class RenderCache:
         self.verify = bool(verify)
         self.memory_entries = int(memory_entries)
         self.stats = CacheStats()
+        #: Every key asked for through :meth:`get_or_render`, in order (a run's plan journal).
+        self.keys_used: list[str] = []
         self._memory: OrderedDict[str, NDArray[np.float32]] = OrderedDict()
+
+    def has(self, key: str) -> bool:
+        """Whether an entry for ``key`` is on disk (not checked for corruption)."""
+        return self.enabled and self.path_for(key).is_file()
 
     def path_for(self, key: str) -> Path:
         """Where the entry of ``key`` lives."""
@@ -311,6 +317,7 @@ class RenderCache:
 
         The returned array is read-only (it may be shared with later callers).
         """
+        self.keys_used.append(key)
         image = self.load(key, shape)
         if image is not None:
             self.stats.hits += 1
