@@ -105,6 +105,11 @@ def test_one_key_never_names_two_images(tmp_path):
     with pytest.raises(CacheConflictError, match="names two images"):
         cache.get_or_render(key, lambda: other, shape=(4, 5, 3))
     assert cache.stats.conflicts == 1 and cache.stats.corrupt == 1
+    # the last bits of a pixel may change with the order of Dr.Jit's parallel sums: not a conflict
+    nearly = RenderCache(tmp_path / "n")
+    nearly.store(key, image)
+    nearly.store(key, (image * np.float32(1 + 1e-7)).astype(np.float32))
+    assert nearly.stats.conflicts == 0 and nearly.stats.verified == 1
     # verify mode renders every hit again and compares
     RenderCache(tmp_path / "v").store(key, image)
     checked = RenderCache(tmp_path / "v", memory_entries=0, verify=True)

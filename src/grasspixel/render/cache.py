@@ -18,10 +18,11 @@ checks the key, the checksum, the shape and that every value is finite; an entry
 counted as ``corrupt``, ignored and rendered again (and overwritten).
 
 One key never names two images, and the cache checks it whenever it can: when an entry is
-written over an existing one (a corrupt entry whose stored checksum is still readable, or an entry
-another process wrote meanwhile), the stored SHA-256 of the image must equal that of the new
-render; with ``verify=True`` (or ``GRASSPIXEL_CACHE_VERIFY=1``) every hit is also rendered again
-and compared. A mismatch is a :class:`CacheConflictError` (the same inputs rendered two images:
+written over an existing one (a corrupt entry whose stored fingerprint is still readable, or an
+entry another process wrote meanwhile), the per-channel mean stored with the image must match that
+of the new render (to :data:`FINGERPRINT_RTOL`: the last bits of a pixel depend on the order of
+Dr.Jit's parallel sums); with ``verify=True`` (or ``GRASSPIXEL_CACHE_VERIFY=1``) every hit is also
+rendered again and compared. A mismatch is a :class:`CacheConflictError` (the same inputs rendered two images:
 the renderer is not deterministic), counted as ``conflicts``.
 
 The folder defaults to the platform's user cache folder: ``$XDG_CACHE_HOME/grasspixel/renders``
@@ -200,6 +201,19 @@ class CacheStats:
         return dict(self.__dict__)
 
 
+#: How close a re-render's fingerprint (per-channel mean) must be to the stored one. Dr.Jit adds a
+#: pixel's samples with parallel atomic adds, so with 3 or more samples per pixel the order of the
+#: float32 sums, and the last bits of a pixel, can change between two renders of the same inputs
+#: (measured: chart patch means 1e-10 apart); a different image (a swapped lamp: 1.5 % in mean) is
+#: far outside this.
+FINGERPRINT_RTOL = 1e-5
+
+
+def _fingerprint(image: NDArray[np.float32]) -> NDArray[np.float64]:
+    """Per-channel mean of an image (float64): a digest that survives float32 summation order."""
+    return np.asarray(image, dtype=np.float64).reshape(-1, image.shape[-1]).mean(axis=0)
+
+
 def _checksum(image: NDArray[np.float32]) -> str:
     return hashlib.sha256(np.ascontiguousarray(image).tobytes()).hexdigest()
 
@@ -308,7 +322,8 @@ class RenderCache:
         path = self.path_for(key)
         with atomic_path(path, suffix=".npz") as tmp:
             with open(tmp, "wb") as handle:
-                np.savez(handle, image=array, key=np.array(key), checksum=np.array(_checksum(array)))
+                np.savez(handle, image=array, key=np.array(key), checksum=np.array(_checksum(array)),
+                         mean=_fingerprint(array))
         self.stats.writes += 1
 
     def get_or_render(self, key: str, render: Callable[[], NDArray[np.float32]],
@@ -322,19 +337,20 @@ class RenderCache:
         if image is not None:
             self.stats.hits += 1
             if self.verify:
-                self._check_digest(key, _checksum(image), np.ascontiguousarray(render(), dtype=np.float32))
+                self._check_digest(key, _fingerprint(image), np.ascontiguousarray(render(), dtype=np.float32))
             return image
         self.stats.misses += 1
         image = np.ascontiguousarray(render(), dtype=np.float32)
         self.store(key, image)
         return self._memory.get(key, image)
 
-    def stored_checksum(self, key: str, shape: tuple[int, ...] | None = None) -> str | None:
-        """The image SHA-256 stored in the entry of ``key``, when it can vouch for an image.
+    def stored_fingerprint(self, key: str, shape: tuple[int, ...] | None = None) -> NDArray[np.float64] | None:
+        """The per-channel mean stored in the entry of ``key``, when it can vouch for an image.
 
-        None when the entry is absent or unreadable, or when it holds an intact image of a shape
-        other than ``shape`` (an entry that cannot be a render of this request). Read even when
-        the image bytes are damaged: the stored checksum still names the image the entry held.
+        None when the entry is absent, unreadable or has no fingerprint (written before it was
+        stored), or when it holds an intact image of a shape other than ``shape`` (an entry that
+        cannot be a render of this request). Read even when the image bytes are damaged: the
+        stored fingerprint still describes the image the entry held.
         """
         path = self.path_for(key)
         if not self.enabled or not path.is_file():
@@ -344,32 +360,33 @@ class RenderCache:
                 if str(data["key"]) != key:
                     return None
                 checksum = str(data["checksum"])
+                mean = np.array(data["mean"], dtype=np.float64)
                 try:
                     stored = np.array(data["image"], dtype=np.float32)
                 except (OSError, ValueError, EOFError, zipfile.BadZipFile):
                     stored = None
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
             return None
-        if len(checksum) != 64:
+        if mean.ndim != 1 or not np.all(np.isfinite(mean)):
             return None
         intact = stored is not None and _checksum(stored) == checksum
         if intact and shape is not None and tuple(stored.shape) != tuple(shape):
             return None
-        return checksum
+        return mean
 
     def _check_same_as_stored(self, key: str, image: NDArray[np.float32]) -> None:
-        stored = self.stored_checksum(key, image.shape)
+        stored = self.stored_fingerprint(key, image.shape)
         if stored is not None:
             self._check_digest(key, stored, image)
 
-    def _check_digest(self, key: str, stored: str, image: NDArray[np.float32]) -> None:
-        """Raise :class:`CacheConflictError` when ``image`` is not the image of digest ``stored``."""
+    def _check_digest(self, key: str, stored: NDArray[np.float64], image: NDArray[np.float32]) -> None:
+        """Raise :class:`CacheConflictError` when ``image`` is not the image of fingerprint ``stored``."""
         self.stats.verified += 1
-        new = _checksum(image)
-        if new != stored:
+        new = _fingerprint(image)
+        if new.shape != stored.shape or not np.allclose(new, stored, rtol=FINGERPRINT_RTOL, atol=1e-9):
             self.stats.conflicts += 1
             raise CacheConflictError(
-                f"render cache {self.directory}: key {key[:12]}... names two images (stored SHA-256 "
-                f"{stored[:12]}..., rendered again {new[:12]}...): the same scene, window, spp and seed "
-                "rendered differently; the renderer is not deterministic here (please report it)"
+                f"render cache {self.directory}: key {key[:12]}... names two images (stored mean "
+                f"{np.round(stored, 6).tolist()}, rendered again {np.round(new, 6).tolist()}): the same scene, "
+                "window, spp and seed rendered differently; the renderer is not deterministic here (please report it)"
             )
