@@ -355,11 +355,20 @@ def _number(
     return value
 
 
+def _ruled(path: Path, row: _Row, column: str, quantity: str) -> float:
+    """A cell checked against the one rule of its quantity (:data:`grasspixel.validation.RULES`)."""
+    from grasspixel.validation import RULES
+
+    rule = RULES[quantity]
+    return _number(path, row, column, low=rule.low, high=rule.high, low_inclusive=not rule.low_open,
+                   allowed=rule.allowed())
+
+
 def _viewpoint(path: Path, row: _Row) -> tuple[str, float, float]:
     return (
         _text(path, row, "environment"),
-        _number(path, row, "distance_m", low=0.0, low_inclusive=False, allowed="a distance in metres > 0"),
-        _number(path, row, "angle_deg", allowed="a finite angle in degrees"),
+        _ruled(path, row, "distance_m", "distance_m"),
+        _ruled(path, row, "angle_deg", "angle_deg"),
     )
 
 
@@ -411,7 +420,7 @@ def read_lab_table(path: str | os.PathLike, min_lengths: int = 3) -> list[LabSer
     ab_allowed = f"a number within [-{AB_LIMIT:g}, {AB_LIMIT:g}]"
     for row in rows:
         key = _viewpoint(path, row)
-        length = _number(path, row, "length_mm", low=0.0, allowed="a length in mm >= 0")
+        length = _ruled(path, row, "length_mm", "length_mm")
         lab = (
             _number(path, row, "L", low=L_RANGE[0], high=L_RANGE[1], allowed=lab_allowed),
             _number(path, row, "a", low=-AB_LIMIT, high=AB_LIMIT, allowed=ab_allowed),
@@ -531,8 +540,30 @@ def read_chart_table(
                 f"{', '.join(missing)} of {source}; every viewpoint needs all {len(expected)} patches"
             )
         rgb = np.array([group[p][0] for p in expected])
+        _check_chart_plausible(path, key, expected, rgb, [group[p][1] for p in expected])
         result.append(ChartMeasurement(key[0], key[1], key[2], expected, rgb))
     return result
+
+
+def _check_chart_plausible(path: Path, key: tuple[str, float, float], patch_ids: Sequence[str],
+                           rgb: NDArray[np.float64], lines: Sequence[int]) -> None:
+    """A reference chart must be a plausible measurement: one line per bad patch otherwise.
+
+    The rules are :func:`grasspixel.color.charts.chart_measurement_problems` (finite, >= 0, not
+    all zero, at most ``CHART_RGB_MAX``, no patch far above the white, a gray ramp that darkens).
+    """
+    try:
+        from grasspixel.color.charts import chart_measurement_problems  # noqa: PLC0415 (color is upstream)
+    except ImportError:  # pragma: no cover
+        return
+    problems = chart_measurement_problems(rgb, patch_ids)
+    if not problems:
+        return
+    details = [f"  row {lines[i]}, patch {patch_ids[i]}: {text}" for i, text in problems]
+    raise DataFileError(
+        f"{path}: {_describe(key)}: {len(problems)} patch(es) are not a plausible chart measurement:\n"
+        + "\n".join(details)
+    )
 
 
 # --------------------------------------------------------------------------------------------------

@@ -500,7 +500,8 @@ class MitsubaSimulator:
         return self.measurement.chart().rgb
 
     def chart_image(self, seed: int | None = None) -> tuple[NDArray[np.float32], NDArray[np.float64]]:
-        """A render of the whole chart window and the patch boxes in its coordinates."""
+        """A render of the chart window with only the patches' measured inner parts rendered (zero
+        elsewhere), and the patch boxes in its coordinates."""
         from grasspixel.render.quality import chart_spp
 
         measurement = self._for_seed(seed)
@@ -508,7 +509,9 @@ class MitsubaSimulator:
         boxes = np.asarray(scene.chart_patch_boxes_px, dtype=np.float64).reshape(-1, 4)
         window = tuple(int(v) for v in scene.chart_window_px)
         spp = self._chart_spp if self._chart_spp is not None else chart_spp(self.spp, self.window_px(), boxes)
-        image = measurement.chart_image(spp)
+        # chart_spp is the spp of the patches' measured inner parts: only they are rendered (the
+        # whole window at that spp once asked Mitsuba for 2.4e9 samples and crashed it)
+        image = measurement.chart_image(spp, patches_only=True)
         local = boxes - np.array([window[0], window[1], window[0], window[1]], dtype=np.float64)
         return image, local
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from grasspixel import __version__
 from grasspixel.commands.map import (
+    check_levels_for_series,
     add_mapping_options,
     check_levels_tolerance,
     make_console,
@@ -26,6 +27,7 @@ from grasspixel.commands.map import (
     write_outputs,
 )
 from grasspixel.errors import DataFileError
+from grasspixel.fileio import check_writable_dir
 from grasspixel.mapping import (
     ColorScaleMapping,
     MappingComparison,
@@ -172,10 +174,13 @@ def run_compare(
 ) -> tuple[list[Result], list[Path]]:
     """Read both tables, compare every viewpoint, write the outputs and print the tables."""
     check_levels_tolerance(levels, tolerance)
+    check_writable_dir(out, "--out")
     cg_list = read_lab_table(cg_table)
     real_list = read_lab_table(real_table)
+    pairs = pair_series(cg_table, cg_list, real_table, real_list)
+    check_levels_for_series(levels, real_list)
     results: list[Result] = []
-    for cg, real in pair_series(cg_table, cg_list, real_table, real_list):
+    for cg, real in pairs:
         series_cmp = compare_series(cg.labs, real.labs, real.lengths_mm)
         # Map CG on the real lengths (equal within LENGTH_MATCH_MM) so that choices match exactly.
         cg_map = color_scale_mapping(real.lengths_mm, cg.labs, levels, tolerance)

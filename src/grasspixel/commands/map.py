@@ -17,7 +17,7 @@ from typing import Any, Iterable, Sequence
 
 from grasspixel import __version__
 from grasspixel.errors import DataFileError, InputError
-from grasspixel.fileio import write_json, write_text
+from grasspixel.fileio import check_writable_dir, write_json, write_text
 from grasspixel.mapping import ColorScaleMapping, color_scale_mapping
 from grasspixel.tables import (
     MAPPING_COLUMNS,
@@ -73,6 +73,21 @@ def check_levels_tolerance(levels: int, tolerance: float) -> None:
         raise InputError(f"--levels {levels}: too few; allowed: a whole number >= 2")
     if not math.isfinite(tolerance) or tolerance <= 0:
         raise InputError(f"--tolerance {tolerance}: not allowed; expected a finite dE00 > 0")
+
+
+def check_levels_for_series(levels: int, series_list: Iterable[LabSeries]) -> None:
+    """``--levels`` is at most the number of lengths of the file's longest series.
+
+    (:func:`grasspixel.validation.check_levels`.) A series with fewer lengths than levels is still
+    mapped and reported impossible; more levels than any series has lengths is never a mapping.
+    """
+    from grasspixel.validation import check_levels
+
+    series_list = list(series_list)
+    longest = max(series_list, key=lambda s: len(s.lengths_mm))
+    check_levels(levels, len(longest.lengths_mm), "--levels",
+                 where=f" of the longest series ({longest.environment}, {longest.distance_m:g} m, "
+                       f"{longest.angle_deg:g} deg)")
 
 
 def map_all(series_list: Iterable[LabSeries], levels: int, tolerance: float) -> list[tuple[LabSeries, ColorScaleMapping]]:
@@ -167,7 +182,9 @@ def run_map(
 ) -> tuple[list[tuple[LabSeries, ColorScaleMapping]], list[Path]]:
     """Read, map, write and print; returns the results and the paths written."""
     check_levels_tolerance(levels, tolerance)
+    check_writable_dir(out, "--out")
     series_list = read_lab_table(lab_table)
+    check_levels_for_series(levels, series_list)
     results = map_all(series_list, levels, tolerance)
     document = mapping_document([viewpoint_mapping(s, m) for s, m in results], levels, tolerance,
                                 {"table": str(lab_table)}, __version__)

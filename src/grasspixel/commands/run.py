@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-__all__ = ["register", "run", "print_summary"]
+__all__ = ["register", "run", "print_summary", "check_output_locations"]
+
+
+def check_output_locations(out: Path, cache: Path | None, out_option: str = "--out") -> None:
+    """The results directory and the render cache can be written (before anything renders)."""
+    from grasspixel.fileio import check_writable_dir
+    from grasspixel.render.cache import default_cache_dir
+
+    check_writable_dir(out, out_option)
+    check_writable_dir(cache if cache is not None else default_cache_dir(), "--cache")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,7 +49,9 @@ def print_summary(summary, console) -> None:
             table.add_row(row["environment"], f"{row['distance_m']:g}", f"{row['angle_deg']:g}",
                           f"{row['mean_delta_e']:.2f}", f"{row['max_delta_e']:.2f}")
         console.print(table)
-    console.print(f"{summary.renders} renders, {summary.cache_hits} cache hits, {summary.wall_s:.0f} s.")
+    corrupt = getattr(summary, "cache_corrupt", 0)
+    broken = f", {corrupt} corrupt cache entr{'y' if corrupt == 1 else 'ies'} rendered again" if corrupt else ""
+    console.print(f"{summary.renders} renders, {summary.cache_hits} cache hits{broken}, {summary.wall_s:.0f} s.")
     console.print(f"Results: {summary.out_dir}", soft_wrap=True)
     if summary.report is not None:
         console.print(f"Report: {summary.report}", soft_wrap=True)
@@ -53,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.experiment.runner import run_experiment
 
     config = load_experiment(args.experiment)
+    check_output_locations(args.out if args.out is not None else config.output, args.cache,
+                           "--out" if args.out is not None else "experiment.output")
     console = Console(stderr=True)
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,

@@ -44,6 +44,8 @@ import numpy as np
 from grasspixel import __version__
 from grasspixel.errors import ConfigError
 from grasspixel.experiment.config import ExperimentConfig
+from grasspixel.experiment.plan import make_plan, record_run
+from grasspixel.experiment.store import clean_up_interrupted, new_run_id, staged_results
 from grasspixel.fileio import write_json
 
 __all__ = [
@@ -265,6 +267,7 @@ class RunSummary:
     wall_s: float
     synthetic_reference: bool
     table3: list[dict[str, Any]] = field(default_factory=list)
+    cache_corrupt: int = 0
 
 
 # --------------------------------------------------------------------------------------------------
@@ -572,6 +575,10 @@ class ExperimentChain:
         started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
         display = _Progress(0, console, progress)
         state = self.prepare(out_dir, cache_dir, display)
+        for line in clean_up_interrupted(state.out_dir):  # a killed run's staging folders
+            console.print(f"[yellow]{line}[/]")
+        plan = make_plan(config, state.cache)
+        console.print(plan.describe(), soft_wrap=True)
         lengths = len(state.lengths_mm)
         per_view = (lengths + (lengths + REFERENCE_CHART_PATCHES if config.synthetic_reference is not None else 0)
                     + (CALIBRATION_PROGRESS_UNITS if config.has_reference else 0))
@@ -581,15 +588,25 @@ class ExperimentChain:
             calibration, sweeps = self.calibrate_and_sweep(state, reference)
         comparison = self.compare(state, reference, sweeps)
         mapping = self.map(state, reference, sweeps, comparison)
-        write_results(state, reference, calibration, sweeps, comparison, mapping)
+        corrupt = state.cache.stats.corrupt
+        if corrupt:
+            console.print(f"[yellow]{corrupt} corrupt render cache entr{'y was' if corrupt == 1 else 'ies were'} "
+                          "found and rendered again.[/]")
+        run_id = new_run_id()
         finished = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-        write_json(state.out_dir / "manifest.json",
-                   manifest(state, reference, started, finished, time.perf_counter() - started_wall))
+        record = manifest(state, reference, started, finished, time.perf_counter() - started_wall)
+        record.update(run_id=run_id, cache_corrupt=corrupt, plan=plan.as_dict())
+        # every file of the run is written into a staging folder swapped in whole (store.py), so a
+        # results directory always holds exactly one run
+        with staged_results(state.out_dir, run_id) as stage:
+            write_results(state, reference, calibration, sweeps, comparison, mapping, out=stage)
+            write_json(stage / "manifest.json", record)
+        record_run(config, state.cache, time.perf_counter() - started_wall)
         report_path = self.report(state) if report else None
         return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,
                           cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - started_wall,
                           synthetic_reference=config.synthetic_reference is not None,
-                          table3=comparison.table3())
+                          table3=comparison.table3(), cache_corrupt=corrupt)
 
 
 def run_experiment(
@@ -685,9 +702,10 @@ def _design(config: ExperimentConfig) -> Any:
 
 
 def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
-                  comparison: Comparison, mapping: Mapping) -> None:
+                  comparison: Comparison, mapping: Mapping, out: Path | None = None) -> None:
     """The results directory's tables and images (``docs/experiment.md``), each through its one
-    writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically."""
+    writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into ``out``
+    (default the run's results directory; the runner gives its staging folder)."""
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.tables import (
         chart_check_document,
@@ -701,7 +719,7 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     )
     from grasspixel.fileio import write_text
 
-    config, out = state.config, state.out_dir
+    config, out = state.config, (state.out_dir if out is None else Path(out))
     out.mkdir(parents=True, exist_ok=True)
     write_lab_table(out / "lab.csv", [s.series for s in sweeps])
     write_chart_table(out / "chart.csv", [s.chart for s in sweeps])

@@ -300,10 +300,18 @@ class ViewpointMeasurement:
                          .reshape(-1, 3).astype(np.float64).mean(axis=0))
         return np.array(means)
 
-    def chart_image(self, spp: int, seed: int | None = None) -> NDArray[np.float32]:
-        """A render of the whole chart window (for looking, and for the synthetic reference's photo)."""
+    def chart_image(self, spp: int, seed: int | None = None, patches_only: bool = False) -> NDArray[np.float32]:
+        """A render of the whole chart window (for looking, and for the synthetic reference's photo);
+        with ``patches_only`` only the patches' measured inner parts are rendered, zero elsewhere
+        (:func:`grasspixel.measure.sweep.render_chart_patch_image`: at a patch's spp the whole
+        window can exceed Mitsuba's 2^32 samples per render)."""
+        from grasspixel.measure.sweep import render_chart_patch_image
+
         scene = self.chart_scene
-        return self.render(scene, scene.chart_window_px, spp, self.settings.seed if seed is None else seed)
+        seed = self.settings.seed if seed is None else seed
+        if patches_only:
+            return render_chart_patch_image(scene, lambda crop: self.render(scene, crop, spp, seed))
+        return self.render(scene, scene.chart_window_px, spp, seed)
 
     # --- sampling ------------------------------------------------------------------------------
     def window_spp(self) -> tuple[int, float | None]:

@@ -17,6 +17,14 @@ rename: :func:`grasspixel.fileio.atomic_path`), so a crash never leaves half an 
 checks the key, the checksum, the shape and that every value is finite; an entry that fails is
 counted as ``corrupt``, ignored and rendered again (and overwritten).
 
+One key never names two images, and the cache checks it whenever it can: when an entry is
+written over an existing one (a corrupt entry whose stored fingerprint is still readable, or an
+entry another process wrote meanwhile), the per-channel mean stored with the image must match that
+of the new render (to :data:`FINGERPRINT_RTOL`: the last bits of a pixel depend on the order of
+Dr.Jit's parallel sums); with ``verify=True`` (or ``GRASSPIXEL_CACHE_VERIFY=1``) every hit is also
+rendered again and compared. A mismatch is a :class:`CacheConflictError` (the same inputs rendered two images:
+the renderer is not deterministic), counted as ``conflicts``.
+
 The folder defaults to the platform's user cache folder: ``$XDG_CACHE_HOME/grasspixel/renders``
 (``~/.cache/grasspixel/renders``) on Linux, ``~/Library/Caches/grasspixel/renders`` on macOS,
 ``%LOCALAPPDATA%\\grasspixel\\Cache\\renders`` on Windows; the environment variable
@@ -38,6 +46,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from grasspixel.errors import RenderError
 from grasspixel.fileio import atomic_path
 
 __all__ = [
@@ -46,10 +55,16 @@ __all__ = [
     "render_key",
     "CacheStats",
     "RenderCache",
+    "CacheConflictError",
 ]
 
 #: Bumped whenever the entry layout or the meaning of a key changes.
-CACHE_FORMAT_VERSION = 2  # 2: the seed is given to mi.render only (without_sampler_seed)
+CACHE_FORMAT_VERSION = 3  # 2: the seed is given to mi.render only (without_sampler_seed)
+# 3: scenes loaded without Mitsuba's mesh merging (load_scene_dict): a key names one image only
+
+
+class CacheConflictError(RenderError):
+    """One cache key was found to name two different images (the render is not deterministic)."""
 
 
 def default_cache_dir(environ: dict[str, str] | None = None, platform: str | None = None) -> Path:
@@ -179,9 +194,24 @@ class CacheStats:
     misses: int = 0
     corrupt: int = 0
     writes: int = 0
+    verified: int = 0
+    conflicts: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
+
+
+#: How close a re-render's fingerprint (per-channel mean) must be to the stored one. Dr.Jit adds a
+#: pixel's samples with parallel atomic adds, so with 3 or more samples per pixel the order of the
+#: float32 sums, and the last bits of a pixel, can change between two renders of the same inputs
+#: (measured: chart patch means 1e-10 apart); a different image (a swapped lamp: 1.5 % in mean) is
+#: far outside this.
+FINGERPRINT_RTOL = 1e-5
+
+
+def _fingerprint(image: NDArray[np.float32]) -> NDArray[np.float64]:
+    """Per-channel mean of an image (float64): a digest that survives float32 summation order."""
+    return np.asarray(image, dtype=np.float64).reshape(-1, image.shape[-1]).mean(axis=0)
 
 
 def _checksum(image: NDArray[np.float32]) -> str:
@@ -216,12 +246,21 @@ class RenderCache:
     """
 
     def __init__(self, directory: str | os.PathLike | None = None, enabled: bool = True,
-                 memory_entries: int = 64) -> None:
+                 memory_entries: int = 64, verify: bool | None = None) -> None:
         self.directory = Path(directory) if directory is not None else default_cache_dir()
         self.enabled = bool(enabled)
+        if verify is None:
+            verify = os.environ.get("GRASSPIXEL_CACHE_VERIFY", "") not in ("", "0")
+        self.verify = bool(verify)
         self.memory_entries = int(memory_entries)
         self.stats = CacheStats()
+        #: Every key asked for through :meth:`get_or_render`, in order (a run's plan journal).
+        self.keys_used: list[str] = []
         self._memory: OrderedDict[str, NDArray[np.float32]] = OrderedDict()
+
+    def has(self, key: str) -> bool:
+        """Whether an entry for ``key`` is on disk (not checked for corruption)."""
+        return self.enabled and self.path_for(key).is_file()
 
     def path_for(self, key: str) -> Path:
         """Where the entry of ``key`` lives."""
@@ -275,13 +314,16 @@ class RenderCache:
         """Write ``image`` under ``key`` (atomically); kept in memory as well."""
         array = np.ascontiguousarray(image, dtype=np.float32)
         array.setflags(write=False)
+        if self.enabled:
+            self._check_same_as_stored(key, array)
         self._remember(key, array)
         if not self.enabled:
             return
         path = self.path_for(key)
         with atomic_path(path, suffix=".npz") as tmp:
             with open(tmp, "wb") as handle:
-                np.savez(handle, image=array, key=np.array(key), checksum=np.array(_checksum(array)))
+                np.savez(handle, image=array, key=np.array(key), checksum=np.array(_checksum(array)),
+                         mean=_fingerprint(array))
         self.stats.writes += 1
 
     def get_or_render(self, key: str, render: Callable[[], NDArray[np.float32]],
@@ -290,11 +332,61 @@ class RenderCache:
 
         The returned array is read-only (it may be shared with later callers).
         """
+        self.keys_used.append(key)
         image = self.load(key, shape)
         if image is not None:
             self.stats.hits += 1
+            if self.verify:
+                self._check_digest(key, _fingerprint(image), np.ascontiguousarray(render(), dtype=np.float32))
             return image
         self.stats.misses += 1
         image = np.ascontiguousarray(render(), dtype=np.float32)
         self.store(key, image)
         return self._memory.get(key, image)
+
+    def stored_fingerprint(self, key: str, shape: tuple[int, ...] | None = None) -> NDArray[np.float64] | None:
+        """The per-channel mean stored in the entry of ``key``, when it can vouch for an image.
+
+        None when the entry is absent, unreadable or has no fingerprint (written before it was
+        stored), or when it holds an intact image of a shape other than ``shape`` (an entry that
+        cannot be a render of this request). Read even when the image bytes are damaged: the
+        stored fingerprint still describes the image the entry held.
+        """
+        path = self.path_for(key)
+        if not self.enabled or not path.is_file():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if str(data["key"]) != key:
+                    return None
+                checksum = str(data["checksum"])
+                mean = np.array(data["mean"], dtype=np.float64)
+                try:
+                    stored = np.array(data["image"], dtype=np.float32)
+                except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+                    stored = None
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+            return None
+        if mean.ndim != 1 or not np.all(np.isfinite(mean)):
+            return None
+        intact = stored is not None and _checksum(stored) == checksum
+        if intact and shape is not None and tuple(stored.shape) != tuple(shape):
+            return None
+        return mean
+
+    def _check_same_as_stored(self, key: str, image: NDArray[np.float32]) -> None:
+        stored = self.stored_fingerprint(key, image.shape)
+        if stored is not None:
+            self._check_digest(key, stored, image)
+
+    def _check_digest(self, key: str, stored: NDArray[np.float64], image: NDArray[np.float32]) -> None:
+        """Raise :class:`CacheConflictError` when ``image`` is not the image of fingerprint ``stored``."""
+        self.stats.verified += 1
+        new = _fingerprint(image)
+        if new.shape != stored.shape or not np.allclose(new, stored, rtol=FINGERPRINT_RTOL, atol=1e-9):
+            self.stats.conflicts += 1
+            raise CacheConflictError(
+                f"render cache {self.directory}: key {key[:12]}... names two images (stored mean "
+                f"{np.round(stored, 6).tolist()}, rendered again {np.round(new, 6).tolist()}): the same scene, "
+                "window, spp and seed rendered differently; the renderer is not deterministic here (please report it)"
+            )

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasspixel.errors import InputError, RenderError
-from grasspixel.render.backend import ensure_mitsuba
+from grasspixel.render.backend import ensure_mitsuba, load_scene_dict
 
 __all__ = [
     "FRAME_WIDTH_PX",
@@ -51,6 +51,10 @@ __all__ = [
     "render_frame",
     "validate_window",
     "without_sampler_seed",
+    "MAX_SAMPLES_PER_PASS",
+    "MAX_SPP",
+    "pass_plan",
+    "pass_seed",
 ]
 
 logger = logging.getLogger(__name__)
@@ -316,7 +320,7 @@ class Renderer:
         mi = ensure_mitsuba(self.variant)
         start = time.perf_counter()
         try:
-            scene = mi.load_dict(rest)
+            scene = load_scene_dict(rest, self.variant)
         except Exception as error:  # Mitsuba raises RuntimeError with its parser's message
             raise RenderError(f"scene: Mitsuba could not load the scene: {error}") from error
         params = mi.traverse(scene)
@@ -488,37 +492,53 @@ class Renderer:
         chart patches. For a ``perspective`` sensor a crop at another position is exactly the crop
         at the first position with the principal point shifted by the difference (in film-size
         fractions; an ideal pinhole's image plane just slides), and the principal point is a
-        traversable, opaque parameter: the sensor of the first window is kept and its principal
-        point moved. Checked to 1e-7 against a fresh sensor (``tests/test_render_engine.py``).
+        traversable, opaque parameter: one sensor per crop size, anchored at the frame origin, is
+        kept and its principal point moved onto each window (:meth:`_anchored_sensor`). Checked to
+        1e-7 against a fresh sensor (``tests/test_render_engine.py``).
         """
         mi = ensure_mitsuba(self.variant)
         sensor_dict = without_sampler_seed(sensor_dict)
         film = sensor_dict.get("film", {})
         movable = sensor_dict.get("type") == "perspective" and "crop_offset_x" in film and "crop_offset_y" in film
-        key = None
         if movable and self.reuse_sensors:
-            base = dict(sensor_dict, film={k: v for k, v in film.items() if k not in ("crop_offset_x", "crop_offset_y")})
-            base["sampler"] = {k: v for k, v in sensor_dict.get("sampler", {}).items() if k != "seed"}
-            key = json.dumps(_canonical(base), sort_keys=True, default=repr)
-            cached = self._sensors.get(key)
-            if cached is not None:
-                sensor, params, bx, by = cached
-                width, height = _film_frame_size(sensor_dict)
-                x_offset = float(sensor_dict.get("principal_point_offset_x", 0.0)) + (window[0] - bx) / width
-                y_offset = float(sensor_dict.get("principal_point_offset_y", 0.0)) + (window[1] - by) / height
-                params["principal_point_offset_x"] = x_offset
-                params["principal_point_offset_y"] = y_offset
-                params.update()
-                self._sensors.move_to_end(key)
-                return sensor
+            return self._anchored_sensor(sensor_dict, window)
         try:
-            sensor = mi.load_dict(sensor_dict)
+            return mi.load_dict(sensor_dict)
         except Exception as error:
             raise RenderError(f"scene: Mitsuba could not load the sensor: {error}") from error
-        if key is not None:
-            self._sensors[key] = (sensor, mi.traverse(sensor), int(film["crop_offset_x"]), int(film["crop_offset_y"]))
+
+    def sensor_for(self, sensor_dict: dict, window: tuple[int, int, int, int]) -> Any:
+        """The loaded sensor this renderer uses for ``window`` (for callers that render themselves)."""
+        return self._sensor(sensor_dict, tuple(int(v) for v in window))
+
+    def _anchored_sensor(self, sensor_dict: dict, window: tuple[int, int, int, int]) -> Any:
+        """The sensor of a crop at the frame origin, its principal point moved onto ``window``.
+
+        Every window of a crop size is rendered by this one computation, the first as well as any
+        later one, so a window's image does not depend on which window was rendered before: moving
+        the principal point from another first window's crop gave values differing in the last
+        float32 bit (measured) and one cache key two images.
+        """
+        mi = ensure_mitsuba(self.variant)
+        film = sensor_dict["film"]
+        base = dict(sensor_dict, film=dict(film, crop_offset_x=0, crop_offset_y=0))
+        key = json.dumps(_canonical(base), sort_keys=True, default=repr)
+        cached = self._sensors.get(key)
+        if cached is None:
+            try:
+                sensor = mi.load_dict(base)
+            except Exception as error:
+                raise RenderError(f"scene: Mitsuba could not load the sensor: {error}") from error
+            cached = (sensor, mi.traverse(sensor), 0, 0)
+            self._sensors[key] = cached
             while len(self._sensors) > 16:
                 self._sensors.popitem(last=False)
+        sensor, params, _, _ = cached
+        width, height = _film_frame_size(sensor_dict)
+        params["principal_point_offset_x"] = float(sensor_dict.get("principal_point_offset_x", 0.0)) + window[0] / width
+        params["principal_point_offset_y"] = float(sensor_dict.get("principal_point_offset_y", 0.0)) + window[1] / height
+        params.update()
+        self._sensors.move_to_end(key)
         return sensor
 
     def render_window(self, scene: SceneLike, window_px: Sequence[int] | None, spp: int, seed: int = 0,
@@ -527,7 +547,7 @@ class Renderer:
         mi = ensure_mitsuba(self.variant)
         mi_scene, sensor, (x0, y0, x1, y1) = self.prepare(scene, window_px, spp, seed, max_depth)
         start = time.perf_counter()
-        image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)
+        image = _render_in_passes(mi, mi_scene, sensor, int(spp), int(seed), (x1 - x0) * (y1 - y0))
         self.stats.render_seconds += time.perf_counter() - start
         self.stats.renders += 1
         self.stats.samples += int(spp) * (x1 - x0) * (y1 - y0)
@@ -538,6 +558,71 @@ class Renderer:
                 "scene's film does not crop to the window (does to_mitsuba honour window_px?)"
             )
         return np.ascontiguousarray(image)
+
+
+#: Most samples (spp x pixels) given to one ``mi.render`` call. Mitsuba runs a render as one
+#: wavefront of 32-bit sample indices and splits one above 2**32 samples itself, and that crashed
+#: the process (exit 139) at 2.4e9 samples (a chart window at 29,867 spp) and at
+#: ``render --spp 2000000``; 2**28 keeps every wavefront 16 times below that limit (and its
+#: per-sample buffers a few GB at most) at a cost of one extra kernel launch per 2.7e8 samples.
+MAX_SAMPLES_PER_PASS = 2**28
+#: Largest spp of one render: above it even a single pixel would need more than 2**24 passes' worth
+#: of bookkeeping; no measurement here needs more than CHART_MAX_SPP (65,536).
+MAX_SPP = 2**24
+
+
+def pass_plan(spp: int, pixels: int, max_samples: int = MAX_SAMPLES_PER_PASS) -> list[int]:
+    """The spp of each pass of a render of ``spp`` samples per pixel over ``pixels`` pixels.
+
+    One pass when ``spp * pixels`` fits in ``max_samples``; otherwise equal passes (the first ones
+    one sample larger), each below the limit.
+
+    Examples
+    --------
+    >>> pass_plan(16, 2800)
+    [16]
+    >>> pass_plan(29867, 81624)
+    [2987, 2987, 2987, 2987, 2987, 2987, 2987, 2986, 2986, 2986]
+    """
+    if int(spp) > MAX_SPP:
+        raise InputError(f"spp: {spp} samples per pixel is above the limit of {MAX_SPP} (2**24) for one render")
+    per_pass = max(1, int(max_samples) // max(1, int(pixels)))
+    if int(spp) * int(pixels) <= max_samples or per_pass >= spp:
+        return [int(spp)]
+    count = -(-int(spp) // per_pass)
+    base, extra = divmod(int(spp), count)
+    return [base + 1] * extra + [base] * (count - extra)
+
+
+def pass_seed(seed: int, index: int) -> int:
+    """Sampler seed of pass ``index`` of a render with ``seed``: the seed itself for the first pass.
+
+    Later passes step by a large odd constant (the golden-ratio increment), so their samples are
+    independent of the first pass and of the small seeds of other measurements.
+
+    Examples
+    --------
+    >>> pass_seed(7, 0), pass_seed(7, 1)
+    (7, 2654435768)
+    """
+    return (int(seed) + int(index) * 2654435761) % 2**32
+
+
+def _render_in_passes(mi: Any, mi_scene: Any, sensor: Any, spp: int, seed: int, pixels: int) -> NDArray[np.float32]:
+    """``mi.render`` of ``spp`` samples per pixel in passes below :data:`MAX_SAMPLES_PER_PASS`.
+
+    A render that fits in one pass is exactly ``mi.render(spp, seed)``; a larger one is the
+    sample-weighted mean of passes with :func:`pass_seed` seeds (the same image every time).
+    """
+    plan = pass_plan(spp, pixels, MAX_SAMPLES_PER_PASS)
+    if len(plan) == 1:
+        return np.array(mi.render(mi_scene, sensor=sensor, spp=int(spp), seed=int(seed)), dtype=np.float32)
+    total = None
+    for index, count in enumerate(plan):
+        image = np.array(mi.render(mi_scene, sensor=sensor, spp=int(count), seed=pass_seed(seed, index)),
+                         dtype=np.float64)
+        total = image * count if total is None else total + image * count
+    return (total / float(sum(plan))).astype(np.float32)
 
 
 _default: dict[str, Renderer] = {}
