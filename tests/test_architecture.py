@@ -20,7 +20,7 @@ ALLOWED = {
     "fileio": {"errors"},
     "validation": {"errors"},
     "color": {"errors"},
-    "tables": {"color", "errors", "fileio"},
+    "tables": {"color"} | BASE,
     "pixel": {"errors", "fileio"},
     "scene": {"color", "pixel"} | BASE,
     "render": {"color"} | BASE,

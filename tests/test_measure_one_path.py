@@ -58,6 +58,8 @@ model = "thin"
 [quality]
 spp = 2
 seed = 3
+[mapping]
+levels = 3
 """
     )
     return path
