@@ -355,64 +355,93 @@ def calibrate_fast(
         raise InputError("evaluators: give at least one viewpoint to calibrate")
     settings = settings or FastSettings()
     box = box or paper_search_box()
-    start = time.perf_counter()
     problem = _Problem(evaluators, box, settings.smoothing)
-    history: list[dict] = []
-    best_x, best_values = None, None
-    tried: list[NDArray[np.float64]] = []
+    search = _Search(evaluators, progress)
+    for u in _design(settings.initial_design):
+        search.try_point("design", box.from_unit(u), u, problem, None)
+    reason = _refine(problem, box, search, settings, delta_e_stop, require_criterion)
+    return _result(problem, box, search, settings, delta_e_stop, require_criterion, reason, evaluate_all_lengths)
 
-    def record(step: str, x: NDArray[np.float64], values: NDArray[np.float64], predicted: float | None) -> None:
-        nonlocal best_x, best_values
-        if best_values is None or np.sum(values**2) < np.sum(best_values**2):
-            best_x, best_values = x.copy(), values.copy()
+
+class _Search:
+    """The verified points of a fast calibration: the best so far and the history of every render."""
+
+    def __init__(self, evaluators: Sequence[Evaluator], progress: Callable[[dict], None] | None) -> None:
+        self.evaluators = list(evaluators)
+        self.progress = progress
+        self.start = time.perf_counter()
+        self.history: list[dict] = []
+        self.tried: list[NDArray[np.float64]] = []
+        self.best_x: NDArray[np.float64] | None = None
+        self.best_values: NDArray[np.float64] | None = None
+
+    @property
+    def renders(self) -> int:
+        return int(sum(ev.renders for ev in self.evaluators))
+
+    def best_sum(self) -> float:
+        return float(np.sum(self.best_values**2))  # type: ignore[operator]
+
+    def met(self, delta_e_stop: float) -> bool:
+        return self.best_values is not None and bool(np.all(self.best_values < delta_e_stop))
+
+    def try_point(self, step: str, x: NDArray[np.float64], u: NDArray[np.float64], problem: "_Problem",
+                  predicted: float | None) -> NDArray[np.float64]:
+        """Render at ``x`` (unit point ``u``) for every term, keep it if best, record it; return the
+        verified dE00 per term."""
+        self.tried.append(u)
+        values = problem.render(x)
+        if self.best_values is None or np.sum(values**2) < np.sum(self.best_values**2):
+            self.best_x, self.best_values = x.copy(), values.copy()
         entry = {
-            "iteration": len(history),
+            "iteration": len(self.history),
             "step": step,
-            "renders": int(sum(ev.renders for ev in evaluators)),
+            "renders": self.renders,
             "yellow": [float(v) for v in x[:3]],
             "green": [float(v) for v in x[3:]],
             "verified_max_delta_e": float(np.max(values)),
             "verified_delta_e": [float(v) for v in values],
             "predicted_max_delta_e": None if predicted is None else float(predicted),
-            "best_max_delta_e": float(np.max(best_values)),  # type: ignore[arg-type]
-            "wall_s": time.perf_counter() - start,
+            "best_max_delta_e": float(np.max(self.best_values)),
+            "wall_s": time.perf_counter() - self.start,
         }
-        history.append(entry)
-        if progress is not None:
-            progress(entry)
+        self.history.append(entry)
+        if self.progress is not None:
+            self.progress(entry)
+        return values
 
-    for u in _design(settings.initial_design):
-        x = box.from_unit(u)
-        tried.append(u)
-        record("design", x, problem.render(x), None)
 
+def _propose(problem: _Problem, box: SearchBox, search: _Search, settings: FastSettings,
+             iteration: int) -> NDArray[np.float64]:
+    """The surrogate's minimum near the best verified point (a unit point), stepped aside when it
+    repeats a rendered point (the surrogate is exact there: a repeat teaches nothing)."""
+    found = differential_evolution(
+        problem.objective, bounds=[(0.0, 1.0)] * 6, x0=box.to_unit(search.best_x), popsize=settings.optimizer_popsize,
+        maxiter=settings.optimizer_maxiter, tol=1e-10, atol=1e-12, seed=settings.optimizer_seed + iteration,
+        vectorized=True, updating="deferred", polish=True, init="sobol",
+    )
+    u = np.clip(found.x, 0.0, 1.0)
+    if min(np.max(np.abs(u - t)) for t in search.tried) < 1e-6:
+        rng = np.random.default_rng(settings.optimizer_seed + 100 + iteration)
+        u = np.clip(u + rng.uniform(-0.03, 0.03, 6), 0.0, 1.0)
+    return u
+
+
+def _refine(problem: _Problem, box: SearchBox, search: _Search, settings: FastSettings, delta_e_stop: float,
+            require_criterion: bool) -> str:
+    """Propose and verify until the criterion is met, the target is out of reach, the objective
+    stops improving (``require_criterion`` False) or the budget is spent; returns why it stopped."""
     edge_streak = 0
     stall = 0
-    reason = "budget"
     for iteration in range(settings.max_iterations):
-        if best_values is not None and np.all(best_values < delta_e_stop):
-            reason = "met"
-            break
-        x0 = box.to_unit(best_x)  # type: ignore[arg-type]
-        found = differential_evolution(
-            problem.objective, bounds=[(0.0, 1.0)] * 6, x0=x0, popsize=settings.optimizer_popsize,
-            maxiter=settings.optimizer_maxiter, tol=1e-10, atol=1e-12, seed=settings.optimizer_seed + iteration,
-            vectorized=True, updating="deferred", polish=True, init="sobol",
-        )
-        u = np.clip(found.x, 0.0, 1.0)
-        if min(np.max(np.abs(u - t)) for t in tried) < 1e-6:
-            # The surrogate is exact at rendered points: a repeat teaches nothing. Step aside.
-            rng = np.random.default_rng(settings.optimizer_seed + 100 + iteration)
-            u = np.clip(u + rng.uniform(-0.03, 0.03, 6), 0.0, 1.0)
+        if search.met(delta_e_stop):
+            return "met"
+        u = _propose(problem, box, search, settings, iteration)
         predicted = problem.predict_delta_e(u[None])[0]
-        x = box.from_unit(u)
-        tried.append(u)
-        previous_best = float(np.sum(best_values**2))  # type: ignore[arg-type]
-        values = problem.render(x)
-        record("verify", x, values, float(np.max(predicted)))
+        previous_best = search.best_sum()
+        values = search.try_point("verify", box.from_unit(u), u, problem, float(np.max(predicted)))
         if np.all(values < delta_e_stop):
-            reason = "met"
-            break
+            return "met"
         # Out of reach: the surrogate's best is on the edge with a large residual and the render
         # there agrees with it.
         pinned = (u < settings.edge_tolerance) | (u > 1.0 - settings.edge_tolerance)
@@ -420,24 +449,27 @@ def calibrate_fast(
         agrees = abs(float(np.max(values)) - float(np.max(predicted))) < settings.agreement_delta_e
         edge_streak = edge_streak + 1 if (pinned.any() and large and agrees) else 0
         if edge_streak >= 2:
-            reason = "unreachable"
-            break
-        improved = float(np.sum(best_values**2)) < previous_best * 0.98  # type: ignore[arg-type]
+            return "unreachable"
+        improved = search.best_sum() < previous_best * 0.98
         stall = 0 if improved else stall + 1
         if not require_criterion and stall >= 2:
-            reason = "converged"
-            break
-    else:
-        if best_values is not None and np.all(best_values < delta_e_stop):
-            reason = "met"
+            return "converged"
+    return "met" if search.met(delta_e_stop) else "budget"
 
-    renders = int(sum(ev.renders for ev in evaluators))
-    wall_s = time.perf_counter() - start
+
+def _result(problem: _Problem, box: SearchBox, search: _Search, settings: FastSettings, delta_e_stop: float,
+            require_criterion: bool, reason: str, evaluate_all_lengths: bool) -> CalibrationResult:
+    """The result at the best verified point, its dE00 from renders (or the error when the criterion
+    is required and not met)."""
+    renders = search.renders
+    wall_s = time.perf_counter() - search.start
+    best_x, best_values = search.best_x, search.best_values
     assert best_x is not None and best_values is not None
     met = bool(np.all(best_values < delta_e_stop))
     if not met and require_criterion:
         raise CalibrationError(_failure_message(problem, box, best_x, best_values, delta_e_stop, reason, renders,
                                                 settings))
+    evaluators = search.evaluators
     table, worst, report_renders = verified_delta_e(evaluators, best_x[:3], best_x[3:], evaluate_all_lengths)
     settings_out = {
         **asdict(settings),
@@ -456,7 +488,7 @@ def calibrate_fast(
         max_delta_e=worst,
         renders=renders,
         wall_s=wall_s,
-        history=history,
+        history=search.history,
         criterion_met=met,
     )
 
