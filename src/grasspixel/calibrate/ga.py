@@ -97,71 +97,13 @@ def calibrate_ga(
     if unknown:
         raise InputError(f"GA settings: unknown {sorted(unknown)}; allowed: {sorted(PAPER_GA_SETTINGS)}")
     settings = {**PAPER_GA_SETTINGS, **overrides}
-    start = time.perf_counter()
-    memo: dict[tuple, np.ndarray] = {}
-    history: list[dict] = []
-
-    def delta_e_of(solution: np.ndarray) -> np.ndarray:
-        key = tuple(float(v) for v in solution)
-        if key not in memo:
-            yellow, green = solution[:3], solution[3:]
-            memo[key] = np.concatenate([ev.delta_e(yellow, green) for ev in evaluators])
-        return memo[key]
-
-    def fitness(ga: Any, solution: np.ndarray, index: int) -> float:
-        return fitness_eq3(delta_e_of(np.asarray(solution, dtype=np.float64)), epsilon)
-
-    def on_generation(ga: Any) -> str | None:
-        fitnesses = np.asarray(ga.last_generation_fitness, dtype=np.float64)
-        best_index = int(np.argmax(fitnesses))
-        best = np.asarray(ga.population[best_index], dtype=np.float64)
-        values = delta_e_of(best)
-        entry = {
-            "generation": int(ga.generations_completed),
-            "renders": int(sum(ev.renders for ev in evaluators)),
-            "best_fitness": float(fitnesses[best_index]),
-            "best_max_delta_e": float(np.max(values)),
-            "best_delta_e": [float(v) for v in values],
-            "yellow": [float(v) for v in best[:3]],
-            "green": [float(v) for v in best[3:]],
-            "wall_s": time.perf_counter() - start,
-        }
-        history.append(entry)
-        if progress is not None:
-            progress(entry)
-        if np.all(values < delta_e_stop):
-            return "stop"
-        return None
-
-    gene_space = [{"low": float(lo), "high": float(hi)} for lo, hi in zip(box.low, box.high)]
-    ga = pygad.GA(
-        num_generations=int(settings["num_generations"]),
-        num_parents_mating=int(settings["num_parents_mating"]),
-        fitness_func=fitness,
-        sol_per_pop=int(settings["sol_per_pop"]),
-        num_genes=6,
-        gene_type=float,
-        gene_space=gene_space,
-        parent_selection_type=settings["parent_selection_type"],
-        keep_elitism=int(settings["keep_elitism"]),
-        crossover_type=settings["crossover_type"],
-        crossover_probability=settings["crossover_probability"],
-        mutation_type=settings["mutation_type"],
-        mutation_percent_genes=settings["mutation_percent_genes"],
-        mutation_by_replacement=bool(settings["mutation_by_replacement"]),
-        random_mutation_min_val=float(settings["random_mutation_min_val"]),
-        random_mutation_max_val=float(settings["random_mutation_max_val"]),
-        on_generation=on_generation,
-        random_seed=settings["random_seed"],
-        suppress_warnings=True,
-    )
+    objective = _Objective(evaluators, epsilon, delta_e_stop, progress)
+    ga = _paper_ga(settings, box, objective)
     ga.run()
 
-    # The best individual ever evaluated (the elite makes it the last generation's best).
-    best_key = min(memo, key=lambda k: float(np.sum(memo[k] ** 2)))
-    best = np.array(best_key)
-    renders = int(sum(ev.renders for ev in evaluators))
-    wall_s = time.perf_counter() - start
+    best = objective.best()
+    renders = objective.renders
+    wall_s = time.perf_counter() - objective.start
     table, worst, report_renders = verified_delta_e(evaluators, best[:3], best[3:], evaluate_all_lengths)
     settings_out = {
         **{k: v for k, v in settings.items()},
@@ -178,6 +120,94 @@ def calibrate_ga(
         max_delta_e=worst,
         renders=renders,
         wall_s=wall_s,
-        history=history,
+        history=objective.history,
         criterion_met=bool(worst < delta_e_stop),
+    )
+
+
+class _Objective:
+    """Eq. 3 over every viewpoint and length, memoised (PyGAD evaluates its elite again), and the
+    generation callback: it records the history and stops the GA once the best individual is below
+    ``delta_e_stop`` at every length (Section 5.1.2's termination)."""
+
+    def __init__(self, evaluators: Sequence[Evaluator], epsilon: float, delta_e_stop: float,
+                 progress: Callable[[dict], None] | None) -> None:
+        self.evaluators = list(evaluators)
+        self.epsilon = epsilon
+        self.delta_e_stop = delta_e_stop
+        self.progress = progress
+        self.start = time.perf_counter()
+        self.memo: dict[tuple, np.ndarray] = {}
+        self.history: list[dict] = []
+
+    @property
+    def renders(self) -> int:
+        return int(sum(ev.renders for ev in self.evaluators))
+
+    def delta_e_of(self, solution: np.ndarray) -> np.ndarray:
+        """dE00 at every length of every viewpoint for the genes ``solution`` (M_Y, M_G)."""
+        key = tuple(float(v) for v in solution)
+        if key not in self.memo:
+            yellow, green = solution[:3], solution[3:]
+            self.memo[key] = np.concatenate([ev.delta_e(yellow, green) for ev in self.evaluators])
+        return self.memo[key]
+
+    def fitness(self, solution: np.ndarray) -> float:
+        """Eq. 3's fitness of one individual."""
+        return fitness_eq3(self.delta_e_of(np.asarray(solution, dtype=np.float64)), self.epsilon)
+
+    def on_generation(self, ga: Any) -> str | None:
+        """Record the generation's best; ``"stop"`` when it meets the criterion."""
+        fitnesses = np.asarray(ga.last_generation_fitness, dtype=np.float64)
+        best_index = int(np.argmax(fitnesses))
+        best = np.asarray(ga.population[best_index], dtype=np.float64)
+        values = self.delta_e_of(best)
+        entry = {
+            "generation": int(ga.generations_completed),
+            "renders": self.renders,
+            "best_fitness": float(fitnesses[best_index]),
+            "best_max_delta_e": float(np.max(values)),
+            "best_delta_e": [float(v) for v in values],
+            "yellow": [float(v) for v in best[:3]],
+            "green": [float(v) for v in best[3:]],
+            "wall_s": time.perf_counter() - self.start,
+        }
+        self.history.append(entry)
+        if self.progress is not None:
+            self.progress(entry)
+        if np.all(values < self.delta_e_stop):
+            return "stop"
+        return None
+
+    def best(self) -> np.ndarray:
+        """The best individual ever evaluated (the elite makes it the last generation's best)."""
+        return np.array(min(self.memo, key=lambda k: float(np.sum(self.memo[k] ** 2))))
+
+
+def _paper_ga(settings: dict[str, Any], box: SearchBox, objective: _Objective) -> Any:
+    """The PyGAD GA of the paper's settings (:data:`PAPER_GA_SETTINGS`) over the gene ranges."""
+    import pygad
+
+    gene_space = [{"low": float(lo), "high": float(hi)} for lo, hi in zip(box.low, box.high)]
+    return pygad.GA(
+        num_generations=int(settings["num_generations"]),
+        num_parents_mating=int(settings["num_parents_mating"]),
+        # PyGAD checks the callbacks' argument counts: plain functions, not bound methods.
+        fitness_func=lambda ga, solution, index: objective.fitness(solution),
+        sol_per_pop=int(settings["sol_per_pop"]),
+        num_genes=6,
+        gene_type=float,
+        gene_space=gene_space,
+        parent_selection_type=settings["parent_selection_type"],
+        keep_elitism=int(settings["keep_elitism"]),
+        crossover_type=settings["crossover_type"],
+        crossover_probability=settings["crossover_probability"],
+        mutation_type=settings["mutation_type"],
+        mutation_percent_genes=settings["mutation_percent_genes"],
+        mutation_by_replacement=bool(settings["mutation_by_replacement"]),
+        random_mutation_min_val=float(settings["random_mutation_min_val"]),
+        random_mutation_max_val=float(settings["random_mutation_max_val"]),
+        on_generation=lambda ga: objective.on_generation(ga),
+        random_seed=settings["random_seed"],
+        suppress_warnings=True,
     )
