@@ -9,9 +9,26 @@ nothing from the scene stage.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import pytest
+
+
+def assert_same_as_a_fresh_load(image, fresh_render: Callable[[], "np.ndarray"], loads: int = 4) -> None:
+    """``image`` is bit for bit the render of some fresh load of the same scene and seed.
+
+    Mitsuba does not always give the same image for two fresh loads of the whole pixel scene with
+    the same seed: measured at (2 m, 30 deg) in the booth, 1 spp, a 24 x 16 px window, 3 to 4 in 12
+    pairs of loads differed (always in the same way, one sample of 5.3; also with one Dr.Jit thread,
+    and for the refractive model too), as if a tie between coincident surfaces were resolved either
+    way. So the image is compared with up to ``loads`` fresh loads and must equal one of them
+    exactly.
+    """
+    for _ in range(loads):
+        if np.array_equal(image, fresh_render()):
+            return
+    raise AssertionError(f"the image equals none of {loads} fresh loads of the same scene and seed")
 
 
 @pytest.fixture(scope="session")

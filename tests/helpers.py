@@ -2,17 +2,16 @@
 
 - grays on the neutral axis, where CIEDE2000 has a closed form, and series built like the CG and
   real columns of Table 4 of the paper (Section 5.3.2), for the mapping and comparison tests;
-- minimal independent PLY and OBJ readers for the mesh writers;
-- :func:`assert_same_as_a_fresh_load` for the render and scene tests.
+- minimal independent PLY and OBJ readers for the mesh writers.
+
+Fixtures, and ``assert_same_as_a_fresh_load`` of the render tests, are in ``conftest.py``.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
-
 
 LENGTHS_21 = tuple(0.75 * i for i in range(21))  # 0 ... 15 mm, the paper's sweep
 
@@ -138,19 +137,3 @@ def read_obj(path):
         elif words[0] == "f":
             groups[current].append([int(w.split("/")[0]) - 1 for w in words[1:]])
     return np.array(vertices), {k: np.array(v, dtype=np.int64) for k, v in groups.items()}
-
-
-def assert_same_as_a_fresh_load(image, fresh_render: Callable[[], "np.ndarray"], loads: int = 4) -> None:
-    """``image`` is bit for bit the render of some fresh load of the same scene and seed.
-
-    Mitsuba does not always give the same image for two fresh loads of the whole pixel scene with
-    the same seed: measured at (2 m, 30 deg) in the booth, 1 spp, a 24 x 16 px window, 3 to 4 in 12
-    pairs of loads differed (always in the same way, one sample of 5.3; also with one Dr.Jit thread,
-    and for the refractive model too), as if a tie between coincident surfaces were resolved either
-    way. So the image is compared with up to ``loads`` fresh loads and must equal one of them
-    exactly.
-    """
-    for _ in range(loads):
-        if np.array_equal(image, fresh_render()):
-            return
-    raise AssertionError(f"the image equals none of {loads} fresh loads of the same scene and seed")

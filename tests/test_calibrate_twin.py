@@ -1,4 +1,4 @@
-"""Twin tests on the real renderer : hidden materials, a camera, and the fast calibrator.
+"""Twin tests on the real renderer: hidden materials, a camera, and the fast calibrator.
 
 A target is rendered with hidden materials at the twin's own seed, perturbed as a camera would
 (exposure, white balance on image and chart, sensor noise) and measured like real photos. From
@@ -20,7 +20,7 @@ from grasspixel.calibrate.objective import Evaluator, MitsubaSimulator
 from grasspixel.calibrate.twin import TYPICAL_CAMERA, make_twin_reference, make_twin_target
 from grasspixel.errors import CalibrationError
 from grasspixel.render.cache import RenderCache
-from helpers import assert_same_as_a_fresh_load
+from conftest import assert_same_as_a_fresh_load
 
 SPP = 2
 TWIN_SPP = 16

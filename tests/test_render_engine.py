@@ -7,7 +7,7 @@ import pytest
 
 from grasspixel.color import acescg_to_lab, delta_e00
 from grasspixel.errors import InputError
-from helpers import assert_same_as_a_fresh_load
+from conftest import assert_same_as_a_fresh_load
 from grasspixel.render.engine import Renderer, validate_window
 from grasspixel.scene import GrassMaterials
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import assert_same_as_a_fresh_load
+from conftest import assert_same_as_a_fresh_load
 from grasspixel.color import delta_e00, get_chart
 from grasspixel.render.engine import Renderer
 from grasspixel.measure.sweep import measure_chart
