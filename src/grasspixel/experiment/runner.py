@@ -685,9 +685,10 @@ def _design(config: ExperimentConfig) -> Any:
 
 
 def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
-                  comparison: Comparison, mapping: Mapping) -> None:
+                  comparison: Comparison, mapping: Mapping, directory: Path | None = None) -> None:
     """The results directory's tables and images (``docs/experiment.md``), each through its one
-    writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically."""
+    writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into
+    ``directory`` (default the run's results directory)."""
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.tables import (
         chart_check_document,
@@ -701,7 +702,8 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     )
     from grasspixel.fileio import write_text
 
-    config, out = state.config, state.out_dir
+    config = state.config
+    out = state.out_dir if directory is None else Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     write_lab_table(out / "lab.csv", [s.series for s in sweeps])
     write_chart_table(out / "chart.csv", [s.chart for s in sweeps])
