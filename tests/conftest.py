@@ -9,9 +9,27 @@ nothing from the scene stage.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import pytest
+
+
+def assert_same_as_a_fresh_load(image, fresh_render: Callable[[], "np.ndarray"], loads: int = 2) -> None:
+    """``image`` is bit for bit the render of every one of ``loads`` fresh loads of the same scene.
+
+    Two fresh loads of the same scene dictionary with the same seed give the same image since the
+    render stage loads scenes without Mitsuba's mesh merging, whose shape and emitter order
+    changed from load to load (:func:`grasspixel.render.backend.load_scene_dict`). Before, 2 of 8
+    processes rendered another image (the booth's two lamps swapped), and this helper had to accept
+    any one of four loads.
+    """
+    for number in range(loads):
+        fresh = fresh_render()
+        assert np.array_equal(image, fresh), (
+            f"fresh load {number + 1} of {loads} differs from the image in "
+            f"{int(np.sum(np.any(image != fresh, axis=-1)))} pixels"
+        )
 
 
 @pytest.fixture(scope="session")

@@ -2,17 +2,16 @@
 
 - grays on the neutral axis, where CIEDE2000 has a closed form, and series built like the CG and
   real columns of Table 4 of the paper (Section 5.3.2), for the mapping and comparison tests;
-- minimal independent PLY and OBJ readers for the mesh writers;
-- :func:`assert_same_as_a_fresh_load` for the render and scene tests.
+- minimal independent PLY and OBJ readers for the mesh writers.
+
+Fixtures, and ``assert_same_as_a_fresh_load`` of the render tests, are in ``conftest.py``.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
-
 
 LENGTHS_21 = tuple(0.75 * i for i in range(21))  # 0 ... 15 mm, the paper's sweep
 
@@ -138,20 +137,3 @@ def read_obj(path):
         elif words[0] == "f":
             groups[current].append([int(w.split("/")[0]) - 1 for w in words[1:]])
     return np.array(vertices), {k: np.array(v, dtype=np.int64) for k, v in groups.items()}
-
-
-def assert_same_as_a_fresh_load(image, fresh_render: Callable[[], "np.ndarray"], loads: int = 2) -> None:
-    """``image`` is bit for bit the render of every one of ``loads`` fresh loads of the same scene.
-
-    Two fresh loads of the same scene dictionary with the same seed give the same image since the
-    render stage loads scenes without Mitsuba's mesh merging, whose shape and emitter order
-    changed from load to load (:func:`grasspixel.render.backend.load_scene_dict`). Before, 2 of 8
-    processes rendered another image (the booth's two lamps swapped), and this helper had to accept
-    any one of four loads.
-    """
-    for number in range(loads):
-        fresh = fresh_render()
-        assert np.array_equal(image, fresh), (
-            f"fresh load {number + 1} of {loads} differs from the image in "
-            f"{int(np.sum(np.any(image != fresh, axis=-1)))} pixels"
-        )

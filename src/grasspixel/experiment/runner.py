@@ -599,7 +599,7 @@ class ExperimentChain:
         # every file of the run is written into a staging folder swapped in whole (store.py), so a
         # results directory always holds exactly one run
         with staged_results(state.out_dir, run_id) as stage:
-            write_results(state, reference, calibration, sweeps, comparison, mapping, out=stage)
+            write_results(state, reference, calibration, sweeps, comparison, mapping, directory=stage)
             write_json(stage / "manifest.json", record)
         record_run(config, state.cache, time.perf_counter() - started_wall)
         report_path = self.report(state) if report else None
@@ -702,10 +702,10 @@ def _design(config: ExperimentConfig) -> Any:
 
 
 def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
-                  comparison: Comparison, mapping: Mapping, out: Path | None = None) -> None:
+                  comparison: Comparison, mapping: Mapping, directory: Path | None = None) -> None:
     """The results directory's tables and images (``docs/experiment.md``), each through its one
-    writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into ``out``
-    (default the run's results directory; the runner gives its staging folder)."""
+    writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into
+    ``directory`` (default the run's results directory)."""
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.tables import (
         chart_check_document,
@@ -719,7 +719,8 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     )
     from grasspixel.fileio import write_text
 
-    config, out = state.config, (state.out_dir if out is None else Path(out))
+    config = state.config
+    out = state.out_dir if directory is None else Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     write_lab_table(out / "lab.csv", [s.series for s in sweeps])
     write_chart_table(out / "chart.csv", [s.chart for s in sweeps])
