@@ -298,6 +298,23 @@ def test_parse_errors_are_config_errors(tmp_path):
         )
 
 
+def test_pixel_corners_give_the_centred_square_and_exclude_crop(tmp_path):
+    corners = [[300, 100], [362, 104], [360, 160], [298, 158]]
+    table = {"viewpoint": [{"environment": "e", "distance_m": 1, "angle_deg": 0, "pixel_corners": corners,
+                            "crop_size": 0.5, "chart_corners": [[0, 0], [9, 0], [9, 6], [0, 6]],
+                            "photo": [{"length_mm": 0, "file": "a.tif"}]}]}
+    from grasspixel.measure.crop import centred_square
+
+    session = parse_session(table, tmp_path, check_files=False)
+    assert session.viewpoints[0].crop == centred_square(corners, 0.5)
+    table["viewpoint"][0]["crop"] = [0, 0, 5, 5]
+    with pytest.raises(ConfigError, match="either crop or pixel_corners"):
+        parse_session(table, tmp_path, check_files=False)
+    del table["viewpoint"][0]["crop"], table["viewpoint"][0]["pixel_corners"]
+    with pytest.raises(ConfigError, match="crop: missing"):
+        parse_session(table, tmp_path, check_files=False)
+
+
 def test_worked_example_in_the_docs_is_a_valid_session():
     import re
     import tomllib
@@ -346,7 +363,13 @@ def test_rendered_photos_measure_as_the_renderer_measures(tmp_path):
                    spp=16, seed=3)
     quads = build_chart_scene(viewpoint, environment).chart_patch_quads_px
     # The 'photo' is the part of the frame that holds both windows (full-frame px shifted by origin).
-    boxes = np.array([result.chart_window_px, *result.window_px])
+    from grasspixel.measure.crop import foundation_top_quad_px
+    from grasspixel.pixel import GrassPixelDesign
+    from grasspixel.scene import build_scene
+
+    quad = foundation_top_quad_px(build_scene(GrassPixelDesign(), 0.0, viewpoint, environment))
+    boxes = np.array([result.chart_window_px, *result.window_px,
+                      np.concatenate([np.floor(quad.min(axis=0)), np.ceil(quad.max(axis=0))]).astype(int)])
     origin = boxes[:, :2].min(axis=0) - 8
     size = boxes[:, 2:].max(axis=0) + 8 - origin
     corners = [quads[0][0] - origin, quads[5][1] - origin, quads[23][2] - origin, quads[18][3] - origin]
@@ -358,8 +381,14 @@ def test_rendered_photos_measure_as_the_renderer_measures(tmp_path):
         frame[y0:y1, x0:x1] = window
         write_tiff16(tmp_path / f"len_{length:05.2f}.tif", frame)
     crop = [int(v) for v in np.asarray(result.window_px[0]) - np.tile(origin, 2)]
-    write_session(tmp_path, photo_tables([0.0, 15.0]), corners=[[float(v) for v in c] for c in corners], crop=crop)
-    measured = measure_session(load_session(tmp_path / "session.toml")).viewpoints[0]
+    path = write_session(tmp_path, photo_tables([0.0, 15.0]), corners=[[float(v) for v in c] for c in corners],
+                         crop=crop)
+    # the photo's crop by the renders' definition: the foundation top's corners marked in the photo
+    top = quad - origin
+    path.write_text(path.read_text().replace(f"crop = {crop}", f"pixel_corners = {top.tolist()}"))
+    session = load_session(path)
+    assert list(session.viewpoints[0].crop) == crop  # the same square as the renders measured
+    measured = measure_session(session).viewpoints[0]
     for photo, window in zip(measured.photos, result.windows):
         assert float(delta_e00(photo.lab, image_to_lab(window, None))) < 0.02
     # chart means: the homography's inner areas and the renderer's inset boxes sample the same patches

@@ -42,6 +42,11 @@ def register(subparsers) -> None:
     parser.add_argument("--chart", default=None,
                         help="reference chart table (CSV) to correct to; default: the datasheet chart")
     parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--crop", default="square", choices=("square", "bbox"),
+                        help="measured window: the largest centred square inside the projected foundation "
+                        "top (default, the paper's central region) or its bounding box")
+    parser.add_argument("--crop-size", type=float, default=1.0,
+                        help="fraction in (0, 1] of the square's side (default 1: the largest)")
     parser.add_argument("--cache", default=None,
                         help="render cache folder (default: $XDG_CACHE_HOME/grasspixel/renders)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -70,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
     if args.chart is not None:
         target = reference_chart_rgb(args.chart, environment.name, viewpoint.distance_m, viewpoint.angle_deg)
 
-    settings = MeasurementSettings(quality=quality, spp=args.spp, seed=args.seed, max_depth=args.max_depth)
+    settings = MeasurementSettings(quality=quality, spp=args.spp, seed=args.seed, max_depth=args.max_depth,
+                                   crop=args.crop, crop_size=args.crop_size)
     measurement = ViewpointMeasurement(environment, viewpoint, settings, design=design, materials=materials,
                                        target_chart_rgb=target, cache=RenderCache(args.cache))
     result = measurement.sweep(lengths, chart_image_spp=CHART_PREVIEW_SPP, progress=not args.no_progress)

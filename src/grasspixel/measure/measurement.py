@@ -94,6 +94,11 @@ class MeasurementSettings:
         Render a length again when its measured noise is above the target (None: only when the
         spp is the quality's to choose). Never used by the calibrator (its Lab must be a smooth
         function of the colours).
+    crop, crop_size
+        The measured window (:func:`grasspixel.measure.crop.pixel_crop`): ``"square"`` (default,
+        the paper's central region: the largest centred square wholly inside the projected
+        foundation top, shrunk to ``crop_size`` of its side) or ``"bbox"`` (the bounding box of the
+        projected top, partly aluminium plate at oblique views).
     """
 
     quality: str | Quality = "default"
@@ -105,6 +110,8 @@ class MeasurementSettings:
     correction_method: str = "plantcv"
     chart: str = "spydercheckr24"
     top_up: bool | None = None
+    crop: str = "square"
+    crop_size: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "quality", get_quality(self.quality))
@@ -118,6 +125,11 @@ class MeasurementSettings:
             raise InputError(f"estimator: {self.estimator!r}; allowed: {', '.join(ESTIMATORS)}")
         if self.clip_level is not None and not (math.isfinite(self.clip_level) and self.clip_level > 0):
             raise InputError(f"clip_level: {self.clip_level!r} must be > 0 (or None: no clip)")
+        from grasspixel.measure.crop import CROPS, check_crop_size
+
+        if self.crop not in CROPS:
+            raise InputError(f"crop: {self.crop!r}; allowed: {', '.join(CROPS)}")
+        object.__setattr__(self, "crop_size", check_crop_size(self.crop_size))
 
     def depth_for(self, scene: Any) -> int:
         """The path depth of ``scene``: explicit, else the quality's, else the scene's own."""
@@ -260,7 +272,13 @@ class ViewpointMeasurement:
 
     def window_px(self) -> tuple[int, int, int, int]:
         """The measured window (full-frame px; the same for every length and material)."""
-        return measured_window(self.scene(0.0))
+        return self.measured_window(self.scene(0.0))
+
+    def measured_window(self, scene: Any) -> tuple[int, int, int, int]:
+        """The window measured in ``scene``: the settings' crop of its projected foundation top."""
+        from grasspixel.measure.crop import pixel_crop
+
+        return pixel_crop(scene, self.settings.crop, self.settings.crop_size)
 
     def release(self) -> None:
         """Drop the built scenes and the loaded Mitsuba scenes (the chart and spp are kept)."""
@@ -377,7 +395,7 @@ class ViewpointMeasurement:
         spp, _ = self.window_spp()
         count = self.settings.part_count
         scene = self.scene(length_mm, materials)
-        window = measured_window(scene)
+        window = self.measured_window(scene)
         base = self.settings.seed if seed is None else int(seed)
         return [self.render(scene, window, spp // count, s) for s in split_seeds(base, count)]
 
@@ -402,7 +420,7 @@ class ViewpointMeasurement:
         count = settings.part_count
         part_spp = spp // count
         scene = self.scene(length_mm, materials)
-        window = measured_window(scene)
+        window = self.measured_window(scene)
         parts = self.window_parts(length_mm, materials)
         correction, part_corrections = self.corrections(target)
 
@@ -492,7 +510,3 @@ class ViewpointMeasurement:
                            renders=self.cache.stats.misses - misses, cache_hits=self.cache.stats.hits - hits,
                            settings=settings)
 
-
-def measured_window(scene: Any) -> tuple[int, int, int, int]:
-    """The full-frame window measured in ``scene``: the scene's pixel window."""
-    return tuple(int(v) for v in scene.pixel_window_px)  # type: ignore[return-value]

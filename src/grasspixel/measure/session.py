@@ -16,7 +16,7 @@ Example (paths are relative to the session file)::
     environment = "iso3664"
     distance_m = 1.0
     angle_deg = 0
-    crop = [1180, 760, 1290, 870]   # the pixel's window x0, y0, x1, y1 in photo pixels
+    pixel_corners = [[1190, 770], [1282, 772], [1280, 862], [1188, 860]]   # the foundation top
     chart_corners = [[402, 1010], [905, 1022], [898, 1361], [396, 1349]]   # in the 0 mm photo
     photos = "iso/d1_t0/len_{length_mm:05.2f}.tif"
     lengths_mm = { start = 0.0, stop = 15.0, step = 0.75 }
@@ -120,11 +120,14 @@ VIEWPOINT_KEYS = {
     "chart": "chart type at this viewpoint (default: [session] chart)",
     "chart_corners": "outer corners of the four corner patches in the reference photo, "
     "[[x, y], [x, y], [x, y], [x, y]] top-left, top-right, bottom-right, bottom-left",
-    "crop": "the pixel's window [x0, y0, x1, y1] in photo pixels (half-open)",
+    "crop": "the pixel's window [x0, y0, x1, y1] in photo pixels (half-open); or give pixel_corners",
+    "pixel_corners": "the foundation top's four corners [[x, y], ...] in order around it: the crop is "
+    "the largest centred square wholly inside them (as for renders)",
+    "crop_size": "with pixel_corners: fraction in (0, 1] of that square's side (default 1)",
     "photos": "file-name pattern with {length_mm}, e.g. 'd1/len_{length_mm:05.2f}.tif' "
     "(with lengths_mm; or list [[viewpoint.photo]] tables)",
     "lengths_mm": "lengths for the photos pattern: a list or { start, stop, step }",
-    "photo": "one table per photo: length_mm, file, and optionally chart_corners, crop",
+    "photo": "one table per photo: length_mm, file, and optionally chart_corners, crop or pixel_corners",
     "gray_card": "optional photo of the 18 % gray card for the exposure check: "
     "{ file, window = [x0, y0, x1, y1], reflectance = 0.18 }",
 }
@@ -140,6 +143,7 @@ PHOTO_KEYS = {
     "file": "the photo (TIFF, EXR, camera raw, JPEG/PNG), relative to the session file",
     "chart_corners": "this photo's chart corners, when the camera moved",
     "crop": "this photo's crop window, when the camera moved",
+    "pixel_corners": "this photo's foundation-top corners, when the camera moved",
     "chart": "chart type in this photo; must be the viewpoint's (the drift correction pairs patches)",
 }
 _TOP_KEYS = {"session": "session settings", "viewpoint": "one table per environment and viewpoint"}
@@ -254,6 +258,25 @@ def _crop(key: str, value: Any) -> tuple[int, int, int, int]:
     if not (0 <= x0 < x1 and 0 <= y0 < y1):
         raise fail(key, value, allowed)
     return (x0, y0, x1, y1)
+
+
+def _crop_or_corners(key: str, table: Any, size: float, required: bool) -> tuple[int, int, int, int] | None:
+    """The crop of a table: its ``crop`` window, or the centred square inside its ``pixel_corners``."""
+    from grasspixel.measure.crop import centred_square
+
+    if "crop" in table and "pixel_corners" in table:
+        raise ConfigError(f"{key}: give either crop or pixel_corners, not both")
+    if "crop" in table:
+        return _crop(f"{key}.crop", table["crop"])
+    if "pixel_corners" in table:
+        corners = _corners(f"{key}.pixel_corners", table["pixel_corners"])
+        try:
+            return centred_square(corners, size, name=f"{key}.pixel_corners")
+        except InputError as error:
+            raise ConfigError(str(error)) from None
+    if required:
+        raise ConfigError(f"{key}.crop: missing; expected {VIEWPOINT_KEYS['crop']}")
+    return None
 
 
 def _lengths(key: str, value: Any) -> tuple[float, ...]:
@@ -386,15 +409,16 @@ def _parse_viewpoint(
     key: str, table: Any, base: Path, default_chart: str, reference: float, check_files: bool
 ) -> ViewpointSpec:
     table = check_keys(key, table, VIEWPOINT_KEYS)
-    for required in ("environment", "distance_m", "angle_deg", "crop", "chart_corners"):
+    for required in ("environment", "distance_m", "angle_deg", "chart_corners"):
         if required not in table:
             raise ConfigError(f"{key}.{required}: missing; expected {VIEWPOINT_KEYS[required]}")
+    size = number(f"{key}.crop_size", table.get("crop_size", 1.0), 0.0, 1.0, low_open=True)
     environment = string(f"{key}.environment", table["environment"])
     distance = number(f"{key}.distance_m", table["distance_m"], 0.0, low_open=True)
     angle = number(f"{key}.angle_deg", table["angle_deg"])
     chart = _chart_name(f"{key}.chart", table.get("chart", default_chart))
     corners = _corners(f"{key}.chart_corners", table["chart_corners"])
-    crop = _crop(f"{key}.crop", table["crop"])
+    crop = _crop_or_corners(key, table, size, required=True)
     has_pattern, has_list = "photos" in table, "photo" in table
     if has_pattern == has_list:
         raise ConfigError(
@@ -442,7 +466,7 @@ def _parse_viewpoint(
                     path=_photo_file(f"{pkey}.file", entry["file"], base),
                     chart_corners=_corners(f"{pkey}.chart_corners", entry["chart_corners"])
                     if "chart_corners" in entry else None,
-                    crop=_crop(f"{pkey}.crop", entry["crop"]) if "crop" in entry else None,
+                    crop=_crop_or_corners(pkey, entry, size, required=False),
                     key=pkey,
                 )
             )
