@@ -127,3 +127,35 @@ def test_moved_sensor_renders_exactly_like_a_fresh_one(mitsuba, furnace_scene):
         assert 0 < a[..., 0].mean() < 1  # each window crosses the sphere's silhouette
         assert np.allclose(a, b, atol=1e-5)
     assert len(reused._sensors) == 1
+
+
+def test_listed_pixels_see_what_the_window_render_sees(mitsuba, furnace_scene):
+    """render_pixels (Python driving the sensor and integrator over a pixel list) traces the same
+    pixels as render_window: on the black sphere's silhouette, inside pixels are 0, outside 1 and
+    the edge pixels' coverage agrees within the noise; a list shifted by one pixel does not."""
+    scene = furnace_scene(rho=(0.0, 0.0, 0.0), fov_deg=40.0)
+    renderer = Renderer()
+    window = (1760, 698, 1860, 938)
+    x0, y0, x1, y1 = window
+    image = renderer.render_window(scene, window, spp=64, seed=3)
+    rows, columns = np.mgrid[y0:y1, x0:x1]
+    pixels = np.stack([columns.ravel(), rows.ravel()], axis=1)
+    listed = renderer.render_pixels(scene, window, pixels, spp=64, seed=5).reshape(image.shape)
+    value, other = image[..., 0], listed[..., 0]
+    inside, outside = value == 0.0, value == 1.0
+    assert inside.sum() > 1000 and outside.sum() > 1000
+    assert np.all(other[inside & (np.roll(value, 1, 1) == 0) & (np.roll(value, -1, 1) == 0)] == 0.0)
+    assert np.all(other[outside & (np.roll(value, 1, 1) == 1) & (np.roll(value, -1, 1) == 1)] == 1.0)
+    edge = ~inside & ~outside
+    # coverage of an edge pixel is a binomial mean of 64 samples: the two estimates differ by noise
+    difference = (other - value)[edge]
+    spread = np.sqrt(np.mean(value[edge] * (1 - value[edge])) * 2 / 64)
+    assert abs(difference.mean()) <= 5 * spread / np.sqrt(edge.sum())
+    assert np.sqrt(np.mean(difference ** 2)) <= 1.3 * spread
+    # a one-column shift (inside the window) is far outside that: the test can tell
+    inner = pixels[edge.ravel() & (pixels[:, 0] < x1 - 1)]
+    moved = renderer.render_pixels(scene, window, inner + [1, 0], spp=64, seed=5)[:, 0]
+    same = image[inner[:, 1] - y0, inner[:, 0] - x0, 0]
+    assert np.sqrt(np.mean((moved - same) ** 2)) > 3 * spread
+    with pytest.raises(InputError, match="pixels_xy"):
+        renderer.render_pixels(scene, window, [[x1, y0]], spp=1)

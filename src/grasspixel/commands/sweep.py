@@ -42,6 +42,9 @@ def register(subparsers) -> None:
     parser.add_argument("--chart", default=None,
                         help="reference chart table (CSV) to correct to; default: the datasheet chart")
     parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--estimator", default="tiff", choices=("tiff", "adaptive", "unbiased", "per-pixel"),
+                        help="window estimator: tiff (clipped pixel means, today's default) or adaptive (the "
+                        "converged render's measurement; docs/rendering.md)")
     parser.add_argument("--crop", default="square", choices=("square", "bbox"),
                         help="measured window: the largest centred square inside the projected foundation "
                         "top (default, the paper's central region) or its bounding box")
@@ -76,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         target = reference_chart_rgb(args.chart, environment.name, viewpoint.distance_m, viewpoint.angle_deg)
 
     settings = MeasurementSettings(quality=quality, spp=args.spp, seed=args.seed, max_depth=args.max_depth,
-                                   crop=args.crop, crop_size=args.crop_size)
+                                   crop=args.crop, crop_size=args.crop_size, estimator=args.estimator)
     measurement = ViewpointMeasurement(environment, viewpoint, settings, design=design, materials=materials,
                                        target_chart_rgb=target, cache=RenderCache(args.cache))
     result = measurement.sweep(lengths, chart_image_spp=CHART_PREVIEW_SPP, progress=not args.no_progress)

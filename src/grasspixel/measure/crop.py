@@ -99,8 +99,8 @@ def centred_square(quad_px: ArrayLike, size: float = 1.0, name: str = "pixel cor
     --------
     >>> centred_square([[0, 0], [10, 0], [10, 10], [0, 10]])
     (0, 0, 10, 10)
-    >>> centred_square([[5, 0], [10, 5], [5, 10], [0, 5]])
-    (3, 3, 8, 8)
+    >>> centred_square([[5, 0], [10, 5], [5, 10], [0, 5]])  # a diamond: whole pixels, (8, 8) is outside
+    (3, 3, 7, 7)
     >>> centred_square([[0, 0], [10, 0], [10, 10], [0, 10]], size=0.5)
     (3, 3, 8, 8)
     """

@@ -54,8 +54,9 @@ __all__ = [
 DEFAULT_LENGTHS_MM: tuple[float, ...] = tuple(round(0.75 * i, 10) for i in range(21))
 #: Largest value a 16-bit TIFF holds at the scene's exposure (a white diffuser on the pixel top = 1).
 TIFF_CLIP = 1.0
-#: Measurement estimators (see :func:`grasspixel.measure.sweep.corrected_window_lab`).
-ESTIMATORS = ("tiff", "unbiased", "per-pixel")
+#: Measurement estimators: ``adaptive`` (:mod:`grasspixel.measure.adaptive`: the converged render's
+#: measurement), and :func:`grasspixel.measure.sweep.corrected_window_lab`'s.
+ESTIMATORS = ("tiff", "adaptive", "unbiased", "per-pixel")
 #: Colours of the pilot renders that choose spp: the centres of the paper's GA ranges (Section
 #: 5.1.2), so spp depends on the viewpoint and the model, never on the colours being measured.
 PILOT_YELLOW = (1.0, 1.0, 0.0)
@@ -63,6 +64,15 @@ PILOT_GREEN = (0.5, 1.0, 0.5)
 #: Seeds of the pilot renders, kept apart from the seeds of real renders.
 PILOT_SEEDS = (1_000_001, 1_000_002)
 PILOT_CHART_SEED = 1_000_003
+#: Fewest chart samples (all parts together). The correction is a least-squares fit *from* the
+#: rendered patch means, so their noise biases it (errors in the regressors attenuate the fit), and a
+#: low-spp window (the draft preset, a small crop at 3 m) would give the patches a few samples each;
+#: the inner patch areas are about 4 % of the card's bounding box, so the floor costs little.
+MIN_CHART_SPP = 1024
+#: Seeds of the adaptive estimator's classification render and bright-pixel samples are the
+#: measurement seed plus these offsets (apart from split_seeds and top_up_seeds of seeds < 2**30).
+CLASSIFY_SEED_OFFSET = 2**30 + 17
+BRIGHT_SEED_OFFSET = 2**30 + 4099
 
 
 @dataclass(frozen=True)
@@ -141,8 +151,9 @@ class MeasurementSettings:
 
     @property
     def part_count(self) -> int:
-        """Independent renders per window (three for the ``unbiased`` estimator's products)."""
-        return 3 if self.estimator == "unbiased" else 2
+        """Independent renders per window: three for the ``unbiased`` estimator's products, six (two
+        triples, whose difference is the noise) for ``adaptive``, else two."""
+        return {"unbiased": 3, "adaptive": 6}.get(self.estimator, 2)
 
     def with_seed(self, seed: int) -> "MeasurementSettings":
         return dataclasses.replace(self, seed=int(seed))
@@ -305,6 +316,32 @@ class ViewpointMeasurement:
 
         return self.cache.get_or_render(key, render, shape=(window[3] - window[1], window[2] - window[0], 3))
 
+    def render_bright(self, scene: Any, window_px: Sequence[int], pixels_xy: ArrayLike, spp: int,
+                      seed: int) -> NDArray[np.float32]:
+        """Per-pixel means (n, 3) of listed pixels at ``spp`` (the adaptive estimator's), through the cache."""
+        import hashlib
+
+        from grasspixel.render.backend import active_variant, ensure_mitsuba
+        from grasspixel.render.cache import render_key
+
+        ensure_mitsuba()
+        pixels = np.ascontiguousarray(np.asarray(pixels_xy, dtype=np.int64).reshape(-1, 2))
+        if len(pixels) == 0:
+            return np.zeros((0, 3), dtype=np.float32)
+        window = tuple(int(v) for v in window_px)
+        depth = self.settings.depth_for(scene)
+        listed = {"scene": scene.describe(), "pixels_sha256": hashlib.sha256(pixels.tobytes()).hexdigest(),
+                  "render": "render_pixels"}
+        key = render_key(listed, window, int(spp), int(seed), depth, str(active_variant()))
+
+        def render() -> NDArray[np.float32]:
+            start = time.perf_counter()
+            values = self.renderer.render_pixels(scene, window, pixels, int(spp), int(seed), depth)
+            self.render_seconds += time.perf_counter() - start
+            return np.asarray(values, dtype=np.float32).reshape(-1, 1, 3)
+
+        return np.asarray(self.cache.get_or_render(key, render, shape=(len(pixels), 1, 3))).reshape(-1, 3)
+
     def render_chart_patches(self, spp: int, seed: int) -> NDArray[np.float64]:
         """Patch means (n, 3) of the chart, rendering only the sampled inner part of each patch."""
         from grasspixel.measure.sweep import chart_patch_crops
@@ -353,7 +390,9 @@ class ViewpointMeasurement:
                 scenes = [self.scene(length, pilot_materials) for length in lengths]
                 _, constant = pilot_spp(scenes, window, quality, quality.pilot_spp, correction=correction,
                                         max_depth=settings.depth_for(scenes[0]), render=self.render,
-                                        seeds=PILOT_SEEDS, clip=settings.clip_level if settings.estimator == "tiff" else None)
+                                        seeds=PILOT_SEEDS,
+                                        # adaptive: its dim pixels' noise (the bright ones are re-sampled)
+                                        clip=settings.clip_level if settings.estimator in ("tiff", "adaptive") else None)
                 # the chart's noise reaches the Lab through the correction: half the variance budget
                 spp = quality.spp_for(window, constant * CHART_NOISE_FACTOR)
             self._spp = (parts * max(1, math.ceil(spp / parts)), constant)
@@ -368,7 +407,8 @@ class ViewpointMeasurement:
             start = time.perf_counter()
             spp, _ = self.window_spp()
             scene = self.chart_scene
-            total = CHART_PARTS * math.ceil(chart_spp(spp, self.window_px(), scene.chart_patch_boxes_px) / CHART_PARTS)
+            total = max(MIN_CHART_SPP, chart_spp(spp, self.window_px(), scene.chart_patch_boxes_px))
+            total = CHART_PARTS * math.ceil(total / CHART_PARTS)
             each = total // CHART_PARTS
             parts = [self.render_chart_patches(each, s) for s in split_seeds(self.settings.seed, CHART_PARTS)]
             self._chart = ChartState(parts=parts, spp=total, seconds=time.perf_counter() - start)
@@ -423,8 +463,14 @@ class ViewpointMeasurement:
         window = self.measured_window(scene)
         parts = self.window_parts(length_mm, materials)
         correction, part_corrections = self.corrections(target)
+        bright = self._bright(scene, window, spp) if estimator == "adaptive" else None
 
         def measured(parts):
+            if bright is not None:
+                from grasspixel.measure.adaptive import adaptive_noise_de00
+
+                return adaptive_noise_de00(parts, bright[0], bright[1], correction, part_corrections,
+                                           TIFF_CLIP if clip is None else clip)
             return (window_noise_de00(parts, correction, estimator, clip),
                     chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator, clip))
 
@@ -450,11 +496,41 @@ class ViewpointMeasurement:
                 parts = _pooled(parts, part_spp, more, extra)
                 length_spp = count * (part_spp + extra)
                 window_noise, chart_noise = measured(parts)
-        lab = corrected_window_lab(parts, correction, estimator, clip)
+        if bright is not None:
+            from grasspixel.measure.adaptive import adaptive_window_lab
+
+            lab = adaptive_window_lab(parts, bright[0], bright[1], correction, TIFF_CLIP if clip is None else clip)
+        else:
+            lab = corrected_window_lab(parts, correction, estimator, clip)
         noise = {"length_mm": float(length_mm), "spp": int(length_spp), "window": window_noise,
                  "chart": chart_noise, "total": math.hypot(window_noise, chart_noise)}
+        if bright is not None:
+            from grasspixel.measure.adaptive import adaptive_bias_de00
+
+            noise["bright_pixels"] = int(bright[0].sum())
+            noise["bright_spp"] = int(bright[2])
+            noise.update(adaptive_bias_de00(parts, bright[0], bright[3], correction, TIFF_CLIP if clip is None else clip))
         return LengthMeasurement(float(length_mm), lab, np.mean(parts, axis=0).astype(np.float32), window,
                                  int(length_spp), noise, time.perf_counter() - start)
+
+    def _bright(self, scene: Any, window: tuple[int, int, int, int], spp: int) -> tuple[Any, Any, int, Any]:
+        """(bright mask, bright pixels' means, their spp, the two halves) of the adaptive estimator."""
+        from grasspixel.measure.adaptive import bright_pixels, bright_spp, classify_spp
+
+        clip = TIFF_CLIP if self.settings.clip_level is None else self.settings.clip_level
+        seed = self.settings.seed
+        classification = self.render(scene, window, classify_spp(spp), (seed + CLASSIFY_SEED_OFFSET) % 2**32)
+        pixels = bright_pixels(classification, window, clip)
+        mask = np.zeros(classification.shape[:2], dtype=bool)
+        mask[pixels[:, 1] - window[1], pixels[:, 0] - window[0]] = True
+        # row-major order of the mask, as adaptive_corrected_mean reads it
+        rows, columns = np.nonzero(mask)
+        ordered = np.stack([columns + window[0], rows + window[1]], axis=1)
+        count = bright_spp(spp)
+        # two halves (their difference estimates the clipped bright pixels' 1 / spp bias)
+        halves = [self.render_bright(scene, window, ordered, count // 2, (seed + BRIGHT_SEED_OFFSET + i) % 2**32)
+                  for i in (0, 1)]
+        return mask, np.mean(np.asarray(halves, dtype=np.float64), axis=0), 2 * (count // 2), halves
 
     def sweep(self, lengths_mm: Sequence[float] = DEFAULT_LENGTHS_MM, materials: Any = None,
               target_chart_rgb: ArrayLike | None = None, progress: bool = False,

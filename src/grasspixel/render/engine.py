@@ -49,6 +49,7 @@ __all__ = [
     "default_renderer",
     "render_window",
     "render_frame",
+    "render_pixels",
     "validate_window",
     "without_sampler_seed",
 ]
@@ -539,6 +540,48 @@ class Renderer:
             )
         return np.ascontiguousarray(image)
 
+    def render_pixels(self, scene: SceneLike, window_px: Sequence[int], pixels_xy: Any, spp: int, seed: int = 0,
+                      max_depth: int = DEFAULT_MAX_DEPTH, chunk_samples: int = 1 << 22) -> NDArray[np.float64]:
+        """Mean radiance of a list of pixels of a window, each at ``spp`` samples; see :func:`render_pixels`."""
+        import drjit as dr
+
+        mi = ensure_mitsuba(self.variant)
+        pixels = np.asarray(pixels_xy, dtype=np.int64).reshape(-1, 2)
+        _check_sampling(spp, seed, max_depth)
+        mi_scene, sensor, (x0, y0, x1, y1) = self.prepare(scene, window_px, spp, seed, max_depth)
+        if len(pixels) and not (np.all((pixels[:, 0] >= x0) & (pixels[:, 0] < x1))
+                                and np.all((pixels[:, 1] >= y0) & (pixels[:, 1] < y1))):
+            raise InputError(f"pixels_xy: every pixel must lie in the window {(x0, y0, x1, y1)}")
+        width, height = x1 - x0, y1 - y0
+        integrator = mi_scene.integrator()
+        means = np.zeros((len(pixels), 3))
+        per_pass = max(1, int(chunk_samples) // int(spp))
+        start_time = time.perf_counter()
+        for index, start in enumerate(range(0, len(pixels), per_pass)):
+            block = pixels[start:start + per_pass]
+            count = len(block) * int(spp)
+            sampler = sensor.sampler().clone()
+            sampler.set_sample_count(int(spp))
+            # one seed per pass, spread so that passes of one call and calls with neighbouring seeds
+            # never share a random stream
+            sampler.seed((int(seed) * 1_000_003 + index) % 2**32, count)
+            lane = dr.arange(mi.UInt32, count) // int(spp)
+            column = dr.gather(mi.Float, mi.Float(np.ascontiguousarray(block[:, 0] - x0, dtype=np.float32)), lane)
+            row = dr.gather(mi.Float, mi.Float(np.ascontiguousarray(block[:, 1] - y0, dtype=np.float32)), lane)
+            offset = sampler.next_2d()
+            # the film position in [0, 1]^2 of the crop, as Mitsuba's own sample_rays computes it
+            position = mi.Vector2f((column + offset.x) / width, (row + offset.y) / height)
+            ray, weight = sensor.sample_ray_differential(time=sensor.shutter_open(), sample1=0.0, sample2=position,
+                                                         sample3=mi.Point2f(0.5, 0.5))
+            spectrum, _, _ = integrator.sample(mi_scene, sampler, ray, None, mi.Bool(True))
+            value = spectrum * weight
+            samples = np.stack([np.asarray(value.x), np.asarray(value.y), np.asarray(value.z)], axis=1)
+            means[start:start + len(block)] = samples.astype(np.float64).reshape(len(block), int(spp), 3).mean(axis=1)
+        self.stats.render_seconds += time.perf_counter() - start_time
+        self.stats.renders += 1
+        self.stats.samples += int(spp) * len(pixels)
+        return means
+
 
 _default: dict[str, Renderer] = {}
 
@@ -609,3 +652,46 @@ def render_frame(
 ) -> NDArray[np.float32]:
     """Render the full 2470 x 1636 px frame (for previews); see :func:`render_window`."""
     return render_window(scene, None, spp, seed, max_depth, renderer)
+
+
+def render_pixels(
+    scene: SceneLike,
+    window_px: Sequence[int],
+    pixels_xy: Any,
+    spp: int,
+    seed: int = 0,
+    max_depth: int = DEFAULT_MAX_DEPTH,
+    renderer: Renderer | None = None,
+) -> NDArray[np.float64]:
+    """Mean linear ACEScg radiance of listed pixels of a window, each at ``spp`` samples.
+
+    The adaptive measurement (:mod:`grasspixel.measure.measurement`) needs many more samples in a
+    few pixels (those that see a lamp glint) than in the rest; a window render would trace them
+    everywhere. Here Python drives Mitsuba's sensor and integrator over exactly the listed pixels:
+    one wavefront of ``len(pixels) * spp`` lanes per pass (at most ``chunk_samples``), each lane a
+    uniform position inside its pixel (the box filter's footprint), a ray from
+    ``sensor.sample_ray_differential`` and a path from ``integrator.sample``; the samples are
+    averaged per pixel. Same scene, sensor, integrator and Russian-roulette rule as
+    :func:`render_window`, so a pixel's expected value is its value there (tested against a window
+    render); the samples are independent of any ``mi.render`` call.
+
+    Parameters
+    ----------
+    scene
+        As for :func:`render_window`.
+    window_px
+        The window the pixels belong to (its sensor is used), full-frame px.
+    pixels_xy
+        (n, 2) full-frame pixel coordinates (column, row), each inside the window.
+    spp, seed, max_depth
+        Samples per listed pixel, seed, path depth.
+    renderer
+        The :class:`Renderer` (default: the process-wide one).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, 3) float64 per-pixel means.
+    """
+    return (renderer or default_renderer()).render_pixels(scene, window_px, pixels_xy, spp, seed, max_depth)
+
