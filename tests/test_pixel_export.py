@@ -55,8 +55,8 @@ def test_export_ascii_ply_and_part_selection(tmp_path):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["--length-mm", "16", "--out", "x.ply"], "green_length_mm = 16.0"),
-        (["--length-mm", "-1", "--out", "x.ply"], "green_length_mm = -1.0"),
+        (["--length-mm", "16", "--out", "x.ply"], "--length-mm: 16.0 is not allowed; expected a number >= 0 and <= 15 (mm)"),
+        (["--length-mm", "-1", "--out", "x.ply"], "--length-mm: -1.0 is not allowed"),
         (["--length-mm", "5", "--out", "x.stl"], "must be .ply or .obj"),
         (["--length-mm", "5", "--out", "x.ply", "--parts", "roof"], "allowed parts"),
     ],
