@@ -563,11 +563,12 @@ class Renderer:
 #: Most samples (spp x pixels) given to one ``mi.render`` call. Mitsuba runs a render as one
 #: wavefront of 32-bit sample indices and splits one above 2**32 samples itself, and that crashed
 #: the process (exit 139) at 2.4e9 samples (a chart window at 29,867 spp) and at
-#: ``render --spp 2000000``; 2**28 keeps every wavefront 16 times below that limit (and its
-#: per-sample buffers a few GB at most) at a cost of one extra kernel launch per 2.7e8 samples.
+#: ``render --spp 2000000``; 2**28 keeps every wavefront 16 times below that limit, at the cost of
+#: one more ``mi.render`` call per 2.7e8 samples (a few minutes of CPU each).
 MAX_SAMPLES_PER_PASS = 2**28
-#: Largest spp of one render: above it even a single pixel would need more than 2**24 passes' worth
-#: of bookkeeping; no measurement here needs more than CHART_MAX_SPP (65,536).
+#: Largest spp of one render, a sanity bound: 256 times CHART_MAX_SPP (65,536), the most any
+#: measurement here asks for. A 70 x 40 px window at 2**24 spp is already 4.7e10 samples (hours on
+#: a CPU), so more is a typing mistake.
 MAX_SPP = 2**24
 
 
