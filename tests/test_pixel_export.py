@@ -7,7 +7,7 @@ import pytest
 
 from grasspixel.cli import main
 from grasspixel.pixel import PART_DISPLAY_COLORS, GrassPixelDesign, TriangleMesh, build_pixel
-from helpers import read_obj, read_ply
+from test_pixel_mesh import read_obj, read_ply
 
 
 def test_export_ply_has_every_part_with_its_colour(tmp_path, capsys):
@@ -55,7 +55,7 @@ def test_export_ascii_ply_and_part_selection(tmp_path):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["--length-mm", "16", "--out", "x.ply"], "--length-mm: 16.0 is not allowed"),
+        (["--length-mm", "16", "--out", "x.ply"], "--length-mm: 16.0 is not allowed; expected a number >= 0 and <= 15 (mm)"),
         (["--length-mm", "-1", "--out", "x.ply"], "--length-mm: -1.0 is not allowed"),
         (["--length-mm", "5", "--out", "x.stl"], "must be .ply or .obj"),
         (["--length-mm", "5", "--out", "x.ply", "--parts", "roof"], "allowed parts"),
