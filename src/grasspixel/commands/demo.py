@@ -1,9 +1,13 @@
 """``grasspixel demo [--quick] [--out DIR]``: the paper's experiment on its digital twin.
 
 The ISO 3664 booth and the classroom, d in {1, 2, 3} m, theta in {0, 30, 60, 90} deg, 21 lengths,
-per-viewpoint calibration from the paper's ranges (Section 5). The reference measurements are made
-by the simulator from hidden materials with camera perturbations and noise: a *synthetic reference,
-not real measurements*, which every output says plainly. ``--quick`` runs fewer viewpoints and
+per-viewpoint calibration from the paper's ranges (Section 5). The reference measurements are
+simulated: by default (``--reference spectral``) photographs made by :mod:`grasspixel.reference`
+(spectral transport, the booth LED's spectrum, spectral chart and grass reflectances, another blade
+placement, a Nikon's sensitivities, sensor noise, the paper's raw development) and measured like
+real photos; with ``--reference rgb`` the twin's own renders with hidden colours, gains and noise.
+Either is a *synthetic reference, not real measurements*, which every output says plainly, with
+its kind. ``--quick`` runs fewer viewpoints and
 lengths at lower quality, for a first look and for CI.
 
 To fit a 2-core machine, the demo renders the grasses with the thin-translucent material model
@@ -20,13 +24,17 @@ from typing import Any
 __all__ = ["register", "run", "demo_experiment"]
 
 
-def demo_experiment(quick: bool = False) -> dict[str, Any]:
+def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[str, Any]:
     """The demo's experiment as a TOML-shaped dict (what ``grasspixel run`` would read).
+
+    ``reference`` is the kind of synthetic reference: ``"spectral"`` or ``"rgb"``.
 
     Examples
     --------
     >>> demo_experiment(quick=True)["viewpoints"]
     {'distances_m': [1.0, 3.0], 'angles_deg': [0.0]}
+    >>> demo_experiment(reference="rgb")["synthetic_reference"]["kind"]
+    'rgb'
     """
     experiment: dict[str, Any] = {
         "experiment": {"name": "demo-quick" if quick else "demo"},
@@ -37,7 +45,7 @@ def demo_experiment(quick: bool = False) -> dict[str, Any]:
         "quality": {"preset": "draft", "spp": 8, "seed": 0},
         "synthetic_reference": {"yellow": [1.12, 0.92, 0.18], "green": [0.38, 0.86, 0.33],
                                 "exposure": 0.85, "white_balance": [1.06, 1.0, 0.9], "noise": 0.01,
-                                "seed": 12345},
+                                "seed": 12345, "kind": reference},
         "calibration": {"method": "fast", "mode": "per-viewpoint"},
         "mapping": {"levels": 5, "tolerance": 3.0},
     }
@@ -59,6 +67,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--quick", action="store_true", help="2 viewpoints, 11 lengths, low quality (~minutes)")
     parser.add_argument("--out", type=Path, default=None, help="results directory (default: results/demo)")
     parser.add_argument("--cache", type=Path, default=None, help="render cache folder")
+    parser.add_argument("--reference", choices=("spectral", "rgb"), default="spectral",
+                        help="synthetic reference: simulated spectral photographs (default) or the twin's own "
+                        "RGB renders")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.set_defaults(func=run)
 
@@ -70,11 +81,11 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.experiment import parse_experiment
     from grasspixel.experiment.runner import SYNTHETIC_NOTICE, run_experiment
 
-    data = demo_experiment(quick=args.quick)
+    data = demo_experiment(quick=args.quick, reference=args.reference)
     config = parse_experiment(data, Path.cwd(), default_name=data["experiment"]["name"])
     console = Console(stderr=True)
     console.print(f"grasspixel demo{' --quick' if args.quick else ''}: the paper's experiment on its digital twin "
-                  f"({SYNTHETIC_NOTICE}).")
+                  f"({SYNTHETIC_NOTICE}; reference: {args.reference}).")
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,
                              command_hint=f"grasspixel demo{' --quick' if args.quick else ''}")

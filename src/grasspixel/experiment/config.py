@@ -59,6 +59,8 @@ CALIBRATION_METHODS = ("fast", "ga")
 CALIBRATION_MODES = ("per-viewpoint", "joint")
 QUALITY_PRESETS = ("draft", "default", "final")
 CHARTS = ("spydercheckr24", "colorchecker-classic")
+#: Kinds of synthetic reference: the twin's own RGB renders, or simulated spectral photographs.
+REFERENCE_KINDS = ("rgb", "spectral")
 
 
 # --------------------------------------------------------------------------- value checkers
@@ -121,11 +123,13 @@ SCHEMA: dict[str, dict[str, str]] = {
         "chart": "reference chart table CSV (linear ACEScg chart means of the 0 mm photos)",
     },
     "synthetic_reference": {
-        "yellow": "hidden yellow scattering color [r, g, b] of the simulated reference",
-        "green": "hidden green scattering color [r, g, b]",
-        "exposure": "camera exposure gain applied to image and chart (default 1)",
-        "white_balance": "per-channel gains [r, g, b] (default [1, 1, 1])",
-        "noise": "relative sensor noise per pixel (default 0.01)",
+        "kind": "spectral (simulated photographs: spectral transport, LED and chart spectra, a camera's sensitivities, noise and raw development; grasspixel.reference) or rgb (default: the twin's own renders with hidden colours and gains)",
+        "spp": "spectral: samples per pixel of the photographed pixel windows (default 32)",
+        "yellow": "rgb: hidden yellow scattering color [r, g, b] of the simulated reference",
+        "green": "rgb: hidden green scattering color [r, g, b]",
+        "exposure": "rgb: camera exposure gain applied to image and chart (default 1)",
+        "white_balance": "rgb: per-channel gains [r, g, b] (default [1, 1, 1])",
+        "noise": "rgb: relative sensor noise per pixel (default 0.01)",
         "seed": "seed of the reference renders (default 12345)",
     },
     "calibration": {
@@ -168,6 +172,8 @@ class SyntheticReferenceSpec:
     white_balance: tuple[float, float, float] = (1.06, 1.0, 0.9)
     noise: float = 0.01
     seed: int = 12345
+    kind: str = "rgb"
+    spp: int = 32
 
 
 @dataclass(frozen=True)
@@ -363,6 +369,8 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
                                        0.0, 100.0, low_open=True, length=3),
             noise=number("synthetic_reference.noise", table.get("noise", defaults.noise), 0.0, 1.0),
             seed=_integer("synthetic_reference.seed", table.get("seed", defaults.seed), 0),
+            kind=string("synthetic_reference.kind", table.get("kind", defaults.kind), REFERENCE_KINDS),
+            spp=_integer("synthetic_reference.spp", table.get("spp", defaults.spp), 1),
         )
 
     calibration = check_keys("calibration", data.get("calibration", {}), SCHEMA["calibration"])

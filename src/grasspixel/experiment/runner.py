@@ -281,11 +281,17 @@ def run_experiment(
     with _interrupt_message(console, command_hint), \
             _Steps(len(views) * renders_per_view, console, progress) as steps:
         # 1. reference
+        reference_info = None
         if synthetic:
             spec = config.synthetic_reference
             perturbation = CameraPerturbation(exposure_gain=spec.exposure, white_balance_gains=spec.white_balance,
                                               noise_relative=spec.noise, noise_floor=spec.noise / 20.0)
-            for view in views:
+            if spec.kind == "spectral":
+                from grasspixel.reference.photograph import experiment_reference
+
+                steps.describe(f"reference  spectral photographs of {len(views)} viewpoints")
+                reference_info = experiment_reference(config, views, environments, design, cache, out, steps.advance)
+            for view in (views if spec.kind == "rgb" else []):
                 steps.describe(f"reference  {view.environment} d={view.distance_m:g} theta={view.angle_deg:g}")
                 series, charts = make_twin_reference(
                     environments[view.environment], [(view.distance_m, view.angle_deg)], spec.yellow, spec.green,
@@ -375,8 +381,9 @@ def run_experiment(
         "name": config.name,
         "mode": config.mode,
         "synthetic_reference": synthetic,
-        "notice": SYNTHETIC_NOTICE if synthetic else None,
-        "synthetic_reference_settings": None if not synthetic else {
+        "notice": (f"{SYNTHETIC_NOTICE} ({config.synthetic_reference.kind})" if synthetic else None),
+        "synthetic_reference_settings": None if not synthetic else reference_info or {
+            "kind": "rgb",
             "hidden_yellow": list(config.synthetic_reference.yellow),
             "hidden_green": list(config.synthetic_reference.green),
             "perturbation": describe_perturbation(perturbation),

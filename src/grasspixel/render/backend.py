@@ -13,7 +13,9 @@ Mitsuba 3 renders in RGB mode with every input in linear ACEScg, so its output i
    warning naming what to install (``apt-get install libllvm19``).
 
 The environment variable ``GRASSPIXEL_VARIANT`` overrides the choice (any installed ``*_rgb``
-variant). The variant is set once per process by :func:`ensure_mitsuba`; Mitsuba objects made in
+variant). A spectral variant (``*_spectral``, the same backend) is chosen only when asked for by name
+or with ``spectral=True`` (:func:`spectral_variant`): the spectral reference photographs of
+:mod:`grasspixel.reference` render with it, in a process of their own. The variant is set once per process by :func:`ensure_mitsuba`; Mitsuba objects made in
 one variant cannot be used in another, so a later request for another variant is an error.
 """
 
@@ -41,6 +43,7 @@ __all__ = [
     "select_variant",
     "ensure_mitsuba",
     "active_variant",
+    "spectral_variant",
 ]
 
 logger = logging.getLogger(__name__)
@@ -63,6 +66,7 @@ LLVM_SEARCH_PATTERNS: tuple[str, ...] = (
 )
 
 _RGB_VARIANTS = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
+_SPECTRAL_SUFFIX = "_spectral"
 _INSTALL_HINT = "install LLVM >= 16 (for example `apt-get install libllvm19`) for the fast llvm_ad_rgb variant"
 
 # libLLVM-19.so, libLLVM-14.0.6.so.1, libLLVM.so.19.1, libLLVM.so.19, libLLVM-17.dylib
@@ -194,7 +198,23 @@ def _installed_variants() -> list[str]:
     return list(mi.variants())
 
 
-def select_variant(prefer: str | None = None, *, root: str | os.PathLike = "/") -> str:
+def spectral_variant(rgb_variant: str) -> str:
+    """The spectral variant of the same backend as an RGB (or spectral) variant.
+
+    Examples
+    --------
+    >>> spectral_variant("llvm_ad_rgb"), spectral_variant("cuda_ad_spectral")
+    ('llvm_ad_spectral', 'cuda_ad_spectral')
+    """
+    name = str(rgb_variant)
+    if name.endswith(_SPECTRAL_SUFFIX):
+        return name
+    if not name.endswith("_rgb"):
+        raise RenderError(f"variant: {rgb_variant!r} is not an RGB or spectral Mitsuba variant")
+    return name[: -len("_rgb")] + _SPECTRAL_SUFFIX
+
+
+def select_variant(prefer: str | None = None, *, root: str | os.PathLike = "/", spectral: bool = False) -> str:
     """Choose the fastest usable Mitsuba RGB variant and prepare the process for it.
 
     Order: the ``GRASSPIXEL_VARIANT`` environment variable, then ``prefer``, then
@@ -208,6 +228,9 @@ def select_variant(prefer: str | None = None, *, root: str | os.PathLike = "/") 
         A variant to use when it is usable (for example ``"scalar_rgb"`` to compare).
     root
         File-system root for the LLVM search (tests pass a fake tree).
+    spectral
+        Return the spectral variant of the chosen backend (also implied by a ``prefer`` ending in
+        ``_spectral``; ``GRASSPIXEL_VARIANT`` then still picks the backend).
 
     Returns
     -------
@@ -220,6 +243,10 @@ def select_variant(prefer: str | None = None, *, root: str | os.PathLike = "/") 
         When ``GRASSPIXEL_VARIANT`` or ``prefer`` names something that is not an installed RGB
         variant, or names an LLVM variant while no usable LLVM is installed.
     """
+    if prefer is not None and str(prefer).endswith(_SPECTRAL_SUFFIX):
+        spectral, prefer = True, str(prefer)[: -len(_SPECTRAL_SUFFIX)] + "_rgb"
+    if spectral:
+        return spectral_variant(select_variant(prefer, root=root))
     requested = os.environ.get("GRASSPIXEL_VARIANT") or prefer
     source = "GRASSPIXEL_VARIANT" if os.environ.get("GRASSPIXEL_VARIANT") else "prefer"
 
@@ -276,7 +303,10 @@ def ensure_mitsuba(variant: str | None = None) -> ModuleType:
     """
     current = _state["variant"]
     if current is not None:
-        if variant is not None and variant != current and not os.environ.get("GRASSPIXEL_VARIANT"):
+        # GRASSPIXEL_VARIANT may pick the backend, but never turns a spectral request into RGB
+        kind_differs = variant is not None and variant.endswith(_SPECTRAL_SUFFIX) != str(current).endswith(
+            _SPECTRAL_SUFFIX)
+        if variant is not None and variant != current and (kind_differs or not os.environ.get("GRASSPIXEL_VARIANT")):
             raise RenderError(
                 f"variant: {variant!r} asked for, but this process already renders with "
                 f"{current!r}; Mitsuba's variant is set once per process"

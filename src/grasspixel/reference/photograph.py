@@ -1,0 +1,382 @@
+"""Simulated photographs of the paper's experiment: render spectrally, expose, develop, write TIFFs.
+
+:func:`spectral_reference` is the orchestrator (pvlib style, named steps), one viewpoint at a time:
+
+1. ``scenes``: the twin's scenes (:func:`grasspixel.scene.build_scene`) of a pixel with *its own*
+   blade placement (design seed + :attr:`ReferenceSettings.design_seed_offset`), written with
+   spectra (:class:`~grasspixel.reference.spectral.SpectralScene`: the booth LED, the grass and
+   chart spectra of :mod:`grasspixel.reference.spectra`);
+2. ``render``: Mitsuba's spectral variant renders the pixel window at every length and the chart
+   window once, straight into the camera's raw channels (``specfilm``); each window is cached in the
+   render cache, so a stopped run resumes;
+3. ``expose`` and ``develop`` (:mod:`grasspixel.reference.camera`): gray-card exposure, shot and read
+   noise drawn afresh for every photo (the chart's rendered light is shared by the photos of a
+   viewpoint, its sensor noise is not), white balance at the paper's temperature and tint, the IDT
+   matrix to ACEScg;
+4. ``write``: one 16-bit ACEScg TIFF per length: a canvas spanning the pixel and the chart beside
+   it (pixels outside the two rendered windows are black, not rendered), and ``session.toml``,
+   the photo-session file of ``docs/photos.md``, with the chart corners and the crop (the twin's
+   measurement window) in canvas pixels; ``direct.json`` holds the Lab the simulator computes
+   from its float images with the patch boxes it knows (no corner homography), which
+   ``grasspixel measure`` must reproduce from the files.
+
+Mitsuba's variant is process-wide and the twin renders in RGB, so the photographs are made in a
+child process (``multiprocessing`` spawn) whose variant is spectral; the parent only measures the
+written photos with :func:`grasspixel.measure.session.measure_session`, exactly as real ones. The
+whole reference is keyed by a hash of its inputs: a complete one is found and not rendered again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import shutil
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasspixel.errors import RenderError
+from grasspixel.reference.camera import SensorSettings, describe_camera, develop, development_for, expose_raw, \
+    gray_card_exposure
+from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_radiance_spd
+
+__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "default_spectra", "reference_key",
+           "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
+
+#: Bumped whenever the photographs for the same inputs would change (part of the reference key).
+REFERENCE_VERSION = 1
+#: What every output says about this reference.
+REFERENCE_NOTICE = ("spectral camera simulation (Mitsuba spectral, LED / HDRI spectra, Nikon 5100 "
+                    "sensitivities, raw noise, RawTherapee-style development)")
+
+
+@dataclass(frozen=True)
+class ReferenceSettings:
+    """Settings of the simulated photographs.
+
+    Parameters
+    ----------
+    design_seed_offset
+        The photographed pixel's blade placement seed is the twin's + this (another physical pixel
+        of the same design, as the real one is).
+    pixel_spp, chart_spp
+        Samples per pixel of the pixel windows and of the chart (the chart is diffuse and lit
+        directly: it converges with fewer).
+    seed
+        Render and sensor-noise seed.
+    sensor
+        :class:`~grasspixel.reference.camera.SensorSettings`.
+    margin_px
+        Black border of the canvas around the two rendered windows.
+    """
+
+    design_seed_offset: int = 1
+    pixel_spp: int = 32
+    chart_spp: int = 16
+    seed: int = 12345
+    sensor: SensorSettings = field(default_factory=SensorSettings)
+    margin_px: int = 8
+
+
+@dataclass(frozen=True)
+class ReferenceView:
+    """One photographed viewpoint: environment (name and object), distance, azimuth."""
+
+    environment_name: str
+    environment: Any
+    distance_m: float
+    angle_deg: float
+
+
+def default_spectra(chart: str = "spydercheckr24") -> SceneSpectra:
+    """The booth LED, the yellow PLA and green PP albedos, the chart's reflectances."""
+    from grasspixel.reference import spectra
+
+    return SceneSpectra(light_spd=spectra.booth_led_spd(), yellow_albedo=spectra.grass_albedo("yellow"),
+                        green_albedo=spectra.grass_albedo("green"),
+                        chart_reflectances=spectra.chart_reflectances(chart))
+
+
+def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
+                  chart: str, height_m: float, settings: ReferenceSettings) -> str:
+    """SHA-256 of everything that determines the photographs (hex)."""
+    import mitsuba
+
+    from grasspixel import __version__
+    from grasspixel.scene.assemble import SCENE_VERSION
+
+    payload = {
+        "version": REFERENCE_VERSION, "grasspixel": __version__, "mitsuba": mitsuba.__version__,
+        "scene_version": SCENE_VERSION,
+        "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg] for v in views],
+        "lengths_mm": [float(v) for v in lengths_mm],
+        "design": asdict(design), "materials": materials.describe(), "chart": chart, "height_m": float(height_m),
+        "settings": asdict(settings),
+    }
+    text = json.dumps(payload, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _canvas(windows: Sequence[Sequence[int]], margin: int, frame: tuple[int, int]) -> tuple[int, int, int, int]:
+    x0 = max(0, min(w[0] for w in windows) - margin)
+    y0 = max(0, min(w[1] for w in windows) - margin)
+    x1 = min(frame[0], max(w[2] for w in windows) + margin)
+    y1 = min(frame[1], max(w[3] for w in windows) + margin)
+    return x0, y0, x1, y1
+
+
+def _chart_corners(scene: Any) -> list[list[float]]:
+    """Outer corners of the four corner patches (top-left, top-right, bottom-right, bottom-left), px."""
+    chart = scene.chart.chart
+    quads = scene.chart_patch_quads_px  # vertices (x0, y0), (x1, y0), (x1, y1), (x0, y1) of each patch
+    grid = [tuple(g) for g in np.asarray(chart.grid).tolist()]
+    last_row, last_col = chart.rows - 1, chart.columns - 1
+    picks = [((0, 0), 0), ((0, last_col), 1), ((last_row, last_col), 2), ((last_row, 0), 3)]
+    return [quads[grid.index(cell), vertex].tolist() for cell, vertex in picks]
+
+
+def _write_session(path: Path, entries: list[dict], chart: str) -> None:
+    from grasspixel.fileio import write_text
+
+    lines = ["# Simulated photographs (synthetic reference, not real measurements): grasspixel.reference",
+             "[session]", 'name = "spectral reference"', f'chart = "{chart}"', 'correction = "plantcv"', ""]
+    for entry in entries:
+        lines += ["[[viewpoint]]", f'environment = "{entry["environment"]}"',
+                  f'distance_m = {entry["distance_m"]!r}', f'angle_deg = {entry["angle_deg"]!r}',
+                  "crop = [" + ", ".join(str(int(v)) for v in entry["crop"]) + "]",
+                  "chart_corners = [" + ", ".join(f"[{x!r}, {y!r}]" for x, y in entry["corners"]) + "]", ""]
+        for length, file in entry["photos"]:
+            lines += ["  [[viewpoint.photo]]", f"  length_mm = {float(length)!r}", f'  file = "{file}"', ""]
+    write_text(path, "\n".join(lines))
+
+
+def _direct_lab(images: list[NDArray], boxes: NDArray, crop: Sequence[int], inset: float = 0.25) -> tuple:
+    """The simulator's own measurement: known patch boxes, plantcv drift fit to the first photo, Lab."""
+    from grasspixel.color import fit_correction
+    from grasspixel.measure.window import image_to_lab, patch_means
+
+    reference = patch_means(images[0], boxes, inset=inset)
+    labs = []
+    for index, image in enumerate(images):
+        correction = None if index == 0 else fit_correction(patch_means(image, boxes, inset=inset), reference,
+                                                            method="plantcv")
+        labs.append(image_to_lab(image, correction, crop))
+    return np.array(labs), reference
+
+
+def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
+                     chart: str, height_m: float, settings: ReferenceSettings, out_dir: str | os.PathLike,
+                     cache_dir: Any = None, spectra: SceneSpectra | None = None,
+                     progress: Callable[[int], None] | None = None) -> Path:
+    """Render, expose, develop and write every photo of ``views`` into ``out_dir`` (spectral variant).
+
+    Must run in a process whose Mitsuba variant is spectral (or not yet set). Returns the session
+    file. ``progress`` is called with the number of windows rendered.
+    """
+    from grasspixel.render.backend import ensure_mitsuba, select_variant
+    from grasspixel.render.cache import RenderCache, render_key
+    from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
+    from grasspixel.render.output import write_tiff16
+    from grasspixel.scene import Viewpoint, build_chart_scene, build_scene
+
+    variant = select_variant(spectral=True)
+    ensure_mitsuba(variant)
+    spectra = spectra or default_spectra(chart)
+    renderer = Renderer(variant=variant)
+    cache = RenderCache(cache_dir)
+    photo_design = dataclasses.replace(design, seed=int(design.seed) + int(settings.design_seed_offset))
+    out = Path(out_dir)
+    entries, direct = [], []
+    for view_index, view in enumerate(views):
+        viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=height_m)
+        development = development_for(view.environment_name)
+        spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, chart, design=photo_design),
+                                       spectra)
+        chart_scene = spectral_chart.description
+        exposure = gray_card_exposure(white_radiance_spd(view.environment, spectra), settings.sensor)
+
+        def render(scene: SpectralScene, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
+            depth = scene.description.default_max_depth
+            key = render_key(scene.describe(), window, spp, seed, depth, variant)
+            image = cache.get_or_render(key, lambda: renderer.render_window(scene, window, spp, seed, depth))
+            if progress is not None:
+                progress(1)
+            return image
+
+        chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
+        seed = int(settings.seed) + 7919 * view_index
+        chart_raw = render(spectral_chart, chart_window, settings.chart_spp, seed)
+        rng = np.random.default_rng([int(settings.seed), view_index])
+        images, photos, crop, canvas = [], [], None, None
+        stem = f"{view.environment_name}_d{view.distance_m:.2f}_t{view.angle_deg:.2f}"
+        for length in lengths_mm:
+            scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, materials,
+                                              chart=chart), spectra)
+            pixel_window = tuple(int(v) for v in scene.description.pixel_window_px)
+            if canvas is None:
+                canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
+                crop = (pixel_window[0] - canvas[0], pixel_window[1] - canvas[1],
+                        pixel_window[2] - canvas[0], pixel_window[3] - canvas[1])
+            raw = np.zeros((canvas[3] - canvas[1], canvas[2] - canvas[0], 3))
+            cx, cy = chart_window[0] - canvas[0], chart_window[1] - canvas[1]
+            raw[cy:cy + chart_raw.shape[0], cx:cx + chart_raw.shape[1]] = chart_raw
+            pixel_raw = render(scene, pixel_window, settings.pixel_spp, seed + 1 + int(round(float(length) * 100)))
+            raw[crop[1]:crop[3], crop[0]:crop[2]] = pixel_raw
+            noisy = expose_raw(raw, exposure, settings.sensor, rng, origin_px=(canvas[0], canvas[1]))
+            image = develop(noisy, development)
+            name = f"{stem}/L{float(length):05.2f}.tif"
+            write_tiff16(out / name, image)
+            images.append(image)
+            photos.append((float(length), name))
+        boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=np.float64) - np.array([canvas[0], canvas[1]] * 2)
+        corners = (np.asarray(_chart_corners(chart_scene)) - np.array(canvas[:2])).tolist()
+        labs, chart_means = _direct_lab(images, boxes, crop)
+        entries.append({"environment": view.environment_name, "distance_m": float(view.distance_m),
+                        "angle_deg": float(view.angle_deg), "crop": crop, "corners": corners, "photos": photos})
+        direct.append({"environment": view.environment_name, "distance_m": float(view.distance_m),
+                       "angle_deg": float(view.angle_deg), "lengths_mm": [float(v) for v in lengths_mm],
+                       "lab": labs.tolist(), "chart_rgb": chart_means.tolist(), "canvas_px": list(canvas),
+                       "exposure": exposure, "camera": describe_camera(settings.sensor, development)})
+    from grasspixel.fileio import write_json
+
+    session = out / "session.toml"
+    _write_session(session, entries, chart)
+    write_json(out / "direct.json", {"viewpoints": direct, "spectra": spectra.describe(), "variant": variant,
+                                     "design_seed": photo_design.seed, "settings": asdict(settings)})
+    return session
+
+
+def _child_main(job_path: str) -> int:
+    """Entry of the photographing process: ``python -m grasspixel.reference.photograph JOB.pickle``."""
+    import pickle
+    import sys
+
+    with open(job_path, "rb") as handle:
+        args, kwargs = pickle.load(handle)
+
+    def tick(count: int) -> None:
+        print(f"progress {count}", flush=True)
+
+    photograph_views(*args, progress=tick, **kwargs)
+    print("done", flush=True)
+    sys.stdout.flush()
+    return 0
+
+
+def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
+                       chart: str = "spydercheckr24", height_m: float = 1.7,
+                       settings: ReferenceSettings = ReferenceSettings(), cache_dir: Any = None,
+                       out_dir: str | os.PathLike | None = None,
+                       progress: Callable[[int], None] | None = None) -> tuple[list, list, dict]:
+    """The spectral reference of ``views``: photographs made (or found cached), then measured.
+
+    Parameters
+    ----------
+    views, lengths_mm
+        What to photograph.
+    design, materials
+        The twin's pixel design (its seed is offset for the photographed pixel) and material model
+        (the grass colours are replaced by the spectra).
+    chart, height_m, settings
+        Chart beside the pixel, camera height, :class:`ReferenceSettings`.
+    cache_dir
+        Render cache folder; the photographs go to ``<cache>/spectral-reference/<key>``.
+    out_dir
+        When given, the photographs and ``session.toml`` are copied there (``reference/`` of a run).
+    progress
+        Called with the number of windows rendered.
+
+    Returns
+    -------
+    (list of LabSeries, list of ChartMeasurement, dict)
+        What ``grasspixel measure`` makes of the photographs, and a description (key, folder,
+        whether it was cached, the camera).
+    """
+    import pickle
+    import subprocess
+    import sys
+
+    from grasspixel.measure.session import load_session, measure_session
+    from grasspixel.render.cache import RenderCache
+
+    cache = RenderCache(cache_dir)
+    key = reference_key(views, lengths_mm, design, materials, chart, height_m, settings)
+    folder = Path(cache.directory) / "spectral-reference" / key[:24]
+    complete = folder / "complete.json"
+    cached = complete.is_file()
+    if not cached:
+        if folder.exists():
+            shutil.rmtree(folder)
+        folder.mkdir(parents=True)
+        job = folder / "job.pickle"
+        args = (list(views), list(lengths_mm), design, materials, chart, height_m, settings, folder)
+        with open(job, "wb") as handle:
+            pickle.dump((args, {"cache_dir": cache.directory}), handle)
+        # A process of its own: Mitsuba's variant is process-wide and this one renders RGB.
+        process = subprocess.Popen([sys.executable, "-m", "grasspixel.reference.photograph", str(job)],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        done = False
+        for line in process.stdout:
+            if line.startswith("progress ") and progress is not None:
+                progress(int(line.split()[1]))
+            done = done or line.strip() == "done"
+        stderr = process.stderr.read()
+        if process.wait() != 0 or not done:
+            tail = " | ".join(line for line in stderr.strip().splitlines()[-3:])
+            raise RenderError(f"spectral reference: the photographing process failed (exit {process.returncode}): "
+                              f"{tail}")
+        job.unlink()
+        from grasspixel.fileio import write_json
+
+        write_json(complete, {"key": key})
+    session = load_session(folder / "session.toml")
+    measured = measure_session(session)
+    info = {"kind": "spectral", "notice": REFERENCE_NOTICE, "key": key, "folder": str(folder), "cached": cached,
+            "direct": json.loads((folder / "direct.json").read_text()), "warnings": list(measured.warnings)}
+    if out_dir is not None:
+        target = Path(out_dir)
+        if target.exists():
+            shutil.rmtree(target)
+        shutil.copytree(folder, target, ignore=shutil.ignore_patterns("complete.json"))
+    return measured.lab_series(), measured.charts(), info
+
+
+def experiment_reference(config: Any, views: Sequence[Any], environments: dict, design: Any, cache: Any,
+                         out_dir: str | os.PathLike, advance: Callable[[float], None] | None = None) -> dict:
+    """The runner's ``reference`` step for ``[synthetic_reference] kind = "spectral"``.
+
+    Photographs every view of the run (``views``: the runner's viewpoints, each given its
+    ``reference`` Lab series and ``reference_chart``), copies the photographs and the session
+    file to ``<out_dir>/reference/`` and returns the manifest's description of the reference.
+    ``advance`` is called with the share of the step's progress (len(lengths) + 24 per view) done.
+    """
+    from grasspixel.scene import GrassMaterials
+
+    spec = config.synthetic_reference
+    lengths = list(config.lengths_mm)
+    materials = GrassMaterials(model=config.material_model, scattering_radius_mm=config.scattering_radius_mm)
+    settings = ReferenceSettings(seed=int(spec.seed), pixel_spp=int(spec.spp))
+    reference_views = [ReferenceView(v.environment, environments[v.environment], v.distance_m, v.angle_deg)
+                       for v in views]
+    share = (len(lengths) + 24) / (len(lengths) + 1)
+    series, charts, info = spectral_reference(
+        reference_views, lengths, design, materials, chart=config.chart, height_m=config.camera_height_m,
+        settings=settings, cache_dir=cache.directory, out_dir=Path(out_dir) / "reference",
+        progress=None if advance is None else (lambda n: advance(n * share)))
+    by_key = {(s.environment, s.distance_m, s.angle_deg): (s, c) for s, c in zip(series, charts)}
+    for view in views:
+        view.reference, view.reference_chart = by_key[(view.environment, view.distance_m, view.angle_deg)]
+    return {"kind": "spectral", "notice": REFERENCE_NOTICE, "settings": asdict(settings), "key": info["key"],
+            "photos": "reference/session.toml", "cached": info["cached"], "design_seed": info["direct"]["design_seed"],
+            "variant": info["direct"]["variant"], "measure_warnings": info["warnings"]}
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(_child_main(sys.argv[1]))
