@@ -103,11 +103,23 @@ class Development:
 
     temperature_k: float
     tint: float
+    gains: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if not (1000.0 <= self.temperature_k <= 25000.0 and 0.1 <= self.tint <= 10.0):
             raise InputError(f"development: temperature {self.temperature_k} K must be in [1000, 25000], "
                              f"tint {self.tint} in [0.1, 10]")
+        if self.gains is not None:
+            gains = tuple(float(v) for v in self.gains)
+            if len(gains) != 3 or min(gains) <= 0:
+                raise InputError(f"development: gains {self.gains!r} must be three numbers > 0")
+            object.__setattr__(self, "gains", gains)
+
+    @classmethod
+    def spot(cls, raw_white: ArrayLike, temperature_k: float = 5000.0) -> "Development":
+        """A spot white balance on a raw white (multipliers ``G / raw``); the matrix's illuminant at ``temperature_k``."""
+        raw = np.asarray(raw_white, dtype=np.float64).reshape(3)
+        return cls(temperature_k=temperature_k, tint=1.0, gains=tuple((raw[1] / raw).tolist()))
 
 
 #: The paper's development of the booth photos (Section 5.1.1).
@@ -199,12 +211,16 @@ def expose_raw(raw: ArrayLike, exposure: float, sensor: SensorSettings, rng: np.
 def white_balance_gains(development: Development) -> NDArray[np.float64]:
     """Multipliers (R, G, B) of the raw, green-normalised: ``1 / response`` of the illuminant, G times tint.
 
+    ``development.gains``, when given (a spot or as-shot white balance), are returned as they are.
+
     Examples
     --------
     >>> gains = white_balance_gains(Development(5000.0, 1.0))
     >>> float(gains[1]), bool(gains[0] > 1 and gains[2] > 1)
     (1.0, True)
     """
+    if development.gains is not None:
+        return np.array(development.gains, dtype=np.float64)
     response = camera_response(illuminant_spd(development.temperature_k))
     gains = response[1] / response
     gains[1] *= development.tint

@@ -104,19 +104,23 @@ def default_spectra(chart: str = "spydercheckr24") -> SceneSpectra:
 
 def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
                   chart: str, height_m: float, settings: ReferenceSettings) -> str:
-    """SHA-256 of everything that determines the photographs (hex)."""
-    import mitsuba
+    """SHA-256 of everything that determines the photographs (hex).
+
+    Mitsuba's version is read from the package metadata: importing Mitsuba (and Dr.Jit) here, before
+    :func:`grasspixel.render.backend.ensure_mitsuba`, would start Dr.Jit without its LLVM path.
+    """
+    from importlib import metadata
 
     from grasspixel import __version__
     from grasspixel.scene.assemble import SCENE_VERSION
 
     payload = {
-        "version": REFERENCE_VERSION, "grasspixel": __version__, "mitsuba": mitsuba.__version__,
+        "version": REFERENCE_VERSION, "grasspixel": __version__, "mitsuba": metadata.version("mitsuba"),
         "scene_version": SCENE_VERSION,
         "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg] for v in views],
         "lengths_mm": [float(v) for v in lengths_mm],
         "design": asdict(design), "materials": materials.describe(), "chart": chart, "height_m": float(height_m),
-        "settings": asdict(settings),
+        "settings": asdict(settings), "spectra": default_spectra(chart).describe(),
     }
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()

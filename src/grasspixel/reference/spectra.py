@@ -30,14 +30,18 @@ Grass (the hidden truth of the reference)
 Charts
     ColorChecker Classic: colour-science's published "BabelColor Average" spectra.
     SpyderCheckr 24: no spectra are published; they are recovered from the datasheet Lab (D50)
-    with Jakob and Hanika's sigmoid-polynomial method (``colour.XYZ_to_sd(method="Jakob 2019")``,
-    the same family Mitsuba uses to upsample RGB); :func:`chart_reflectances` and
-    ``tests/test_reference.py`` check that they give back the datasheet Lab under D50.
+    with Otsu, Yamamoto and Hachisuka's method (``colour.XYZ_to_sd(method="Otsu 2018")``: a
+    clustered principal-component basis of measured reflectances, so the spectra have the shapes
+    of real surface colours rather than the sigmoids Mitsuba upsamples RGB to; 0.3 s for 24 patches,
+    Jakob-Hanika took 14 s); ``tests/test_reference.py`` checks that they give back the datasheet
+    Lab under D50 (dE00 below 0.01).
 
 References
 ----------
+:cite:`OYH18` H. Otsu, M. Yamamoto, T. Hachisuka, Reproducing spectral reflectances from
+tristimulus colours, Computer Graphics Forum 37(6), 2018.
 :cite:`JH19` W. Jakob, J. Hanika, A low-dimensional function space for efficient spectral
-upsampling, Computer Graphics Forum 38(2), 2019.
+upsampling, Computer Graphics Forum 38(2), 2019 (Mitsuba's RGB upsampling).
 :cite:`CIE13` CIE 13.3-1995, Method of measuring and specifying colour rendering properties of
 light sources.
 """
@@ -300,7 +304,7 @@ def _chart_spectra(name: str) -> tuple[tuple[float, ...], ...]:
         rows = []
         for lab in chart.lab:
             xyz = lab_to_xyz(lab, white)
-            sd = colour.XYZ_to_sd(xyz, method="Jakob 2019", cmfs=cmfs, illuminant=d50)
+            sd = colour.XYZ_to_sd(xyz, method="Otsu 2018", cmfs=cmfs, illuminant=d50)
             rows.append(np.clip(_on_grid(sd), 0.0, 1.0))
     else:
         raise InputError(f"chart: {name!r} has no spectra; allowed: spydercheckr24, colorchecker-classic")

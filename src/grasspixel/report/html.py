@@ -128,11 +128,14 @@ def _section_header(results: Results) -> str:
     parts = [f"<h1>{_e(title)}{': ' + _e(name) if name else ''}</h1>"]
     if results.synthetic_reference:
         notice = manifest.get("notice") or SYNTHETIC_NOTICE
-        text = SYNTHETIC_NOTICE if SYNTHETIC_NOTICE in str(notice).lower() else f"{SYNTHETIC_NOTICE}: {notice}"
+        text = str(notice) if SYNTHETIC_NOTICE in str(notice).lower() else f"{SYNTHETIC_NOTICE}: {notice}"
+        settings = manifest.get("synthetic_reference_settings") or {}
+        how = ("simulated photographs (spectral light transport, LED and chart spectra, a camera's sensitivities, "
+               "sensor noise and raw development; see reference/session.toml)" if settings.get("kind") == "spectral"
+               else "the simulator's own renders (hidden materials, camera perturbations and noise)")
         parts.append(
             f'<div class="notice">&#9888; {_e(text[0].upper() + text[1:])}. The "reference" series in this report '
-            "were made by the simulator itself (hidden materials, camera perturbations and noise); they show how the "
-            "method behaves, not how a real grass pixel looks.</div>"
+            f"were made by {_e(how)}; they show how the method behaves, not how a real grass pixel looks.</div>"
         )
     mode = results.mode
     mode_text = {
@@ -167,6 +170,38 @@ def _nav() -> str:
              ("mapping", "Colour-scale mapping (Table 4, Fig. 10)"), ("viewpoints", "Viewpoint map"),
              ("calibration", "Calibration"), ("chart", "Chart check"), ("settings", "Settings")]
     return "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
+
+
+#: The paper's Table 3 (real photographs vs its Redshift twin): {(environment, d_m, theta_deg): (mean, max)} dE00.
+PAPER_TABLE3: dict[tuple[str, float, float], tuple[float, float]] = {
+    (env, d, a): values
+    for env, rows in (
+        ("iso3664", {0.0: ((0.93, 1.26), (1.33, 2.01), (1.07, 1.67)), 30.0: ((0.74, 1.23), (0.96, 1.40), (1.39, 1.94)),
+                     60.0: ((1.40, 1.73), (1.18, 1.95), (1.26, 2.11)), 90.0: ((2.06, 2.46), (1.95, 2.41), (1.59, 2.26))}),
+        ("classroom", {0.0: ((1.22, 1.57), (1.44, 2.88), (1.34, 2.22)), 30.0: ((1.28, 2.03), (0.97, 1.81), (1.75, 2.66)),
+                       60.0: ((1.32, 1.93), (1.17, 2.42), (1.24, 2.68)), 90.0: ((2.11, 2.35), (1.07, 1.59), (1.11, 1.57))}),
+    )
+    for a, cells in rows.items()
+    for d, values in zip((1.0, 2.0, 3.0), cells)
+}
+
+
+def _paper_table3_html() -> str:
+    """The paper's Table 3 in the layout of ours, for side-by-side reading."""
+    distances, angles = (1.0, 2.0, 3.0), (0.0, 30.0, 60.0, 90.0)
+    environments = ("iso3664", "classroom")
+    head1 = '<tr><th class="text" colspan="2"></th>' + "".join(
+        f'<th colspan="3">{_e(e)}</th>' for e in environments) + "</tr>"
+    head2 = '<tr><th class="text">angle [deg]</th><th class="text"></th>' + "".join(
+        f"<th>{d:g} m</th>" for _ in environments for d in distances) + "</tr>"
+    body = []
+    for angle in angles:
+        for i, label in enumerate(("ave.", "max.")):
+            cells = "".join(f"<td>{_fmt(PAPER_TABLE3[(e, d, angle)][i])}</td>" for e in environments for d in distances)
+            first = f'<th class="text" rowspan="2">{angle:g}</th>' if i == 0 else ""
+            body.append(f'<tr>{first}<th class="text">{label}</th>{cells}</tr>')
+    return ('<h3>The paper\'s Table 3 (real photographs against its twin), beside ours</h3>'
+            f"<table>{head1}{head2}{''.join(body)}</table>")
 
 
 def _section_table3(results: Results) -> str:
@@ -206,6 +241,12 @@ def _section_table3(results: Results) -> str:
     worst = max(results.table3.values(), key=lambda r: r.max_delta_e)
     parts.append(f'<p class="explain">Largest maximum: {_fmt(worst.max_delta_e)} at {_e(viewpoint_label(worst.key))}. '
                  f"{'All maxima are below the tolerance.' if worst.max_delta_e < CHART_CHECK_LIMIT else 'Some maxima reach the tolerance: there the twin does not reproduce the reference within 3.0.'}</p>")
+    compared = [(k, r) for k, r in results.table3.items() if (k[0], k[1], k[2]) in PAPER_TABLE3]
+    if compared:
+        line = "; ".join(f"{_e(viewpoint_label(k))}: ours {_fmt(r.mean_delta_e)} / {_fmt(r.max_delta_e)}, paper "
+                         f"{_fmt(PAPER_TABLE3[k][0])} / {_fmt(PAPER_TABLE3[k][1])}" for k, r in compared)
+        parts.append(f'<p class="explain">Mean / max dE00 beside the paper\'s at the same viewpoints: {line}.</p>')
+    parts.append(_paper_table3_html())
     return "\n".join(parts)
 
 

@@ -1,0 +1,186 @@
+"""The spectral reference (grasspixel.reference): light, chart and grass spectra, the camera, the photos.
+
+Spectral renders run in a child process (Mitsuba's variant is process-wide and the rest of the suite
+renders RGB), exactly as :func:`grasspixel.reference.spectral_reference` does.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from grasspixel.color import get_chart
+from grasspixel.color.difference import delta_e00
+from grasspixel.reference import camera, spectra
+
+
+def test_booth_led_is_5000_k_with_ra_above_95():
+    check = spectra.light_check(spectra.booth_led_spd())
+    assert abs(check["cct_k"] - 5000.0) < 1.0
+    assert abs(check["duv"]) < 1e-4
+    assert check["ra"] > 95.0
+
+
+def test_spydercheckr_spectra_give_back_the_datasheet_lab_under_d50():
+    chart = get_chart("spydercheckr24")
+    reflectances = spectra.chart_reflectances("spydercheckr24")
+    assert reflectances.shape == (24, spectra.WAVELENGTHS_NM.size)
+    assert reflectances.min() >= 0.0 and reflectances.max() <= 1.0
+    errors = delta_e00(spectra.reflectance_lab(reflectances), chart.lab)
+    assert errors.max() < 0.01
+
+
+def test_colorchecker_published_spectra_are_near_the_datasheet():
+    # BabelColor's average of 30 charts against X-Rite's post-2014 datasheet: another batch.
+    errors = delta_e00(spectra.reflectance_lab(spectra.chart_reflectances("colorchecker-classic")),
+                       get_chart("colorchecker-classic").lab)
+    assert errors.mean() < 1.5 and errors.max() < 3.0
+
+
+@pytest.mark.parametrize("part, scattering_color", [("yellow", (1.12, 0.92, 0.18)), ("green", (0.38, 0.86, 0.33))])
+def test_grass_spectra_have_the_demo_hidden_colours_and_are_smooth(part, scattering_color):
+    from grasspixel.color.spaces import xyz_to_acescg
+    from grasspixel.scene.materials import scattering_color_to_albedo
+
+    albedo = spectra.grass_albedo(part)
+    assert albedo.min() > 0.0 and albedo.max() < 1.0
+    acescg = xyz_to_acescg(spectra.spectrum_xyz(albedo), adapted_to_d50=True)
+    np.testing.assert_allclose(acescg, scattering_color_to_albedo(scattering_color), atol=2e-3)
+    # smooth: no step larger than 0.05 between 5 nm samples
+    assert np.abs(np.diff(albedo)).max() < 0.05
+
+
+def test_white_balance_of_the_illuminant_itself_is_neutral_and_tint_moves_green():
+    development = camera.Development(5000.0, 1.0)
+    raw_white = camera.camera_response(spectra.illuminant_spd(5000.0))
+    developed = camera.develop((raw_white / raw_white[1])[None, None], development)[0, 0]
+    np.testing.assert_allclose(developed, 1.0, atol=1e-9)
+    greener = camera.develop((raw_white / raw_white[1])[None, None], camera.Development(5000.0, 1.1))[0, 0]
+    assert greener[1] > developed[1] and greener[0] < developed[0]
+
+
+def test_camera_matches_colour_science_integration_of_the_chart_within_its_metameric_error():
+    """The camera (sensitivities, white balance, IDT) against colour-science's XYZ of the patches.
+
+    A camera that is not colorimetric (the Nikon's sensitivities are no linear mix of the CIE
+    functions) sees the chart with an error of a few dE00, none on the neutral patches.
+    """
+    import colour
+
+    light = spectra.illuminant_spd(5000.0)
+    reflectances = spectra.chart_reflectances("spydercheckr24")
+    raw = camera.camera_response(reflectances * light)
+    white = camera.camera_response(light)
+    acescg = camera.develop((raw / white[1])[None], camera.Development(5000.0, 1.0))[0]
+    from grasspixel.color.spaces import acescg_to_xyz
+
+    xyz_camera = acescg_to_xyz(acescg, adapt_to_d50=False)
+    xyz_colour = spectra.spectrum_xyz(reflectances, light) / spectra.spectrum_xyz(np.ones_like(light), light)[1]
+    white_camera = colour.XYZ_to_xy(acescg_to_xyz(np.ones(3), adapt_to_d50=False))
+    white_colour = colour.XYZ_to_xy(spectra.spectrum_xyz(np.ones_like(light), light))
+    lab_camera = colour.XYZ_to_Lab(xyz_camera, white_camera)
+    lab_colour = colour.XYZ_to_Lab(xyz_colour, white_colour)
+    errors = delta_e00(lab_camera, lab_colour)
+    neutral = np.array([name.lower().startswith(("card", "gray", "grey", "white", "black")) or i < 6
+                        for i, name in enumerate(get_chart("spydercheckr24").patch_names)])
+    assert errors[neutral].max() < 0.3
+    assert 0.5 < errors.mean() < 2.5 and errors.max() < 4.0
+
+
+def test_expose_raw_noise_is_shot_plus_read_noise():
+    sensor = camera.SensorSettings()
+    rng = np.random.default_rng(3)
+    level = 0.2
+    raw = camera.expose_raw(np.full((200, 200, 3), level), 1.0, sensor, rng)
+    electrons = level * sensor.full_well_electrons
+    expected = np.sqrt(electrons + sensor.read_noise_electrons**2) / sensor.full_well_electrons
+    quantisation = 1.0 / (2**sensor.adc_bits - 1) / np.sqrt(12.0)
+    expected = np.sqrt(expected**2 + quantisation**2)
+    assert abs(raw.mean() - level) < 4 * expected / 200
+    assert abs(raw.std() / expected - 1.0) < 0.03  # 120 000 samples: the std is known to 0.2 %
+
+
+_FURNACE = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    from grasspixel.render.backend import ensure_mitsuba, select_variant
+    variant = select_variant(spectral=True)
+    ensure_mitsuba(variant)
+    from grasspixel.render.engine import Renderer
+    from grasspixel.reference import default_spectra, spectra
+    from grasspixel.reference.spectral import SceneSpectra, SpectralScene
+    from grasspixel.scene import Viewpoint, build_chart_scene, uniform
+    from grasspixel.measure.window import patch_means
+    base = default_spectra("spydercheckr24")
+    out = {"variant": variant}
+    for name, reflectances in (("chart", base.chart_reflectances), ("white", np.ones_like(base.chart_reflectances))):
+        scene_spectra = SceneSpectra(base.light_spd, base.yellow_albedo, base.green_albedo, reflectances)
+        description = build_chart_scene(Viewpoint(1.0, 0.0), uniform((0.5, 0.5, 0.5)), "spydercheckr24",
+                                        exposure=1.0)
+        scene = SpectralScene(description, scene_spectra)
+        window = tuple(int(v) for v in description.chart_window_px)
+        image = Renderer(variant=variant).render_window(scene, window, 16, 7, 8)
+        boxes = np.asarray(description.chart_patch_boxes_px, float) - np.array(window[:2] * 2)
+        out[name] = patch_means(image, boxes, inset=0.25).tolist()
+        out[name + "_std"] = [float(np.std(image[int(b[1]):int(b[3]), int(b[0]):int(b[2])], axis=(0, 1)).max()
+                              / np.sqrt((b[2] - b[0]) * (b[3] - b[1]) / 4)) for b in boxes]
+    print(json.dumps(out))
+""")
+
+
+@pytest.fixture(scope="module")
+def furnace():
+    """A chart (and a chart of perfect white diffusers) under a uniform LED sky, rendered spectrally."""
+    done = subprocess.run([sys.executable, "-c", _FURNACE], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_white_diffuser_under_the_led_is_rendered_as_the_camera_integral_and_develops_neutral(furnace):
+    """Furnace: under a uniform sky of radiance L a white diffuser reflects L, so its raw is
+    ``integral L S_c``; developed with the white balance taken on it (a spot white balance), it is
+    neutral; developed at the paper's booth setting (4611 K, tint 0.907) it is not, by exactly what
+    the camera model predicts."""
+    assert furnace["variant"].endswith("_spectral")
+    white = np.asarray(furnace["white"])  # 24 white patches, raw
+    sigma = 4 * np.max(furnace["white_std"])
+    led = spectra.booth_led_spd()
+    expected = camera.camera_response(0.5 * led / _luminance(led))
+    np.testing.assert_allclose(white.mean(axis=0), expected, rtol=max(sigma / expected.min(), 2e-3))
+    spot = camera.Development.spot(expected)
+    developed = camera.develop(white[None], spot)[0].mean(axis=0)
+    np.testing.assert_allclose(developed / developed[1], 1.0, atol=5e-3)
+    paper = camera.develop(white[None], camera.BOOTH_DEVELOPMENT)[0].mean(axis=0)
+    predicted = camera.develop(expected[None, None], camera.BOOTH_DEVELOPMENT)[0, 0]
+    np.testing.assert_allclose(paper / paper[1], predicted / predicted[1], atol=5e-3)
+    assert np.abs(predicted / predicted[1] - 1.0).max() > 0.02  # the paper's setting is not this camera's spot
+
+
+def test_rendered_chart_matches_colour_science_camera_integration(furnace):
+    """Each patch under the uniform LED sky: rendered raw / white raw against colour-science's own
+    integration of reflectance x light x sensitivities (``training_data_sds_to_RGB``)."""
+    import colour
+
+    shape = spectra._shape()
+    led = spectra.booth_led_spd()
+    illuminant = colour.SpectralDistribution(dict(zip(spectra.WAVELENGTHS_NM, led)))
+    reflectances = spectra.chart_reflectances("spydercheckr24")
+    training = colour.MultiSpectralDistributions(dict(zip(spectra.WAVELENGTHS_NM, reflectances.T)))
+    sensitivities = colour.MSDS_CAMERA_SENSITIVITIES[camera.CAMERA_SENSITIVITIES].copy().align(shape)
+    rgb_colour, white_colour = colour.characterisation.training_data_sds_to_RGB(training, sensitivities, illuminant)
+    # colour-science white-balances by the illuminant's response; undo it to compare raw ratios
+    expected = np.asarray(rgb_colour)  # reflectance RGB relative to the white, per channel
+    rendered = np.asarray(furnace["chart"]) / np.asarray(furnace["white"]).mean(axis=0)
+    sigma = 4 * np.asarray(furnace["chart_std"]) / np.asarray(furnace["white"]).mean(axis=0).min()
+    assert np.all(np.abs(rendered - expected) < np.maximum(sigma[:, None], 3e-3))
+
+
+def _luminance(values):
+    from grasspixel.reference.spectral import _luminance_of_spectrum
+
+    return _luminance_of_spectrum(np.asarray(values, float))
