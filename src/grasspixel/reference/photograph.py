@@ -126,6 +126,12 @@ def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], d
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def _view_id(view: ReferenceView) -> int:
+    """A stable integer of a view (environment name, distance, azimuth), < 2**30."""
+    text = f"{view.environment_name}|{float(view.distance_m)!r}|{float(view.angle_deg)!r}"
+    return int(hashlib.sha256(text.encode()).hexdigest()[:7], 16)
+
+
 def _canvas(windows: Sequence[Sequence[int]], margin: int, frame: tuple[int, int]) -> tuple[int, int, int, int]:
     x0 = max(0, min(w[0] for w in windows) - margin)
     y0 = max(0, min(w[1] for w in windows) - margin)
@@ -196,7 +202,7 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
     photo_design = dataclasses.replace(design, seed=int(design.seed) + int(settings.design_seed_offset))
     out = Path(out_dir)
     entries, direct = [], []
-    for view_index, view in enumerate(views):
+    for view in views:
         viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=height_m)
         development = development_for(view.environment_name)
         spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, chart, design=photo_design),
@@ -213,9 +219,12 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
             return image
 
         chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
-        seed = int(settings.seed) + 7919 * view_index
+        # Seeds from the view itself, not its place in the list: a run over a subset of the views
+        # (a held-out study) finds the same renders in the cache and draws the same sensor noise.
+        view_id = _view_id(view)
+        seed = (int(settings.seed) + view_id) % 2**31
         chart_raw = render(spectral_chart, chart_window, settings.chart_spp, seed)
-        rng = np.random.default_rng([int(settings.seed), view_index])
+        rng = np.random.default_rng([int(settings.seed), view_id])
         images, photos, crop, canvas = [], [], None, None
         stem = f"{view.environment_name}_d{view.distance_m:.2f}_t{view.angle_deg:.2f}"
         for length in lengths_mm:
