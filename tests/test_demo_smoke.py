@@ -22,7 +22,10 @@ def test_quick_demo_results_are_consistent(demo_run):
     out, _ = demo_run
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["synthetic_reference"] is True
-    assert manifest["notice"] == "synthetic reference, not real measurements"
+    assert manifest["notice"] == "synthetic reference, not real measurements (spectral)"
+    assert manifest["synthetic_reference_settings"]["kind"] == "spectral"
+    # the simulated photographs and their session file, measurable with `grasspixel measure`
+    assert len(list((out / "reference").glob("*/*.tif"))) == 22 and (out / "reference" / "session.toml").is_file()
     assert manifest["mode"] == "calibrated" and manifest["renders"] > 0
     assert manifest["versions"]["grasspixel"] and manifest["versions"]["mitsuba"]
 
@@ -59,7 +62,8 @@ def test_quick_demo_results_are_consistent(demo_run):
     assert len(list((out / "images").glob("*.exr"))) == 22
 
     html = (out / "report.html").read_text()
-    assert "synthetic reference, not real measurements" in html
+    assert "synthetic reference, not real measurements (spectral)" in html.lower()
+    assert "paper&#x27;s table 3" in html.lower() or "paper's table 3" in html.lower()
     assert "data:image/png;base64," in html and "http://" not in html and "https://" not in html
     assert f"{comparison['viewpoints'][0]['series']['mean_delta_e']:.2f}" in html
 

@@ -129,7 +129,11 @@ def test_table3_numbers_in_report(synthetic_run):
         assert f"{peak:.2f}</td>" in section
     # the two environments are column groups, the three angles present in iso3664 are rows
     assert ">iso3664</th>" in section and ">classroom</th>" in section
-    assert section.count(">ave.</th>") == 2  # angles 0 and 30
+    ours = section[:section.index("<h3>")]
+    assert ours.count(">ave.</th>") == 2  # angles 0 and 30
+    # the paper's Table 3 follows, all 12 viewpoints of both environments
+    paper = section[section.index("<h3>"):]
+    assert paper.count(">ave.</th>") == 4 and "<td>0.74</td>" in paper and "<td>2.88</td>" in paper
 
 
 def test_table3_recomputed_without_comparison(tmp_path):

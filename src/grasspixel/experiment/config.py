@@ -72,6 +72,12 @@ def _integer(key: str, value: Any, low: int) -> int:
     return int(value)
 
 
+def _boolean(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise fail(key, value, "true or false")
+    return value
+
+
 def _number_list(key: str, value: Any, low: float | None = None, high: float | None = None,
                  low_open: bool = False, length: int | None = None) -> tuple[float, ...]:
     if not isinstance(value, list) or not value:
@@ -125,6 +131,8 @@ SCHEMA: dict[str, dict[str, str]] = {
     "synthetic_reference": {
         "kind": "spectral (simulated photographs: spectral transport, LED and chart spectra, a camera's sensitivities, noise and raw development; grasspixel.reference) or rgb (default: the twin's own renders with hidden colours and gains)",
         "spp": "spectral: samples per pixel of the photographed pixel windows (default 32)",
+        "design_seed_offset": "spectral: the photographed pixel's blade-placement seed is the design's + this (default 1: another pixel; 0: the twin's own blades)",
+        "sensor_noise": "spectral: draw shot and read noise (default true)",
         "yellow": "rgb: hidden yellow scattering color [r, g, b] of the simulated reference",
         "green": "rgb: hidden green scattering color [r, g, b]",
         "exposure": "rgb: camera exposure gain applied to image and chart (default 1)",
@@ -174,6 +182,8 @@ class SyntheticReferenceSpec:
     seed: int = 12345
     kind: str = "rgb"
     spp: int = 32
+    design_seed_offset: int = 1
+    sensor_noise: bool = True
 
 
 @dataclass(frozen=True)
@@ -371,6 +381,10 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
             seed=_integer("synthetic_reference.seed", table.get("seed", defaults.seed), 0),
             kind=string("synthetic_reference.kind", table.get("kind", defaults.kind), REFERENCE_KINDS),
             spp=_integer("synthetic_reference.spp", table.get("spp", defaults.spp), 1),
+            design_seed_offset=_integer("synthetic_reference.design_seed_offset",
+                                        table.get("design_seed_offset", defaults.design_seed_offset), 0),
+            sensor_noise=_boolean("synthetic_reference.sensor_noise",
+                                  table.get("sensor_noise", defaults.sensor_noise)),
         )
 
     calibration = check_keys("calibration", data.get("calibration", {}), SCHEMA["calibration"])

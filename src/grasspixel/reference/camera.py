@@ -77,6 +77,9 @@ class SensorSettings:
     vignetting
         Multiply the natural ``cos^4`` fall-off of a 35 mm lens on the APS-C frame (off by default:
         the paper corrects neither way, and the chart correction cannot undo it).
+    noise
+        Draw shot and read noise (off: the exact expected signal, still quantised; for studies of
+        what the noise contributes).
     """
 
     full_well_electrons: float = 49000.0
@@ -84,6 +87,7 @@ class SensorSettings:
     adc_bits: int = 14
     gray_card_level: float = 0.18
     vignetting: bool = False
+    noise: bool = True
 
     def __post_init__(self) -> None:
         if not (self.full_well_electrons > 0 and self.read_noise_electrons >= 0 and 8 <= self.adc_bits <= 16
@@ -201,8 +205,10 @@ def expose_raw(raw: ArrayLike, exposure: float, sensor: SensorSettings, rng: np.
     signal = np.asarray(raw, dtype=np.float64) * float(exposure)
     if sensor.vignetting:
         signal = signal * _vignetting(signal.shape[:2], origin_px, frame_px, focal_px)[..., None]
-    electrons = rng.poisson(np.clip(signal, 0.0, None) * sensor.full_well_electrons).astype(np.float64)
-    electrons += rng.normal(0.0, sensor.read_noise_electrons, electrons.shape)
+    electrons = np.clip(signal, 0.0, None) * sensor.full_well_electrons
+    if sensor.noise:
+        electrons = rng.poisson(electrons).astype(np.float64)
+        electrons += rng.normal(0.0, sensor.read_noise_electrons, electrons.shape)
     levels = 2**sensor.adc_bits - 1
     codes = np.clip(np.round(electrons / sensor.full_well_electrons * levels), 0, levels)
     return codes / levels

@@ -373,7 +373,9 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
     spec = config.synthetic_reference
     lengths = list(config.lengths_mm)
     materials = GrassMaterials(model=config.material_model, scattering_radius_mm=config.scattering_radius_mm)
-    settings = ReferenceSettings(seed=int(spec.seed), pixel_spp=int(spec.spp))
+    settings = ReferenceSettings(seed=int(spec.seed), pixel_spp=int(spec.spp),
+                                 design_seed_offset=int(spec.design_seed_offset),
+                                 sensor=SensorSettings(noise=bool(spec.sensor_noise)))
     reference_views = [ReferenceView(v.environment, environments[v.environment], v.distance_m, v.angle_deg)
                        for v in views]
     share = (len(lengths) + 24) / (len(lengths) + 1)
