@@ -49,7 +49,7 @@ __all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "default_s
            "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
-REFERENCE_VERSION = 1
+REFERENCE_VERSION = 2  # 2: the session keeps flagged patches (render noise)
 #: What every output says about this reference.
 REFERENCE_NOTICE = ("spectral camera simulation (Mitsuba spectral, LED / HDRI spectra, Nikon 5100 "
                     "sensitivities, raw noise, RawTherapee-style development)")
@@ -154,7 +154,11 @@ def _write_session(path: Path, entries: list[dict], chart: str) -> None:
     from grasspixel.fileio import write_text
 
     lines = ["# Simulated photographs (synthetic reference, not real measurements): grasspixel.reference",
-             "[session]", 'name = "spectral reference"', f'chart = "{chart}"', 'correction = "plantcv"', ""]
+             "[session]", 'name = "spectral reference"', f'chart = "{chart}"', 'correction = "plantcv"',
+             "# A rendered patch's pixels scatter with the renderer's noise (an HDRI sky seen by a diffuse patch",
+             "# at 16 spp: 26 % per pixel (median), flagged 'nonuniform'; the booth: 8 %), which leaves a patch",
+             "# mean of ~300 px within ~1.5 %: keep them (a real photo's patches are smooth).",
+             "exclude_flagged = false", ""]
     for entry in entries:
         lines += ["[[viewpoint]]", f'environment = "{entry["environment"]}"',
                   f'distance_m = {entry["distance_m"]!r}', f'angle_deg = {entry["angle_deg"]!r}',
