@@ -187,6 +187,7 @@ class Reference:
     series: dict[Key, Any] = field(default_factory=dict)
     charts: dict[Key, Any] = field(default_factory=dict)
     settings: dict[str, Any] | None = None
+    files: Path | None = None  # a folder the results directory gets as reference/ (the photographs)
 
     def __bool__(self) -> bool:
         return bool(self.series)
@@ -320,6 +321,7 @@ def reference_from_twin(state: RunState) -> Reference:
     spec = state.config.synthetic_reference
     perturbation = camera_perturbation(spec)
     reference = Reference(settings={
+        "kind": "rgb",
         "hidden_yellow": list(spec.yellow),
         "hidden_green": list(spec.green),
         "perturbation": describe_perturbation(perturbation),
@@ -336,11 +338,44 @@ def reference_from_twin(state: RunState) -> Reference:
     return reference
 
 
+@dataclass
+class _PhotographedView:
+    """A viewpoint as :func:`grasspixel.reference.photograph.experiment_reference` fills it in."""
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    reference: Any = None
+    reference_chart: Any = None
+
+
+def reference_from_spectral_photographs(state: RunState) -> Reference:
+    """Synthetic measurements that differ from the twin as real photographs do: spectral transport,
+    LED and chart spectra, a camera's sensitivities, noise and raw development
+    (:mod:`grasspixel.reference`), measured like real photos. The photographs and their session
+    file go to the results directory's ``reference/``."""
+    import tempfile
+
+    from grasspixel.reference.photograph import experiment_reference
+
+    state.progress.describe(f"reference  spectral photographs of {len(state.views)} viewpoints")
+    slots = [_PhotographedView(v.environment, v.distance_m, v.angle_deg) for v in state.views]
+    # Written beside the run, copied into its staged results directory with the other files.
+    scratch = Path(tempfile.mkdtemp(prefix="grasspixel-reference-"))
+    info = experiment_reference(state.config, slots, state.environments, state.design, state.cache, scratch,
+                                state.progress.advance)
+    reference = Reference(settings=info, files=scratch / "reference")
+    for view, slot in zip(state.views, slots):
+        reference.series[view.key], reference.charts[view.key] = slot.reference, slot.reference_chart
+    return reference
+
+
 #: Reference methods by name (colour-science style: one function per method, one dispatcher,
 #: :meth:`ExperimentChain.reference`).
 REFERENCE_METHODS: dict[str, Callable[[RunState], Reference]] = {
     "measurements": reference_from_measurements,
     "rgb": reference_from_twin,
+    "spectral": reference_from_spectral_photographs,
 }
 
 
@@ -740,6 +775,10 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     write_json(out / "mapping.json", _jsonable(mapping_document(mapping.mappings, config.levels, config.tolerance,
                                                                 lab_tables, __version__)))
     write_mapping_table(out / "mapping.csv", mapping.mappings)
+    if reference.files is not None and Path(reference.files).is_dir():  # the reference's photographs
+        import shutil
+
+        shutil.copytree(reference.files, out / "reference", dirs_exist_ok=True)
     images = out / "images"
     for sweep in sweeps:
         for length, image in sweep.windows.items():
@@ -757,7 +796,7 @@ def manifest(state: RunState, reference: Reference, started: str, finished: str,
         "name": config.name,
         "mode": config.mode,
         "synthetic_reference": synthetic,
-        "notice": SYNTHETIC_NOTICE if synthetic else None,
+        "notice": f"{SYNTHETIC_NOTICE} ({config.synthetic_reference.kind})" if synthetic else None,
         "synthetic_reference_settings": reference.settings if synthetic else None,
         "versions": _versions(),
         "seeds": {"render": config.seed, "reference": config.synthetic_reference.seed if synthetic else None},
