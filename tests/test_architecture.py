@@ -28,8 +28,9 @@ ALLOWED = {
     "mapping": {"color"} | BASE,
     "calibrate": {"color", "pixel", "scene", "render", "measure", "tables", "mapping"} | BASE,
     "report": {"color", "tables", "mapping"} | BASE,
+    "reference": {"color", "scene", "render", "measure"} | BASE,
     "experiment": {"color", "pixel", "scene", "render", "measure", "tables", "mapping", "calibrate",
-                   "report"} | BASE,
+                   "reference", "report"} | BASE,
 }
 
 

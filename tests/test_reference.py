@@ -200,7 +200,7 @@ def photographed(tmp_path_factory):
     cache = tmp_path_factory.mktemp("cache")
     views = [ReferenceView("iso3664", environment_from_name("iso3664"), 3.0, 0.0)]
     arguments = (views, [0.0, 15.0], GrassPixelDesign(), GrassMaterials(model="thin"))
-    settings = ReferenceSettings(pixel_spp=4, chart_spp=32)
+    settings = ReferenceSettings(pixel_spp=4, chart_spp=128)
     first = spectral_reference(*arguments, settings=settings, cache_dir=cache,
                                out_dir=tmp_path_factory.mktemp("run") / "reference")
     ticks = []
@@ -217,7 +217,8 @@ def test_photos_through_measure_give_the_lab_the_simulator_computed(photographed
     errors = delta_e00(series[0].labs, np.asarray(direct["lab"]))
     assert errors.max() < 0.15, errors
     # patches 3 m away are ~10 px wide: the two samplings cover different pixels, each mean has
-    # 1-2 % of render and sensor noise (chart at 32 spp, 4 wavelengths a sample)
+    # about 1 % of render and sensor noise (chart at 128 spp, 4 wavelengths a sample; at 32 spp the
+    # two corrections, fitted to different pixels, moved the 15 mm Lab by up to 0.17)
     np.testing.assert_allclose(charts[0].rgb, np.asarray(direct["chart_rgb"]), rtol=0.05, atol=1e-3)
     assert np.all(np.diff(series[0].labs[:, 1]) < 0)  # the longer green grass is greener (a* falls)
 

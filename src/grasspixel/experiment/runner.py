@@ -636,6 +636,10 @@ class ExperimentChain:
         with staged_results(state.out_dir, run_id) as stage:
             write_results(state, reference, calibration, sweeps, comparison, mapping, directory=stage)
             write_json(stage / "manifest.json", record)
+        if reference.files is not None and Path(reference.files).parent.name.startswith("grasspixel-reference-"):
+            import shutil
+
+            shutil.rmtree(Path(reference.files).parent, ignore_errors=True)  # copied into the results
         record_run(config, state.cache, time.perf_counter() - started_wall)
         report_path = self.report(state) if report else None
         return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,

@@ -49,7 +49,7 @@ __all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "default_s
            "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
-REFERENCE_VERSION = 2  # 2: the session keeps flagged patches (render noise)
+REFERENCE_VERSION = 3  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop)
 #: What every output says about this reference.
 REFERENCE_NOTICE = ("spectral camera simulation (Mitsuba spectral, LED / HDRI spectra, Nikon 5100 "
                     "sensitivities, raw noise, RawTherapee-style development)")
@@ -197,6 +197,7 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
     from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
     from grasspixel.render.output import write_tiff16
     from grasspixel.scene import Viewpoint, build_chart_scene, build_scene
+    from grasspixel.measure.crop import pixel_crop
 
     variant = select_variant(spectral=True)
     ensure_mitsuba(variant)
@@ -237,13 +238,17 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
             pixel_window = tuple(int(v) for v in scene.description.pixel_window_px)
             if canvas is None:
                 canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
-                crop = (pixel_window[0] - canvas[0], pixel_window[1] - canvas[1],
-                        pixel_window[2] - canvas[0], pixel_window[3] - canvas[1])
+                # the photographs are measured in the paper's crop, as the twin's renders are: the
+                # largest centred square inside the projected foundation top (measure.crop)
+                square = pixel_crop(scene.description)
+                crop = (square[0] - canvas[0], square[1] - canvas[1], square[2] - canvas[0], square[3] - canvas[1])
+                paste = (pixel_window[0] - canvas[0], pixel_window[1] - canvas[1],
+                         pixel_window[2] - canvas[0], pixel_window[3] - canvas[1])
             raw = np.zeros((canvas[3] - canvas[1], canvas[2] - canvas[0], 3))
             cx, cy = chart_window[0] - canvas[0], chart_window[1] - canvas[1]
             raw[cy:cy + chart_raw.shape[0], cx:cx + chart_raw.shape[1]] = chart_raw
             pixel_raw = render(scene, pixel_window, settings.pixel_spp, seed + 1 + int(round(float(length) * 100)))
-            raw[crop[1]:crop[3], crop[0]:crop[2]] = pixel_raw
+            raw[paste[1]:paste[3], paste[0]:paste[2]] = pixel_raw
             noisy = expose_raw(raw, exposure, settings.sensor, rng, origin_px=(canvas[0], canvas[1]))
             image = develop(noisy, development)
             name = f"{stem}/L{float(length):05.2f}.tif"
