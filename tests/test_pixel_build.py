@@ -12,11 +12,18 @@ from grasspixel.pixel import GrassPixelDesign, build_pixel, clear_caches, solve_
 
 DESIGN = GrassPixelDesign()
 SWEEP_MM = np.round(np.arange(0.0, 15.0 + 1e-9, 0.75), 2)
+# The elastica from the slit exit: the green blades held upright by nothing but the slit.
+UNCONFINED = dataclasses.replace(DESIGN, green_confined_height_mm=0.0)
 
 
 @pytest.fixture(scope="module")
 def sweep():
     return {float(g): build_pixel(DESIGN, float(g)) for g in SWEEP_MM}
+
+
+@pytest.fixture(scope="module")
+def unconfined_sweep():
+    return {float(g): build_pixel(UNCONFINED, float(g)) for g in SWEEP_MM}
 
 
 def _in_slit_footprint(xy, design, margin=1e-9):
@@ -36,8 +43,9 @@ def test_parts_and_bounding_boxes(sweep):
     assert lo[2] == pytest.approx(-d.foundation_thickness_mm, abs=1e-12)
     assert hi[2] == pytest.approx(d.yellow_height_mm, abs=1e-12)
     half = 0.5 * d.foundation_width_mm
-    # The foundation spans its footprint exactly; a leaning blade may overhang by its lean.
-    assert -half - d.yellow_lean_mm <= lo[0] <= -half and half <= hi[0] <= half + d.yellow_lean_mm
+    # The foundation spans its footprint exactly across x (blades lean across x only over the
+    # slits); along y a leaning blade may overhang it by its lean.
+    assert lo[0] == pytest.approx(-half, abs=1e-12) and hi[0] == pytest.approx(half, abs=1e-12)
     assert -half - d.yellow_lean_mm <= lo[1] <= -half and half <= hi[1] <= half + d.yellow_lean_mm
 
     lo, hi = pixel.parts["pin"].bounds()
@@ -126,7 +134,8 @@ def test_pin_rises_with_the_green_length(sweep):
     assert np.all(free >= SWEEP_MM - 0.5 * DESIGN.green_blade_thickness_mm - 1e-6)
 
 
-def test_more_free_length_means_more_sag(sweep):
+def test_more_free_length_means_more_sag(unconfined_sweep):
+    sweep = unconfined_sweep
     deflection = np.array([sweep[float(g)].green.tip_deflection_mm for g in SWEEP_MM[1:]])
     curvature = sweep[0.0].green_blades.curvature_per_mm
     # Blades whose natural shape bends one way throughout (lean and curl alike) sag more and more.
@@ -142,7 +151,7 @@ def test_more_free_length_means_more_sag(sweep):
 def test_straight_leaning_blades_sag_as_length_to_the_fourth():
     # Without natural curl a leaning blade is a cantilever under the load q sin(lean): in the
     # small-deflection regime its sag grows as L^4, so doubling the free length gives ~16x.
-    design = dataclasses.replace(DESIGN, green_curvature_max_per_mm=0.0, green_lean_length_mm=0.2)
+    design = dataclasses.replace(UNCONFINED, green_curvature_max_per_mm=0.0, green_lean_length_mm=0.2)
     short, long = solve_green_grass(design, 7.0), solve_green_grass(design, 14.0)
     lean = build_pixel(design, 7.0).green_blades.lean_rad
     leaning = lean > np.deg2rad(3.0)
@@ -155,10 +164,26 @@ def test_straight_leaning_blades_sag_as_length_to_the_fourth():
     np.testing.assert_allclose(long.tip_deflection_mm[leaning], expected, rtol=0.05)
 
 
-def test_blade_shape_changes_with_free_length(sweep):
+def test_blade_shape_changes_with_free_length(unconfined_sweep):
     # The lean and the curl show more the longer the free part: the tip's horizontal reach grows.
-    reach = np.array([np.abs(sweep[float(g)].green.center_offset_mm[:, -1]) for g in SWEEP_MM])
+    reach = np.array([np.abs(unconfined_sweep[float(g)].green.center_offset_mm[:, -1]) for g in SWEEP_MM])
     assert np.all(np.diff(reach.mean(axis=1)) > 0.0)
+
+
+def test_green_blades_stand_upright_up_to_the_confined_height(sweep):
+    # Held by the yellow blades beside the slit, every green blade is straight and vertical up
+    # to green_confined_height_mm (10 mm, the yellow tips); only above does it lean, curl and sag.
+    d = DESIGN
+    reach = np.array([np.abs(sweep[float(g)].green.center_offset_mm[:, -1]).mean() for g in SWEEP_MM])
+    upright = SWEEP_MM <= d.green_confined_height_mm
+    assert np.all(reach[upright] == 0.0)
+    assert np.all(np.diff(reach[~upright]) > 0.0) and reach[-1] > 0.3
+    for g in (7.5, 9.75):
+        assert sweep[g].free_length_mm == pytest.approx(g, abs=1e-6)  # a straight blade: F = L
+    shape = sweep[15.0].green
+    below = shape.center_z_mm <= d.green_confined_height_mm + 1e-9
+    assert np.all(shape.center_offset_mm[below] == 0.0) and np.all(shape.theta_rad[below] == 0.0)
+    assert np.all(shape.tip_deflection_mm > 0.0)
 
 
 def test_green_blades_are_straight_inside_the_slits(sweep):
@@ -209,12 +234,16 @@ def test_same_seed_same_blades_other_seed_other_blades():
     other = build_pixel(dataclasses.replace(DESIGN, seed=1), 9.0)
     assert other.parts["green"].faces.shape == first.parts["green"].faces.shape
     assert np.abs(other.parts["green"].vertices - first.parts["green"].vertices).max() > 0.1
-    assert np.abs(other.yellow_blades.center_mm - first.yellow_blades.center_mm).max() > 0.05
+    # The yellow blades stand in the middles of their cells (no jitter), so another seed turns
+    # them and changes their columns' lean.
+    assert np.abs(other.yellow_blades.orientation_rad - first.yellow_blades.orientation_rad).max() > 0.1
+    assert np.abs(other.yellow_blades.lean_mm - first.yellow_blades.lean_mm).max() > 0.1
     assert other.parts["green"].bounds()[1][2] == pytest.approx(9.0, abs=0.01)
 
 
 def test_changed_dimensions_follow_through():
     d = dataclasses.replace(DESIGN, slit_width_mm=4.0, slit_count=2, yellow_height_mm=8.0,
+                            green_confined_height_mm=8.0,
                             max_green_length_mm=20.0, green_rows_per_slit=8, yellow_columns_per_slit=2)
     pixel = build_pixel(d, 20.0)
     assert pixel.parts["yellow"].bounds()[1][2] == pytest.approx(8.0)
@@ -224,7 +253,9 @@ def test_changed_dimensions_follow_through():
 
 
 def test_blades_can_bend_along_the_slits():
+    # (with the whole slit for the green: a blade turned along the slit is 1.2 mm across it)
     design = dataclasses.replace(DESIGN, green_bend_azimuth_deg=90.0, green_columns_per_slit=3,
+                                 yellow_slit_overhang_mm=0.0,
                                  green_rows_per_slit=6, green_orientation_jitter_deg=10.0)
     pixel = build_pixel(design, 12.0)
     n = pixel.green_blades.bend_direction

@@ -34,7 +34,8 @@ def test_even_slit_layout_gives_equal_bands():
 
 
 def test_explicit_pitch_moves_the_slits():
-    d = GrassPixelDesign(slit_pitch_mm=9.15)
+    # Narrower middle bands (3.45 mm) hold three columns of yellow blades.
+    d = GrassPixelDesign(slit_pitch_mm=9.15, yellow_rows_per_band=3)
     assert d.slit_centers_x_mm == pytest.approx((-9.15, 0.0, 9.15))
     assert d.slit_bounds_x_mm[-1][1] == pytest.approx(12.0)
 
@@ -51,7 +52,8 @@ def test_blade_mechanics_from_width_and_thickness():
 def test_counts():
     d = GrassPixelDesign(green_columns_per_slit=3, green_rows_per_slit=10)
     assert d.green_blades_per_slit == 30 and d.green_blade_count == 90
-    assert GrassPixelDesign().yellow_blade_count == 4 * 2 * 16 + 3 * 3 * 4
+    # 4 bands x 4 columns x (24 along the slits + 2 x 4 in the end rims) + 3 slits x 4 columns x 2 x 4.
+    assert GrassPixelDesign().yellow_blade_count == 4 * 4 * 32 + 3 * 4 * 8
 
 
 def test_hashable_and_immutable():
@@ -81,6 +83,9 @@ def test_hashable_and_immutable():
         ({"green_rows_per_slit": 30}, "green_rows_per_slit", "needs a cell"),
         ({"green_blade_thickness_mm": 2.0}, "green_blade_thickness_mm", "must not exceed green_blade_width_mm"),
         ({"green_lean_max_deg": 85.0}, "green_lean_max_deg", "[0, 80)"),
+        ({"green_confined_height_mm": 10.5}, "green_confined_height_mm", "must not exceed yellow_height_mm"),
+        ({"yellow_slit_overhang_mm": -0.5}, "yellow_slit_overhang_mm", ">= 0"),
+        ({"yellow_slit_overhang_mm": 3.5}, "yellow_slit_overhang_mm", "leave the green"),
         ({"max_green_length_mm": 40.0}, "max_green_length_mm", "green_blade_length_mm - foundation_thickness_mm"),
         ({"frame_width_mm": 70.0}, "frame_width_mm", "wider than the foundation"),
         ({"frame_height_mm": 100.0}, "frame_height_mm", "lowest pin"),

@@ -35,7 +35,7 @@ def demo_experiment(quick: bool = False) -> dict[str, Any]:
         "lengths": {"start_mm": 0.0, "stop_mm": 15.0, "step_mm": 0.75},
         "materials": {"model": "thin"},
         "quality": {"preset": "draft", "spp": 8, "seed": 0},
-        "synthetic_reference": {"yellow": [1.12, 0.92, 0.18], "green": [0.38, 0.86, 0.33],
+        "synthetic_reference": {"yellow": [1.0, 0.7, 0.0], "green": [0.0, 1.2, 1.0],
                                 "exposure": 0.85, "white_balance": [1.06, 1.0, 0.9], "noise": 0.01,
                                 "seed": 12345},
         "calibration": {"method": "fast", "mode": "per-viewpoint"},

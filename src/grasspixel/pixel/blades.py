@@ -75,14 +75,35 @@ def place_yellow_blades(
     The jitter keeps the whole base ellipse at least ``yellow_clearance_mm`` inside its cell.
     """
     rng = _rng(design, 1)
+    cells = np.asarray(cells, dtype=np.int64)
     n = len(cells)
     middle = 0.5 * (cell_lo + cell_hi)
     jitter = rng.uniform(-design.yellow_jitter_mm, design.yellow_jitter_mm, size=(n, 2))
     orientation = rng.uniform(0.0, np.pi, size=n)
-    lean_direction = rng.uniform(0.0, 2.0 * np.pi, size=n)
-    lean_size = rng.uniform(0.0, design.yellow_lean_mm, size=n)
-    lean = lean_size[:, None] * np.column_stack([np.cos(lean_direction), np.sin(lean_direction)])
-    return YellowBlades(middle + jitter, orientation, lean, np.asarray(cells, dtype=np.int64))
+    # Lean along the slits (y) only, one size per grid column: blades of one column stay parallel
+    # and columns never move across x, so no blade can reach its neighbour or a slit (the green
+    # blades' travel), while each column's rows shift by its own amount with height, which closes
+    # the straight lanes a regular grid leaves for a view across the slits (theta = 0).
+    columns, column_of = np.unique(cells[:, 0], return_inverse=True)
+    column_lean = rng.uniform(0.0, design.yellow_lean_mm, size=len(columns))
+    in_slit = np.zeros(n, dtype=bool)
+    for x0, x1 in design.slit_bounds_x_mm:
+        in_slit |= (middle[:, 0] > x0) & (middle[:, 0] < x1)
+    lean_y = column_lean[column_of]
+    # The end-rim blades beyond a slit lean away from it (outwards) by the full yellow_lean_mm,
+    # so that the band blades beside them, which lean by less, never catch up with them.
+    lean_y = np.where(in_slit, np.where(middle[:, 1] < 0.0, -1.0, 1.0) * design.yellow_lean_mm, lean_y)
+    # The blades on a slit's edge lean over it by yellow_slit_overhang_mm at their tips, narrowing
+    # the opening a low camera sees into (the green is planted clear of their reach).
+    lean_x = np.zeros(n)
+    y0, y1 = design.slit_bounds_y_mm
+    beside = (middle[:, 1] > y0) & (middle[:, 1] < y1) & ~in_slit
+    tol = 1e-9
+    for x0, x1 in design.slit_bounds_x_mm:
+        lean_x[beside & (np.abs(cell_hi[:, 0] - x0) < tol)] = design.yellow_slit_overhang_mm
+        lean_x[beside & (np.abs(cell_lo[:, 0] - x1) < tol)] = -design.yellow_slit_overhang_mm
+    lean = np.column_stack([lean_x, lean_y])
+    return YellowBlades(middle + jitter, orientation, lean, cells)
 
 
 def yellow_section_mm(design: GrassPixelDesign, blades: YellowBlades) -> NDArray[np.float64]:

@@ -205,17 +205,32 @@ def _frame(design: GrassPixelDesign) -> TriangleMesh:
 
 
 # ------------------------------------------------------------------------------ green grass
-def _free_grid(rings: NDArray[np.float64], blade_length: float, free_length: float):
-    """Arc lengths of the elastica nodes: the clamp, then every section above the slit exit."""
-    exit_u = blade_length - free_length
-    above = rings[rings > exit_u + 1e-9] - exit_u
-    return np.concatenate([[0.0], above]), int(np.count_nonzero(rings <= exit_u + 1e-9))
+def _clamp_height_mm(design: GrassPixelDesign, free_length: float) -> float:
+    """Height of the elastica's clamp: the blade stands upright in its slit up to
+    ``green_confined_height_mm`` (the yellow blades beside the slit hold it), or its tip if lower."""
+    return float(min(free_length, design.green_confined_height_mm))
+
+
+def _free_grid(rings: NDArray[np.float64], blade_length: float, free_length: float,
+               clamp_height_mm: float = 0.0):
+    """Arc lengths of the elastica nodes: the clamp, then every section above it.
+
+    The clamp is ``clamp_height_mm`` above the slit exit; returns the grid and how many sections
+    lie at or below the clamp (upright, in the slit or held by the yellow blades).
+    """
+    clamp_u = blade_length - free_length + clamp_height_mm
+    above = rings[rings > clamp_u + 1e-9] - clamp_u
+    return np.concatenate([[0.0], above]), int(np.count_nonzero(rings <= clamp_u + 1e-9))
 
 
 def _solve_free(design: GrassPixelDesign, blades: GreenBlades, rings, free_length: float,
                 weight: float | None = None):
-    """Elastica of every blade at ``free_length``; returns (s, solution, first free section)."""
-    s, n_below = _free_grid(rings, design.green_blade_length_mm, free_length)
+    """Elastica of every blade at ``free_length``; returns (s, solution, first free section).
+
+    The solution's heights are above the clamp (:func:`_clamp_height_mm`), not the slit exit.
+    """
+    s, n_below = _free_grid(rings, design.green_blade_length_mm, free_length,
+                            _clamp_height_mm(design, free_length))
     if len(s) < 2:
         return s, None, n_below
     solution = solve_elastica(
@@ -230,12 +245,12 @@ def _solve_free(design: GrassPixelDesign, blades: GreenBlades, rings, free_lengt
     return s, solution, n_below
 
 
-def _highest(design: GrassPixelDesign, solution) -> float:
+def _highest(design: GrassPixelDesign, solution, clamp_height_mm: float = 0.0) -> float:
     """Highest z of the green mesh: centre line plus half the thickness turned by the tangent."""
     if solution is None:
-        return 0.0
+        return float(clamp_height_mm)
     top = solution.z_mm[:, 1:] + 0.5 * design.green_blade_thickness_mm * np.abs(np.sin(solution.theta_rad[:, 1:]))
-    return float(max(0.0, top.max()))
+    return float(max(0.0, clamp_height_mm + top.max()))
 
 
 def solve_green_grass(design: GrassPixelDesign, green_length_mm: float) -> GreenGrassShape:
@@ -283,7 +298,8 @@ def _solve_green_cached(design: GrassPixelDesign, g: float) -> GreenGrassShape:
         free = 0.0
     else:
         def excess(free_length: float) -> float:
-            return _highest(design, _solve_free(design, blades, rings, free_length)[1]) - g
+            return _highest(design, _solve_free(design, blades, rings, free_length)[1],
+                            _clamp_height_mm(design, free_length)) - g
 
         lo = max(0.0, g - 0.5 * t)
         hi = min(fine, g * 1.1 + 0.2)
@@ -301,9 +317,10 @@ def _solve_green_cached(design: GrassPixelDesign, g: float) -> GreenGrassShape:
     z = np.broadcast_to(rings - (design.green_blade_length_mm - free), (n_blades, n_rings)).copy()
     theta = np.zeros((n_blades, n_rings))
     deflection = np.zeros(n_blades)
+    clamp = _clamp_height_mm(design, free)
     if solution is not None:
         offset[:, n_below:] = solution.x_mm[:, 1:]
-        z[:, n_below:] = solution.z_mm[:, 1:]
+        z[:, n_below:] = clamp + solution.z_mm[:, 1:]
         theta[:, n_below:] = solution.theta_rad[:, 1:]
         unloaded = _solve_free(design, blades, rings, free, weight=0.0)[1]
         deflection = np.hypot(solution.x_mm[:, -1] - unloaded.x_mm[:, -1],
@@ -313,7 +330,7 @@ def _solve_green_cached(design: GrassPixelDesign, g: float) -> GreenGrassShape:
     return GreenGrassShape(
         free_length_mm=float(free),
         pin_top_z_mm=float(free - design.green_blade_length_mm),
-        highest_point_mm=_highest(design, solution),
+        highest_point_mm=_highest(design, solution, clamp),
         center_offset_mm=offset,
         center_z_mm=z,
         theta_rad=theta,

@@ -87,13 +87,14 @@ class GrassPixelDesign:
     yellow_semi_major_mm: float = 0.45
     yellow_semi_minor_mm: float = 0.30
     yellow_tip_scale: float = 0.45
-    yellow_rows_per_band: int = 2
-    yellow_cells_along_slit: int = 12
-    yellow_cells_per_end: int = 2
-    yellow_columns_per_slit: int = 3
-    yellow_jitter_mm: float = 0.30
-    yellow_lean_mm: float = 1.0
-    yellow_clearance_mm: float = 0.10
+    yellow_rows_per_band: int = 4
+    yellow_cells_along_slit: int = 24
+    yellow_cells_per_end: int = 4
+    yellow_columns_per_slit: int = 4
+    yellow_jitter_mm: float = 0.0
+    yellow_lean_mm: float = 2.5
+    yellow_clearance_mm: float = 0.05
+    yellow_slit_overhang_mm: float = 1.0
     yellow_section_vertices: int = 10
     yellow_segments: int = 4
 
@@ -106,6 +107,7 @@ class GrassPixelDesign:
     green_lean_max_deg: float = 15.0
     green_lean_length_mm: float = 2.0
     green_curvature_max_per_mm: float = 0.02
+    green_confined_height_mm: float = 10.0
     green_orientation_jitter_deg: float = 25.0
     green_bend_azimuth_deg: float = 0.0
     green_clearance_mm: float = 0.05
@@ -166,6 +168,7 @@ class GrassPixelDesign:
             "yellow_jitter_mm", "yellow_lean_mm", "yellow_clearance_mm", "green_lean_max_deg",
             "green_curvature_max_per_mm", "green_orientation_jitter_deg", "green_clearance_mm",
             "gravity_m_s2", "max_green_length_mm", "frame_clearance_mm", "seed",
+            "green_confined_height_mm", "yellow_slit_overhang_mm",
         ]
         for name in non_negative:
             if getattr(self, name) < 0:
@@ -216,6 +219,17 @@ class GrassPixelDesign:
                 f"semi-major axis + jitter + clearance = {need:g} mm must not exceed half the smallest "
                 f"yellow cell, {half_cell:g} mm (fewer cells or smaller blades)",
             )
+
+        if self.green_confined_height_mm > self.yellow_height_mm:
+            raise _fail("green_confined_height_mm", self.green_confined_height_mm,
+                        f"must not exceed yellow_height_mm = {self.yellow_height_mm} (the yellow blades "
+                        "beside the slits are what holds the green blades upright)")
+
+        reach = self.yellow_slit_reach_mm
+        if 2.0 * (reach + self.green_clearance_mm) >= self.slit_width_mm:
+            raise _fail("yellow_slit_overhang_mm", self.yellow_slit_overhang_mm,
+                        f"the slit-edge yellow blades reach {reach:g} mm over each side of a "
+                        f"{self.slit_width_mm:g} mm slit and must leave the green blades room")
 
         # Green blades on the pin inside the slits.
         if self.green_blade_thickness_mm > self.green_blade_width_mm:
@@ -315,9 +329,24 @@ class GrassPixelDesign:
         )
 
     @property
+    def yellow_slit_reach_mm(self) -> float:
+        """How far the slit-edge yellow blades reach over a slit, at most (mm; 0: not at all).
+
+        A section at height fraction f has its centre ``yellow_slit_overhang_mm * f^2`` towards the
+        slit and a half-extent of at most ``yellow_semi_major_mm * (1 + (tip_scale - 1) f)``; the
+        base centre stands half a band cell (less the jitter) from the edge. The reach is largest at
+        the base or the tip (convex in f), and the base never reaches the slit.
+        """
+        half_cell = 0.5 * self.yellow_cell_sizes_mm[0] - self.yellow_jitter_mm
+        tip = self.yellow_slit_overhang_mm - half_cell + self.yellow_semi_major_mm * self.yellow_tip_scale
+        return float(max(0.0, tip))
+
+    @property
     def green_x_ranges_mm(self) -> tuple[tuple[float, float], ...]:
-        """Per slit, the x range where green blades stand: the slit over the pin, less clearance."""
-        c, hp = self.green_clearance_mm, 0.5 * self.pin_width_mm
+        """Per slit, the x range where green blades stand: the slit over the pin, less clearance and
+        less the yellow blades' reach over it (:attr:`yellow_slit_reach_mm`), so the green blades'
+        travel never meets a yellow blade."""
+        c, hp = self.green_clearance_mm + self.yellow_slit_reach_mm, 0.5 * self.pin_width_mm
         return tuple((max(x0, -hp) + c, min(x1, hp) - c) for x0, x1 in self.slit_bounds_x_mm)
 
     @property
