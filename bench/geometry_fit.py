@@ -7,7 +7,10 @@ here, that is calibration's job):
     J = sum_n ((L_n - c_n) / 0.75)^2  +  sum_views (max(0, 12 - dE00(0, 15)) / 1.0)^2
 
 - ``L_n`` (n = 1, 2, 3): where the twin's curve dE00(0, L) / dE00(0, 15) reaches n / 4 at
-  (classroom, 3 m, 0 deg), interpolated between the rendered lengths
+  (classroom, 3 m, 0 deg), measured on the pixel as it is seen with its grass (``--window seen``,
+  :func:`grasspixel.pixel.shape.seen_pixel_window_px`; ``--window measured`` uses the sweep's
+  window, the projected foundation top, which the green above the yellow tips leaves), interpolated
+  between the rendered lengths
   (:data:`grasspixel.pixel.shape.FIT_LENGTHS_MM`); ``c_n``: the middle of Table 4's real list of
   level n (9.00, 11.625, 13.125 mm); one mapping step (0.75 mm) is the unit.
 - ``views``: the views where the mapping needs dE00(0, 15) >= 12; during the fit only the Table 4
@@ -41,12 +44,15 @@ import numpy as np
 #: The free geometry and its search range: (field, low, high). Every other field keeps its
 #: default (Section 3.2's numbers among them).
 PARAMETERS = (
-    ("yellow_lean_mm", 0.5, 3.0),
-    ("yellow_slit_overhang_mm", 0.0, 1.5),
-    ("green_lean_max_deg", 5.0, 45.0),
+    ("yellow_slit_overhang_mm", 0.0, 1.8),
+    ("yellow_outer_lean_mm", 0.0, 3.0),
+    ("yellow_tip_scale", 0.45, 0.9),
 )
 
 STEP_MM = 0.75
+
+#: Parameters of the experiment rather than the design (the pixel's height above the floor).
+SCENE_PARAMETERS = ("pixel_top_height_m",)
 
 
 def calibrated_materials(model: str = "thin"):
@@ -65,22 +71,26 @@ def targets_mm() -> np.ndarray:
     return np.array([0.5 * (min(v) + max(v)) for _, v in sorted(TABLE4_REAL_LISTS_MM.items())])
 
 
-def evaluate(changes: dict, spp: int, views=None, model: str = "thin") -> dict:
+def evaluate(changes: dict, spp: int, views=None, model: str = "thin", window: str = "seen") -> dict:
     """Objective and measurements of the default design with ``changes``."""
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.pixel.shape import MAPPABLE_DELTA_E, TABLE4_VIEW, measure_shape
 
+    changes = dict(changes)
+    scene = {k: changes.pop(k) for k in list(changes) if k in SCENE_PARAMETERS}
     design = dataclasses.replace(GrassPixelDesign(), **changes)
+    changes.update(scene)
     materials = calibrated_materials(model)
     room, distance, angle = TABLE4_VIEW
-    shape = measure_shape(design, materials, room, distance, angle, spp=spp)
+    shape = measure_shape(design, materials, room, distance, angle, spp=spp, window=window, **scene)
     crossings = shape.crossings_mm
     shape_term = float(np.sum(((np.nan_to_num(crossings, nan=15.0) - targets_mm()) / STEP_MM) ** 2))
     contrasts = {f"{room}:{distance:g}:{angle:g}": shape.delta_e_ends}
     for view in views or ():
         if view == TABLE4_VIEW:
             continue
-        other = measure_shape(design, materials, view[0], view[1], view[2], lengths_mm=(0.0, 15.0), spp=spp)
+        other = measure_shape(design, materials, view[0], view[1], view[2], lengths_mm=(0.0, 15.0), spp=spp,
+                              window=window, **scene)
         contrasts[f"{view[0]}:{view[1]:g}:{view[2]:g}"] = other.delta_e_ends
     contrast_term = float(sum(max(0.0, MAPPABLE_DELTA_E - v) ** 2 for v in contrasts.values()))
     return {"changes": changes, "objective": shape_term + contrast_term, "shape_term": shape_term,
@@ -104,6 +114,8 @@ def main(argv=None) -> int:
     parser.add_argument("--evaluate", default=None, help="JSON of GrassPixelDesign changes: one evaluation")
     parser.add_argument("--check", action="store_true", help="the defaults at all six mappable views")
     parser.add_argument("--model", default="thin")
+    parser.add_argument("--window", default="seen", choices=("seen", "measured"),
+                        help="seen (default): the pixel as seen with its grass; measured: the sweep's window")
     parser.add_argument("--out", default=None, help="also write the JSON document here")
     args = parser.parse_args(argv)
 
@@ -114,7 +126,7 @@ def main(argv=None) -> int:
     records: list[dict] = []
 
     def run(changes: dict, views=None) -> dict:
-        record = evaluate(changes, args.spp, views, args.model)
+        record = evaluate(changes, args.spp, views, args.model, args.window)
         records.append(record)
         print(_line(record), file=sys.stderr, flush=True)
         return record
@@ -143,7 +155,7 @@ def main(argv=None) -> int:
                  options={"maxfev": args.evaluations, "initial_simplex": np.array(simplex),
                           "xatol": 0.02, "fatol": 0.05})
     best = min(records, key=lambda r: r["objective"])
-    document = {"bench": "geometry_fit", "spp": args.spp, "model": args.model,
+    document = {"bench": "geometry_fit", "spp": args.spp, "model": args.model, "window": args.window,
                 "parameters": [list(p) for p in PARAMETERS], "evaluations": records, "best": best,
                 "seconds": round(time.perf_counter() - started, 1)}
     text = json.dumps(document, indent=1)

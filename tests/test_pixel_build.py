@@ -43,9 +43,10 @@ def test_parts_and_bounding_boxes(sweep):
     assert lo[2] == pytest.approx(-d.foundation_thickness_mm, abs=1e-12)
     assert hi[2] == pytest.approx(d.yellow_height_mm, abs=1e-12)
     half = 0.5 * d.foundation_width_mm
-    # The foundation spans its footprint exactly across x (blades lean across x only over the
-    # slits); along y a leaning blade may overhang it by its lean.
-    assert lo[0] == pytest.approx(-half, abs=1e-12) and hi[0] == pytest.approx(half, abs=1e-12)
+    # The foundation spans its footprint exactly; the outer bands' blades overhang its edges
+    # across x by their outward lean, and along y a leaning blade by its lean.
+    out = d.yellow_outer_lean_mm
+    assert -half - out <= lo[0] <= -half and half <= hi[0] <= half + out
     assert -half - d.yellow_lean_mm <= lo[1] <= -half and half <= hi[1] <= half + d.yellow_lean_mm
 
     lo, hi = pixel.parts["pin"].bounds()

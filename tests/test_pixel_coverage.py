@@ -20,11 +20,12 @@ from grasspixel.pixel.coverage import (
 )
 
 DESIGN = GrassPixelDesign()
-# The design before issue 10: 164 blades, random lean in any direction.
+# The yellow field before issue 10: 164 blades tapering to 45 % (its lean, then in any direction,
+# now goes along the slits as the design's does).
 SPARSE = dataclasses.replace(
     DESIGN, yellow_rows_per_band=2, yellow_cells_along_slit=12, yellow_cells_per_end=2,
     yellow_columns_per_slit=3, yellow_jitter_mm=0.3, yellow_lean_mm=1.0, yellow_clearance_mm=0.1,
-    yellow_slit_overhang_mm=0.0,
+    yellow_slit_overhang_mm=0.0, yellow_outer_lean_mm=0.0, yellow_tip_scale=0.45,
 )
 
 
@@ -39,7 +40,7 @@ def _polygon_area_mm2(d: GrassPixelDesign) -> float:
 
 def test_plan_cover_of_upright_blades_is_their_base_area():
     # Without lean a tapering blade's plan view is its base polygon: cover = N A / solid area.
-    upright = dataclasses.replace(DESIGN, yellow_lean_mm=0.0, yellow_slit_overhang_mm=0.0)
+    upright = dataclasses.replace(DESIGN, yellow_lean_mm=0.0, yellow_slit_overhang_mm=0.0, yellow_outer_lean_mm=0.0)
     expected = upright.yellow_blade_count * _polygon_area_mm2(upright) / _solid_area_mm2(upright)
     # raster of 0.05 mm: the error is the boundary's share, about perimeter x 0.05 / 4 per blade
     assert yellow_plan_cover(upright, resolution_mm=0.05, height_samples=3) == pytest.approx(expected, rel=0.03)
@@ -47,13 +48,12 @@ def test_plan_cover_of_upright_blades_is_their_base_area():
 
 
 def test_plan_cover_of_the_design():
-    # Leaning columns sweep their blades along the slits: the design covers half the solid top
-    # from above (the sparse field of 164 blades covered 13 %), and at most the upright base
-    # area plus each blade's swept band (lean x base width) more.
+    # Leaning blades sweep their sections sideways: the design covers almost two thirds of the
+    # solid top from above (the sparse field of 164 blades covered 13 %), more than its bases.
     cover = yellow_plan_cover(DESIGN, resolution_mm=0.1, height_samples=11)
     upright = DESIGN.yellow_blade_count * _polygon_area_mm2(DESIGN) / _solid_area_mm2(DESIGN)
-    assert upright < cover < 0.6
-    assert cover == pytest.approx(0.52, abs=0.03)
+    assert upright < cover < 0.7
+    assert cover == pytest.approx(0.64, abs=0.03)
     assert yellow_plan_cover(SPARSE, resolution_mm=0.1, height_samples=11) < 0.15
 
 
@@ -75,15 +75,15 @@ def test_ray_caster_against_a_row_of_round_posts():
 
 
 def test_side_opacity_of_the_design():
-    # A line of sight at 25 deg (the camera at 3 m) across 5 mm of the field meets a blade in 4 of
-    # 5 cases across the slits (theta = 0; the columns' different leans close the grid's lanes) and
-    # in 3 of 5 along them; the sparse field of 164 blades let 60 % through either way.
+    # A line of sight at 25 deg (the camera at 3 m) across 5 mm of the field meets a blade in 92 of
+    # 100 cases across the slits (theta = 0; the columns' different leans close the grid's lanes)
+    # and in 3 of 4 along them; the sparse field of 164 blades let 60 % through.
     n = 1500
     sigma = math.sqrt(0.25 / n)
     across = yellow_side_opacity(DESIGN, 25.0, 0.0, 5.0, n)
     along = yellow_side_opacity(DESIGN, 25.0, 90.0, 5.0, n)
-    assert across == pytest.approx(0.81, abs=4 * sigma)
-    assert along == pytest.approx(0.60, abs=4 * sigma)
+    assert across == pytest.approx(0.92, abs=4 * sigma)
+    assert along == pytest.approx(0.75, abs=4 * sigma)
     assert yellow_side_opacity(SPARSE, 25.0, 0.0, 5.0, n) < 0.45
 
 
@@ -92,7 +92,7 @@ def test_slits_are_hidden_until_the_green_nears_the_tips():
     # wall between the camera and the slit), one near the tips is in view.
     # (0.05 mm steps: a fifth of the thinnest tip)
     hidden = [slit_hidden_share(DESIGN, h, 25.0, 0.0, 300, step_mm=0.05) for h in (0.0, 5.0, 9.0)]
-    assert hidden[0] > 0.85 and hidden[1] > 0.75 and hidden[2] < 0.3
+    assert hidden[0] > 0.9 and hidden[1] > 0.9 and hidden[2] < 0.5
     assert slit_hidden_share(SPARSE, 0.0, 25.0, 0.0, 300, step_mm=0.05) < 0.6
 
 

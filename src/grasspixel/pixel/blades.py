@@ -102,6 +102,14 @@ def place_yellow_blades(
     for x0, x1 in design.slit_bounds_x_mm:
         lean_x[beside & (np.abs(cell_hi[:, 0] - x0) < tol)] = design.yellow_slit_overhang_mm
         lean_x[beside & (np.abs(cell_lo[:, 0] - x1) < tol)] = -design.yellow_slit_overhang_mm
+    # The blades of the two outer bands lean outwards, over the foundation's edge, by
+    # yellow_outer_lean_mm (all but their slit-edge column, which leans over the slit): the
+    # front band no longer stands as a wall before the rest of the pixel for a low camera.
+    outer = np.zeros(n)
+    (first_x0, first_x1), (last_x0, last_x1) = design.band_bounds_x_mm[0], design.band_bounds_x_mm[-1]
+    outer[(middle[:, 0] > first_x0) & (middle[:, 0] < first_x1)] = -1.0
+    outer[(middle[:, 0] > last_x0) & (middle[:, 0] < last_x1)] = 1.0
+    lean_x = np.where((lean_x == 0.0) & ~in_slit, outer * design.yellow_outer_lean_mm, lean_x)
     lean = np.column_stack([lean_x, lean_y])
     return YellowBlades(middle + jitter, orientation, lean, cells)
 

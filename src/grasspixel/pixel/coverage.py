@@ -24,6 +24,7 @@ changes until the green nears the yellow tips).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -106,6 +107,33 @@ def _blade_boxes(design: GrassPixelDesign) -> tuple[NDArray, NDArray]:
     return xy.min(axis=1), xy.max(axis=1)
 
 
+_HASH_CELL_MM = 0.5
+
+
+@lru_cache(maxsize=8)
+def _blade_hash(design: GrassPixelDesign) -> tuple[NDArray, NDArray, NDArray]:
+    """A uniform plan grid of ``_HASH_CELL_MM`` cells listing the blades whose box meets each cell.
+
+    Returns the grid origin (2,), its shape (2,) and a (cells, K) table of blade indices padded
+    with -1.
+    """
+    lo, hi = _blade_boxes(design)
+    origin = lo.min(axis=0) - _HASH_CELL_MM
+    shape = np.ceil((hi.max(axis=0) + _HASH_CELL_MM - origin) / _HASH_CELL_MM).astype(int)
+    i0 = np.floor((lo - origin) / _HASH_CELL_MM).astype(int)
+    i1 = np.floor((hi - origin) / _HASH_CELL_MM).astype(int)
+    lists: list[list[int]] = [[] for _ in range(int(shape[0] * shape[1]))]
+    for b in range(len(lo)):
+        for i in range(i0[b, 0], i1[b, 0] + 1):
+            for j in range(i0[b, 1], i1[b, 1] + 1):
+                lists[i * shape[1] + j].append(b)
+    width = max(1, max(len(item) for item in lists))
+    table = np.full((len(lists), width), -1, dtype=np.int64)
+    for c, item in enumerate(lists):
+        table[c, : len(item)] = item
+    return origin, shape, table
+
+
 def yellow_ray_hits(design: GrassPixelDesign, origins_mm: NDArray[np.float64],
                     directions: NDArray[np.float64], lengths_mm: NDArray[np.float64],
                     step_mm: float = 0.02) -> NDArray[np.bool_]:
@@ -114,7 +142,7 @@ def yellow_ray_hits(design: GrassPixelDesign, origins_mm: NDArray[np.float64],
     Parameters
     ----------
     origins_mm, directions, lengths_mm
-        (k, 3) start points, (k, 3) unit directions and (k,) lengths of the segments (mm).
+        (k, 3) start points, (k, 3) or (3,) unit directions and (k,) or scalar lengths (mm).
     step_mm
         Spacing of the points tested along each segment; 0.02 mm is a tenth of the thinnest blade
         tip (0.27 mm at the defaults), so a grazing miss is counted as a hit within that margin.
@@ -127,24 +155,27 @@ def yellow_ray_hits(design: GrassPixelDesign, origins_mm: NDArray[np.float64],
     origins = np.asarray(origins_mm, dtype=float).reshape(-1, 3)
     directions = np.broadcast_to(np.asarray(directions, dtype=float), origins.shape)
     lengths = np.broadcast_to(np.asarray(lengths_mm, dtype=float), (len(origins),))
-    lo, hi = _blade_boxes(design)
+    origin, shape, table = _blade_hash(design)
     hits = np.zeros(len(origins), dtype=bool)
-    for r in range(len(origins)):
-        n = max(2, int(math.ceil(lengths[r] / step_mm)) + 1)
-        points = origins[r] + np.linspace(0.0, lengths[r], n)[:, None] * directions[r]
-        p_lo, p_hi = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
-        near = np.flatnonzero(np.all(lo <= p_hi, axis=1) & np.all(hi >= p_lo, axis=1))
-        if len(near) == 0:
+    n = max(2, int(math.ceil(lengths.max() / step_mm)) + 1)
+    batch = max(1, 200_000 // n)
+    for first in range(0, len(origins), batch):
+        rows = slice(first, first + batch)
+        t = np.linspace(0.0, 1.0, n)[None, :] * lengths[rows, None]
+        points = origins[rows, None, :] + t[..., None] * directions[rows, None, :]
+        ray = np.broadcast_to(np.arange(points.shape[0])[:, None], points.shape[:2])
+        points, ray = points.reshape(-1, 3), ray.reshape(-1)
+        cell = np.floor((points[:, :2] - origin) / _HASH_CELL_MM).astype(int)
+        keep = ((points[:, 2] >= 0.0) & (points[:, 2] <= design.yellow_height_mm)
+                & np.all(cell >= 0, axis=1) & np.all(cell < shape, axis=1))
+        points, ray, cell = points[keep], ray[keep], cell[keep]
+        candidates = table[cell[:, 0] * shape[1] + cell[:, 1]]  # (p, K)
+        pi, ki = np.nonzero(candidates >= 0)
+        if len(pi) == 0:
             continue
-        keep = (points[:, 2] >= 0.0) & (points[:, 2] <= design.yellow_height_mm)
-        points = points[keep]
-        if len(points) == 0:
-            continue
-        # every point against every nearby blade, as (point, blade) pairs
-        pi = np.repeat(np.arange(len(points)), len(near))
-        bi = np.tile(near, len(points))
-        inside = inside_yellow_blades(design, points[pi], bi)
-        hits[r] = bool(inside.any())
+        inside = inside_yellow_blades(design, points[pi], candidates[pi, ki])
+        hit_rays = np.unique(ray[pi[inside]])
+        hits[first + hit_rays] = True
     return hits
 
 

@@ -37,6 +37,8 @@ __all__ = [
     "level_crossings_mm",
     "ShapeMeasurement",
     "measure_shape",
+    "seen_pixel_window_px",
+    "SHAPE_WINDOWS",
 ]
 
 #: Table 4, real space, classroom (3 m, 0 deg): the lengths (mm) mapped to levels 1, 2, 3.
@@ -141,25 +143,71 @@ class ShapeMeasurement:
                 "crossings_mm": np.round(self.crossings_mm, 3).tolist(), "seconds": round(self.seconds, 1)}
 
 
+#: Windows :func:`measure_shape` can measure: the measurement path's own (``measured``) or the
+#: pixel as it is seen with its grass (``seen``, :func:`seen_pixel_window_px`).
+SHAPE_WINDOWS = ("measured", "seen")
+
+
+def seen_pixel_window_px(scene: Any, height_mm: float | None = None) -> tuple[int, int, int, int]:
+    """The full-frame box around the pixel as it is seen: its foundation top and everything above
+    it up to ``height_mm`` (default: the longest green length), i.e. the yellow grass and the green
+    grass at any length.
+
+    The measurement window of the scene bounds the projected foundation top only; seen from 25 deg
+    (3 m) the 10 mm yellow blades of the front band fill three quarters of it and the green that
+    stands above the yellow tips leaves it from the top, so the last millimetres of green change
+    nothing there (docs/pixel.md, "What the camera sees").
+    """
+    from grasspixel.scene.camera import bounding_window
+
+    design = scene.design
+    height = design.max_green_length_mm if height_mm is None else float(height_mm)
+    hx, hy = design.foundation_width_mm / 2e3, design.foundation_depth_mm / 2e3
+    top = np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]])
+    corners = np.concatenate([top, top + [0.0, 0.0, height * 1e-3]]) + scene.target_m
+    return bounding_window(scene.camera.project(corners, scene.viewpoint, scene.target_m), scene.camera,
+                           "pixel as seen")
+
+
 def measure_shape(design: Any, materials: Any, environment: str = "classroom", distance_m: float = 3.0,
                   angle_deg: float = 0.0, lengths_mm: Sequence[float] = FIT_LENGTHS_MM, spp: int = 16,
-                  seed: int = 0, **scene_options: Any) -> ShapeMeasurement:
+                  seed: int = 0, window: str = "measured", **scene_options: Any) -> ShapeMeasurement:
     """Render and measure one viewpoint's colour curve with :func:`grasspixel.measure.sweep`.
 
     ``spp`` is fixed (no pilot, no top-up) so that two designs are compared with the same samples
-    and seed; ``scene_options`` go to the scene (``pixel_top_height_m``, ``camera``).
+    and seed; ``scene_options`` go to the scene (``pixel_top_height_m``, ``camera``). With
+    ``window="seen"`` every length is measured on :func:`seen_pixel_window_px` instead, with the
+    same renderer, chart correction (the sweep's), estimator (16-bit TIFF range) and seeds.
     """
     import time
 
-    from grasspixel.measure.sweep import sweep
-    from grasspixel.scene import Viewpoint
+    from grasspixel.measure.sweep import corrected_window_lab, split_seeds, sweep
+    from grasspixel.render.engine import default_renderer
+    from grasspixel.scene import Viewpoint, build_scene, environment_from_name
 
+    if window not in SHAPE_WINDOWS:
+        raise InputError(f"window: {window!r}; allowed: {', '.join(SHAPE_WINDOWS)}")
     started = time.perf_counter()
-    result = sweep(environment, Viewpoint(distance_m, angle_deg, **_camera_height(scene_options)),
-                   lengths_mm, materials=materials, design=design, spp=spp, seed=seed, top_up=False,
+    if isinstance(environment, str):
+        # the ISO booth is built around the pixel, at its height
+        environment = environment_from_name(environment, scene_options.get("pixel_top_height_m", 0.30))
+    viewpoint = Viewpoint(distance_m, angle_deg, **_camera_height(scene_options))
+    result = sweep(environment, viewpoint, lengths_mm if window == "measured" else lengths_mm[:1],
+                   materials=materials, design=design, spp=spp, seed=seed, top_up=False,
                    chart_image_spp=0, **scene_options)
-    lengths = np.asarray(result.series.lengths_mm, dtype=float)
-    labs = np.asarray(result.series.labs, dtype=float)
+    if window == "measured":
+        lengths = np.asarray(result.series.lengths_mm, dtype=float)
+        labs = np.asarray(result.series.labs, dtype=float)
+    else:
+        renderer = default_renderer()
+        lengths = np.asarray(lengths_mm, dtype=float)
+        labs = np.zeros((len(lengths), 3))
+        for i, length in enumerate(lengths):
+            scene = build_scene(design, float(length), viewpoint, environment, materials, **scene_options)
+            box = seen_pixel_window_px(scene)
+            parts = [renderer.render_window(scene, box, max(1, spp // 2), s, result.max_depth)
+                     for s in split_seeds(seed, 2)]
+            labs[i] = corrected_window_lab(parts, result.correction, "tiff")
     share = share_curve(labs)
     from grasspixel.color import delta_e00
 

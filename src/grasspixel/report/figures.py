@@ -35,7 +35,7 @@ import hashlib
 import io
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
 
@@ -59,6 +59,9 @@ __all__ = [
     "figure_mapping",
     "figure_image_strip",
     "figure_viewpoint_map",
+    "figure_share_curves",
+    "figure_closeups",
+    "read_closeups",
     "render_figure",
     "RenderedFigure",
     "write_figure",
@@ -637,10 +640,11 @@ class FigureSet:
     viewpoint_map: list[RenderedFigure]
     viewpoint_rows: dict[str, list[dict]]
     notes: dict[str, list[str]]
+    shape: list[RenderedFigure] = field(default_factory=list)
 
     def all(self) -> list[RenderedFigure]:
         """Every figure, in report order."""
-        return [*self.lab_3d, *self.mapping, *self.strips, *self.viewpoint_map]
+        return [*self.lab_3d, *self.mapping, *self.strips, *self.viewpoint_map, *self.shape]
 
 
 def _slug(key: tuple[str, float, float]) -> str:
@@ -678,6 +682,106 @@ def _read_image(path: Path) -> NDArray:
     if image.dtype.kind in "ui":
         image = image.astype(np.float64) / np.iinfo(image.dtype).max
     return np.clip(image[..., :3], 0.0, 1.0)
+
+
+# --------------------------------------------------------------------------------------------------
+# The colour curve's shape and close-ups (issue 10)
+
+
+def figure_share_curves(environment: str, series_by_source: Mapping[str, Mapping[tuple[str, float, float], LabSeries]],
+                        table4_lists: Mapping[int, Sequence[float]] | None = None,
+                        table4_key: tuple[str, float, float] = ("classroom", 3.0, 0.0),
+                        levels: int = 5) -> Figure:
+    """The curve dE00(0, L) / dE00(0, L_max) over the green length L at every viewpoint of a room.
+
+    One panel per viewpoint (rows: angle, columns: distance); dashed lines at the level shares
+    n / (levels - 1). On the ``table4_key`` panel the paper's real lists of Table 4 are drawn as
+    bars at their level's share, spanning the listed lengths (dots at each listed length).
+
+    Parameters
+    ----------
+    environment
+        The room whose viewpoints are drawn.
+    series_by_source
+        ``{"CG": {key: LabSeries}, "reference": {...}}``; a source may be empty.
+    table4_lists
+        ``{level: lengths}`` (e.g. :data:`grasspixel.pixel.shape.TABLE4_REAL_LISTS_MM`), or None.
+    """
+    from grasspixel.pixel.shape import share_curve
+
+    colors = {"CG": CG_COLOR, "reference": REAL_COLOR}
+    keys = sorted({k for series in series_by_source.values() for k in series if k[0] == environment})
+    distances, angles = _grid(keys)
+    with matplotlib.rc_context(_RC):
+        fig = _new_figure(1.9 * max(len(distances), 1) + 0.6, 1.55 * max(len(angles), 1) + 0.6)
+        axes = fig.subplots(max(len(angles), 1), max(len(distances), 1), squeeze=False, sharex=True, sharey=True)
+        for r, angle in enumerate(angles):
+            for c, distance in enumerate(distances):
+                ax = axes[r][c]
+                key = (environment, distance, angle)
+                for n in range(1, levels - 1):
+                    ax.axhline(n / (levels - 1), color="0.8", lw=0.6, ls="--")
+                for source, series in series_by_source.items():
+                    if key not in series:
+                        continue
+                    s = series[key]
+                    try:
+                        share = share_curve(s.labs)
+                    except InputError:
+                        continue
+                    ax.plot(s.lengths_mm, share, "-o", ms=2.0, lw=1.0, color=colors.get(source, "k"), label=source)
+                if table4_lists and key == tuple(table4_key):
+                    for level, lengths in table4_lists.items():
+                        y = level / (levels - 1)
+                        ax.plot([min(lengths), max(lengths)], [y, y], color="#2ca02c", lw=3.0, alpha=0.6,
+                                solid_capstyle="butt", label="Table 4 (real)" if level == 1 else None)
+                        ax.plot(list(lengths), [y] * len(lengths), "|", color="#2ca02c", ms=6)
+                ax.set_title(f"d={distance:g} m, {angle:g} deg")
+                ax.set_ylim(-0.1, 1.15)
+                if r == len(angles) - 1:
+                    ax.set_xlabel("green length L (mm)")
+                if c == 0:
+                    ax.set_ylabel("dE00(0,L)/dE00(0,max)")
+        handles, labels = [], []
+        for ax in np.ravel(axes):
+            for h, lab in zip(*ax.get_legend_handles_labels()):
+                if lab not in labels:
+                    handles.append(h)
+                    labels.append(lab)
+        if handles:
+            fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
+        fig.suptitle(f"Share of the colour change over length, {environment}")
+    return fig
+
+
+def read_closeups(folder: str | os.PathLike) -> list[tuple[float, NDArray]]:
+    """``(length_mm, image)`` of every ``closeup_<length>mm.png`` in ``folder``, by length."""
+    folder = Path(folder)
+    found = []
+    if not folder.is_dir():
+        return found
+    for path in folder.glob("closeup_*mm.png"):
+        try:
+            length = float(path.stem[len("closeup_"):-2])
+        except ValueError:
+            continue
+        found.append((length, _read_image(path)))
+    return sorted(found, key=lambda item: item[0])
+
+
+def figure_closeups(title: str, images: Sequence[tuple[float, NDArray]]) -> Figure:
+    """Close oblique pictures of the pixel (``grasspixel render --closeup``) side by side, by length."""
+    with matplotlib.rc_context(_RC):
+        fig = _new_figure(3.2 * max(len(images), 1) + 0.2, 2.6, layout=None)
+        fig.subplots_adjust(left=0.01, right=0.99, bottom=0.02, top=0.8, wspace=0.04)
+        for i, (length, image) in enumerate(images):
+            ax = fig.add_subplot(1, len(images), i + 1)
+            ax.imshow(image, interpolation="lanczos")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_title(f"{length:g} mm")
+        fig.suptitle(title)
+    return fig
 
 
 def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110,
@@ -788,4 +892,22 @@ def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110,
             f"length (the range of colours the pixel can show). Right: the largest number of levels N "
             f"(2..{max_levels}) for which the colour-scale mapping is feasible at tolerance {tolerance:g}.",
         ))
-    return FigureSet(lab_3d, mapping_figures, strips, viewpoint_figures, viewpoint_rows, notes)
+    shape_figures = []
+    from grasspixel.pixel.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW
+
+    sources = {"CG": results.cg, "reference": results.real}
+    for environment in results.environments:
+        shape_figures.append(rendered(
+            figure_share_curves(environment, sources, TABLE4_REAL_LISTS_MM, TABLE4_VIEW),
+            f"shape_{_safe_name(environment)}", f"Colour change over length, {environment}",
+            "dE00(0, L) / dE00(0, longest) per viewpoint: where a curve crosses the dashed lines are the "
+            "lengths of levels 1 to 3. Green bars (classroom, 3 m, 0 deg): the real pixel's lists of Table 4 "
+            "of the paper (the only real data on the curve's shape).",
+        ))
+    closeups = read_closeups(Path(results.directory) / "closeups")
+    if closeups:
+        shape_figures.append(rendered(
+            figure_closeups("Close-ups of the pixel", closeups), "closeups", "Close-ups of the pixel",
+            "Close oblique full-frame renders (grasspixel render --closeup) at the green lengths shown.",
+        ))
+    return FigureSet(lab_3d, mapping_figures, strips, viewpoint_figures, viewpoint_rows, notes, shape_figures)

@@ -165,7 +165,7 @@ def _section_header(results: Results) -> str:
 def _nav() -> str:
     items = [("table3", "Table 3: CG vs reference"), ("fig8", "Fig. 8: L*a*b* series"),
              ("mapping", "Colour-scale mapping (Table 4, Fig. 10)"), ("viewpoints", "Viewpoint map"),
-             ("calibration", "Calibration"), ("chart", "Chart check"), ("settings", "Settings")]
+             ("shape", "Colour change over length"), ("calibration", "Calibration"), ("chart", "Chart check"), ("settings", "Settings")]
     return "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
 
 
@@ -500,12 +500,27 @@ def _section_settings(results: Results) -> str:
     return "\n".join(parts)
 
 
+def _section_shape(figures: FigureSet) -> str:
+    """The colour curve over length at every viewpoint, against Table 4, and the close-ups."""
+    shape = getattr(figures, "shape", [])
+    if not shape:
+        return ""
+    return (
+        '<section id="shape"><h2>Colour change over length</h2>'
+        "<p>How much of the colour change from the shortest to the longest length each length shows, "
+        "dE00(0, L) / dE00(0, longest), at each viewpoint: its shape sets the lengths of the levels. The "
+        "only real data on it is Table 4 of the paper (classroom, 3 m, 0 deg), drawn on that panel.</p>"
+        + "".join(_figure_html(f) for f in shape) + "</section>"
+    )
+
+
 def render_html(results: Results, figures: FigureSet) -> str:
     """Compose ``report.html`` (a string) from the results and their rendered figures."""
     title = "grasspixel report" + (f" ({SYNTHETIC_NOTICE})" if results.synthetic_reference else "")
     body = "\n".join([
         _section_header(results), _nav(), _section_table3(results), _section_fig8(results, figures),
-        _section_mapping(results, figures), _section_viewpoints(results, figures), _section_calibration(results),
+        _section_mapping(results, figures), _section_viewpoints(results, figures), _section_shape(figures),
+        _section_calibration(results),
         _section_chart(results), _section_settings(results),
     ])
     return (
