@@ -100,6 +100,34 @@ def evaluate(changes: dict, spp: int, views=None, model: str = "thin", window: s
             "seconds": round(shape.seconds, 1)}
 
 
+def draw_curves(path: str, room: str, spp: int, model: str, window: str) -> int:
+    """The curve dE00(0, L) / dE00(0, 15) of the default design at the paper's 12 viewpoints."""
+    from pathlib import Path
+
+    from grasspixel.fileio import atomic_path
+    from grasspixel.pixel import GrassPixelDesign
+    from grasspixel.pixel.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW, measure_shape
+    from grasspixel.report.figures import figure_share_curves, render_figure
+    from grasspixel.scene.camera import PAPER_VIEWPOINTS
+    from grasspixel.tables import LabSeries
+
+    series, rows = {}, []
+    for view in PAPER_VIEWPOINTS:
+        shape = measure_shape(GrassPixelDesign(), calibrated_materials(model), room, view.distance_m,
+                              view.angle_deg, spp=spp, window=window)
+        key = (room, view.distance_m, view.angle_deg)
+        series[key] = LabSeries(room, view.distance_m, view.angle_deg, shape.lengths_mm, shape.labs)
+        rows.append({"viewpoint": list(key), **shape.to_dict()})
+        print(f"{room} d={view.distance_m:g} theta={view.angle_deg:g}: levels {shape.to_dict()['crossings_mm']} mm, "
+              f"dE00(0,15) {shape.delta_e_ends:.1f}", file=sys.stderr, flush=True)
+    png, _ = render_figure(figure_share_curves(room, {"CG": series}, TABLE4_REAL_LISTS_MM, TABLE4_VIEW))
+    with atomic_path(path) as tmp:
+        Path(tmp).write_bytes(png)
+    print(json.dumps({"bench": "geometry_fit --curves", "room": room, "spp": spp, "model": model,
+                      "window": window, "viewpoints": rows}, indent=1))
+    return 0
+
+
 def _line(record: dict) -> str:
     changes = ", ".join(f"{k}={v:.3g}" for k, v in record["changes"].items()) or "defaults"
     ends = ", ".join(f"{k} {v:.1f}" for k, v in record["delta_e_ends"].items())
@@ -117,6 +145,9 @@ def main(argv=None) -> int:
     parser.add_argument("--window", default="seen", choices=("seen", "measured"),
                         help="seen (default): the pixel as seen with its grass; measured: the sweep's window")
     parser.add_argument("--out", default=None, help="also write the JSON document here")
+    parser.add_argument("--curves", default=None, metavar="PNG",
+                        help="draw the curve at the 12 viewpoints of --room (with Table 4) to this PNG")
+    parser.add_argument("--room", default="classroom", help="room of --curves (default classroom)")
     args = parser.parse_args(argv)
 
     from grasspixel.pixel import GrassPixelDesign
@@ -131,6 +162,8 @@ def main(argv=None) -> int:
         print(_line(record), file=sys.stderr, flush=True)
         return record
 
+    if args.curves:
+        return draw_curves(args.curves, args.room, args.spp, args.model, args.window)
     if args.check or args.evaluate is not None:
         changes = json.loads(args.evaluate) if args.evaluate else {}
         run(changes, MAPPABLE_VIEWS if args.check else None)

@@ -48,12 +48,12 @@ def test_plan_cover_of_upright_blades_is_their_base_area():
 
 
 def test_plan_cover_of_the_design():
-    # Leaning blades sweep their sections sideways: the design covers almost two thirds of the
+    # Leaning blades sweep their sections sideways: the design covers two thirds of the
     # solid top from above (the sparse field of 164 blades covered 13 %), more than its bases.
     cover = yellow_plan_cover(DESIGN, resolution_mm=0.1, height_samples=11)
     upright = DESIGN.yellow_blade_count * _polygon_area_mm2(DESIGN) / _solid_area_mm2(DESIGN)
     assert upright < cover < 0.7
-    assert cover == pytest.approx(0.64, abs=0.03)
+    assert cover == pytest.approx(0.66, abs=0.03)
     assert yellow_plan_cover(SPARSE, resolution_mm=0.1, height_samples=11) < 0.15
 
 
@@ -75,15 +75,15 @@ def test_ray_caster_against_a_row_of_round_posts():
 
 
 def test_side_opacity_of_the_design():
-    # A line of sight at 25 deg (the camera at 3 m) across 5 mm of the field meets a blade in 92 of
+    # A line of sight at 25 deg (the camera at 3 m) across 5 mm of the field meets a blade in 93 of
     # 100 cases across the slits (theta = 0; the columns' different leans close the grid's lanes)
     # and in 3 of 4 along them; the sparse field of 164 blades let 60 % through.
     n = 1500
     sigma = math.sqrt(0.25 / n)
     across = yellow_side_opacity(DESIGN, 25.0, 0.0, 5.0, n)
     along = yellow_side_opacity(DESIGN, 25.0, 90.0, 5.0, n)
-    assert across == pytest.approx(0.92, abs=4 * sigma)
-    assert along == pytest.approx(0.75, abs=4 * sigma)
+    assert across == pytest.approx(0.935, abs=4 * sigma)
+    assert along == pytest.approx(0.76, abs=4 * sigma)
     assert yellow_side_opacity(SPARSE, 25.0, 0.0, 5.0, n) < 0.45
 
 
@@ -130,7 +130,7 @@ def test_no_yellow_blade_enters_another():
 
 def test_the_yellow_blades_stay_out_of_the_green_blades_travel():
     d = DESIGN
-    assert d.yellow_slit_reach_mm > 0.5  # the edge blades do lean over the slits
+    assert d.yellow_slit_reach_mm > 0.3  # the edge blades do lean over the slits
     points = _surface_points(d).reshape(-1, 3)
     green_ranges = d.green_x_ranges_mm
     y0, y1 = d.green_y_range_mm

@@ -86,7 +86,7 @@ class GrassPixelDesign:
     yellow_height_mm: float = 10.0
     yellow_semi_major_mm: float = 0.45
     yellow_semi_minor_mm: float = 0.30
-    yellow_tip_scale: float = 0.8
+    yellow_tip_scale: float = 0.84
     yellow_rows_per_band: int = 4
     yellow_cells_along_slit: int = 24
     yellow_cells_per_end: int = 4
@@ -94,8 +94,8 @@ class GrassPixelDesign:
     yellow_jitter_mm: float = 0.0
     yellow_lean_mm: float = 2.5
     yellow_clearance_mm: float = 0.05
-    yellow_slit_overhang_mm: float = 1.3
-    yellow_outer_lean_mm: float = 2.5
+    yellow_slit_overhang_mm: float = 0.5
+    yellow_outer_lean_mm: float = 2.17
     yellow_section_vertices: int = 10
     yellow_segments: int = 4
 
