@@ -87,3 +87,23 @@ def test_share_curve_figure_draws_every_viewpoint_and_table4():
     assert len(other.get_lines()) == 3 + 1
     png, svg = render_figure(fig)
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and b"<svg" in svg
+
+
+def test_closeup_view_frames_the_pixel_closely():
+    import math
+
+    from grasspixel.commands.render import CLOSEUP_DISTANCE_M, closeup_view
+    from grasspixel.errors import InputError
+    from grasspixel.scene.camera import Camera
+
+    view, camera = closeup_view(30.0, 35.0)
+    offset = view.position_m() - np.array([0.0, 0.0, 0.30])
+    assert np.linalg.norm(offset) == pytest.approx(CLOSEUP_DISTANCE_M)
+    assert math.degrees(math.asin(offset[2] / CLOSEUP_DISTANCE_M)) == pytest.approx(35.0)
+    # the 33.5 mm foundation top fills most of the frame's width
+    hx = 0.01675
+    corners = np.array([[-hx, -hx, 0.3], [hx, -hx, 0.3], [hx, hx, 0.3], [-hx, hx, 0.3]])
+    x = camera.project(corners, view, (0.0, 0.0, 0.3))[:, 0]
+    assert 0.5 * camera.width_px < x.max() - x.min() < Camera().width_px
+    with pytest.raises(InputError, match="closeup-elevation-deg"):
+        closeup_view(0.0, 95.0)

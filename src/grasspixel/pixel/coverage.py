@@ -241,8 +241,8 @@ def yellow_side_opacity(design: GrassPixelDesign, elevation_deg: float = 25.0, a
 
     Examples
     --------
-    >>> round(yellow_side_opacity(GrassPixelDesign(), ray_count=200), 1)
-    1.0
+    >>> round(yellow_side_opacity(GrassPixelDesign(), azimuth_deg=0.0, ray_count=1500), 2)
+    0.94
     """
     elevation = _check_angle("elevation_deg", elevation_deg, 0.0, 90.0)
     if not (math.isfinite(path_mm) and path_mm > 0):

@@ -13,14 +13,22 @@ choices the paper leaves open, each a field that can be changed:
 * Yellow grass: blades of oval (elliptic) section standing ``yellow_height_mm`` = 10.0 mm above the
   foundation top, one per cell of a grid over the solid top (``yellow_rows_per_band`` columns per
   band, ``yellow_cells_along_slit`` cells along the slits, ``yellow_cells_per_end`` cells in each end
-  rim, ``yellow_columns_per_slit`` columns over each slit's end rims), jittered, randomly oriented,
-  tapered and leaning; their flat tips are all exactly at 10.0 mm.
+  rim, ``yellow_columns_per_slit`` columns over each slit's end rims): by default 608 blades on a
+  1.0 mm pitch, as dense as a printed part of 0.9 x 0.6 mm blades can be, because from the paper's
+  25 to 54 deg views a 10 mm yellow field must hide the slits' content until the green nears the
+  tips (Table 4). Randomly oriented, tapered (``yellow_tip_scale``), and leaning: each grid column
+  along the slits by its own share of ``yellow_lean_mm`` (no two blades can meet), the blades on a
+  slit's edge over it (``yellow_slit_overhang_mm``; the green is planted clear of their reach), the
+  outer bands outwards (``yellow_outer_lean_mm``); the free values are fitted to Table 4 by
+  ``bench/geometry_fit.py``. Their flat tips are all exactly at 10.0 mm.
 * Green grass: flat polypropylene strips planted on the pin top in a stratified grid inside each
   slit (``green_columns_per_slit`` x ``green_rows_per_slit`` blades per slit), ``green_blade_length_mm``
   = 50 mm long (our reading of the paper's "with a length of 50 mm"), bent above the foundation by
   self-weight from a random lean and natural curvature (see :mod:`grasspixel.pixel.elastica`).
   Their flat faces are parallel to the slit walls, so they bend across the slits, fanning out from
   each slit's centre line (``green_bend_azimuth_deg`` = 0; 90 makes them bend along the slits).
+  The yellow blades beside a slit hold its green blades upright up to ``green_confined_height_mm``
+  (10 mm, the yellow tips); the elastica is clamped there.
 * Pin: 24.0 x 24.0 x 65.0 mm (black PLA), below the foundation, moving along z.
 * Frame: aluminium, 110 x 110 x 300 mm: four square posts, top and bottom rails of the same square
   profile and a top plate with a square opening holding the foundation, its top flush with the
@@ -66,7 +74,7 @@ class GrassPixelDesign:
     >>> [round(x, 2) for x in design.slit_centers_x_mm]
     [-9.8, 0.0, 9.8]
     >>> design.green_blade_count, design.yellow_blade_count
-    (144, 164)
+    (144, 608)
     >>> GrassPixelDesign(slit_width_mm=40.0)
     Traceback (most recent call last):
     ...

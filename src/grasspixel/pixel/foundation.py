@@ -108,9 +108,9 @@ def build_yellow_part(design: GrassPixelDesign) -> tuple[TriangleMesh, YellowBla
     --------
     >>> mesh, blades = build_yellow_part(GrassPixelDesign())
     >>> mesh.is_watertight(), len(blades.center_mm)
-    (True, 164)
+    (True, 608)
     >>> [round(float(v), 3) for v in mesh.bounds()[1]]
-    [16.75, 16.75, 10.0]
+    [18.785, 19.032, 10.0]
     """
     xs, ys, is_open, _ = foundation_grid_mm(design)
     nx, ny = len(xs) - 1, len(ys) - 1

@@ -69,7 +69,7 @@ def share_curve(labs: ArrayLike) -> NDArray[np.float64]:
     Examples
     --------
     >>> share_curve([[60, 0, 40], [58, -4, 38], [55, -10, 35]]).round(3).tolist()
-    [0.0, 0.38, 1.0]
+    [0.0, 0.395, 1.0]
     """
     from grasspixel.color import delta_e00
 
