@@ -13,14 +13,22 @@ choices the paper leaves open, each a field that can be changed:
 * Yellow grass: blades of oval (elliptic) section standing ``yellow_height_mm`` = 10.0 mm above the
   foundation top, one per cell of a grid over the solid top (``yellow_rows_per_band`` columns per
   band, ``yellow_cells_along_slit`` cells along the slits, ``yellow_cells_per_end`` cells in each end
-  rim, ``yellow_columns_per_slit`` columns over each slit's end rims), jittered, randomly oriented,
-  tapered and leaning; their flat tips are all exactly at 10.0 mm.
+  rim, ``yellow_columns_per_slit`` columns over each slit's end rims): by default 608 blades on a
+  1.0 mm pitch, as dense as a printed part of 0.9 x 0.6 mm blades can be, because from the paper's
+  25 to 54 deg views a 10 mm yellow field must hide the slits' content until the green nears the
+  tips (Table 4). Randomly oriented, tapered (``yellow_tip_scale``), and leaning: each grid column
+  along the slits by its own share of ``yellow_lean_mm`` (no two blades can meet), the blades on a
+  slit's edge over it (``yellow_slit_overhang_mm``; the green is planted clear of their reach), the
+  outer bands outwards (``yellow_outer_lean_mm``); the free values are fitted to Table 4 by
+  ``bench/geometry_fit.py``. Their flat tips are all exactly at 10.0 mm.
 * Green grass: flat polypropylene strips planted on the pin top in a stratified grid inside each
   slit (``green_columns_per_slit`` x ``green_rows_per_slit`` blades per slit), ``green_blade_length_mm``
   = 50 mm long (our reading of the paper's "with a length of 50 mm"), bent above the foundation by
   self-weight from a random lean and natural curvature (see :mod:`grasspixel.pixel.elastica`).
   Their flat faces are parallel to the slit walls, so they bend across the slits, fanning out from
   each slit's centre line (``green_bend_azimuth_deg`` = 0; 90 makes them bend along the slits).
+  The yellow blades beside a slit hold its green blades upright up to ``green_confined_height_mm``
+  (10 mm, the yellow tips); the elastica is clamped there.
 * Pin: 24.0 x 24.0 x 65.0 mm (black PLA), below the foundation, moving along z.
 * Frame: aluminium, 110 x 110 x 300 mm: four square posts, top and bottom rails of the same square
   profile and a top plate with a square opening holding the foundation, its top flush with the
@@ -67,7 +75,7 @@ class GrassPixelDesign:
     >>> [round(x, 2) for x in design.slit_centers_x_mm]
     [-9.8, 0.0, 9.8]
     >>> design.green_blade_count, design.yellow_blade_count
-    (144, 164)
+    (144, 608)
     >>> GrassPixelDesign(slit_width_mm=40.0)
     Traceback (most recent call last):
     ...
@@ -87,14 +95,16 @@ class GrassPixelDesign:
     yellow_height_mm: float = 10.0
     yellow_semi_major_mm: float = 0.45
     yellow_semi_minor_mm: float = 0.30
-    yellow_tip_scale: float = 0.45
-    yellow_rows_per_band: int = 2
-    yellow_cells_along_slit: int = 12
-    yellow_cells_per_end: int = 2
-    yellow_columns_per_slit: int = 3
-    yellow_jitter_mm: float = 0.30
-    yellow_lean_mm: float = 1.0
-    yellow_clearance_mm: float = 0.10
+    yellow_tip_scale: float = 0.84
+    yellow_rows_per_band: int = 4
+    yellow_cells_along_slit: int = 24
+    yellow_cells_per_end: int = 4
+    yellow_columns_per_slit: int = 4
+    yellow_jitter_mm: float = 0.0
+    yellow_lean_mm: float = 2.5
+    yellow_clearance_mm: float = 0.05
+    yellow_slit_overhang_mm: float = 0.5
+    yellow_outer_lean_mm: float = 2.17
     yellow_section_vertices: int = 10
     yellow_segments: int = 4
 
@@ -107,6 +117,7 @@ class GrassPixelDesign:
     green_lean_max_deg: float = 15.0
     green_lean_length_mm: float = 2.0
     green_curvature_max_per_mm: float = 0.02
+    green_confined_height_mm: float = 10.0
     green_orientation_jitter_deg: float = 25.0
     green_bend_azimuth_deg: float = 0.0
     green_clearance_mm: float = 0.05
@@ -167,6 +178,7 @@ class GrassPixelDesign:
             "yellow_jitter_mm", "yellow_lean_mm", "yellow_clearance_mm", "green_lean_max_deg",
             "green_curvature_max_per_mm", "green_orientation_jitter_deg", "green_clearance_mm",
             "gravity_m_s2", "max_green_length_mm", "frame_clearance_mm", "seed",
+            "green_confined_height_mm", "yellow_slit_overhang_mm", "yellow_outer_lean_mm",
         ]
         for name in non_negative:
             if getattr(self, name) < 0:
@@ -217,6 +229,17 @@ class GrassPixelDesign:
                 f"semi-major axis + jitter + clearance = {need:g} mm must not exceed half the smallest "
                 f"yellow cell, {half_cell:g} mm (fewer cells or smaller blades)",
             )
+
+        if self.green_confined_height_mm > self.yellow_height_mm:
+            raise _fail("green_confined_height_mm", self.green_confined_height_mm,
+                        f"must not exceed yellow_height_mm = {self.yellow_height_mm} (the yellow blades "
+                        "beside the slits are what holds the green blades upright)")
+
+        reach = self.yellow_slit_reach_mm
+        if 2.0 * (reach + self.green_clearance_mm) >= self.slit_width_mm:
+            raise _fail("yellow_slit_overhang_mm", self.yellow_slit_overhang_mm,
+                        f"the slit-edge yellow blades reach {reach:g} mm over each side of a "
+                        f"{self.slit_width_mm:g} mm slit and must leave the green blades room")
 
         # Green blades on the pin inside the slits.
         if self.green_blade_thickness_mm > self.green_blade_width_mm:
@@ -316,9 +339,24 @@ class GrassPixelDesign:
         )
 
     @property
+    def yellow_slit_reach_mm(self) -> float:
+        """How far the slit-edge yellow blades reach over a slit, at most (mm; 0: not at all).
+
+        A section at height fraction f has its centre ``yellow_slit_overhang_mm * f^2`` towards the
+        slit and a half-extent of at most ``yellow_semi_major_mm * (1 + (tip_scale - 1) f)``; the
+        base centre stands half a band cell (less the jitter) from the edge. The reach is largest at
+        the base or the tip (convex in f), and the base never reaches the slit.
+        """
+        half_cell = 0.5 * self.yellow_cell_sizes_mm[0] - self.yellow_jitter_mm
+        tip = self.yellow_slit_overhang_mm - half_cell + self.yellow_semi_major_mm * self.yellow_tip_scale
+        return float(max(0.0, tip))
+
+    @property
     def green_x_ranges_mm(self) -> tuple[tuple[float, float], ...]:
-        """Per slit, the x range where green blades stand: the slit over the pin, less clearance."""
-        c, hp = self.green_clearance_mm, 0.5 * self.pin_width_mm
+        """Per slit, the x range where green blades stand: the slit over the pin, less clearance and
+        less the yellow blades' reach over it (:attr:`yellow_slit_reach_mm`), so the green blades'
+        travel never meets a yellow blade."""
+        c, hp = self.green_clearance_mm + self.yellow_slit_reach_mm, 0.5 * self.pin_width_mm
         return tuple((max(x0, -hp) + c, min(x1, hp) - c) for x0, x1 in self.slit_bounds_x_mm)
 
     @property
