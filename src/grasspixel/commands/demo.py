@@ -60,16 +60,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=None, help="results directory (default: results/demo)")
     parser.add_argument("--cache", type=Path, default=None, help="render cache folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    from grasspixel.commands.run import add_cluster_arguments
+
+    add_cluster_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from grasspixel.commands.run import print_summary
+    from grasspixel.commands.run import cluster_settings, print_summary
     from grasspixel.experiment import parse_experiment
     from grasspixel.experiment.runner import SYNTHETIC_NOTICE, run_experiment
 
+    cluster = cluster_settings(args)
     data = demo_experiment(quick=args.quick)
     config = parse_experiment(data, Path.cwd(), default_name=data["experiment"]["name"])
     console = Console(stderr=True)
@@ -77,6 +81,6 @@ def run(args: argparse.Namespace) -> int:
                   f"({SYNTHETIC_NOTICE}).")
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,
-                             command_hint=f"grasspixel demo{' --quick' if args.quick else ''}")
+                             command_hint=f"grasspixel demo{' --quick' if args.quick else ''}", cluster=cluster)
     print_summary(summary, console)
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-__all__ = ["register", "run", "print_summary"]
+__all__ = ["register", "run", "print_summary", "add_cluster_arguments", "cluster_settings"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -21,7 +21,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--cache", type=Path, default=None,
                         help="render cache folder (default: $XDG_CACHE_HOME/grasspixel)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_cluster_arguments(parser)
     parser.set_defaults(func=run)
+
+
+def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--workers N`` and ``--scheduler ADDRESS`` (docs/cluster.md), shared by ``run`` and ``demo``."""
+    group = parser.add_argument_group("cluster (docs/cluster.md)")
+    group.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="run the viewpoints on a local Dask cluster of N worker processes")
+    group.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run the viewpoints on a running Dask cluster, e.g. tcp://HOST:8786")
+
+
+def cluster_settings(args: argparse.Namespace):
+    """The :class:`~grasspixel.experiment.distributed.ClusterSettings` the flags ask for (None: none)."""
+    if args.workers is None and args.scheduler is None:
+        return None
+    from grasspixel.experiment.distributed import ClusterSettings
+
+    return ClusterSettings(workers=args.workers, scheduler=args.scheduler)
 
 
 def print_summary(summary, console) -> None:
@@ -52,10 +71,11 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.experiment import load_experiment
     from grasspixel.experiment.runner import run_experiment
 
+    cluster = cluster_settings(args)
     config = load_experiment(args.experiment)
     console = Console(stderr=True)
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,
-                             command_hint=f"grasspixel run {args.experiment}")
+                             command_hint=f"grasspixel run {args.experiment}", cluster=cluster)
     print_summary(summary, console)
     return 0

@@ -167,6 +167,7 @@ class RunState:
     views: list[View]
     simulator: SimulatorSettings
     progress: Any
+    cluster: dict[str, Any] | None = None  # manifest record of a run on a Dask cluster
 
     @property
     def lengths_mm(self) -> list[float]:
@@ -560,9 +561,55 @@ class ExperimentChain:
                         views=views, simulator=SimulatorSettings.from_config(config, design, cache),
                         progress=progress)
 
+    def run_on_cluster(self, state: RunState, cluster: Any, console: Any) -> tuple[Reference, Calibration,
+                                                                                   list[SweepOutcome]]:
+        """Steps 1-3 on a Dask cluster (:mod:`grasspixel.experiment.distributed`, ``docs/cluster.md``).
+
+        One task per viewpoint: its reference, calibration and sweep on one worker
+        (:func:`run_view_task`), its scenes loaded there once and released at the end. A joint
+        calibration needs every viewpoint's evaluator at once, so in ``joint`` mode the tasks make
+        the references and the client calibrates and sweeps. Results are merged in viewpoint
+        order, so the tables are those of a serial run.
+        """
+        from grasspixel.experiment.distributed import map_tasks
+
+        joint = bool(self.config.has_reference and self.config.calibration_mode == "joint")
+        tasks = [ViewTask(self, view, str(state.out_dir), str(state.cache.directory), reference_only=joint)
+                 for view in state.views]
+        state.progress.describe(f"cluster    0 of {len(tasks)} viewpoints")
+        done = [0]
+
+        def on_done(index: int, result: "ViewResult", cost: Any) -> None:
+            done[0] += 1
+            state.progress.describe(f"cluster    {done[0]} of {len(tasks)} viewpoints")
+            state.progress.advance(1)
+
+        outcomes = map_tasks(run_view_task, tasks, cluster, names=[v.label for v in state.views], console=console,
+                             on_done=on_done)
+        reference, calibration, sweeps = Reference(), Calibration(), []
+        for task, (result, cost) in zip(tasks, outcomes):
+            reference.series.update(result.reference.series)
+            reference.charts.update(result.reference.charts)
+            reference.settings = reference.settings or result.reference.settings
+            calibration.extend(result.calibration)
+            sweeps.extend(result.sweeps)
+            for name, value in result.cache_stats.items():
+                setattr(state.cache.stats, name, getattr(state.cache.stats, name) + value)
+        state.cluster = {
+            "scheduler": cluster.scheduler,
+            "workers": cluster.workers,
+            "tasks": [dict(view=task.view.label, **cost.to_dict()) for task, (_, cost) in zip(tasks, outcomes)],
+        }
+        if joint:
+            calibration, sweeps = self.calibrate_and_sweep(state, reference)
+        return reference, calibration, sweeps
+
     def run(self, out_dir: str | Path | None = None, cache_dir: str | Path | None = None, console: Any = None,
-            progress: bool = True, report: bool = True, command_hint: str = "grasspixel run") -> RunSummary:
-        """Run every step and write the results directory (see ``docs/experiment.md``)."""
+            progress: bool = True, report: bool = True, command_hint: str = "grasspixel run",
+            cluster: Any = None) -> RunSummary:
+        """Run every step and write the results directory (see ``docs/experiment.md``); with a
+        ``cluster`` (:class:`grasspixel.experiment.distributed.ClusterSettings`) steps 1-3 run on
+        Dask workers (:meth:`run_on_cluster`)."""
         from rich.console import Console
 
         config = self.config
@@ -575,9 +622,15 @@ class ExperimentChain:
         per_view = (lengths + (lengths + REFERENCE_CHART_PATCHES if config.synthetic_reference is not None else 0)
                     + (CALIBRATION_PROGRESS_UNITS if config.has_reference else 0))
         display.total = len(state.views) * per_view
+        if cluster is not None and cluster.distributed:  # one unit per viewpoint task (and a joint fit here)
+            joint = config.has_reference and config.calibration_mode == "joint"
+            display.total = len(state.views) * (1 + (lengths + CALIBRATION_PROGRESS_UNITS if joint else 0))
         with _interrupt_message(console, command_hint), display:
-            reference = self.reference(state)
-            calibration, sweeps = self.calibrate_and_sweep(state, reference)
+            if cluster is not None and cluster.distributed:
+                reference, calibration, sweeps = self.run_on_cluster(state, cluster, console)
+            else:
+                reference = self.reference(state)
+                calibration, sweeps = self.calibrate_and_sweep(state, reference)
         comparison = self.compare(state, reference, sweeps)
         mapping = self.map(state, reference, sweeps, comparison)
         write_results(state, reference, calibration, sweeps, comparison, mapping)
@@ -599,6 +652,7 @@ def run_experiment(
     progress: bool = True,
     report: bool = True,
     command_hint: str = "grasspixel run",
+    cluster: Any = None,
 ) -> RunSummary:
     """Run an experiment and write its results directory (see ``docs/experiment.md``).
 
@@ -621,13 +675,72 @@ def run_experiment(
         Build figures and ``report.html`` at the end.
     command_hint
         The command that resumes the run, for the message after Ctrl-C.
+    cluster
+        :class:`grasspixel.experiment.distributed.ClusterSettings`: run the viewpoints on a Dask
+        cluster (``docs/cluster.md``); None runs them here.
 
     Returns
     -------
     RunSummary
     """
     return ExperimentChain(config).run(out_dir=out_dir, cache_dir=cache_dir, console=console, progress=progress,
-                                       report=report, command_hint=command_hint)
+                                       report=report, command_hint=command_hint, cluster=cluster)
+
+
+# --------------------------------------------------------------------------------------------------
+# One viewpoint as a task of its own (a Dask worker runs it: grasspixel.experiment.distributed)
+
+
+@dataclass(frozen=True)
+class ViewTask:
+    """One viewpoint's steps 1-3 (or step 1 only), as a worker runs them.
+
+    ``chain`` is the experiment's chain (its replaced steps travel with it: Dask pickles them);
+    ``cache_dir`` the render cache, which the worker writes as each render finishes.
+    """
+
+    chain: "ExperimentChain"
+    view: View
+    out_dir: str
+    cache_dir: str
+    reference_only: bool = False
+
+
+@dataclass
+class ViewResult:
+    """What a :class:`ViewTask` returns to the client."""
+
+    reference: Reference
+    calibration: Calibration
+    sweeps: list[SweepOutcome]
+    cache_stats: dict[str, int]
+
+
+class _Silent:
+    """The progress display of a worker: it has no console; the client shows one bar of tasks."""
+
+    total = 0
+
+    def describe(self, text: str) -> None:
+        pass
+
+    def advance(self, steps: float = 1.0) -> None:
+        pass
+
+
+def run_view_task(task: ViewTask) -> ViewResult:
+    """Run one viewpoint's reference, calibration and sweep (or only its reference) in this
+    process, with the same steps and seeds as a serial run, so its results are the same."""
+    chain = task.chain
+    state = chain.prepare(task.out_dir, task.cache_dir, _Silent())
+    state.views = [task.view]
+    reference = chain.reference(state)
+    calibration, sweeps = Calibration(), []
+    if not task.reference_only:
+        calibration, sweeps = chain.calibrate_and_sweep(state, reference)
+    stats = state.cache.stats
+    return ViewResult(reference, calibration, sweeps, {"hits": stats.hits, "misses": stats.misses,
+                                                       "corrupt": stats.corrupt, "writes": stats.writes})
 
 
 # --------------------------------------------------------------------------------------------------
@@ -753,6 +866,7 @@ def manifest(state: RunState, reference: Reference, started: str, finished: str,
         "lengths_mm": state.lengths_mm,
         "levels": config.levels,
         "tolerance": config.tolerance,
+        "cluster": state.cluster,
     }
 
 
