@@ -11,7 +11,6 @@ import os
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -79,18 +78,14 @@ def test_a_lost_scheduler_is_one_clear_error():
                                "--nthreads", "1", "--no-dashboard"],
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        import threading
+        def kill_scheduler_after_the_first_task(index, result, cost):
+            if scheduler.poll() is None:
+                scheduler.kill()  # the cluster demonstrably worked, and now it is gone
 
-        def kill_scheduler():
-            time.sleep(6.0)
-            scheduler.kill()
-
-        killer = threading.Thread(target=kill_scheduler)
-        killer.start()
         with pytest.raises(ClusterError, match="the Dask scheduler was lost .* run the same command again"):
             map_tasks(distributed_tasks.square_after, [(v, 1.0) for v in range(30)],
-                      ClusterSettings(scheduler=f"tcp://127.0.0.1:{port}", connect_timeout_s=30))
-        killer.join()
+                      ClusterSettings(scheduler=f"tcp://127.0.0.1:{port}", connect_timeout_s=60),
+                      on_done=kill_scheduler_after_the_first_task)
     finally:
         for process in (worker, scheduler):
             process.kill()

@@ -86,7 +86,27 @@ def _assert_same_tables(serial: Path, cluster: Path) -> None:
     assert a.shape == b.shape
     assert np.array_equal(a[:, 0], b[:, 0])
     assert float(np.max(delta_e(a[:, 1:], b[:, 1:]))) <= 1e-6
-    assert (serial / "mapping.csv").read_text() == (cluster / "mapping.csv").read_text()
+    for table in ("mapping.csv", "comparison.csv"):
+        if (serial / table).exists():
+            _assert_same_cells(serial / table, cluster / table)
+
+
+def _assert_same_cells(a: Path, b: Path) -> None:
+    """Same rows and columns; text cells (levels, lists of lengths, flags) identical, numbers equal up
+    to floating-point summation order (Dr.Jit accumulates samples in another order with another
+    number of threads: 1e-9 relative seen)."""
+    with a.open() as fa, b.open() as fb:
+        rows_a, rows_b = list(csv.reader(fa)), list(csv.reader(fb))
+    assert len(rows_a) == len(rows_b) and rows_a[0] == rows_b[0]
+    for row_a, row_b in zip(rows_a, rows_b):
+        assert len(row_a) == len(row_b)
+        for x, y in zip(row_a, row_b):
+            try:
+                fx, fy = float(x), float(y)
+            except ValueError:
+                assert x == y
+                continue
+            assert abs(fx - fy) <= 1e-6 * max(1.0, abs(fx)), (a.name, row_a, row_b)
 
 
 def _entries(cache: Path) -> set[str]:
@@ -103,7 +123,11 @@ def test_two_workers_give_the_serial_tables(tmp_path):
     assert manifest["cluster"]["workers"] == 2
     assert [t["view"] for t in manifest["cluster"]["tasks"]] == ["iso3664 d=1 theta=0", "iso3664 d=3 theta=0"]
     assert all(t["drjit_threads"] >= 1 and t["peak_rss_mib"] > 0 for t in manifest["cluster"]["tasks"])
+    # The workers render with the variant of a serial run (a worker that imported Dr.Jit before
+    # the render stage found LLVM once fell back to scalar_rgb and gave other images).
     serial = json.loads((tmp_path / "serial" / "manifest.json").read_text())
+    assert {t["variant"] for t in manifest["cluster"]["tasks"]} == {serial["versions"]["variant"]}
+    assert manifest["versions"]["variant"] == serial["versions"]["variant"]
     assert manifest["renders"] == serial["renders"]  # the workers' renders are counted
     assert _entries(tmp_path / "cache-serial") == _entries(tmp_path / "cache-cluster")
 
@@ -138,7 +162,6 @@ def test_calibrated_run_on_two_workers_equals_serial(tmp_path):
     _run(experiment, tmp_path / "serial", tmp_path / "cache-serial")
     _run(experiment, tmp_path / "cluster", tmp_path / "cache-cluster", "--workers", "2")
     _assert_same_tables(tmp_path / "serial", tmp_path / "cluster")
-    assert (tmp_path / "serial" / "comparison.csv").read_text() == (tmp_path / "cluster" / "comparison.csv").read_text()
 
 
 def _worker_pids(parent: int) -> list[int]:

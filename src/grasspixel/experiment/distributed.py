@@ -126,10 +126,12 @@ class TaskCost:
     wall_s: float
     peak_rss_mib: float
     drjit_threads: int | None
+    variant: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"worker": self.worker, "wall_s": round(self.wall_s, 3),
-                "peak_rss_mib": round(self.peak_rss_mib, 1), "drjit_threads": self.drjit_threads}
+                "peak_rss_mib": round(self.peak_rss_mib, 1), "drjit_threads": self.drjit_threads,
+                "variant": self.variant}
 
 
 def drjit_threads_per_worker(workers: int, cores: int | None = None) -> int:
@@ -166,18 +168,26 @@ def _drjit_threads_plugin(threads: int | None) -> Any:
             self.threads = threads
 
         def setup(self, worker: Any) -> None:
+            # Only the variable: importing Dr.Jit here, before the render stage has pointed it at
+            # LLVM (DRJIT_LIBLLVM_PATH), would leave the worker with scalar_rgb only.
             threads = self.threads or max(1, (os.cpu_count() or 1) // max(1, worker.state.nthreads))
             os.environ["GRASSPIXEL_DRJIT_THREADS"] = str(threads)
-            apply_drjit_threads()
 
     return DrJitThreads(threads)
 
 
 def apply_drjit_threads() -> int | None:
-    """Apply ``GRASSPIXEL_DRJIT_THREADS`` (set on a worker) to Dr.Jit; returns the count in force."""
+    """Apply ``GRASSPIXEL_DRJIT_THREADS`` (set on a worker) to Dr.Jit; returns the count in force.
+
+    Mitsuba is set up first (:func:`grasspixel.render.backend.ensure_mitsuba`), so that the worker
+    selects its variant exactly as a serial run does (LLVM found, ``llvm_ad_rgb``).
+    """
     value = os.environ.get("GRASSPIXEL_DRJIT_THREADS")
     if not value:
         return None
+    from grasspixel.render.backend import ensure_mitsuba
+
+    ensure_mitsuba()
     import drjit
 
     drjit.set_thread_count(int(value))
@@ -195,7 +205,9 @@ def _run_task(function: Callable[[Any], Any], task: Any) -> tuple[Any, TaskCost]
         name = str(get_worker().name)
     except (ImportError, ValueError):
         name = "local"
-    return result, TaskCost(name, time.perf_counter() - started, peak_rss_mib(), threads)
+    from grasspixel.render.backend import active_variant
+
+    return result, TaskCost(name, time.perf_counter() - started, peak_rss_mib(), threads, active_variant())
 
 
 @contextlib.contextmanager

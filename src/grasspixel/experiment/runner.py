@@ -852,7 +852,7 @@ def manifest(state: RunState, reference: Reference, started: str, finished: str,
         "synthetic_reference": synthetic,
         "notice": SYNTHETIC_NOTICE if synthetic else None,
         "synthetic_reference_settings": reference.settings if synthetic else None,
-        "versions": _versions(),
+        "versions": _versions(state.cluster),
         "seeds": {"render": config.seed, "reference": config.synthetic_reference.seed if synthetic else None},
         "quality": {"preset": config.quality_preset, "spp": config.spp, "material_model": config.material_model},
         "started": started,
@@ -884,7 +884,7 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def _versions() -> dict[str, str]:
+def _versions(cluster: dict[str, Any] | None = None) -> dict[str, str]:
     versions = {"grasspixel": __version__, "python": platform.python_version()}
     for name in ("mitsuba", "drjit", "numpy", "colour"):
         with contextlib.suppress(Exception):
@@ -893,6 +893,8 @@ def _versions() -> dict[str, str]:
         from grasspixel.render import active_variant
 
         versions["variant"] = active_variant() or ""
+    if cluster is not None:  # the client renders nothing: the workers' variants
+        versions["variant"] = ",".join(sorted({str(t.get("variant")) for t in cluster["tasks"]}))
     return versions
 
 
