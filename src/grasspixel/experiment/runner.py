@@ -681,6 +681,8 @@ class ExperimentChain:
         if cluster is not None and cluster.distributed:  # one unit per viewpoint task (and a joint fit here)
             joint = config.has_reference and config.calibration_mode == "joint"
             display.total = len(state.views) * (1 + (lengths + CALIBRATION_PROGRESS_UNITS if joint else 0))
+            if reference_method(config) == "spectral":  # photographed in the client
+                display.total += len(state.views) * (lengths + REFERENCE_CHART_PATCHES)
         with _interrupt_message(console, command_hint), display:
             if cluster is not None and cluster.distributed:
                 reference, calibration, sweeps = self.run_on_cluster(state, cluster, console)
