@@ -237,8 +237,6 @@ def white_balance_gains(development: Development) -> NDArray[np.float64]:
 def _idt(temperature_k: float) -> tuple[tuple[float, ...], ...]:
     import colour
 
-    from grasspixel.color.spaces import MATRIX_ACESCG_TO_XYZ  # noqa: F401  (AP1 is the paper's)
-
     shape = colour.SpectralShape(float(WAVELENGTHS_NM[0]), float(WAVELENGTHS_NM[-1]), 5.0)
     sensitivities = colour.MSDS_CAMERA_SENSITIVITIES[CAMERA_SENSITIVITIES].copy().align(shape)
     illuminant = colour.SpectralDistribution(dict(zip(WAVELENGTHS_NM, illuminant_spd(temperature_k))))
