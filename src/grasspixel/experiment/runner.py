@@ -61,9 +61,14 @@ __all__ = [
     "Comparison",
     "Mapping",
     "REFERENCE_METHODS",
+    "reference_method",
     "reference_from_measurements",
     "reference_from_twin",
     "camera_perturbation",
+    "prediction_target",
+    "reference_labs_at",
+    "write_results",
+    "manifest",
 ]
 
 #: Said plainly in the manifest, the console and the report whenever the reference is simulated.
