@@ -697,37 +697,58 @@ def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110,
     progress
         Called as ``progress(done, total, what)`` after each step (figure or viewpoint-map count).
     """
-    from grasspixel.report.load import image_path
-
+    drawing = _Drawing(dpi, progress, total=2 * len(results.environments) + len(results.keys) + 1)
     notes: dict[str, list[str]] = {}
-    tolerance = results.tolerance
-    total = 2 * len(results.environments) + len(results.keys) + 1
-    done = 0
+    lab_3d = _lab_figures(results, drawing)
+    mapping_figures, strips = _mapping_figures(results, drawing, notes)
+    viewpoint_rows, viewpoint_figures = _viewpoint_figures(results, drawing, max_levels)
+    return FigureSet(lab_3d, mapping_figures, strips, viewpoint_figures, viewpoint_rows, notes)
 
-    def step(what: str) -> None:
-        nonlocal done
-        done += 1
-        if progress is not None:
-            progress(done, total, what)
 
-    def rendered(fig: Figure, name: str, title: str, caption: str) -> RenderedFigure:
-        png, svg = render_figure(fig, dpi=dpi)
+class _Drawing:
+    """Renders figures to PNG and SVG at one resolution and counts the steps for the progress."""
+
+    def __init__(self, dpi: int, progress: Callable[[int, int, str], None] | None, total: int) -> None:
+        self.dpi = dpi
+        self.progress = progress
+        self.total = total
+        self.done = 0
+
+    def step(self, what: str) -> None:
+        self.done += 1
+        if self.progress is not None:
+            self.progress(self.done, self.total, what)
+
+    def rendered(self, fig: Figure, name: str, title: str, caption: str) -> RenderedFigure:
+        png, svg = render_figure(fig, dpi=self.dpi)
         return RenderedFigure(name, title, caption, png, svg)
 
-    lab_3d = []
+
+def _lab_figures(results, drawing: _Drawing) -> list[RenderedFigure]:
+    """Fig. 8: the CG and reference Lab series of each environment in 3-D."""
+    figures = []
     for environment in results.environments:
         fig = figure_lab_3d(environment, results.cg, results.real)
-        lab_3d.append(rendered(
+        figures.append(drawing.rendered(
             fig, f"fig8_{_safe_name(environment)}", f"L*a*b* series, {environment}",
             "Each panel is one camera position. Red: CG (rendered) Lab per green-grass length; blue: the "
             "reference measurements. The labels give the shortest and longest length.",
         ))
-        step(f"Fig. 8, {environment}")
+        drawing.step(f"Fig. 8, {environment}")
+    return figures
 
+
+def _mapping_figures(results, drawing: _Drawing,
+                     notes: dict[str, list[str]]) -> tuple[list[RenderedFigure], list[RenderedFigure]]:
+    """Fig. 10a (the mapping of each viewpoint) and Figs. 10b-c (the rendered pixel at the length the
+    CG mapping chose for each level); a note for chosen lengths without an image."""
+    from grasspixel.report.load import image_path
+
+    tolerance = results.tolerance
     mapping_figures, strips = [], []
     missing_images: list[str] = []
     for key in results.keys:
-        step(f"mapping, {_label(key)}")
+        drawing.step(f"mapping, {_label(key)}")
         cg_map = results.mappings["cg"].get(key)
         real_map = results.mappings["real"].get(key)
         if real_map is not None and key in results.real:
@@ -738,7 +759,7 @@ def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110,
             continue
         chosen = chosen_lengths(cg_map) if cg_map is not None else chosen_lengths(basis_map)
         fig = figure_mapping(_label(key), basis_series, basis_map, chosen, tolerance, series_label=label)
-        mapping_figures.append(rendered(
+        mapping_figures.append(drawing.rendered(
             fig, f"fig10a_{_slug(key)}", f"Colour-scale mapping, {_label(key)}",
             f"Dots: {label} Lab per length (filled with its colour); crosses: references Gn on the segment "
             f"G0-G(N-1) (Eq. 4); blue curves: where dE00 to Gn equals {tolerance:g}, computed, in each plane "
@@ -759,7 +780,7 @@ def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110,
         if absent:
             missing_images.extend(absent)
         if images:
-            strips.append(rendered(
+            strips.append(drawing.rendered(
                 figure_image_strip(_label(key), images), f"fig10bc_{_slug(key)}",
                 f"Rendered pixel per level, {_label(key)}",
                 "The rendered window around the pixel at the length the CG mapping chose for each level "
@@ -771,21 +792,26 @@ def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110,
             f"{len(missing_images)} image(s) at chosen lengths are not in images/ ({shown}); "
             "those levels are left out of the strips."
         )
+    return mapping_figures, strips
 
+
+def _viewpoint_figures(results, drawing: _Drawing, max_levels: int) -> tuple[dict, list[RenderedFigure]]:
+    """The levels achievable per viewpoint (CG, and reference when there is one) and their maps."""
+    tolerance = results.tolerance
     viewpoint_rows = {"CG": viewpoint_map_rows(results.cg, tolerance, max_levels)}
     if results.real:
         viewpoint_rows["reference"] = viewpoint_map_rows(results.real, tolerance, max_levels)
-    step("levels achievable per viewpoint")
+    drawing.step("levels achievable per viewpoint")
     viewpoint_figures = []
     for environment in results.environments:
-        step(f"viewpoint map, {environment}")
+        drawing.step(f"viewpoint map, {environment}")
         if not any(r["environment"] == environment for rows in viewpoint_rows.values() for r in rows):
             continue
-        viewpoint_figures.append(rendered(
+        viewpoint_figures.append(drawing.rendered(
             figure_viewpoint_map(environment, viewpoint_rows, tolerance), f"viewpoint_map_{_safe_name(environment)}",
             f"Viewpoint map, {environment}",
             f"Rows: camera angle; columns: distance. Left: dE00 between the Lab at the shortest and the longest "
             f"length (the range of colours the pixel can show). Right: the largest number of levels N "
             f"(2..{max_levels}) for which the colour-scale mapping is feasible at tolerance {tolerance:g}.",
         ))
-    return FigureSet(lab_3d, mapping_figures, strips, viewpoint_figures, viewpoint_rows, notes)
+    return viewpoint_rows, viewpoint_figures
