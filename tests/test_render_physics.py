@@ -6,6 +6,13 @@ Measured with ``sweep`` (chart once, correction to the datasheet chart, the pape
 The hue angle h = atan2(b*, a*) of yellow is near 90-100 deg and rises toward green (120-180 deg).
 Common random numbers (one seed for every length) keep the noise of neighbouring lengths correlated,
 so the monotonicity is tested on the trend, not on independent noisy points.
+
+Materials: the demo's hidden ones, the colours the twin is calibrated to (``commands/demo.py``).
+Since issue 10 the yellow grass is dense enough to hide the slits as the paper's does, and with the
+centres of the GA's ranges, (1, 1, 0) and (0.5, 1, 0.5), the change at (1 m, 0 deg) measured 9.0
+(thin, 24 spp, seed 3), short of the 12 the mapping needs; with the demo's materials 14.3 (thin)
+and 24.9 (sub-surface, 5 lengths). Whether a pixel is mappable depends on its materials, which
+calibration finds; the range centres were never a calibrated pair.
 """
 
 from __future__ import annotations
@@ -17,10 +24,14 @@ from grasspixel.color import delta_e00
 
 
 def _sweep(lengths, model, spp):
+    from grasspixel.commands.demo import demo_experiment
     from grasspixel.measure.sweep import sweep
     from grasspixel.scene import GrassMaterials, Viewpoint
 
-    result = sweep("iso3664", Viewpoint(1.0, 0.0), lengths, materials=GrassMaterials(model=model), spp=spp, seed=3,
+    hidden = demo_experiment()["synthetic_reference"]
+    materials = GrassMaterials(model=model, yellow_scattering_color=tuple(hidden["yellow"]),
+                               green_scattering_color=tuple(hidden["green"]))
+    result = sweep("iso3664", Viewpoint(1.0, 0.0), lengths, materials=materials, spp=spp, seed=3,
                    chart_image_spp=0)
     labs = result.series.labs
     hue = np.degrees(np.arctan2(labs[:, 2], labs[:, 1])) % 360.0
