@@ -31,8 +31,10 @@ def test_meshes_are_placed_in_metres_with_the_foundation_top_on_the_axis():
     parts = scene.pixel_parts_m()
     assert set(parts) == {"yellow", "green", "pin", "frame"}
     yellow = parts["yellow"][0]
-    # Foundation 33.5 mm square centred on the z axis; its top (the yellow base) at 0.30 m.
-    np.testing.assert_allclose(yellow[:, 0].max(), 0.01675, atol=2e-4)
+    # Foundation 33.5 mm square centred on the z axis; its top (the yellow base) at 0.30 m. (The
+    # blades above it lean outwards over its edges, so the foundation is measured below its top.)
+    body = yellow[yellow[:, 2] <= 0.30 + 1e-9]
+    np.testing.assert_allclose([body[:, 0].min(), body[:, 0].max()], [-0.01675, 0.01675], atol=2e-4)
     frame = parts["frame"][0]
     assert frame[:, 2].min() == pytest.approx(0.0, abs=1e-9)  # the 300 mm frame stands on the floor
     assert frame[:, 2].max() == pytest.approx(0.30, abs=1e-9)
