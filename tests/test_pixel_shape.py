@@ -6,7 +6,7 @@ recovers), at low spp with one seed, and measured on the pixel as it is seen wit
 estimator): the sweep's own window bounds the projected foundation top, which the green above the
 yellow tips leaves (docs/pixel.md, "What the camera sees"). The lengths are 0 and every 0.75 mm
 from 6 to 15 mm: below 6 mm the curve has reached less than a twentieth of dE00(0, 15) (measured:
-0.02 at 6 mm), so no shorter length can be the nearest to the level-1 reference at a quarter.
+0.03 at 6 mm), so no shorter length can be the nearest to the level-1 reference at a quarter.
 """
 
 from __future__ import annotations
