@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 GRASSPIXEL = [sys.executable, "-m", "grasspixel"]
 
 
@@ -16,6 +18,7 @@ def _entries(cache: Path) -> dict[Path, int]:
     return {p: p.stat().st_mtime_ns for p in cache.rglob("*.npz") if not p.name.startswith(".")}
 
 
+@pytest.mark.slow  # three CLI runs (about 20 s alone, a minute on the shared machine), like the run's kill -9 test
 def test_sweep_killed_then_started_again_redoes_no_finished_render(tmp_path):
     out, cache = tmp_path / "out", tmp_path / "cache"
     command = GRASSPIXEL + ["sweep", "--environment", "iso3664", "--distance-m", "3", "--angle-deg", "60",

@@ -16,7 +16,7 @@ the cube of noisy pixels adds its own bias, ``E[x^3] = mu^3 + 3 mu sigma^2 + ...
 The adaptive estimator removes both, pixel by pixel:
 
 1. **classify** with a render of its own (seeds apart from the measurement's): a pixel is *bright*
-   when a channel of its classification mean exceeds :data:`BRIGHT_FRACTION` of the clip level.
+   when a channel of its classification mean exceeds :data:`BRIGHT_FRACTION` (0.9) of the clip level.
    Only a bright pixel can have a converged value above the clip; because the classification's
    samples are used for nothing else, the classes are independent of the samples that estimate;
 2. **dim pixels** (the vast majority): their converged value is below the clip, so
@@ -50,10 +50,14 @@ __all__ = ["BRIGHT_FRACTION", "MIN_BRIGHT_SPP", "MIN_CLASSIFY_SPP", "classify_sp
            "adaptive_pixel_values", "adaptive_corrected_mean", "adaptive_window_lab", "adaptive_noise_de00"]
 
 #: A pixel is *bright* (re-sampled alone) when a channel of its classification mean exceeds this
-#: fraction of the clip level. Half the clip: a converged pixel above the clip whose classification
-#: render reads below half of it has lost more than half its value to noise, which for the booth's
-#: glints (one lamp sample is about 60 clip levels) means it saw no lamp at all in those samples.
-BRIGHT_FRACTION = 0.5
+#: fraction of the clip level. Bright diffuse grass reads 0.5 - 0.8 (the default model at (3 m, 60 deg):
+#: 95 of 196 pixels above 0.5, none above 0.9, at 384 spp), and re-sampling those would cost five times
+#: the window; they converge below the clip and the unbiased products measure them. A converged pixel
+#: above the clip reads below 0.9 of it in at least 256 classification samples only when noise took more
+#: than a tenth of its value: with the booth's lamp tail (about 60 clip levels a sample) a pixel at 1.2
+#: (0.7 diffuse, a lamp in 1 sample in 120) stays below in e^-2 = 14 % of classifications, costing
+#: f(1.2) - f(1); one further above is missed far less often (see MIN_CLASSIFY_SPP).
+BRIGHT_FRACTION = 0.9
 #: Fewest samples of a bright pixel: one lamp sample (about 60 clip levels in the ISO booth) then
 #: moves the pixel mean by 60 / 4096 = 1.5 % of the clip level.
 MIN_BRIGHT_SPP = 4096
