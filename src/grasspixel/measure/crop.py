@@ -14,7 +14,7 @@ foundation top marked in the photo (``pixel_corners`` of a session file, :mod:`.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -147,9 +147,3 @@ def pixel_crop(scene: Any, crop: str = "square", size: float = 1.0) -> tuple[int
         return tuple(int(v) for v in scene.pixel_window_px)  # type: ignore[return-value]
     return centred_square(foundation_top_quad_px(scene), size, name="foundation top")
 
-
-def window_pixel_corners(window: Sequence[int]) -> NDArray[np.float64]:
-    """Every pixel corner point of a window (the points a pixel-footprint test must check)."""
-    x0, y0, x1, y1 = (int(v) for v in window)
-    xs, ys = np.meshgrid(np.arange(x0, x1 + 1), np.arange(y0, y1 + 1))
-    return np.stack([xs.ravel(), ys.ravel()], axis=1).astype(np.float64)
