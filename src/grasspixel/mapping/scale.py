@@ -239,6 +239,60 @@ def _solve_references(
     return references, positions, delta_e_ends, monotone, problems
 
 
+def _level_lists(lengths: NDArray[np.float64], delta_e: NDArray[np.float64], levels: int, tolerance: float
+                 ) -> tuple[list[tuple[float, ...]], list[float | None], list[float | None], list[str]]:
+    """Per level: the lengths within the tolerance of its reference, the best of them (the smallest
+    dE00; a tie goes to the shorter length) and its dE00; one sentence per empty level. Levels 0 and
+    N-1 are the shortest and the longest length (Section 5.3.1)."""
+    candidates: list[tuple[float, ...]] = []
+    best_lengths: list[float | None] = []
+    best_delta_e: list[float | None] = []
+    empty: list[str] = []
+    for n in range(levels):
+        if n == 0 or n == levels - 1:
+            index = 0 if n == 0 else lengths.size - 1
+            candidates.append((float(lengths[index]),))
+            best_lengths.append(float(lengths[index]))
+            best_delta_e.append(float(delta_e[index, n]))
+            continue
+        listed = np.flatnonzero(delta_e[:, n] <= tolerance)
+        candidates.append(tuple(float(x) for x in lengths[listed]))
+        if listed.size:
+            best = int(listed[np.argmin(delta_e[listed, n])])  # argmin keeps the first: the shorter
+            best_lengths.append(float(lengths[best]))
+            best_delta_e.append(float(delta_e[best, n]))
+        else:
+            nearest = int(np.argmin(delta_e[:, n]))
+            best_lengths.append(None)
+            best_delta_e.append(None)
+            empty.append(
+                f"level {n} has no length within dE00 {tolerance:g} of G{n}; the nearest is "
+                f"{lengths[nearest]:g} mm at dE00 {delta_e[nearest, n]:.2f}"
+            )
+    return candidates, best_lengths, best_delta_e, empty
+
+
+def _overlap_problems(reference_delta_e: NDArray[np.float64], delta_e_ends: float, levels: int,
+                      tolerance: float) -> list[str]:
+    """One sentence per pair of references within the tolerance of each other (the mapping is then
+    impossible), led by the reason when the ends are closer than (N-1) tolerances."""
+    closest = np.minimum(reference_delta_e, reference_delta_e.T)
+    pairs = np.argwhere(np.triu(closest <= tolerance, k=1))  # (i, n), i < n, in row-major order
+    overlaps = [
+        f"the tolerance of G{n} holds G{i}: dE00(G{i}, G{n}) = {closest[i, n]:.2f} <= {tolerance:g}"
+        for i, n in pairs[:MAX_LISTED_PROBLEMS]
+    ]
+    if len(pairs) > MAX_LISTED_PROBLEMS:
+        overlaps.append(f"... and {len(pairs) - MAX_LISTED_PROBLEMS} more pairs of references within the tolerance")
+    if overlaps and delta_e_ends < (levels - 1) * tolerance:
+        overlaps.insert(
+            0,
+            f"dE00(G0, G{levels - 1}) = {delta_e_ends:.2f} is below {levels - 1} x tolerance = "
+            f"{(levels - 1) * tolerance:g}, so neighbouring references are closer than the tolerance",
+        )
+    return overlaps
+
+
 def color_scale_mapping(
     lengths_mm: ArrayLike, labs: ArrayLike, levels: int = 5, tolerance: float = 3.0
 ) -> ColorScaleMapping:
@@ -304,46 +358,8 @@ def color_scale_mapping(
     delta_e = delta_e00(labs_array[:, None, :], references[None, :, :])  # (n, N)
     reference_delta_e = delta_e00(references[:, None, :], references[None, :, :])  # (N, N)
 
-    candidates: list[tuple[float, ...]] = []
-    best_lengths: list[float | None] = []
-    best_delta_e: list[float | None] = []
-    empty: list[str] = []
-    for n in range(levels):
-        if n == 0 or n == levels - 1:
-            index = 0 if n == 0 else lengths.size - 1
-            candidates.append((float(lengths[index]),))
-            best_lengths.append(float(lengths[index]))
-            best_delta_e.append(float(delta_e[index, n]))
-            continue
-        listed = np.flatnonzero(delta_e[:, n] <= tolerance)
-        candidates.append(tuple(float(x) for x in lengths[listed]))
-        if listed.size:
-            best = int(listed[np.argmin(delta_e[listed, n])])  # argmin keeps the first: the shorter
-            best_lengths.append(float(lengths[best]))
-            best_delta_e.append(float(delta_e[best, n]))
-        else:
-            nearest = int(np.argmin(delta_e[:, n]))
-            best_lengths.append(None)
-            best_delta_e.append(None)
-            empty.append(
-                f"level {n} has no length within dE00 {tolerance:g} of G{n}; the nearest is "
-                f"{lengths[nearest]:g} mm at dE00 {delta_e[nearest, n]:.2f}"
-            )
-
-    closest = np.minimum(reference_delta_e, reference_delta_e.T)
-    pairs = np.argwhere(np.triu(closest <= tolerance, k=1))  # (i, n), i < n, in row-major order
-    overlaps = [
-        f"the tolerance of G{n} holds G{i}: dE00(G{i}, G{n}) = {closest[i, n]:.2f} <= {tolerance:g}"
-        for i, n in pairs[:MAX_LISTED_PROBLEMS]
-    ]
-    if len(pairs) > MAX_LISTED_PROBLEMS:
-        overlaps.append(f"... and {len(pairs) - MAX_LISTED_PROBLEMS} more pairs of references within the tolerance")
-    if overlaps and delta_e_ends < (levels - 1) * tolerance:
-        overlaps.insert(
-            0,
-            f"dE00(G0, G{levels - 1}) = {delta_e_ends:.2f} is below {levels - 1} x tolerance = "
-            f"{(levels - 1) * tolerance:g}, so neighbouring references are closer than the tolerance",
-        )
+    candidates, best_lengths, best_delta_e, empty = _level_lists(lengths, delta_e, levels, tolerance)
+    overlaps = _overlap_problems(reference_delta_e, delta_e_ends, levels, tolerance)
     if len(empty) > MAX_LISTED_PROBLEMS:
         empty = empty[:MAX_LISTED_PROBLEMS] + [f"... and {len(empty) - MAX_LISTED_PROBLEMS} more empty levels"]
     problems = overlaps + empty + problems
