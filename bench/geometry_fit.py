@@ -8,10 +8,10 @@ here, that is calibration's job):
 
 - ``L_n`` (n = 1, 2, 3): where the twin's curve dE00(0, L) / dE00(0, 15) reaches n / 4 at
   (classroom, 3 m, 0 deg), measured on the pixel as it is seen with its grass (``--window seen``,
-  :func:`grasspixel.pixel.shape.seen_pixel_window_px`; ``--window measured`` uses the sweep's
+  :func:`grasspixel.measure.crop.seen_pixel_window_px`; ``--window measured`` uses the sweep's
   window, the projected foundation top, which the green above the yellow tips leaves), interpolated
   between the rendered lengths
-  (:data:`grasspixel.pixel.shape.FIT_LENGTHS_MM`); ``c_n``: the middle of Table 4's real list of
+  (:data:`grasspixel.calibrate.shape.FIT_LENGTHS_MM`); ``c_n``: the middle of Table 4's real list of
   level n (9.00, 11.625, 13.125 mm); one mapping step (0.75 mm) is the unit.
 - ``views``: the views where the mapping needs dE00(0, 15) >= 12; during the fit only the Table 4
   view (the flattest, 25 deg, and the least contrast of the six), ``--check`` renders all six.
@@ -66,7 +66,7 @@ def calibrated_materials(model: str = "thin"):
 
 
 def targets_mm() -> np.ndarray:
-    from grasspixel.pixel.shape import TABLE4_REAL_LISTS_MM
+    from grasspixel.mapping.shape import TABLE4_REAL_LISTS_MM
 
     return np.array([0.5 * (min(v) + max(v)) for _, v in sorted(TABLE4_REAL_LISTS_MM.items())])
 
@@ -74,7 +74,8 @@ def targets_mm() -> np.ndarray:
 def evaluate(changes: dict, spp: int, views=None, model: str = "thin", window: str = "seen") -> dict:
     """Objective and measurements of the default design with ``changes``."""
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.pixel.shape import MAPPABLE_DELTA_E, TABLE4_VIEW, measure_shape
+    from grasspixel.calibrate.shape import measure_shape
+    from grasspixel.mapping.shape import MAPPABLE_DELTA_E, TABLE4_VIEW
 
     changes = dict(changes)
     scene = {k: changes.pop(k) for k in list(changes) if k in SCENE_PARAMETERS}
@@ -106,7 +107,8 @@ def draw_curves(path: str, room: str, spp: int, model: str, window: str) -> int:
 
     from grasspixel.fileio import atomic_path
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.pixel.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW, measure_shape
+    from grasspixel.calibrate.shape import measure_shape
+    from grasspixel.mapping.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW
     from grasspixel.report.figures import figure_share_curves, render_figure
     from grasspixel.scene.camera import PAPER_VIEWPOINTS
     from grasspixel.tables import LabSeries
@@ -151,7 +153,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.pixel.shape import MAPPABLE_VIEWS
+    from grasspixel.mapping.shape import MAPPABLE_VIEWS
 
     started = time.perf_counter()
     records: list[dict] = []

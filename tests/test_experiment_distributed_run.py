@@ -43,6 +43,9 @@ model = "thin"
 preset = "draft"
 spp = 4
 seed = 0
+[mapping]
+levels = 3
+tolerance = 3.0
 """
 
 SYNTHETIC = """
@@ -56,9 +59,6 @@ seed = 12345
 [calibration]
 method = "fast"
 mode = "per-viewpoint"
-[mapping]
-levels = 3
-tolerance = 3.0
 """
 
 

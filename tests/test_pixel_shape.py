@@ -2,7 +2,7 @@
 
 Rendered with the calibrated materials of the demo (its hidden materials, which its calibration
 recovers), at low spp with one seed, and measured on the pixel as it is seen with its grass
-(:func:`grasspixel.pixel.shape.seen_pixel_window_px`; the sweep's renderer, chart correction and
+(:func:`grasspixel.measure.crop.seen_pixel_window_px`; the sweep's renderer, chart correction and
 estimator): the sweep's own window bounds the projected foundation top, which the green above the
 yellow tips leaves (docs/pixel.md, "What the camera sees"). The lengths are 0 and every 0.75 mm
 from 6 to 15 mm: below 6 mm the curve has reached less than a twentieth of dE00(0, 15) (measured:
@@ -16,7 +16,8 @@ import pytest
 
 from grasspixel.mapping import color_scale_mapping
 from grasspixel.pixel import GrassPixelDesign
-from grasspixel.pixel.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW, measure_shape, share_curve
+from grasspixel.calibrate.shape import measure_shape
+from grasspixel.mapping.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW, share_curve
 
 LENGTHS_MM = (0.0,) + tuple(np.round(np.arange(6.0, 15.0 + 1e-9, 0.75), 2))
 STEP_MM = 0.75
@@ -58,7 +59,7 @@ def test_default_model_curve_has_table4_shape(mitsuba):
 
 def test_share_curve_and_level_crossings_by_hand():
     from grasspixel.color import delta_e00
-    from grasspixel.pixel.shape import level_crossings_mm
+    from grasspixel.mapping.shape import level_crossings_mm
 
     labs = np.array([[70.0, -5.0, 80.0], [69.0, -8.0, 74.0], [66.0, -15.0, 60.0], [62.0, -25.0, 45.0]])
     share = share_curve(labs)

@@ -45,9 +45,10 @@ def register(subparsers) -> None:
     parser.add_argument("--estimator", default="tiff", choices=("tiff", "adaptive", "unbiased", "per-pixel"),
                         help="window estimator: tiff (clipped pixel means, today's default) or adaptive (the "
                         "converged render's measurement; docs/rendering.md)")
-    parser.add_argument("--crop", default="square", choices=("square", "bbox"),
+    parser.add_argument("--crop", default="square", choices=("square", "bbox", "seen"),  # measure.crop.CROPS
                         help="measured window: the largest centred square inside the projected foundation "
-                        "top (default, the paper's central region) or its bounding box")
+                        "top (default, the paper's central region), its bounding box, or the pixel as seen "
+                        "with its grass (seen)")
     parser.add_argument("--crop-size", type=float, default=1.0,
                         help="fraction in (0, 1] of the square's side (default 1: the largest)")
     parser.add_argument("--cache", default=None,

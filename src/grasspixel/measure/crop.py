@@ -22,11 +22,14 @@ from numpy.typing import ArrayLike, NDArray
 from grasspixel.errors import InputError
 
 __all__ = ["CROPS", "check_crop_size", "points_in_quad", "centred_square", "foundation_top_quad_px",
-           "pixel_crop"]
+           "seen_pixel_window_px", "pixel_crop"]
 
-#: Crop definitions: ``square`` (default, the paper's central region) or ``bbox`` (the bounding box
-#: of the projected top, the twin's earlier window; it includes the plate at oblique views).
-CROPS = ("square", "bbox")
+#: Crop definitions: ``square`` (default, the paper's central region read as the foundation top),
+#: ``bbox`` (the bounding box of the projected top, the twin's earlier window; it includes the plate
+#: at oblique views) or ``seen`` (the box around the pixel as it is seen with its grass:
+#: :func:`seen_pixel_window_px`; the paper's "square region about the center of the grass pixel"
+#: read as the pixel with its grass, on which the fitted geometry reproduces Table 4, docs/pixel.md).
+CROPS = ("square", "bbox", "seen")
 
 
 def check_crop_size(size: float, name: str = "crop_size") -> float:
@@ -139,11 +142,34 @@ def foundation_top_quad_px(scene: Any) -> NDArray[np.float64]:
     return scene.camera.project(top, scene.viewpoint, target)
 
 
+def seen_pixel_window_px(scene: Any, height_mm: float | None = None) -> tuple[int, int, int, int]:
+    """The full-frame box around the pixel as it is seen: its foundation top and everything above
+    it up to ``height_mm`` (default: the longest green length), i.e. the yellow grass and the green
+    grass at any length.
+
+    The foundation top's box bounds the projected top only; seen from 25 deg (3 m) the 10 mm yellow
+    blades of the front band fill three quarters of it and the green that stands above the yellow
+    tips leaves it from the top, so the last millimetres of green change nothing there
+    (docs/pixel.md, "What the camera sees").
+    """
+    from grasspixel.scene.camera import bounding_window
+
+    design = scene.design
+    height = design.max_green_length_mm if height_mm is None else float(height_mm)
+    hx, hy = design.foundation_width_mm / 2e3, design.foundation_depth_mm / 2e3
+    top = np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]])
+    corners = np.concatenate([top, top + [0.0, 0.0, height * 1e-3]]) + scene.target_m
+    return bounding_window(scene.camera.project(corners, scene.viewpoint, scene.target_m), scene.camera,
+                           "pixel as seen")
+
+
 def pixel_crop(scene: Any, crop: str = "square", size: float = 1.0) -> tuple[int, int, int, int]:
     """The measured window of a pixel scene (full-frame px) for a crop definition of :data:`CROPS`."""
     if crop not in CROPS:
         raise InputError(f"crop: {crop!r}; allowed: {', '.join(CROPS)}")
     if crop == "bbox":
         return tuple(int(v) for v in scene.pixel_window_px)  # type: ignore[return-value]
+    if crop == "seen":
+        return seen_pixel_window_px(scene)
     return centred_square(foundation_top_quad_px(scene), size, name="foundation top")
 

@@ -705,9 +705,9 @@ def figure_share_curves(environment: str, series_by_source: Mapping[str, Mapping
     series_by_source
         ``{"CG": {key: LabSeries}, "reference": {...}}``; a source may be empty.
     table4_lists
-        ``{level: lengths}`` (e.g. :data:`grasspixel.pixel.shape.TABLE4_REAL_LISTS_MM`), or None.
+        ``{level: lengths}`` (e.g. :data:`grasspixel.mapping.shape.TABLE4_REAL_LISTS_MM`), or None.
     """
-    from grasspixel.pixel.shape import share_curve
+    from grasspixel.mapping.shape import share_curve
 
     colors = {"CG": CG_COLOR, "reference": REAL_COLOR}
     keys = sorted({k for series in series_by_source.values() for k in series if k[0] == environment})
@@ -924,7 +924,7 @@ def _viewpoint_figures(results, drawing: _Drawing, max_levels: int) -> tuple[dic
 
 def _shape_figures(results, drawing: "_Drawing") -> list[RenderedFigure]:
     """The colour curve's shape per environment against Table 4, and the close-ups if any."""
-    from grasspixel.pixel.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW
+    from grasspixel.mapping.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW
 
     shape_figures = []
     sources = {"CG": results.cg, "reference": results.real}
