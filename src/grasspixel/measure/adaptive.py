@@ -98,8 +98,8 @@ def bright_pixels(classification: ArrayLike, window_px: Sequence[int], clip_leve
 
     Examples
     --------
-    >>> image = np.zeros((2, 3, 3)); image[1, 2, 0] = 0.9
-    >>> bright_pixels(image, (10, 20, 13, 22), 1.0).tolist()
+    >>> image = np.zeros((2, 3, 3)); image[1, 2, 0] = 0.95; image[0, 0, 1] = 0.85
+    >>> bright_pixels(image, (10, 20, 13, 22), 1.0).tolist()  # BRIGHT_FRACTION 0.9 of the clip
     [[12, 21]]
     """
     image = np.asarray(classification, dtype=np.float64)
