@@ -31,6 +31,10 @@ import tempfile
 import time
 from pathlib import Path
 
+# This file's name is the Dask package's: run as a script, its folder would come first on sys.path
+# and `import distributed` would import this file.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+
 #: Seconds per length at the default quality (noise 0.1 dE00) of the default sub-surface model on
 #: this project's 2-core machine, lowest and highest over the 12 viewpoints of each room, as
 #: ``bench/render.py --model subsurface`` measured them (docs/rendering.md).
