@@ -172,8 +172,9 @@ def _worker_pids(parent: int) -> list[int]:
     except psutil.NoSuchProcess:
         return []
     # Dask's nanny spawns each worker as a multiprocessing child; the nanny itself runs in the
-    # client's process for a LocalCluster, so a worker is a child whose command line is the spawn stub.
-    return [c.pid for c in children if any("multiprocessing" in part for part in c.cmdline())]
+    # client's process for a LocalCluster, so a worker is a child whose command line is the spawn
+    # stub (multiprocessing's resource tracker is a child too, without it).
+    return [c.pid for c in children if any("spawn_main" in part for part in c.cmdline())]
 
 
 @pytest.mark.slow

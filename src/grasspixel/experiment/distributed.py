@@ -211,8 +211,30 @@ def _run_task(function: Callable[[Any], Any], task: Any) -> tuple[Any, TaskCost]
 
 
 @contextlib.contextmanager
+def _quiet_logger(name: str) -> Iterator[dict[str, bool]]:
+    """Only CRITICAL records of logger ``name`` and of every logger below it (Dask configures some,
+    e.g. ``distributed.client``, with levels of their own) while the block runs; the block can set
+    ``state["keep"]`` to leave them quiet (a lost scheduler: the client's reconnection attempts
+    still log while the process ends)."""
+    import logging
+
+    names = [name] + [n for n in logging.root.manager.loggerDict if n.startswith(name + ".")]
+    levels = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL)
+    state = {"keep": False}
+    try:
+        yield state
+    finally:
+        if not state["keep"]:
+            for n, level in levels.items():
+                logging.getLogger(n).setLevel(level)
+
+
+@contextlib.contextmanager
 def _client(settings: ClusterSettings, console: Any) -> Iterator[Any]:
-    """A ``distributed.Client`` on a new local cluster or on the given scheduler."""
+    """``(client, quiet)``: a ``distributed.Client`` on a new local cluster or on the given
+    scheduler, and the state of the quieted Dask loggers (:func:`_quiet_logger`)."""
     try:
         import dask
         from distributed import Client, LocalCluster
@@ -220,6 +242,9 @@ def _client(settings: ClusterSettings, console: Any) -> Iterator[Any]:
         raise ClusterError(f"--workers/--scheduler need dask.distributed, which cannot be imported: {error}") from None
 
     with contextlib.ExitStack() as stack:
+        # Dask logs every failed reconnection with its traceback; the run says what happened in
+        # one line of its own (ClusterError), so only critical records get through.
+        quiet = stack.enter_context(_quiet_logger("distributed"))
         stack.enter_context(dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS,
                                              "distributed.worker.daemon": False,
                                              "distributed.admin.system-monitor.gil.enabled": False}))
@@ -244,7 +269,7 @@ def _client(settings: ClusterSettings, console: Any) -> Iterator[Any]:
         if console is not None:
             link = getattr(client, "dashboard_link", None)
             console.print(f"Running on {address}; dashboard: {link or 'not available'}", soft_wrap=True)
-        yield client
+        yield client, quiet
 
 
 def map_tasks(function: Callable[[Any], Any], tasks: Sequence[Any], settings: ClusterSettings,
@@ -300,7 +325,7 @@ def map_tasks(function: Callable[[Any], Any], tasks: Sequence[Any], settings: Cl
     from distributed.scheduler import KilledWorker
 
     lost = (CommClosedError, FutureCancelledError, OSError, TimeoutError)
-    with _client(settings, console) as client:
+    with _client(settings, console) as (client, quiet):
         token = f"{os.getpid()}-{time.time_ns()}"
         futures = [client.submit(_run_task, function, task, key=f"grasspixel-{token}-{index}", pure=False)
                    for index, task in enumerate(tasks)]
@@ -322,6 +347,7 @@ def map_tasks(function: Callable[[Any], Any], tasks: Sequence[Any], settings: Cl
         except GrassPixelError:
             raise
         except lost as error:
+            quiet["keep"] = True
             raise ClusterError(
                 f"the Dask scheduler was lost ({type(error).__name__}) after {finished} of {len(tasks)} tasks; "
                 "finished renders are in the render cache: run the same command again to resume") from None
