@@ -60,7 +60,8 @@ def print_summary(summary, console) -> None:
     if summary.synthetic_reference:
         from grasspixel.experiment.runner import SYNTHETIC_NOTICE
 
-        console.print(f"[bold yellow]Note:[/] {SYNTHETIC_NOTICE}.")
+        kind = f" ({summary.reference_kind})" if getattr(summary, "reference_kind", None) else ""
+        console.print(f"[bold yellow]Note:[/] {SYNTHETIC_NOTICE}{kind}.")
     if summary.table3:
         table = Table(title="CG vs reference, dE00 over lengths (Table 3)")
         for column in ("environment", "d [m]", "theta [deg]", "mean", "max"):

@@ -280,6 +280,7 @@ class RunSummary:
     synthetic_reference: bool
     table3: list[dict[str, Any]] = field(default_factory=list)
     cache_corrupt: int = 0
+    reference_kind: str | None = None  # "spectral" | "rgb" for a synthetic reference
 
 
 # --------------------------------------------------------------------------------------------------
@@ -718,7 +719,8 @@ class ExperimentChain:
         return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,
                           cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - started_wall,
                           synthetic_reference=config.synthetic_reference is not None,
-                          table3=comparison.table3(), cache_corrupt=corrupt)
+                          table3=comparison.table3(), cache_corrupt=corrupt,
+                          reference_kind=getattr(config.synthetic_reference, "kind", None))
 
 
 def run_experiment(
