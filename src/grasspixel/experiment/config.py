@@ -33,10 +33,9 @@ Example
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable
 
 from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml

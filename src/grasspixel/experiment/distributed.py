@@ -36,12 +36,11 @@ Dask Development Team, "Dask: Library for dynamic task scheduling", https://dask
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import resource
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence
 
 from grasspixel.errors import GrassPixelError, InputError

@@ -19,8 +19,6 @@ Paper, Section 5.3.1 (Eq. 4), Section 5.3.2 and Table 4.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
