@@ -350,17 +350,6 @@ def reference_from_twin(state: RunState) -> Reference:
     return reference
 
 
-@dataclass
-class _PhotographedView:
-    """A viewpoint as :func:`grasspixel.reference.photograph.experiment_reference` fills it in."""
-
-    environment: str
-    distance_m: float
-    angle_deg: float
-    reference: Any = None
-    reference_chart: Any = None
-
-
 def reference_from_spectral_photographs(state: RunState) -> Reference:
     """Synthetic measurements that differ from the twin as real photographs do: spectral transport,
     LED and chart spectra, a camera's sensitivities, noise and raw development
@@ -371,15 +360,12 @@ def reference_from_spectral_photographs(state: RunState) -> Reference:
     from grasspixel.reference.photograph import experiment_reference
 
     state.progress.describe(f"reference  spectral photographs of {len(state.views)} viewpoints")
-    slots = [_PhotographedView(v.environment, v.distance_m, v.angle_deg) for v in state.views]
     # Written beside the run, copied into its staged results directory with the other files.
     scratch = Path(tempfile.mkdtemp(prefix="grasspixel-reference-"))
-    info = experiment_reference(state.config, slots, state.environments, state.design, state.cache, scratch,
-                                state.progress.advance)
-    reference = Reference(settings=info, files=scratch / "reference")
-    for view, slot in zip(state.views, slots):
-        reference.series[view.key], reference.charts[view.key] = slot.reference, slot.reference_chart
-    return reference
+    series, charts, info = experiment_reference(state.config, state.views, state.environments, state.design,
+                                                state.cache, scratch, state.progress.advance)
+    return Reference({v.key: series[v.key] for v in state.views}, {v.key: charts[v.key] for v in state.views},
+                     settings=info, files=scratch / "reference")
 
 
 #: Reference methods a run on a cluster runs in the client, before the viewpoints' tasks: reading

@@ -369,12 +369,14 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
 
 
 def experiment_reference(config: Any, views: Sequence[Any], environments: dict, design: Any, cache: Any,
-                         out_dir: str | os.PathLike, advance: Callable[[float], None] | None = None) -> dict:
+                         out_dir: str | os.PathLike, advance: Callable[[float], None] | None = None
+                         ) -> tuple[dict, dict, dict]:
     """The runner's ``reference`` step for ``[synthetic_reference] kind = "spectral"``.
 
-    Photographs every view of the run (``views``: the runner's viewpoints, each given its
-    ``reference`` Lab series and ``reference_chart``), copies the photographs and the session
-    file to ``<out_dir>/reference/`` and returns the manifest's description of the reference.
+    Photographs every view of the run (``views``: the runner's viewpoints, with ``environment``,
+    ``distance_m`` and ``angle_deg``), writes the photographs and the session file to
+    ``<out_dir>/reference/`` and returns the measured Lab series and reference charts by
+    ``(environment, distance_m, angle_deg)`` and the manifest's description of the reference.
     ``advance`` is called with the share of the step's progress (len(lengths) + 24 per view) done.
     """
     from grasspixel.scene import GrassMaterials
@@ -392,12 +394,12 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
         reference_views, lengths, design, materials, chart=config.chart, height_m=config.camera_height_m,
         settings=settings, cache_dir=cache.directory, out_dir=Path(out_dir) / "reference",
         progress=None if advance is None else (lambda n: advance(n * share)))
-    by_key = {(s.environment, s.distance_m, s.angle_deg): (s, c) for s, c in zip(series, charts)}
-    for view in views:
-        view.reference, view.reference_chart = by_key[(view.environment, view.distance_m, view.angle_deg)]
-    return {"kind": "spectral", "notice": REFERENCE_NOTICE, "settings": asdict(settings), "key": info["key"],
-            "photos": "reference/session.toml", "cached": info["cached"], "design_seed": info["direct"]["design_seed"],
-            "variant": info["direct"]["variant"], "measure_warnings": info["warnings"]}
+    keys = [(s.environment, s.distance_m, s.angle_deg) for s in series]
+    described = {"kind": "spectral", "notice": REFERENCE_NOTICE, "settings": asdict(settings), "key": info["key"],
+                 "photos": "reference/session.toml", "cached": info["cached"],
+                 "design_seed": info["direct"]["design_seed"], "variant": info["direct"]["variant"],
+                 "measure_warnings": info["warnings"]}
+    return dict(zip(keys, series)), dict(zip(keys, charts)), described
 
 
 if __name__ == "__main__":
