@@ -370,16 +370,15 @@ class MitsubaSimulator:
         :class:`grasspixel.scene.Environment`.
     distance_m, angle_deg
         The viewpoint (camera height 1.7 m unless ``height_m`` is given).
-    spp
-        Samples per pixel of the pixel window; None: the measurement's rule (pilot renders for
-        ``quality``'s noise target, :meth:`~grasspixel.measure.measurement.ViewpointMeasurement.window_spp`).
-    quality
-        Preset name (``draft``, ``default``, ``final``) used when ``spp`` is None.
-    seed
-        Measurement seed, fixed across candidates (common random numbers).
-    max_depth
-        Path depth; None: the measurement's rule (the quality's, else the materials' own).
-    design, materials, camera, chart
+    settings
+        A :class:`~grasspixel.measure.measurement.MeasurementSettings`; None: built from its fields
+        among ``options`` (:func:`~grasspixel.measure.measurement.split_settings`): ``spp``
+        (samples per pixel of the pixel window; None: pilot renders for ``quality``'s noise target,
+        :meth:`~grasspixel.measure.measurement.ViewpointMeasurement.window_spp`), ``quality``
+        (preset name used when ``spp`` is None), ``seed`` (fixed across candidates: common random
+        numbers), ``max_depth`` (None: the quality's, else the materials' own), ``chart``, ...
+        Giving both is an error.
+    design, materials
         Scene inputs; ``materials`` is the template whose scattering colors are replaced.
     cache
         A :class:`grasspixel.render.cache.RenderCache` (default: one in the default folder).
@@ -388,18 +387,15 @@ class MitsubaSimulator:
     chart_spp
         Samples per pixel of the whole-chart image of :meth:`chart_image` (the synthetic reference's
         photo); None: the measurement's chart rule (:func:`grasspixel.render.quality.chart_spp`).
-    settings
-        A :class:`~grasspixel.measure.measurement.MeasurementSettings` instead of ``spp``,
-        ``quality``, ``seed``, ``max_depth``, ``chart``.
+    **options
+        The settings' fields (see ``settings``), else ``build_scene`` options (``camera``).
     """
 
-    def __init__(self, environment: Any, distance_m: float, angle_deg: float, *, spp: int | None = None,
-                 quality: str = "default", seed: int = 0, max_depth: int | None = None, design: Any = None,
-                 materials: Any = None, camera: Any = None, chart: str = "spydercheckr24",
-                 height_m: float | None = None, cache: Any = None, environment_name: str | None = None,
-                 chart_spp: int | None = None, settings: Any = None) -> None:
+    def __init__(self, environment: Any, distance_m: float, angle_deg: float, *, settings: Any = None,
+                 design: Any = None, materials: Any = None, height_m: float | None = None, cache: Any = None,
+                 environment_name: str | None = None, chart_spp: int | None = None, **options: Any) -> None:
         from grasspixel import scene as scene_stage
-        from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
+        from grasspixel.measure.measurement import ViewpointMeasurement, split_settings
         from grasspixel.render.cache import RenderCache
 
         if isinstance(environment, str):
@@ -410,17 +406,16 @@ class MitsubaSimulator:
         self.angle_deg = float(angle_deg)
         viewpoint_kwargs = {} if height_m is None else {"height_m": float(height_m)}
         self.viewpoint = scene_stage.Viewpoint(self.distance_m, self.angle_deg, **viewpoint_kwargs)
-        if settings is None:
-            settings = MeasurementSettings(quality=quality, spp=spp, seed=seed, max_depth=max_depth, chart=chart)
+        settings, scene_options = split_settings(settings, options)
         self.settings = settings
         self.quality = settings.quality
         self.seed = int(settings.seed)
         self.chart = settings.chart
-        self.camera = camera
+        self.camera = scene_options.get("camera")
         self.cache = cache if cache is not None else RenderCache()
         self.measurement = ViewpointMeasurement(
             environment, self.viewpoint, settings, design=design, materials=materials, cache=self.cache,
-            **({} if camera is None else {"camera": camera}))
+            **{key: value for key, value in scene_options.items() if value is not None})
         self.design = self.measurement.design
         self.materials = self.measurement.materials
         self._chart_spp = None if chart_spp is None else int(chart_spp)
@@ -696,7 +691,6 @@ def make_evaluator_factory(**simulator_options: Any) -> Callable[[CalibrationTar
         simulator = MitsubaSimulator(target.environment if environment is None else environment,
                                      target.distance_m, target.angle_deg, environment_name=target.environment,
                                      **simulator_options)
-        return Evaluator(simulator, target, correction_method=correction_method,
-                         chart_name=simulator_options.get("chart", "spydercheckr24"))
+        return Evaluator(simulator, target, correction_method=correction_method, chart_name=simulator.chart)
 
     return factory

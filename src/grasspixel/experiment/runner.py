@@ -153,8 +153,8 @@ class SimulatorSettings:
 
     def evaluator_options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`grasspixel.calibrate.make_evaluator_factory`."""
-        return dict(settings=self.sampling, chart=self.sampling.chart, design=self.design,
-                    materials=self.materials, height_m=self.height_m, cache=self.cache)
+        return dict(settings=self.sampling, design=self.design, materials=self.materials, height_m=self.height_m,
+                    cache=self.cache)
 
     def twin_options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`grasspixel.calibrate.twin.make_twin_reference`: the sampling

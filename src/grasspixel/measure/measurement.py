@@ -48,6 +48,7 @@ __all__ = [
     "LengthMeasurement",
     "ChartState",
     "ViewpointMeasurement",
+    "split_settings",
 ]
 
 #: The paper's lengths: 0 to 15 mm every 0.75 mm (Section 5.1.1), 21 values.
@@ -594,3 +595,33 @@ class ViewpointMeasurement:
                            renders=self.cache.stats.misses - misses, cache_hits=self.cache.stats.hits - hits,
                            settings=settings)
 
+
+def split_settings(settings: MeasurementSettings | None,
+                   options: dict[str, Any]) -> tuple[MeasurementSettings, dict[str, Any]]:
+    """Split keyword options into :class:`MeasurementSettings` and the other options.
+
+    Used by :func:`grasspixel.measure.sweep.sweep` and :class:`grasspixel.calibrate.MitsubaSimulator`,
+    whose callers may give either a settings object or its fields as keywords.
+
+    The options named as :class:`MeasurementSettings` fields build the settings; the others are
+    returned for :class:`ViewpointMeasurement`. Fields given next to a ``settings`` object are an
+    error (they used to be ignored silently).
+
+    Examples
+    --------
+    >>> settings, rest = split_settings(None, {"spp": 8, "seed": 2, "camera": "pinhole"})
+    >>> settings.spp, settings.seed, rest
+    (8, 2, {'camera': 'pinhole'})
+    >>> split_settings(MeasurementSettings(), {"spp": 8})
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: settings: give a MeasurementSettings or its fields (spp), not both
+    """
+    names = {f.name for f in dataclasses.fields(MeasurementSettings)}
+    fields = {key: value for key, value in options.items() if key in names}
+    rest = {key: value for key, value in options.items() if key not in names}
+    if settings is None:
+        return MeasurementSettings(**fields), rest
+    if fields:
+        raise InputError(f"settings: give a MeasurementSettings or its fields ({', '.join(sorted(fields))}), not both")
+    return settings, rest

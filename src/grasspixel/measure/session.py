@@ -89,6 +89,7 @@ __all__ = [
     "PhotoSpec",
     "ViewpointSpec",
     "PhotoSession",
+    "DriftSettings",
     "PhotoMeasurement",
     "ViewpointMeasurement",
     "SessionMeasurement",
@@ -213,6 +214,11 @@ class PhotoSession:
     inset: float = 0.25
     reference_length_mm: float = 0.0
     white_balance: str | tuple[float, float, float, float] = "camera"
+
+    @property
+    def drift(self) -> DriftSettings:
+        """The :class:`DriftSettings` of every photo of the session."""
+        return DriftSettings(method=self.correction, exclude_flagged=self.exclude_flagged, inset=self.inset)
 
     @property
     def photo_count(self) -> int:
@@ -362,18 +368,8 @@ def parse_session(
     for name in data:
         if name not in _TOP_KEYS:
             raise ConfigError(f"{name}: unknown key; allowed keys at the top level: " + ", ".join(_TOP_KEYS))
-    settings = check_keys("session", data.get("session", {}), SESSION_KEYS)
-    name = string("session.name", settings.get("name", default_name))
-    chart = _chart_name("session.chart", settings.get("chart", "spydercheckr24"))
-    correction = string("session.correction", settings.get("correction", "plantcv"), tuple(CORRECTION_METHODS))
-    exclude_flagged = settings.get("exclude_flagged", True)
-    if not isinstance(exclude_flagged, bool):
-        raise fail("session.exclude_flagged", exclude_flagged, "true or false")
-    inset = number("session.inset", settings.get("inset", 0.25), 0.0)
-    if not inset < 0.5:
-        raise fail("session.inset", settings["inset"], "a fraction in [0, 0.5)")
-    reference = number("session.reference_length_mm", settings.get("reference_length_mm", 0.0), 0.0)
-    white_balance = _white_balance("session.white_balance", settings.get("white_balance", "camera"))
+    settings = _parse_session_table(data.get("session", {}), default_name)
+    chart, reference = settings.pop("chart"), settings["reference_length_mm"]
 
     viewpoints_data = data.get("viewpoint")
     if not isinstance(viewpoints_data, list) or not viewpoints_data:
@@ -393,16 +389,27 @@ def parse_session(
             )
         seen[identity] = viewpoint.key
         viewpoints.append(viewpoint)
-    return PhotoSession(
-        name=name,
-        path=None,
-        viewpoints=tuple(viewpoints),
-        correction=correction,
-        exclude_flagged=exclude_flagged,
-        inset=inset,
-        reference_length_mm=reference,
-        white_balance=white_balance,
-    )
+    return PhotoSession(path=None, viewpoints=tuple(viewpoints), **settings)
+
+
+def _parse_session_table(table: Any, default_name: str) -> dict[str, Any]:
+    """The ``[session]`` table: :class:`PhotoSession`'s settings and the default ``chart``."""
+    settings = check_keys("session", table, SESSION_KEYS)
+    exclude_flagged = settings.get("exclude_flagged", True)
+    if not isinstance(exclude_flagged, bool):
+        raise fail("session.exclude_flagged", exclude_flagged, "true or false")
+    inset = number("session.inset", settings.get("inset", 0.25), 0.0)
+    if not inset < 0.5:
+        raise fail("session.inset", settings["inset"], "a fraction in [0, 0.5)")
+    return {
+        "name": string("session.name", settings.get("name", default_name)),
+        "chart": _chart_name("session.chart", settings.get("chart", "spydercheckr24")),
+        "correction": string("session.correction", settings.get("correction", "plantcv"), tuple(CORRECTION_METHODS)),
+        "exclude_flagged": exclude_flagged,
+        "inset": inset,
+        "reference_length_mm": number("session.reference_length_mm", settings.get("reference_length_mm", 0.0), 0.0),
+        "white_balance": _white_balance("session.white_balance", settings.get("white_balance", "camera")),
+    }
 
 
 def _parse_viewpoint(
@@ -426,52 +433,74 @@ def _parse_viewpoint(
             "lengths_mm) or as [[viewpoint.photo]] tables, "
             + ("not both" if has_pattern else "found neither")
         )
-    photos: list[PhotoSpec] = []
-    if has_pattern:
-        if "lengths_mm" not in table:
-            raise ConfigError(f"{key}.lengths_mm: missing; the photos pattern needs the lengths")
-        pattern = string(f"{key}.photos", table["photos"])
-        if "{length_mm" not in pattern:
-            raise fail(f"{key}.photos", pattern, "a pattern containing {length_mm} (e.g. 'len_{length_mm:05.2f}.tif')")
-        for i, length in enumerate(_lengths(f"{key}.lengths_mm", table["lengths_mm"])):
-            try:
-                name = pattern.format(length_mm=length)
-            except (ValueError, KeyError, IndexError) as error:
-                raise fail(f"{key}.photos", pattern, f"a str.format pattern with only {{length_mm}} ({error})") from None
-            photos.append(PhotoSpec(length, _photo_file(f"{key}.photos", name, base), key=f"{key}.photos[{length:g} mm]"))
-    else:
-        if "lengths_mm" in table:
-            raise ConfigError(f"{key}.lengths_mm: only used with a photos pattern; give length_mm in each [[viewpoint.photo]]")
-        entries = table["photo"]
-        if not isinstance(entries, list) or not entries:
-            raise fail(f"{key}.photo", entries, "one or more [[viewpoint.photo]] tables")
-        for i, entry in enumerate(entries):
-            pkey = f"{key}.photo[{i}]"
-            entry = check_keys(pkey, entry, PHOTO_KEYS)
-            for required in ("length_mm", "file"):
-                if required not in entry:
-                    raise ConfigError(f"{pkey}.{required}: missing; expected {PHOTO_KEYS[required]}")
-            if "chart" in entry:
-                photo_chart = _chart_name(f"{pkey}.chart", entry["chart"])
-                if photo_chart != chart:
-                    raise ConfigError(
-                        f"{pkey}.chart: {photo_chart!r} ({get_chart(photo_chart).patch_count} patches, "
-                        f"{get_chart(photo_chart).title}) does not match the viewpoint's chart "
-                        f"{chart!r} ({get_chart(chart).title}); the drift correction pairs each "
-                        "patch with the same patch of the reference photo"
-                    )
-            photos.append(
-                PhotoSpec(
-                    length_mm=number(f"{pkey}.length_mm", entry["length_mm"], 0.0),
-                    path=_photo_file(f"{pkey}.file", entry["file"], base),
-                    chart_corners=_corners(f"{pkey}.chart_corners", entry["chart_corners"])
-                    if "chart_corners" in entry else None,
-                    crop=_crop_or_corners(pkey, entry, size, required=False),
-                    key=pkey,
-                )
-            )
+    photos = _pattern_photos(key, table, base) if has_pattern else _listed_photos(key, table, base, chart, size)
     photos.sort(key=lambda p: p.length_mm)
-    lengths = [p.length_mm for p in photos]
+    _check_photo_lengths(key, [p.length_mm for p in photos], reference)
+    gray_card = _parse_gray_card(f"{key}.gray_card", table["gray_card"], base) if "gray_card" in table else None
+    spec = ViewpointSpec(
+        environment=environment, distance_m=distance, angle_deg=angle, chart=chart,
+        chart_corners=corners, crop=crop, photos=tuple(photos), key=key, gray_card=gray_card,
+    )
+    if check_files:
+        _check_photo_files(spec)
+    return spec
+
+
+def _pattern_photos(key: str, table: Mapping[str, Any], base: Path) -> list[PhotoSpec]:
+    """The photos of ``photos = 'pattern'`` with ``lengths_mm``."""
+    if "lengths_mm" not in table:
+        raise ConfigError(f"{key}.lengths_mm: missing; the photos pattern needs the lengths")
+    pattern = string(f"{key}.photos", table["photos"])
+    if "{length_mm" not in pattern:
+        raise fail(f"{key}.photos", pattern, "a pattern containing {length_mm} (e.g. 'len_{length_mm:05.2f}.tif')")
+    photos = []
+    for length in _lengths(f"{key}.lengths_mm", table["lengths_mm"]):
+        try:
+            name = pattern.format(length_mm=length)
+        except (ValueError, KeyError, IndexError) as error:
+            raise fail(f"{key}.photos", pattern, f"a str.format pattern with only {{length_mm}} ({error})") from None
+        photos.append(PhotoSpec(length, _photo_file(f"{key}.photos", name, base), key=f"{key}.photos[{length:g} mm]"))
+    return photos
+
+
+def _listed_photos(key: str, table: Mapping[str, Any], base: Path, chart: str, size: float) -> list[PhotoSpec]:
+    """The photos of ``[[viewpoint.photo]]`` tables."""
+    if "lengths_mm" in table:
+        raise ConfigError(f"{key}.lengths_mm: only used with a photos pattern; give length_mm in each [[viewpoint.photo]]")
+    entries = table["photo"]
+    if not isinstance(entries, list) or not entries:
+        raise fail(f"{key}.photo", entries, "one or more [[viewpoint.photo]] tables")
+    photos = []
+    for i, entry in enumerate(entries):
+        pkey = f"{key}.photo[{i}]"
+        entry = check_keys(pkey, entry, PHOTO_KEYS)
+        for required in ("length_mm", "file"):
+            if required not in entry:
+                raise ConfigError(f"{pkey}.{required}: missing; expected {PHOTO_KEYS[required]}")
+        if "chart" in entry:
+            photo_chart = _chart_name(f"{pkey}.chart", entry["chart"])
+            if photo_chart != chart:
+                raise ConfigError(
+                    f"{pkey}.chart: {photo_chart!r} ({get_chart(photo_chart).patch_count} patches, "
+                    f"{get_chart(photo_chart).title}) does not match the viewpoint's chart "
+                    f"{chart!r} ({get_chart(chart).title}); the drift correction pairs each "
+                    "patch with the same patch of the reference photo"
+                )
+        photos.append(
+            PhotoSpec(
+                length_mm=number(f"{pkey}.length_mm", entry["length_mm"], 0.0),
+                path=_photo_file(f"{pkey}.file", entry["file"], base),
+                chart_corners=_corners(f"{pkey}.chart_corners", entry["chart_corners"])
+                if "chart_corners" in entry else None,
+                crop=_crop_or_corners(pkey, entry, size, required=False),
+                key=pkey,
+            )
+        )
+    return photos
+
+
+def _check_photo_lengths(key: str, lengths: Sequence[float], reference: float) -> None:
+    """One photo per length (sorted), one of them at the reference length."""
     for a, b in zip(lengths, lengths[1:]):
         if a == b:
             raise ConfigError(f"{key}: length {a:g} mm has more than one photo; expected one photo per length")
@@ -480,39 +509,38 @@ def _parse_viewpoint(
             f"{key}: no photo at the reference length {reference:g} mm (the drift correction's "
             f"chart); lengths given: {', '.join(f'{v:g}' for v in lengths)} mm"
         )
-    gray_card = None
-    if "gray_card" in table:
-        gkey = f"{key}.gray_card"
-        card = check_keys(gkey, table["gray_card"], GRAY_CARD_KEYS)
-        for required in ("file", "window"):
-            if required not in card:
-                raise ConfigError(f"{gkey}.{required}: missing; expected {GRAY_CARD_KEYS[required]}")
-        reflectance = number(f"{gkey}.reflectance", card.get("reflectance", 0.18), 0.0, low_open=True)
-        if not reflectance < 1.0:
-            raise fail(f"{gkey}.reflectance", card["reflectance"], "a reflectance in (0, 1)")
-        gray_card = GrayCardSpec(
-            path=_photo_file(f"{gkey}.file", card["file"], base),
-            window=_crop(f"{gkey}.window", card["window"]),
-            reflectance=reflectance,
-            key=gkey,
-        )
-    spec = ViewpointSpec(
-        environment=environment, distance_m=distance, angle_deg=angle, chart=chart,
-        chart_corners=corners, crop=crop, photos=tuple(photos), key=key, gray_card=gray_card,
+
+
+def _parse_gray_card(gkey: str, table: Any, base: Path) -> GrayCardSpec:
+    card = check_keys(gkey, table, GRAY_CARD_KEYS)
+    for required in ("file", "window"):
+        if required not in card:
+            raise ConfigError(f"{gkey}.{required}: missing; expected {GRAY_CARD_KEYS[required]}")
+    reflectance = number(f"{gkey}.reflectance", card.get("reflectance", 0.18), 0.0, low_open=True)
+    if not reflectance < 1.0:
+        raise fail(f"{gkey}.reflectance", card["reflectance"], "a reflectance in (0, 1)")
+    return GrayCardSpec(
+        path=_photo_file(f"{gkey}.file", card["file"], base),
+        window=_crop(f"{gkey}.window", card["window"]),
+        reflectance=reflectance,
+        key=gkey,
     )
-    if check_files:
-        if gray_card is not None and not gray_card.path.is_file():
+
+
+def _check_photo_files(spec: ViewpointSpec) -> None:
+    """Every photo (and the gray card) of ``spec`` exists (a missing one is a :class:`DataFileError`)."""
+    gray_card = spec.gray_card
+    if gray_card is not None and not gray_card.path.is_file():
+        raise DataFileError(
+            f"{gray_card.key}.file: the gray-card photo of viewpoint ({spec.describe()}) is "
+            f"missing: {gray_card.path}"
+        )
+    for photo in spec.photos:
+        if not photo.path.is_file():
             raise DataFileError(
-                f"{gray_card.key}.file: the gray-card photo of viewpoint ({spec.describe()}) is "
-                f"missing: {gray_card.path}"
+                f"{photo.key}: the photo for {photo.length_mm:g} mm at viewpoint "
+                f"({spec.describe()}) is missing: {photo.path}"
             )
-        for photo in photos:
-            if not photo.path.is_file():
-                raise DataFileError(
-                    f"{photo.key}: the photo for {photo.length_mm:g} mm at viewpoint "
-                    f"({spec.describe()}) is missing: {photo.path}"
-                )
-    return spec
 
 
 def load_session(path: str | os.PathLike) -> PhotoSession:
@@ -570,15 +598,32 @@ class PhotoMeasurement:
     crop: tuple[int, int, int, int]
 
 
+@dataclass(frozen=True)
+class DriftSettings:
+    """How a photo's chart is read and its drift to the reference photo corrected.
+
+    Parameters
+    ----------
+    method
+        Correction method of :func:`~grasspixel.color.fit_correction` (``plantcv``: the paper's).
+    exclude_flagged
+        Leave patches flagged in a photo's chart or in the reference's out of the fit.
+    inset
+        Patch inset (fraction of a patch's side left out at each edge).
+    """
+
+    method: str = "plantcv"
+    exclude_flagged: bool = True
+    inset: float = 0.25
+
+
 def measure_photo(
     image: NDArray,
     corners: Sequence[Sequence[float]],
     crop: Sequence[int],
     chart: str = "spydercheckr24",
     reference: ChartPatches | None = None,
-    method: str = "plantcv",
-    exclude_flagged: bool = True,
-    inset: float = 0.25,
+    drift: DriftSettings = DriftSettings(),
     length_mm: float = 0.0,
     path: str | os.PathLike = "",
     full_scale: float = 1.0,
@@ -597,12 +642,9 @@ def measure_photo(
         Chart type.
     reference
         The reference photo's chart; None: this photo is the reference (no correction).
-    method
-        Correction method of :func:`~grasspixel.color.fit_correction`.
-    exclude_flagged
-        Leave patches flagged in this chart or in the reference out of the fit.
-    inset
-        Patch inset.
+    drift
+        :class:`DriftSettings`: the correction method, whether flagged patches are left out, the
+        patch inset.
     length_mm, path
         Recorded in the result and used in messages.
     full_scale
@@ -622,36 +664,14 @@ def measure_photo(
     """
     label = f"{path}" if path else "image"
     try:
-        patches = chart_patches(image, corners, chart=chart, inset=inset, clip_level=0.98 * full_scale)
+        patches = chart_patches(image, corners, chart=chart, inset=drift.inset, clip_level=0.98 * full_scale)
     except InputError as error:
         raise InputError(f"{label}: {error}") from None
     try:
         window = check_window(crop, np.shape(image), name="crop")
     except InputError as error:
         raise InputError(f"{label}: {error}") from None
-    n = patches.chart.patch_count
-    excluded = np.zeros(n, dtype=bool)
-    correction = None
-    drift = 0.0
-    if reference is not None:
-        if reference.chart.name != patches.chart.name or reference.means.shape != patches.means.shape:
-            raise InputError(
-                f"{label}: chart {patches.chart.name!r} ({n} patches) does not match the reference "
-                f"chart {reference.chart.name!r} ({reference.chart.patch_count} patches)"
-            )
-        if exclude_flagged:
-            excluded = patches.flagged | reference.flagged
-        used = int(n - excluded.sum())
-        if used < MIN_FIT_PATCHES:
-            flagged = {**reference.flagged_ids(), **patches.flagged_ids()}
-            raise InputError(
-                f"{label}: only {used} usable chart patches for the drift correction (at least "
-                f"{MIN_FIT_PATCHES} needed); flagged: "
-                + ", ".join(f"{k} {'/'.join(v)}" for k, v in flagged.items())
-                + " (check the chart corners and the exposure, or set exclude_flagged = false)"
-            )
-        correction = fit_correction(patches.means, reference.means, method=method, exclude=excluded)
-        drift = float(np.mean(correction.residual_delta_e[~excluded]))
+    excluded, correction, drift_delta_e = _drift_correction(patches, reference, drift, label)
     lab = image_to_lab(image, correction, window)
     crop_pixels = np.asarray(image)[window[1]:window[3], window[0]:window[2]]
     rgb = window_mean(correction.apply(crop_pixels) if correction is not None else crop_pixels)
@@ -663,10 +683,37 @@ def measure_photo(
         patches=patches,
         correction=correction,
         excluded=excluded,
-        drift_delta_e=drift,
+        drift_delta_e=drift_delta_e,
         exposure=exposure_check(patches),
         crop=window,
     )
+
+
+def _drift_correction(patches: ChartPatches, reference: ChartPatches | None, drift: DriftSettings,
+                      label: str) -> tuple[NDArray[np.bool_], ColorCorrection | None, float]:
+    """The patches left out, the correction of ``patches`` to ``reference`` and its mean in-sample dE00."""
+    n = patches.chart.patch_count
+    excluded = np.zeros(n, dtype=bool)
+    if reference is None:
+        return excluded, None, 0.0
+    if reference.chart.name != patches.chart.name or reference.means.shape != patches.means.shape:
+        raise InputError(
+            f"{label}: chart {patches.chart.name!r} ({n} patches) does not match the reference "
+            f"chart {reference.chart.name!r} ({reference.chart.patch_count} patches)"
+        )
+    if drift.exclude_flagged:
+        excluded = patches.flagged | reference.flagged
+    used = int(n - excluded.sum())
+    if used < MIN_FIT_PATCHES:
+        flagged = {**reference.flagged_ids(), **patches.flagged_ids()}
+        raise InputError(
+            f"{label}: only {used} usable chart patches for the drift correction (at least "
+            f"{MIN_FIT_PATCHES} needed); flagged: "
+            + ", ".join(f"{k} {'/'.join(v)}" for k, v in flagged.items())
+            + " (check the chart corners and the exposure, or set exclude_flagged = false)"
+        )
+    correction = fit_correction(patches.means, reference.means, method=drift.method, exclude=excluded)
+    return excluded, correction, float(np.mean(correction.residual_delta_e[~excluded]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -753,9 +800,7 @@ def measure_viewpoint(
         try:
             measured = measure_photo(
                 image, spec.corners_for(photo), spec.crop_for(photo), chart=spec.chart,
-                reference=reference, method=session.correction,
-                exclude_flagged=session.exclude_flagged, inset=session.inset,
-                length_mm=photo.length_mm, path=photo.path, full_scale=image_full_scale(photo.path),
+                reference=reference, drift=session.drift, length_mm=photo.length_mm, path=photo.path, full_scale=image_full_scale(photo.path),
             )
         except InputError as error:
             text = str(error)

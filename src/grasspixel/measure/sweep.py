@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from grasspixel.errors import InputError
 from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
 from grasspixel.measure.measurement import (DEFAULT_LENGTHS_MM, ESTIMATORS, TIFF_CLIP, MeasurementSettings,
-                                            ViewpointMeasurement)
+                                            ViewpointMeasurement, split_settings)
 from grasspixel.render.quality import Quality
 
 __all__ = [
@@ -534,22 +534,12 @@ def sweep(
     lengths_mm: Sequence[float] = DEFAULT_LENGTHS_MM,
     materials: Any = None,
     design: Any = None,
-    spp: int | None = None,
-    quality: str | Quality = "default",
-    seed: int = 0,
-    max_depth: int | None = None,
-    chart: str = "spydercheckr24",
-    target_chart_rgb: ArrayLike | None = None,
-    correction_method: str = "plantcv",
-    estimator: str = "tiff",
+    settings: MeasurementSettings | None = None,
+    *,
     chart_image_spp: int | None = None,
-    renderer: Renderer | None = None,
     progress: bool = False,
     on_length: Callable[[float, NDArray[np.float32]], None] | None = None,
-    top_up: bool | None = None,
-    cache: Any = None,
-    settings: MeasurementSettings | None = None,
-    **scene_options: Any,
+    **options: Any,
 ) -> SweepResult:
     """Render and measure one viewpoint over the green lengths (Section 4.2).
 
@@ -569,28 +559,27 @@ def sweep(
         :class:`grasspixel.scene.GrassMaterials` (default: the centres of the GA ranges).
     design
         :class:`grasspixel.pixel.GrassPixelDesign` (default: the paper's).
-    spp, quality, seed, max_depth, chart, correction_method, estimator, top_up
-        The :class:`~grasspixel.measure.measurement.MeasurementSettings` (ignored when ``settings``
-        is given): spp of a window (None: pilot renders choose it for the quality's noise target),
-        the measurement seed, the path depth (None: the quality's, else the materials' own), the
-        chart, the correction (``plantcv``, the paper's), the estimator (``"tiff"``: clipped to the
-        16-bit TIFF range as the paper's renders were, then corrected per pixel), and whether a
-        length above the noise target is rendered again (None: when spp is the quality's).
-    target_chart_rgb
-        (n, 3) linear ACEScg target of the correction; None: the datasheet ``reflectance_acescg``.
+    settings
+        :class:`~grasspixel.measure.measurement.MeasurementSettings`; None: built from the
+        settings' fields among ``options`` (``spp``, ``quality``, ``seed``, ``max_depth``, ``chart``,
+        ``correction_method``, ``estimator``, ``top_up``, ...), whose defaults are the paper's
+        measurement: spp chosen by pilot renders for the quality's noise target, the ``plantcv``
+        correction and the ``"tiff"`` estimator (clipped to the 16-bit TIFF range as the paper's
+        renders were, then corrected per pixel). Giving both is an error.
     chart_image_spp
         spp of the image of the whole chart window in the result (for looking; the patch means come
         from renders of the patches' inner parts): None uses the window spp, 0 renders no image.
-    renderer
-        Renderer whose scene cache to use (default: a new one).
     progress
         Show a rich progress bar.
     on_length
         Called as ``on_length(length_mm, window_image)`` after each length.
-    cache
-        :class:`grasspixel.render.cache.RenderCache` every render goes through (default: memory only).
-    **scene_options
-        Passed to ``build_scene`` (``camera``, ``pixel_top_height_m``).
+    **options
+        The settings' fields (see ``settings``), else keyword arguments of
+        :class:`~grasspixel.measure.measurement.ViewpointMeasurement`: ``target_chart_rgb`` ((n, 3)
+        linear ACEScg target of the correction; None: the datasheet ``reflectance_acescg``),
+        ``renderer`` (whose scene cache to use; default: a new one), ``cache`` (a
+        :class:`grasspixel.render.cache.RenderCache` every render goes through; default: memory
+        only) and the ``build_scene`` options (``camera``, ``pixel_top_height_m``).
 
     Every length's noise is measured, not only predicted: each window is rendered as two (three
     for ``"unbiased"``) independent renders whose average is measured and whose per-pixel
@@ -602,15 +591,8 @@ def sweep(
     -------
     SweepResult
     """
-    from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.scene import GrassMaterials
-
-    if settings is None:
-        settings = MeasurementSettings(quality=quality, spp=spp, seed=seed, max_depth=max_depth,
-                                       estimator=estimator, correction_method=correction_method, chart=chart,
-                                       top_up=top_up)
-    measurement = ViewpointMeasurement(
-        environment, viewpoint, settings, design=GrassPixelDesign() if design is None else design,
-        materials=GrassMaterials() if materials is None else materials, target_chart_rgb=target_chart_rgb,
-        renderer=renderer, cache=cache, **scene_options)
+    settings, measurement_options = split_settings(settings, options)
+    measurement = ViewpointMeasurement(environment, viewpoint, settings, design=design, materials=materials,
+                                       **measurement_options)
     return measurement.sweep(lengths_mm, progress=progress, on_length=on_length, chart_image_spp=chart_image_spp)
+

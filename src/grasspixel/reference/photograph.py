@@ -45,7 +45,7 @@ from grasspixel.reference.camera import SensorSettings, describe_camera, develop
     gray_card_exposure
 from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_radiance_spd
 
-__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "default_spectra", "reference_key",
+__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "PhotoJob", "default_spectra", "reference_key",
            "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
@@ -183,94 +183,133 @@ def _direct_lab(images: list[NDArray], boxes: NDArray, crop: Sequence[int], inse
     return np.array(labs), reference
 
 
-def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
-                     chart: str, height_m: float, settings: ReferenceSettings, out_dir: str | os.PathLike,
-                     cache_dir: Any = None, spectra: SceneSpectra | None = None,
-                     progress: Callable[[int], None] | None = None) -> Path:
-    """Render, expose, develop and write every photo of ``views`` into ``out_dir`` (spectral variant).
+@dataclass(frozen=True)
+class PhotoJob:
+    """What :func:`photograph_views` photographs, and how (the child process's pickled job).
+
+    Parameters
+    ----------
+    views, lengths_mm
+        The viewpoints and the green lengths photographed at each.
+    design, materials
+        The twin's pixel design (its seed is offset for the photographed pixel) and material model.
+    chart, height_m, settings
+        Chart beside the pixel, camera height, :class:`ReferenceSettings`.
+    out_dir
+        Folder of the photographs, ``session.toml`` and ``direct.json``.
+    cache_dir
+        Render cache folder (None: the default).
+    spectra
+        :class:`~grasspixel.reference.spectral.SceneSpectra` (None: :func:`default_spectra`).
+    """
+
+    views: tuple[ReferenceView, ...]
+    lengths_mm: tuple[float, ...]
+    design: Any
+    materials: Any
+    chart: str
+    height_m: float
+    settings: ReferenceSettings
+    out_dir: Path
+    cache_dir: Any = None
+    spectra: SceneSpectra | None = None
+
+
+def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = None) -> Path:
+    """Render, expose, develop and write every photo of ``job`` into ``job.out_dir`` (spectral variant).
 
     Must run in a process whose Mitsuba variant is spectral (or not yet set). Returns the session
     file. ``progress`` is called with the number of windows rendered.
     """
+    from grasspixel.fileio import write_json
     from grasspixel.render.backend import ensure_mitsuba, select_variant
     from grasspixel.render.cache import RenderCache, render_key
-    from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
+    from grasspixel.render.engine import Renderer
+
+    variant = select_variant(spectral=True)
+    ensure_mitsuba(variant)
+    spectra = job.spectra or default_spectra(job.chart)
+    renderer = Renderer(variant=variant)
+    cache = RenderCache(job.cache_dir)
+    photo_design = dataclasses.replace(job.design, seed=int(job.design.seed) + int(job.settings.design_seed_offset))
+
+    def render(scene: SpectralScene, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
+        depth = scene.description.default_max_depth
+        key = render_key(scene.describe(), window, spp, seed, depth, variant)
+        image = cache.get_or_render(key, lambda: renderer.render_window(scene, window, spp, seed, depth))
+        if progress is not None:
+            progress(1)
+        return image
+
+    entries, direct = [], []
+    for view in job.views:
+        entry, described = _photograph_view(job, view, photo_design, spectra, render)
+        entries.append(entry)
+        direct.append(described)
+    session = Path(job.out_dir) / "session.toml"
+    _write_session(session, entries, job.chart)
+    write_json(Path(job.out_dir) / "direct.json", {"viewpoints": direct, "spectra": spectra.describe(),
+                                                   "variant": variant, "design_seed": photo_design.seed,
+                                                   "settings": asdict(job.settings)})
+    return session
+
+
+def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any, spectra: SceneSpectra,
+                     render: Callable[..., NDArray[np.float32]]) -> tuple[dict, dict]:
+    """Photograph one viewpoint at every length: its session entry and its ``direct.json`` entry."""
+    from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX
     from grasspixel.render.output import write_tiff16
     from grasspixel.scene import Viewpoint, build_chart_scene, build_scene
     from grasspixel.measure.crop import pixel_crop
 
-    variant = select_variant(spectral=True)
-    ensure_mitsuba(variant)
-    spectra = spectra or default_spectra(chart)
-    renderer = Renderer(variant=variant)
-    cache = RenderCache(cache_dir)
-    photo_design = dataclasses.replace(design, seed=int(design.seed) + int(settings.design_seed_offset))
-    out = Path(out_dir)
-    entries, direct = [], []
-    for view in views:
-        viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=height_m)
-        development = development_for(view.environment_name)
-        spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, chart, design=photo_design),
-                                       spectra)
-        chart_scene = spectral_chart.description
-        exposure = gray_card_exposure(white_radiance_spd(view.environment, spectra), settings.sensor)
-
-        def render(scene: SpectralScene, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
-            depth = scene.description.default_max_depth
-            key = render_key(scene.describe(), window, spp, seed, depth, variant)
-            image = cache.get_or_render(key, lambda: renderer.render_window(scene, window, spp, seed, depth))
-            if progress is not None:
-                progress(1)
-            return image
-
-        chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
-        # Seeds from the view itself, not its place in the list: a run over a subset of the views
-        # (a held-out study) finds the same renders in the cache and draws the same sensor noise.
-        view_id = _view_id(view)
-        seed = (int(settings.seed) + view_id) % 2**31
-        chart_raw = render(spectral_chart, chart_window, settings.chart_spp, seed)
-        rng = np.random.default_rng([int(settings.seed), view_id])
-        images, photos, crop, canvas = [], [], None, None
-        stem = f"{view.environment_name}_d{view.distance_m:.2f}_t{view.angle_deg:.2f}"
-        for length in lengths_mm:
-            scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, materials,
-                                              chart=chart), spectra)
-            pixel_window = tuple(int(v) for v in scene.description.pixel_window_px)
-            if canvas is None:
-                canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
-                # the photographs are measured in the paper's crop, as the twin's renders are: the
-                # largest centred square inside the projected foundation top (measure.crop)
-                square = pixel_crop(scene.description)
-                crop = (square[0] - canvas[0], square[1] - canvas[1], square[2] - canvas[0], square[3] - canvas[1])
-                paste = (pixel_window[0] - canvas[0], pixel_window[1] - canvas[1],
-                         pixel_window[2] - canvas[0], pixel_window[3] - canvas[1])
-            raw = np.zeros((canvas[3] - canvas[1], canvas[2] - canvas[0], 3))
-            cx, cy = chart_window[0] - canvas[0], chart_window[1] - canvas[1]
-            raw[cy:cy + chart_raw.shape[0], cx:cx + chart_raw.shape[1]] = chart_raw
-            pixel_raw = render(scene, pixel_window, settings.pixel_spp, seed + 1 + int(round(float(length) * 100)))
-            raw[paste[1]:paste[3], paste[0]:paste[2]] = pixel_raw
-            noisy = expose_raw(raw, exposure, settings.sensor, rng, origin_px=(canvas[0], canvas[1]))
-            image = develop(noisy, development)
-            name = f"{stem}/L{float(length):05.2f}.tif"
-            write_tiff16(out / name, image)
-            images.append(image)
-            photos.append((float(length), name))
-        boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=np.float64) - np.array([canvas[0], canvas[1]] * 2)
-        corners = (np.asarray(_chart_corners(chart_scene)) - np.array(canvas[:2])).tolist()
-        labs, chart_means = _direct_lab(images, boxes, crop)
-        entries.append({"environment": view.environment_name, "distance_m": float(view.distance_m),
-                        "angle_deg": float(view.angle_deg), "crop": crop, "corners": corners, "photos": photos})
-        direct.append({"environment": view.environment_name, "distance_m": float(view.distance_m),
-                       "angle_deg": float(view.angle_deg), "lengths_mm": [float(v) for v in lengths_mm],
-                       "lab": labs.tolist(), "chart_rgb": chart_means.tolist(), "canvas_px": list(canvas),
-                       "exposure": exposure, "camera": describe_camera(settings.sensor, development)})
-    from grasspixel.fileio import write_json
-
-    session = out / "session.toml"
-    _write_session(session, entries, chart)
-    write_json(out / "direct.json", {"viewpoints": direct, "spectra": spectra.describe(), "variant": variant,
-                                     "design_seed": photo_design.seed, "settings": asdict(settings)})
-    return session
+    settings = job.settings
+    viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=job.height_m)
+    development = development_for(view.environment_name)
+    spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, job.chart, design=photo_design),
+                                   spectra)
+    chart_scene = spectral_chart.description
+    exposure = gray_card_exposure(white_radiance_spd(view.environment, spectra), settings.sensor)
+    chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
+    # Seeds from the view itself, not its place in the list: a run over a subset of the views
+    # (a held-out study) finds the same renders in the cache and draws the same sensor noise.
+    view_id = _view_id(view)
+    seed = (int(settings.seed) + view_id) % 2**31
+    chart_raw = render(spectral_chart, chart_window, settings.chart_spp, seed)
+    rng = np.random.default_rng([int(settings.seed), view_id])
+    images, photos, crop, canvas = [], [], None, None
+    stem = f"{view.environment_name}_d{view.distance_m:.2f}_t{view.angle_deg:.2f}"
+    for length in job.lengths_mm:
+        scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, job.materials,
+                                          chart=job.chart), spectra)
+        pixel_window = tuple(int(v) for v in scene.description.pixel_window_px)
+        if canvas is None:
+            canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
+            # the photographs are measured in the paper's crop, as the twin's renders are: the
+            # largest centred square inside the projected foundation top (measure.crop)
+            square = pixel_crop(scene.description)
+            crop = (square[0] - canvas[0], square[1] - canvas[1], square[2] - canvas[0], square[3] - canvas[1])
+            paste = (pixel_window[0] - canvas[0], pixel_window[1] - canvas[1],
+                     pixel_window[2] - canvas[0], pixel_window[3] - canvas[1])
+        raw = np.zeros((canvas[3] - canvas[1], canvas[2] - canvas[0], 3))
+        cx, cy = chart_window[0] - canvas[0], chart_window[1] - canvas[1]
+        raw[cy:cy + chart_raw.shape[0], cx:cx + chart_raw.shape[1]] = chart_raw
+        pixel_raw = render(scene, pixel_window, settings.pixel_spp, seed + 1 + int(round(float(length) * 100)))
+        raw[paste[1]:paste[3], paste[0]:paste[2]] = pixel_raw
+        noisy = expose_raw(raw, exposure, settings.sensor, rng, origin_px=(canvas[0], canvas[1]))
+        image = develop(noisy, development)
+        name = f"{stem}/L{float(length):05.2f}.tif"
+        write_tiff16(Path(job.out_dir) / name, image)
+        images.append(image)
+        photos.append((float(length), name))
+    boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=np.float64) - np.array([canvas[0], canvas[1]] * 2)
+    corners = (np.asarray(_chart_corners(chart_scene)) - np.array(canvas[:2])).tolist()
+    labs, chart_means = _direct_lab(images, boxes, crop)
+    where = {"environment": view.environment_name, "distance_m": float(view.distance_m),
+             "angle_deg": float(view.angle_deg)}
+    return ({**where, "crop": crop, "corners": corners, "photos": photos},
+            {**where, "lengths_mm": [float(v) for v in job.lengths_mm], "lab": labs.tolist(),
+             "chart_rgb": chart_means.tolist(), "canvas_px": list(canvas), "exposure": exposure,
+             "camera": describe_camera(settings.sensor, development)})
 
 
 def _child_main(job_path: str) -> int:
@@ -279,12 +318,12 @@ def _child_main(job_path: str) -> int:
     import sys
 
     with open(job_path, "rb") as handle:
-        args, kwargs = pickle.load(handle)
+        job = pickle.load(handle)
 
     def tick(count: int) -> None:
         print(f"progress {count}", flush=True)
 
-    photograph_views(*args, progress=tick, **kwargs)
+    photograph_views(job, progress=tick)
     print("done", flush=True)
     sys.stdout.flush()
     return 0
@@ -336,9 +375,10 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
             shutil.rmtree(folder)
         folder.mkdir(parents=True)
         job = folder / "job.pickle"
-        args = (list(views), list(lengths_mm), design, materials, chart, height_m, settings, folder)
+        photo_job = PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart, height_m,
+                             settings, folder, cache_dir=cache.directory)
         with open(job, "wb") as handle:
-            pickle.dump((args, {"cache_dir": cache.directory}), handle)
+            pickle.dump(photo_job, handle)
         # A process of its own: Mitsuba's variant is process-wide and this one renders RGB.
         process = subprocess.Popen([sys.executable, "-m", "grasspixel.reference.photograph", str(job)],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

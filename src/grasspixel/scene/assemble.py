@@ -373,7 +373,6 @@ def build_scene(
     pixel_top_height_m: float = 0.30,
     *,
     exposure: float | None = None,
-    chart_placement: ChartPlacement | None = None,
     geometry: PixelGeometry | None = None,
 ) -> SceneDescription:
     """The scene of one view of the pixel at one green length (Section 4.1).
@@ -388,15 +387,17 @@ def build_scene(
     materials
         :class:`GrassMaterials` (default: the paper's GA range centres, sub-surface model).
     chart
-        Chart name, :class:`~grasspixel.color.Chart`, a placed :class:`ChartBoard`, or None.
+        Chart name or :class:`~grasspixel.color.Chart` (placed by the default
+        :class:`ChartPlacement`), a placed :class:`ChartBoard` (another placement:
+        :func:`chart_board` with ``placement=``), or None.
     camera
         :class:`Camera` (default: Nikon D7000 + 35 mm).
     pixel_top_height_m
         Height of the foundation top above the floor.
     exposure
         Emitter multiplier; default ``pi / environment.reference_illuminance_lx``.
-    chart_placement
-        Override the chart's :class:`ChartPlacement`.
+    geometry
+        The pixel's meshes when already built (default: built here).
     """
     exposure_value = _check_common(environment, pixel_top_height_m, exposure)
     if geometry is None:
@@ -411,7 +412,7 @@ def build_scene(
         camera=camera or Camera(),
         environment=environment,
         materials=materials or GrassMaterials(),
-        chart=_resolve_chart(chart, pixel_top_height_m, design, chart_placement),
+        chart=_resolve_chart(chart, pixel_top_height_m, design, None),
         pixel_top_height_m=float(pixel_top_height_m),
         exposure=exposure_value,
     )
