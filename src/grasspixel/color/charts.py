@@ -251,21 +251,7 @@ def chart_measurement_problems(rgb, patch_ids, chart: "Chart | str | None" = Non
     """
     values = np.asarray(rgb, dtype=np.float64).reshape(-1, 3)
     ids = tuple(str(p) for p in patch_ids)
-    problems: dict[int, str] = {}
-    for i, patch in enumerate(values):
-        for channel, value in zip("RGB", patch):
-            if not np.isfinite(value):
-                problems[i] = f"{channel} = {value!r} is not a finite number"
-            elif value < 0:
-                problems[i] = f"{channel} = {value:.6g} is negative; a patch mean is >= 0"
-            elif value > CHART_RGB_MAX:
-                problems[i] = (f"{channel} = {value:.6g} is above {CHART_RGB_MAX:g}: not a linear ACEScg patch "
-                               "mean (a white diffuser reads about 1)")
-            if i in problems:
-                break
-        else:
-            if not np.any(patch > 0):
-                problems[i] = "zero in every channel: not a measured patch (even the black patch reflects light)"
+    problems = _patch_value_problems(values)
     if isinstance(chart, str):
         chart = get_chart(chart)
     if chart is None:
@@ -298,6 +284,26 @@ def chart_measurement_problems(rgb, patch_ids, chart: "Chart | str | None" = Non
                            f"{', '.join(chart.patch_ids[n] for n in neutrals)} must darken in that order "
                            "(patches swapped or from another photo?)")
     return sorted(problems.items())
+
+
+def _patch_value_problems(values: np.ndarray) -> dict[int, str]:
+    """The per-patch checks of :func:`chart_measurement_problems`: finite, >= 0, not all zero, not huge."""
+    problems: dict[int, str] = {}
+    for i, patch in enumerate(values):
+        for channel, value in zip("RGB", patch):
+            if not np.isfinite(value):
+                problems[i] = f"{channel} = {value!r} is not a finite number"
+            elif value < 0:
+                problems[i] = f"{channel} = {value:.6g} is negative; a patch mean is >= 0"
+            elif value > CHART_RGB_MAX:
+                problems[i] = (f"{channel} = {value:.6g} is above {CHART_RGB_MAX:g}: not a linear ACEScg patch "
+                               "mean (a white diffuser reads about 1)")
+            if i in problems:
+                break
+        else:
+            if not np.any(patch > 0):
+                problems[i] = "zero in every channel: not a measured patch (even the black patch reflects light)"
+    return problems
 
 
 CHARTS = {"spydercheckr24": _spydercheckr24, "colorchecker-classic": _colorchecker_classic}

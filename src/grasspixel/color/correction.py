@@ -200,17 +200,7 @@ def fit_correction(
             + ", ".join(repr(name) for name in CORRECTION_METHODS)
         ) from None
     expand = factory(**options)
-
-    used = np.ones(len(source), dtype=bool)
-    if exclude is not None:
-        excluded = np.asarray(exclude)
-        if excluded.dtype == bool:
-            if excluded.shape != used.shape:
-                raise InputError(f"exclude: mask of length {excluded.size}, expected {used.size}")
-            used &= ~excluded
-        else:
-            used[excluded.astype(int)] = False
-
+    used = _used_patches(len(source), exclude)
     design = expand(source[used])
     if design.shape[0] < design.shape[1]:
         raise InputError(
@@ -229,3 +219,17 @@ def fit_correction(
         clip=clip,
         _expand=expand,
     )
+
+
+def _used_patches(count: int, exclude: ArrayLike | None) -> NDArray[np.bool_]:
+    """The mask of patches a fit uses: all ``count`` but ``exclude`` (a boolean mask or indices)."""
+    used = np.ones(count, dtype=bool)
+    if exclude is not None:
+        excluded = np.asarray(exclude)
+        if excluded.dtype == bool:
+            if excluded.shape != used.shape:
+                raise InputError(f"exclude: mask of length {excluded.size}, expected {used.size}")
+            used &= ~excluded
+        else:
+            used[excluded.astype(int)] = False
+    return used

@@ -317,7 +317,14 @@ def map_tasks(function: Callable[[Any], Any], tasks: Sequence[Any], settings: Cl
             if on_done is not None:
                 on_done(index, *results[index])
         return results  # type: ignore[return-value]
+    return _map_on_cluster(function, tasks, settings, names, console, on_done)
 
+
+def _map_on_cluster(function: Callable[[Any], Any], tasks: Sequence[Any], settings: ClusterSettings,
+                    names: Sequence[str], console: Any,
+                    on_done: Callable[[int, Any, TaskCost], None] | None) -> list[tuple[Any, TaskCost]]:
+    """:func:`map_tasks` on a Dask cluster: submit every task, gather them as they finish."""
+    results: list[tuple[Any, TaskCost] | None] = [None] * len(tasks)
     from distributed import as_completed
     from distributed.client import FutureCancelledError
     from distributed.comm.core import CommClosedError

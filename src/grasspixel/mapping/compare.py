@@ -293,52 +293,8 @@ def compare_mappings(
             f"cg_mapping has tolerance {cg_mapping.tolerance:g} and real_mapping {real_mapping.tolerance:g}; "
             "they must match"
         )
-    lengths = real_mapping.lengths_mm
-    real = real_mapping.labs
-    if real_labs is not None or lengths_mm is not None:
-        if real_labs is None or lengths_mm is None:
-            raise InputError("real_labs and lengths_mm go together: give both or neither")
-        given = _labs(real_labs, "real_labs")
-        given_lengths = _lengths(lengths_mm, given.shape[0])
-        order = np.argsort(given_lengths, kind="stable")
-        given_lengths, given = given_lengths[order], given[order]
-        if given_lengths.shape != lengths.shape or not np.allclose(given_lengths, lengths, rtol=0, atol=LENGTH_MATCH_MM):
-            raise InputError(
-                f"lengths_mm {given_lengths.tolist()} are not the lengths real_mapping was computed from "
-                f"({lengths.tolist()})"
-            )
-        if not np.allclose(given, real, rtol=0, atol=1e-9):
-            raise InputError("real_labs are not the Lab values real_mapping was computed from")
-        lengths, real = given_lengths, given
-
-    details = []
-    for n in range(cg_mapping.levels):
-        cg_choice = cg_mapping.best_lengths[n]
-        real_list = real_mapping.candidates[n]
-        if cg_choice is None:
-            in_list = delta = within = None
-        else:
-            index = _index_of(cg_choice, lengths)
-            if index is None:
-                raise InputError(
-                    f"the CG choice {cg_choice:g} mm for level {n} is not a length of the real series "
-                    f"({', '.join(f'{x:g}' for x in lengths)}); CG and real must share their lengths"
-                )
-            in_list = _index_of(cg_choice, np.asarray(real_list)) is not None if real_list else False
-            delta = float(delta_e00(real[index], real_mapping.references[n]))
-            within = delta <= real_mapping.tolerance
-        details.append(
-            LevelComparison(
-                level=n,
-                cg_lengths_mm=cg_mapping.candidates[n],
-                real_lengths_mm=real_list,
-                cg_best_length_mm=cg_choice,
-                real_best_length_mm=real_mapping.best_lengths[n],
-                cg_in_real_list=in_list,
-                real_delta_e_at_cg=delta,
-                within_tolerance=within,
-            )
-        )
+    lengths, real = _real_series(real_mapping, real_labs, lengths_mm)
+    details = [_compare_level(n, cg_mapping, real_mapping, lengths, real) for n in range(cg_mapping.levels)]
     deltas = [d.real_delta_e_at_cg for d in details if d.real_delta_e_at_cg is not None]
     return MappingComparison(
         levels_detail=tuple(details),
@@ -347,4 +303,56 @@ def compare_mappings(
         real_feasible=real_mapping.feasible,
         all_in_real_lists=all(d.cg_in_real_list is True for d in details),
         max_real_delta_e_at_cg=max(deltas) if deltas else None,
+    )
+
+
+def _real_series(real_mapping: ColorScaleMapping, real_labs: ArrayLike | None,
+                 lengths_mm: ArrayLike | None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The real lengths and Lab of :func:`compare_mappings`: the mapping's, or the given ones (checked)."""
+    lengths = real_mapping.lengths_mm
+    real = real_mapping.labs
+    if real_labs is None and lengths_mm is None:
+        return lengths, real
+    if real_labs is None or lengths_mm is None:
+        raise InputError("real_labs and lengths_mm go together: give both or neither")
+    given = _labs(real_labs, "real_labs")
+    given_lengths = _lengths(lengths_mm, given.shape[0])
+    order = np.argsort(given_lengths, kind="stable")
+    given_lengths, given = given_lengths[order], given[order]
+    if given_lengths.shape != lengths.shape or not np.allclose(given_lengths, lengths, rtol=0, atol=LENGTH_MATCH_MM):
+        raise InputError(
+            f"lengths_mm {given_lengths.tolist()} are not the lengths real_mapping was computed from "
+            f"({lengths.tolist()})"
+        )
+    if not np.allclose(given, real, rtol=0, atol=1e-9):
+        raise InputError("real_labs are not the Lab values real_mapping was computed from")
+    return given_lengths, given
+
+
+def _compare_level(n: int, cg_mapping: ColorScaleMapping, real_mapping: ColorScaleMapping,
+                   lengths: NDArray[np.float64], real: NDArray[np.float64]) -> LevelComparison:
+    """Level ``n`` of :func:`compare_mappings`: is the CG choice in the real list, its real dE00."""
+    cg_choice = cg_mapping.best_lengths[n]
+    real_list = real_mapping.candidates[n]
+    if cg_choice is None:
+        in_list = delta = within = None
+    else:
+        index = _index_of(cg_choice, lengths)
+        if index is None:
+            raise InputError(
+                f"the CG choice {cg_choice:g} mm for level {n} is not a length of the real series "
+                f"({', '.join(f'{x:g}' for x in lengths)}); CG and real must share their lengths"
+            )
+        in_list = _index_of(cg_choice, np.asarray(real_list)) is not None if real_list else False
+        delta = float(delta_e00(real[index], real_mapping.references[n]))
+        within = delta <= real_mapping.tolerance
+    return LevelComparison(
+        level=n,
+        cg_lengths_mm=cg_mapping.candidates[n],
+        real_lengths_mm=real_list,
+        cg_best_length_mm=cg_choice,
+        real_best_length_mm=real_mapping.best_lengths[n],
+        cg_in_real_list=in_list,
+        real_delta_e_at_cg=delta,
+        within_tolerance=within,
     )

@@ -365,19 +365,9 @@ def color_scale_mapping(
     problems = overlaps + empty + problems
 
     return ColorScaleMapping(
-        lengths_mm=_readonly(lengths),
-        labs=_readonly(labs_array),
-        levels=levels,
-        tolerance=tolerance,
-        references=_readonly(references),
-        reference_t=_readonly(positions),
-        delta_e=_readonly(delta_e),
-        reference_delta_e=_readonly(reference_delta_e),
-        candidates=tuple(candidates),
-        best_lengths=tuple(best_lengths),
-        best_delta_e=tuple(best_delta_e),
-        delta_e_ends=delta_e_ends,
-        segment_monotone=monotone,
-        feasible=not problems,
-        problems=tuple(problems),
+        lengths_mm=_readonly(lengths), labs=_readonly(labs_array), levels=levels, tolerance=tolerance,
+        references=_readonly(references), reference_t=_readonly(positions), delta_e=_readonly(delta_e),
+        reference_delta_e=_readonly(reference_delta_e), candidates=tuple(candidates),
+        best_lengths=tuple(best_lengths), best_delta_e=tuple(best_delta_e), delta_e_ends=delta_e_ends,
+        segment_monotone=monotone, feasible=not problems, problems=tuple(problems),
     )

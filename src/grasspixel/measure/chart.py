@@ -398,84 +398,82 @@ def chart_patches(
         raise InputError(f"inset: {inset} is not a fraction in [0, 0.5)")
     points = check_corners(corners, array.shape)
     h = chart_homography(the_chart, points)
+    measured = _measure_patches(array, the_chart, h, inset, clip_level, dark_level)
+    flags = tuple(
+        tuple(word for word, flagged in (("clipped", measured["clipped_fraction"][i] > clipped_fraction),
+                                         ("dark", measured["luminance"][i] < dark_level),
+                                         ("nonuniform", measured["nonuniformity"][i] > nonuniform_threshold))
+              if flagged)
+        for i in range(the_chart.patch_count))
+    for array_out in measured.values():
+        array_out.setflags(write=False)
+    return ChartPatches(chart=the_chart, corners_px=points, homography=h, flags=flags, inset=float(inset), **measured)
+
+
+def _measure_patches(array: NDArray, chart: Chart, h: NDArray, inset: float, clip_level: float,
+                     dark_level: float) -> dict[str, NDArray]:
+    """Every patch's samples and statistics, by the :class:`ChartPatches` field they fill."""
     h_inv = np.linalg.inv(h)
-    height, width = array.shape[:2]
-    n = the_chart.patch_count
-    means = np.empty((n, 3))
-    spread = np.empty((n, 3))
+    n = chart.patch_count
+    means, spread = np.empty((n, 3)), np.empty((n, 3))
     counts = np.empty(n, dtype=np.int64)
-    luminance = np.empty(n)
-    nonuniformity = np.empty(n)
-    clipped = np.empty(n)
-    samples_px = np.empty((n, 4, 2))
-    outlines_px = np.empty((n, 4, 2))
-    flags: list[tuple[str, ...]] = []
+    luminance, nonuniformity, clipped = np.empty(n), np.empty(n), np.empty(n)
+    samples_px, outlines_px = np.empty((n, 4, 2)), np.empty((n, 4, 2))
     for i in range(n):
-        x0, y0, x1, y1 = the_chart.patch_rect_mm(i)
-        dx, dy = (x1 - x0) * inset, (y1 - y0) * inset
-        sx0, sy0, sx1, sy1 = x0 + dx, y0 + dy, x1 - dx, y1 - dy
-        outlines_px[i] = apply_homography(h, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
-        polygon = apply_homography(h, [(sx0, sy0), (sx1, sy0), (sx1, sy1), (sx0, sy1)])
-        samples_px[i] = polygon
-        c0 = max(int(np.floor(polygon[:, 0].min())), 0)
-        c1 = min(int(np.ceil(polygon[:, 0].max())), width)
-        r0 = max(int(np.floor(polygon[:, 1].min())), 0)
-        r1 = min(int(np.ceil(polygon[:, 1].max())), height)
-        cols, rows = np.meshgrid(np.arange(c0, c1), np.arange(r0, r1))
-        centres_mm = apply_homography(h_inv, np.stack([cols + 0.5, rows + 0.5], axis=-1))
-        u = (centres_mm[..., 0] - sx0) / (sx1 - sx0)
-        v = (centres_mm[..., 1] - sy0) / (sy1 - sy0)
-        inside = (u >= 0) & (u < 1) & (v >= 0) & (v < 1)
-        if not inside.any():
-            # A patch smaller than a pixel: sample the pixel under its centre.
-            cx, cy = apply_homography(h, [((sx0 + sx1) / 2, (sy0 + sy1) / 2)])[0]
-            rows_sel = np.array([min(int(cy), height - 1)])
-            cols_sel = np.array([min(int(cx), width - 1)])
-            u_sel = v_sel = np.array([0.25])
-        else:
-            rows_sel, cols_sel = rows[inside], cols[inside]
-            u_sel, v_sel = u[inside], v[inside]
-        pixels = np.asarray(array[rows_sel, cols_sel], dtype=np.float64)
+        pixels, u_sel, v_sel, samples_px[i], outlines_px[i] = _patch_pixels(array, h, h_inv, chart.patch_rect_mm(i),
+                                                                            inset)
         counts[i] = len(pixels)
         means[i] = pixels.mean(axis=0)
         spread[i] = pixels.std(axis=0)
         luminance[i] = float(means[i] @ _LUMINANCE)
-        pixel_y = pixels @ _LUMINANCE
-        cell = np.minimum((u_sel * _CELLS).astype(int), _CELLS - 1) * _CELLS + np.minimum(
-            (v_sel * _CELLS).astype(int), _CELLS - 1
-        )
-        cell_counts = np.bincount(cell, minlength=_CELLS * _CELLS)
-        cell_y = np.bincount(cell, weights=pixel_y, minlength=_CELLS * _CELLS)
-        filled = cell_counts > 0
-        cell_y = cell_y[filled] / cell_counts[filled]
-        cell_range = float(cell_y.max() - cell_y.min()) if len(cell_y) > 1 else 0.0
-        nonuniformity[i] = cell_range / max(abs(luminance[i]), dark_level)
+        nonuniformity[i] = _cell_range(pixels, u_sel, v_sel) / max(abs(luminance[i]), dark_level)
         clipped[i] = float(np.mean(np.any(pixels >= clip_level, axis=1)))
-        words = []
-        if clipped[i] > clipped_fraction:
-            words.append("clipped")
-        if luminance[i] < dark_level:
-            words.append("dark")
-        if nonuniformity[i] > nonuniform_threshold:
-            words.append("nonuniform")
-        flags.append(tuple(words))
-    for array_out in (means, spread, counts, luminance, nonuniformity, clipped, samples_px, outlines_px):
-        array_out.setflags(write=False)
-    return ChartPatches(
-        chart=the_chart,
-        corners_px=points,
-        homography=h,
-        means=means,
-        spread=spread,
-        flags=tuple(flags),
-        sample_polygons_px=samples_px,
-        patch_polygons_px=outlines_px,
-        sample_counts=counts,
-        luminance=luminance,
-        nonuniformity=nonuniformity,
-        clipped_fraction=clipped,
-        inset=float(inset),
+    return {"means": means, "spread": spread, "sample_polygons_px": samples_px, "patch_polygons_px": outlines_px,
+            "sample_counts": counts, "luminance": luminance, "nonuniformity": nonuniformity,
+            "clipped_fraction": clipped}
+
+
+def _patch_pixels(array: NDArray, h: NDArray, h_inv: NDArray, rect_mm: Sequence[float], inset: float) -> tuple:
+    """The pixels of one patch's inset sample square (float64), their (u, v) in it, the sample
+    polygon and the patch outline in pixels."""
+    height, width = array.shape[:2]
+    x0, y0, x1, y1 = rect_mm
+    dx, dy = (x1 - x0) * inset, (y1 - y0) * inset
+    sx0, sy0, sx1, sy1 = x0 + dx, y0 + dy, x1 - dx, y1 - dy
+    outline = apply_homography(h, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+    polygon = apply_homography(h, [(sx0, sy0), (sx1, sy0), (sx1, sy1), (sx0, sy1)])
+    c0 = max(int(np.floor(polygon[:, 0].min())), 0)
+    c1 = min(int(np.ceil(polygon[:, 0].max())), width)
+    r0 = max(int(np.floor(polygon[:, 1].min())), 0)
+    r1 = min(int(np.ceil(polygon[:, 1].max())), height)
+    cols, rows = np.meshgrid(np.arange(c0, c1), np.arange(r0, r1))
+    centres_mm = apply_homography(h_inv, np.stack([cols + 0.5, rows + 0.5], axis=-1))
+    u = (centres_mm[..., 0] - sx0) / (sx1 - sx0)
+    v = (centres_mm[..., 1] - sy0) / (sy1 - sy0)
+    inside = (u >= 0) & (u < 1) & (v >= 0) & (v < 1)
+    if not inside.any():
+        # A patch smaller than a pixel: sample the pixel under its centre.
+        cx, cy = apply_homography(h, [((sx0 + sx1) / 2, (sy0 + sy1) / 2)])[0]
+        rows_sel = np.array([min(int(cy), height - 1)])
+        cols_sel = np.array([min(int(cx), width - 1)])
+        u_sel = v_sel = np.array([0.25])
+    else:
+        rows_sel, cols_sel = rows[inside], cols[inside]
+        u_sel, v_sel = u[inside], v[inside]
+    return np.asarray(array[rows_sel, cols_sel], dtype=np.float64), u_sel, v_sel, polygon, outline
+
+
+def _cell_range(pixels: NDArray, u: NDArray, v: NDArray) -> float:
+    """The luminance range over a patch's filled 3 x 3 cells (``u``, ``v``: the pixels' places in it)."""
+    pixel_y = pixels @ _LUMINANCE
+    cell = np.minimum((u * _CELLS).astype(int), _CELLS - 1) * _CELLS + np.minimum(
+        (v * _CELLS).astype(int), _CELLS - 1
     )
+    cell_counts = np.bincount(cell, minlength=_CELLS * _CELLS)
+    cell_y = np.bincount(cell, weights=pixel_y, minlength=_CELLS * _CELLS)
+    filled = cell_counts > 0
+    cell_y = cell_y[filled] / cell_counts[filled]
+    return float(cell_y.max() - cell_y.min()) if len(cell_y) > 1 else 0.0
 
 
 def middle_gray_index(chart: Chart) -> int:

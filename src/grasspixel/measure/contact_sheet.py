@@ -152,7 +152,6 @@ def write_contact_sheet(
 
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
-    from matplotlib.patches import Polygon, Rectangle
 
     if not rows or not any(rows):
         raise InputError("rows: a contact sheet needs at least one photo")
@@ -177,21 +176,7 @@ def write_contact_sheet(
                           ha="right", va="center", fontsize=8)
             if c >= len(entries):
                 continue
-            entry = entries[c]
-            axes.imshow(entry.thumbnail, interpolation="nearest")
-            for polygon, bad in zip(entry.sample_polygons_px, entry.flagged):
-                axes.add_patch(Polygon(polygon - 0.5, closed=True, fill=False, linewidth=0.6,
-                                       edgecolor="#ff3030" if bad else "#30ff60"))
-            x0, y0, x1, y1 = entry.crop_px
-            axes.add_patch(Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False,
-                                     linewidth=0.9, edgecolor="white"))
-            zoom = axes.inset_axes((0.72, 0.62, 0.27, 0.36))
-            zoom.imshow(entry.crop_zoom, interpolation="nearest")
-            zoom.set_xticks([])
-            zoom.set_yticks([])
-            for spine in zoom.spines.values():
-                spine.set_edgecolor("white")
-            axes.set_title(entry.title, fontsize=8, pad=2)
+            _draw_entry(axes, entries[c])
     figure.subplots_adjust(
         left=left / width, right=1.0 - gap_w / 2 / width, bottom=0.05 / height,
         top=1.0 - (top + title_h) / height + title_h / height,
@@ -200,3 +185,23 @@ def write_contact_sheet(
     with atomic_path(path, suffix=".png") as tmp:
         figure.savefig(tmp, format="png")
     return Path(path)
+
+
+def _draw_entry(axes, entry: SheetEntry) -> None:
+    """One cell of the sheet: the thumbnail, its patch samples (red: flagged), the crop and its zoom."""
+    from matplotlib.patches import Polygon, Rectangle
+
+    axes.imshow(entry.thumbnail, interpolation="nearest")
+    for polygon, bad in zip(entry.sample_polygons_px, entry.flagged):
+        axes.add_patch(Polygon(polygon - 0.5, closed=True, fill=False, linewidth=0.6,
+                               edgecolor="#ff3030" if bad else "#30ff60"))
+    x0, y0, x1, y1 = entry.crop_px
+    axes.add_patch(Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False,
+                             linewidth=0.9, edgecolor="white"))
+    zoom = axes.inset_axes((0.72, 0.62, 0.27, 0.36))
+    zoom.imshow(entry.crop_zoom, interpolation="nearest")
+    zoom.set_xticks([])
+    zoom.set_yticks([])
+    for spine in zoom.spines.values():
+        spine.set_edgecolor("white")
+    axes.set_title(entry.title, fontsize=8, pad=2)

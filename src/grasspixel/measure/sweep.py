@@ -321,30 +321,24 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
 
     The paper corrects every pixel, then averages (Section 4.2; :func:`image_to_lab`). Its PlantCV
     correction is a cubic polynomial per channel, and a Monte Carlo pixel is the true value plus
-    noise, so correcting noisy pixels is biased, ``E[x^3] = mu^3 + 3 mu sigma^2 + ...``, and at low
-    spp the cube of a rare bright sample (a lamp seen through a blade) dominates the mean: a
-    render of the yellow grass at 7 spp measured b* = 454 this way. ``"unbiased"`` (default)
-    estimates the per-pixel correction of the *converged* image without that bias from three
-    independent renders ``a, b, c`` of the window (different seeds): ``mu`` by ``(a + b + c) / 3``,
-    ``mu^2`` by ``(ab + bc + ca) / 3`` and ``mu^3`` by ``abc`` (products of independent
-    estimates are unbiased for the products of their means), per pixel and channel, then averaged
-    and multiplied by the correction's coefficients. For the ``linear`` and ``affine`` corrections
-    this is the corrected mean of the images. ``"per-pixel"`` is :func:`image_to_lab` of the
-    average image (the paper's order; right for converged renders and real photos).
+    noise, so correcting noisy pixels is biased, ``E[x^3] = mu^3 + 3 mu sigma^2 + ...``.
+    ``"unbiased"`` estimates the per-pixel correction of the *converged* image without that bias
+    from three independent renders ``a, b, c`` of the window (different seeds): ``mu`` by
+    ``(a + b + c) / 3``, ``mu^2`` by ``(ab + bc + ca) / 3`` and ``mu^3`` by ``abc`` (products of
+    independent estimates are unbiased for the products of their means), per pixel and channel,
+    then averaged and multiplied by the correction's coefficients. For the ``linear`` and
+    ``affine`` corrections this is the corrected mean of the images. ``"per-pixel"`` is
+    :func:`image_to_lab` of the average image (the paper's order; right for converged renders and
+    real photos).
 
     ``"tiff"`` is what the paper measured: its renders were 16-bit TIFFs (Section 5.1.2), so every
     pixel is clipped to [0, :data:`TIFF_CLIP`] (the scene's exposure puts a white diffuser on the
     pixel top at 1.0, as the paper's gray-card exposure did for its camera) and then corrected per
     pixel and averaged (:func:`image_to_lab`). It is the default of :func:`sweep` because it is the
-    only one that stays sane for the sub-surface model: there, converged pixels hold highlights
-    (lamps seen through and off the glossy blades) far above 1, and the cube of the PlantCV
-    correction turns them into b* > 300 even without noise (refractive model: ``"unbiased"``
-    measured 318 and 290 with two seed sets at 0 mm; ``"per-pixel"`` on unclipped pixels gave
-    L* < 0), while ``"tiff"`` gave (52, -8, 99) and (52, -8, 101). The clip of a noisy pixel is
-    biased low (a bright sample is cut), less as spp grows: with the default model at (1 m, 0 deg)
-    the 0 mm window read L* 78.9, 82.1, 83.1, 84.3 at 4, 16, 64, 256 spp, so compare renders at
-    similar spp (a calibration and its sweep use the same settings). For the thin model at 96 spp
-    the three estimators agree within about 1 dE00.
+    only one that stays sane for the sub-surface model, whose converged pixels hold highlights far
+    above 1; the clip of a noisy pixel is biased low, less as spp grows, so compare renders at
+    similar spp. The measurements behind these choices are in ``docs/rendering.md`` ("Lab per
+    length").
 
     Parameters
     ----------
