@@ -162,6 +162,15 @@ class GrassPixelDesign:
 
     # ------------------------------------------------------------------ validation
     def _validate(self) -> None:
+        """Every rule of the design, in an order in which each step may use the layout the previous ones checked."""
+        self._validate_ranges()
+        self._validate_slits()
+        self._validate_yellow()
+        self._validate_green()
+        self._validate_frame()
+
+    def _validate_ranges(self) -> None:
+        """Each value on its own: positive, non-negative, integer minimums."""
         positive = [
             "foundation_width_mm", "foundation_depth_mm", "foundation_thickness_mm", "slit_width_mm",
             "slit_length_mm", "yellow_height_mm", "yellow_semi_major_mm", "yellow_semi_minor_mm",
@@ -192,7 +201,8 @@ class GrassPixelDesign:
             if getattr(self, name) < minimum:
                 raise _fail(name, getattr(self, name), f"must be an integer >= {minimum}")
 
-        # Slits across x.
+    def _validate_slits(self) -> None:
+        """The slits across x fit the foundation."""
         W = self.foundation_width_mm
         if self.slit_width_mm >= W:
             raise _fail("slit_width_mm", self.slit_width_mm, f"must be smaller than foundation_width_mm = {W}")
@@ -215,7 +225,8 @@ class GrassPixelDesign:
                         f"must be smaller than foundation_depth_mm = {self.foundation_depth_mm} "
                         "(closed slit ends keep the printed part in one piece)")
 
-        # Yellow blades in their cells.
+    def _validate_yellow(self) -> None:
+        """The yellow blades fit their cells and leave the slits room."""
         if self.yellow_semi_minor_mm > self.yellow_semi_major_mm:
             raise _fail("yellow_semi_minor_mm", self.yellow_semi_minor_mm,
                         f"must not exceed yellow_semi_major_mm = {self.yellow_semi_major_mm}")
@@ -241,7 +252,8 @@ class GrassPixelDesign:
                         f"the slit-edge yellow blades reach {reach:g} mm over each side of a "
                         f"{self.slit_width_mm:g} mm slit and must leave the green blades room")
 
-        # Green blades on the pin inside the slits.
+    def _validate_green(self) -> None:
+        """The green blades sit on the pin inside the slits and stay below the foundation."""
         if self.green_blade_thickness_mm > self.green_blade_width_mm:
             raise _fail("green_blade_thickness_mm", self.green_blade_thickness_mm,
                         f"must not exceed green_blade_width_mm = {self.green_blade_width_mm}")
@@ -276,7 +288,8 @@ class GrassPixelDesign:
             raise _fail("max_green_length_mm", self.max_green_length_mm,
                         f"must be below green_blade_length_mm - foundation_thickness_mm = {travel:g}")
 
-        # Frame around the foundation.
+    def _validate_frame(self) -> None:
+        """The frame around the foundation holds it and the lowest pin."""
         for name, size, outer in [("frame_width_mm", self.frame_width_mm, self.foundation_width_mm),
                                   ("frame_depth_mm", self.frame_depth_mm, self.foundation_depth_mm)]:
             inner = size - 2 * self.frame_profile_mm

@@ -151,6 +151,35 @@ def solve_elastica(
     >>> round(float(drop / cantilever_tip_deflection_mm(20.0, 0.15, 1e-6)), 4)
     1.0
     """
+    s = _check_elastica_inputs(s_mm, bending_stiffness_n_mm2, weight_n_per_mm, lean_length_mm)
+    clamp, lean, kappa = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(clamp_angle_rad, dtype=np.float64)),
+        np.atleast_1d(np.asarray(lean_rad, dtype=np.float64)),
+        np.atleast_1d(np.asarray(curvature_per_mm, dtype=np.float64)),
+    )
+    batch = clamp.shape[0]
+    EI, q, ell = float(bending_stiffness_n_mm2), float(weight_n_per_mm), float(lean_length_mm)
+    L = float(s[-1])
+    if initial_moment_n_mm is None:
+        # Moment of the weight of the natural (unloaded) shape about the clamp: exact for q -> 0.
+        m0 = _rest_root_moment(s, q, clamp, lean, ell, kappa)
+    else:
+        m0 = np.broadcast_to(np.asarray(initial_moment_n_mm, dtype=np.float64), (batch,)).copy()
+    scale = q * L * L + EI / max(L, 1e-12) * 1e-6 + 1e-300
+    solved = _newton_root_moment(lambda m: _shoot(m, s, (clamp, lean, ell, kappa), EI, q), m0, tolerance * scale,
+                                 max_iterations)
+    if solved is not None:
+        out, iteration = solved
+        return ElasticaSolution(s, out[0], out[2], out[3], out[1], iteration)
+    raise InputError(
+        f"elastica: no convergence after {max_iterations} Newton steps for free length {L:g} mm "
+        f"(load parameter q L^3 / EI = {q * L**3 / EI:.3g}); the blade is too long or too soft"
+    )
+
+
+def _check_elastica_inputs(s_mm: ArrayLike, bending_stiffness_n_mm2: float, weight_n_per_mm: float,
+                           lean_length_mm: float) -> NDArray[np.float64]:
+    """The grid of :func:`solve_elastica` after checking it, the stiffness, the load and its regime."""
     s = np.asarray(s_mm, dtype=np.float64)
     if s.ndim != 1 or len(s) < 2 or s[0] != 0.0 or np.any(np.diff(s) <= 0.0):
         raise InputError("s_mm: expected an increasing 1-D grid of at least 2 nodes starting at 0")
@@ -166,18 +195,21 @@ def solve_elastica(
             f"elastica: load parameter q L^3 / EI = {load_parameter:.3g} exceeds "
             f"{MAX_LOAD_PARAMETER:g}, where shooting is no longer reliable; use solve_elastica_bvp"
         )
-    clamp, lean, kappa = np.broadcast_arrays(
-        np.atleast_1d(np.asarray(clamp_angle_rad, dtype=np.float64)),
-        np.atleast_1d(np.asarray(lean_rad, dtype=np.float64)),
-        np.atleast_1d(np.asarray(curvature_per_mm, dtype=np.float64)),
-    )
-    batch = clamp.shape[0]
-    EI, q, ell = float(bending_stiffness_n_mm2), float(weight_n_per_mm), float(lean_length_mm)
-    L = float(s[-1])
-    steps = np.diff(s)
+    return s
 
-    # theta = natural shape (closed form) + elastic part psi, so RK4 integrates only the smooth
-    # elastic part even when the lean develops over less than a step.
+
+def _shoot(m0, s, shape, EI, q):
+    """Integrate every blade from the clamp with root moment ``m0`` (RK4 on the grid ``s``).
+
+    Returns the (angle, moment, x, z) nodes, the tip moments and their derivatives by ``m0``.
+    ``shape`` is (clamp, lean, ell, kappa): theta = natural shape (closed form) + elastic part psi,
+    so RK4 integrates only the smooth elastic part even when the lean develops over less than a
+    step.
+    """
+    clamp, lean, ell, kappa = shape
+    batch = clamp.shape[0]
+    L = float(s[-1])
+
     def natural(si):
         return clamp + lean * (1.0 - np.exp(-si / ell)) + kappa * si
 
@@ -194,55 +226,52 @@ def solve_elastica(
             -arm * cos_t * dpsi,
         )
 
-    def shoot(m0):
-        psi = np.zeros(batch)
-        moment = m0.copy()
-        x = np.zeros(batch)
-        z = np.zeros(batch)
-        dpsi = np.zeros(batch)
-        dmoment = np.ones(batch)
-        out = np.empty((4, batch, len(s)))
-        out[:, :, 0] = natural(0.0), moment, x, z
-        state = [psi, moment, x, z, dpsi, dmoment]
-        for k, h in enumerate(steps):
-            sk = s[k]
-            k1 = rates(sk, *_pick(state))
-            k2 = rates(sk + 0.5 * h, *_pick([a + 0.5 * h * b for a, b in zip(state, k1)]))
-            k3 = rates(sk + 0.5 * h, *_pick([a + 0.5 * h * b for a, b in zip(state, k2)]))
-            k4 = rates(sk + h, *_pick([a + h * b for a, b in zip(state, k3)]))
-            state = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                     for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)]
-            out[:, :, k + 1] = natural(s[k + 1]) + state[0], state[1], state[2], state[3]
-        return out, state[1], state[5]
+    psi = np.zeros(batch)
+    moment = m0.copy()
+    x = np.zeros(batch)
+    z = np.zeros(batch)
+    dpsi = np.zeros(batch)
+    dmoment = np.ones(batch)
+    out = np.empty((4, batch, len(s)))
+    out[:, :, 0] = natural(0.0), moment, x, z
+    state = [psi, moment, x, z, dpsi, dmoment]
+    for k, h in enumerate(np.diff(s)):
+        sk = s[k]
+        k1 = rates(sk, *_pick(state))
+        k2 = rates(sk + 0.5 * h, *_pick([a + 0.5 * h * b for a, b in zip(state, k1)]))
+        k3 = rates(sk + 0.5 * h, *_pick([a + 0.5 * h * b for a, b in zip(state, k2)]))
+        k4 = rates(sk + h, *_pick([a + h * b for a, b in zip(state, k3)]))
+        state = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                 for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)]
+        out[:, :, k + 1] = natural(s[k + 1]) + state[0], state[1], state[2], state[3]
+    return out, state[1], state[5]
 
-    if initial_moment_n_mm is None:
-        # Moment of the weight of the natural (unloaded) shape about the clamp: exact for q -> 0.
-        m0 = _rest_root_moment(s, q, clamp, lean, ell, kappa)
-    else:
-        m0 = np.broadcast_to(np.asarray(initial_moment_n_mm, dtype=np.float64), (batch,)).copy()
-    scale = q * L * L + EI / max(L, 1e-12) * 1e-6 + 1e-300
+
+def _newton_root_moment(shoot, m0, tolerance_n_mm: float, max_iterations: int):
+    """Damped Newton on the root moment until every tip moment is within ``tolerance_n_mm``.
+
+    Returns the converged nodes and the iteration count, or None when it does not converge.
+    """
+    batch = m0.shape[0]
     out, tip_moment, sensitivity = shoot(m0)
     for iteration in range(1, max_iterations + 1):
         residual = np.abs(tip_moment)
-        if np.all(residual <= tolerance * scale):
-            return ElasticaSolution(s, out[0], out[2], out[3], out[1], iteration)
+        if np.all(residual <= tolerance_n_mm):
+            return out, iteration
         if np.any(sensitivity == 0.0) or not np.all(np.isfinite(sensitivity)):
-            break
+            return None
         # Damped Newton: halve the step of any blade whose tip moment grew (heavy, soft blades).
         step = -tip_moment / sensitivity
         factor = np.ones(batch)
         for _ in range(12):
             trial, trial_moment, trial_sensitivity = shoot(m0 + factor * step)
-            worse = ~(np.abs(trial_moment) < residual) & (residual > tolerance * scale)
+            worse = ~(np.abs(trial_moment) < residual) & (residual > tolerance_n_mm)
             if not np.any(worse):
                 break
             factor = np.where(worse, 0.5 * factor, factor)
         m0 = m0 + factor * step
         out, tip_moment, sensitivity = trial, trial_moment, trial_sensitivity
-    raise InputError(
-        f"elastica: no convergence after {max_iterations} Newton steps for free length {L:g} mm "
-        f"(load parameter q L^3 / EI = {q * L**3 / EI:.3g}); the blade is too long or too soft"
-    )
+    return None
 
 
 def _pick(state):

@@ -158,11 +158,22 @@ def build_yellow_part(design: GrassPixelDesign) -> tuple[TriangleMesh, YellowBla
     one_blade = np.concatenate([shell, cap])
     blade_faces = (one_blade[None] + base_offset + per_blade * np.arange(n_blades)[:, None, None]).reshape(-1, 3)
 
-    # Walls wherever a solid cell meets an opening or the outside (outward = right of the
-    # counter-clockwise cell boundary).
+    faces.extend(_wall_faces(solid, is_open, top_id, bottom_id))
+
+    vertices = np.concatenate([grid_top, grid_bottom, blade_vertices])
+    all_faces = np.concatenate([np.array(faces, dtype=np.int64), blade_faces])
+    return _compact(vertices, all_faces), blades
+
+
+def _wall_faces(solid: NDArray, is_open: NDArray, top_id, bottom_id) -> list[tuple[int, int, int]]:
+    """Walls wherever a solid cell meets an opening or the outside (outward = right of the
+    counter-clockwise cell boundary)."""
+    nx, ny = is_open.shape
+
     def is_solid(i, j):
         return 0 <= i < nx and 0 <= j < ny and not is_open[i, j]
 
+    faces = []
     for i, j in solid:
         sides = [((i, j), (i + 1, j), (i, j - 1)), ((i + 1, j), (i + 1, j + 1), (i + 1, j)),
                  ((i + 1, j + 1), (i, j + 1), (i, j + 1)), ((i, j + 1), (i, j), (i - 1, j))]
@@ -171,10 +182,7 @@ def build_yellow_part(design: GrassPixelDesign) -> tuple[TriangleMesh, YellowBla
                 e0, e1 = top_id(*p), top_id(*q)
                 E0, E1 = bottom_id(*p), bottom_id(*q)
                 faces.extend([(E0, E1, e1), (E0, e1, e0)])
-
-    vertices = np.concatenate([grid_top, grid_bottom, blade_vertices])
-    all_faces = np.concatenate([np.array(faces, dtype=np.int64), blade_faces])
-    return _compact(vertices, all_faces), blades
+    return faces
 
 
 def _compact(vertices: NDArray, faces: NDArray) -> TriangleMesh:

@@ -294,29 +294,33 @@ def write_ply_parts(
     with atomic_path(final) as tmp:
         with open(tmp, "wb") as handle:
             handle.write(header_bytes)
-            if binary:
-                fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
-                if with_color:
-                    fields += [("red", "u1"), ("green", "u1"), ("blue", "u1")]
-                vertex_records = np.empty(mesh.vertex_count, dtype=fields)
-                vertex_records["x"], vertex_records["y"], vertex_records["z"] = mesh.vertices.T
-                if with_color:
-                    vertex_records["red"], vertex_records["green"], vertex_records["blue"] = rgb.T
-                handle.write(vertex_records.tobytes())
-                face_records = np.empty(mesh.face_count, dtype=[("n", "u1"), ("v", "<i4", (3,))])
-                face_records["n"] = 3
-                face_records["v"] = mesh.faces
-                handle.write(face_records.tobytes())
-            else:
-                columns = [mesh.vertices.astype(np.float32).astype(np.float64)]
-                fmt = "%.7g %.7g %.7g"
-                if with_color:
-                    columns.append(rgb.astype(np.float64))
-                    fmt += " %d %d %d"
-                np.savetxt(handle, np.hstack(columns), fmt=fmt)
-                np.savetxt(handle, np.hstack([np.full((mesh.face_count, 1), 3), mesh.faces]),
-                           fmt="%d")
+            _write_ply_body(handle, mesh, rgb if with_color else None, binary)
     return final
+
+
+def _write_ply_body(handle, mesh: TriangleMesh, rgb: NDArray | None, binary: bool) -> None:
+    """The vertex and face records of :func:`write_ply_parts` (colours when ``rgb`` is given)."""
+    if binary:
+        fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
+        if rgb is not None:
+            fields += [("red", "u1"), ("green", "u1"), ("blue", "u1")]
+        vertex_records = np.empty(mesh.vertex_count, dtype=fields)
+        vertex_records["x"], vertex_records["y"], vertex_records["z"] = mesh.vertices.T
+        if rgb is not None:
+            vertex_records["red"], vertex_records["green"], vertex_records["blue"] = rgb.T
+        handle.write(vertex_records.tobytes())
+        face_records = np.empty(mesh.face_count, dtype=[("n", "u1"), ("v", "<i4", (3,))])
+        face_records["n"] = 3
+        face_records["v"] = mesh.faces
+        handle.write(face_records.tobytes())
+    else:
+        columns = [mesh.vertices.astype(np.float32).astype(np.float64)]
+        fmt = "%.7g %.7g %.7g"
+        if rgb is not None:
+            columns.append(rgb.astype(np.float64))
+            fmt += " %d %d %d"
+        np.savetxt(handle, np.hstack(columns), fmt=fmt)
+        np.savetxt(handle, np.hstack([np.full((mesh.face_count, 1), 3), mesh.faces]), fmt="%d")
 
 
 def write_obj_parts(path: str | os.PathLike, parts: Mapping[str, TriangleMesh]) -> Path:
