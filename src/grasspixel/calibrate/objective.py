@@ -388,7 +388,8 @@ class MitsubaSimulator:
         Samples per pixel of the whole-chart image of :meth:`chart_image` (the synthetic reference's
         photo); None: the measurement's chart rule (:func:`grasspixel.render.quality.chart_spp`).
     **options
-        The settings' fields (see ``settings``), else ``build_scene`` options (``camera``).
+        The settings' fields (see ``settings``), else ``build_scene`` options (``camera``,
+        ``pixel_top_height_m``: an environment given by name is made for that pixel height).
     """
 
     def __init__(self, environment: Any, distance_m: float, angle_deg: float, *, settings: Any = None,
@@ -398,15 +399,17 @@ class MitsubaSimulator:
         from grasspixel.measure.measurement import ViewpointMeasurement, split_settings
         from grasspixel.render.cache import RenderCache
 
-        if isinstance(environment, str):
-            environment = scene_stage.environment_from_name(environment)
+        settings, scene_options = split_settings(settings, options)
+        scene_options = {key: value for key, value in scene_options.items() if value is not None}
+        if isinstance(environment, str):  # the booth's lamps hang above the pixel top, wherever it stands
+            environment = scene_stage.environment_from_name(
+                environment, **{k: float(v) for k, v in scene_options.items() if k == "pixel_top_height_m"})
         self.environment = environment_name or str(getattr(environment, "name", "environment"))
         self._environment = environment
         self.distance_m = float(distance_m)
         self.angle_deg = float(angle_deg)
         viewpoint_kwargs = {} if height_m is None else {"height_m": float(height_m)}
         self.viewpoint = scene_stage.Viewpoint(self.distance_m, self.angle_deg, **viewpoint_kwargs)
-        settings, scene_options = split_settings(settings, options)
         self.settings = settings
         self.quality = settings.quality
         self.seed = int(settings.seed)
@@ -415,7 +418,7 @@ class MitsubaSimulator:
         self.cache = cache if cache is not None else RenderCache()
         self.measurement = ViewpointMeasurement(
             environment, self.viewpoint, settings, design=design, materials=materials, cache=self.cache,
-            **{key: value for key, value in scene_options.items() if value is not None})
+            **scene_options)
         self.design = self.measurement.design
         self.materials = self.measurement.materials
         self._chart_spp = None if chart_spp is None else int(chart_spp)

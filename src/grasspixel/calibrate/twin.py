@@ -184,8 +184,9 @@ def make_twin_reference(
     **simulator_options
         How to render, passed to :class:`grasspixel.calibrate.objective.MitsubaSimulator` (``spp``,
         ``quality``, ``max_depth``, ``design``, ``materials``, ``camera``, ``chart``, ``cache``,
-        ``environment_name``, ``chart_spp``, ...; not its seed, which is ``seed``, nor the height,
-        which comes with the viewpoint).
+        ``environment_name``, ``chart_spp``, or ``settings``, a MeasurementSettings whose seed is
+        replaced by ``seed``, ...; not its seed, which is ``seed``, nor the height, which comes with
+        the viewpoint).
 
     Returns
     -------
@@ -208,8 +209,12 @@ def make_twin_reference(
         else:
             distance, angle = (float(v) for v in viewpoint)
             height = None
-        simulator = MitsubaSimulator(environment, distance, angle, seed=int(seed), height_m=height,
-                                     **simulator_options)
+        options = dict(simulator_options)
+        if options.get("settings") is not None:  # a MeasurementSettings: the twin renders at its own seed
+            options["settings"] = options["settings"].with_seed(int(seed))
+        else:
+            options["seed"] = int(seed)
+        simulator = MitsubaSimulator(environment, distance, angle, height_m=height, **options)
         target = make_twin_target(simulator, hidden_yellow, hidden_green, lengths_mm, perturbation,
                                   seed=int(seed), chart_name=simulator.chart)
         series_list.append(target.series)

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
@@ -309,11 +309,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
     name = string("experiment.name", experiment.get("name", default_name))
     output = base_dir / string("experiment.output", experiment.get("output", f"results/{name}"))
     chart = string("experiment.chart", experiment.get("chart", "spydercheckr24"), CHARTS)
-    materials = check_keys("materials", data.get("materials", {}), SCHEMA["materials"])
-    material_model = string("materials.model", materials.get("model", "subsurface"), MATERIAL_MODELS)
-    radius = number("materials.scattering_radius_mm", materials.get("scattering_radius_mm", 0.1), 0.0,
-                     100.0, low_open=True)
-
+    material_model, radius = _materials(data.get("materials", {}))
     design = _design(data.get("design", {}),
                      _validate_design_with_pixel_stage if validate_design else None)
 
@@ -323,7 +319,60 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
                              ("viewpoints", "[viewpoints] distances_m = [1.0], angles_deg = [0]")):
         if section not in data:
             raise ConfigError(f"{section}: missing; an experiment must say what to render, for example {example}")
-    raw_envs = data.get("environments")
+    environments = _environments(data.get("environments"), base_dir)
+
+    views = check_keys("viewpoints", data.get("viewpoints", {}), SCHEMA["viewpoints"])
+    for key in ("distances_m", "angles_deg"):
+        if key not in views:
+            raise ConfigError(f"viewpoints.{key}: missing; give the list of {key.split('_')[0]} to render")
+    distances = _quantity_list("distance_m", "viewpoints.distances_m", views.get("distances_m", [1.0, 2.0, 3.0]))
+    angles = _quantity_list("angle_deg", "viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]))
+    height = check_quantity("camera_height_m", "viewpoints.camera_height_m", views.get("camera_height_m", 1.7),
+                            ConfigError)
+
+    max_length = design.get("max_green_length_mm") if isinstance(design.get("max_green_length_mm"), (int, float)) else None
+    lengths = _lengths(check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]), max_length)
+
+    quality = check_keys("quality", data.get("quality", {}), SCHEMA["quality"])
+    preset = string("quality.preset", quality.get("preset", "default"), QUALITY_PRESETS)
+    spp = int(check_quantity("spp", "quality.spp", quality["spp"], ConfigError)) if "spp" in quality else None
+    seed = int(check_quantity("seed", "quality.seed", quality.get("seed", 0), ConfigError))
+
+    lab_path, chart_path = _measurements(data.get("measurements", {}), base_dir)
+    synthetic = None
+    if "synthetic_reference" in data:
+        if lab_path is not None:
+            raise ConfigError("synthetic_reference: not allowed together with [measurements]")
+        synthetic = _synthetic_reference(data["synthetic_reference"])
+
+    calibration = _calibration(data.get("calibration", {}), lengths, [(d, a) for d in distances for a in angles])
+
+    mapping = check_keys("mapping", data.get("mapping", {}), SCHEMA["mapping"])
+    levels = check_levels(mapping.get("levels", 5), len(lengths), "mapping.levels", ConfigError,
+                          " in [lengths]")
+    tolerance = number("mapping.tolerance", mapping.get("tolerance", 3.0), 0.0, low_open=True)
+
+    return ExperimentConfig(
+        name=name, output=output, source=data, design_overrides=design,
+        environments=environments, distances_m=distances, angles_deg=angles,
+        camera_height_m=height, lengths_mm=lengths, quality_preset=preset, spp=spp, seed=seed,
+        measurements_lab=lab_path, measurements_chart=chart_path, synthetic_reference=synthetic,
+        levels=levels, tolerance=tolerance, chart=chart,
+        material_model=material_model, scattering_radius_mm=radius, **calibration,
+    )
+
+
+def _materials(table: Any) -> tuple[str, float]:
+    """``[materials]``: the material model and the scattering radius (mm)."""
+    materials = check_keys("materials", table, SCHEMA["materials"])
+    material_model = string("materials.model", materials.get("model", "subsurface"), MATERIAL_MODELS)
+    radius = number("materials.scattering_radius_mm", materials.get("scattering_radius_mm", 0.1), 0.0,
+                    100.0, low_open=True)
+    return material_model, radius
+
+
+def _environments(raw_envs: Any, base_dir: Path) -> tuple[EnvironmentSpec, ...]:
+    """``[[environments]]``: presets or HDRI files, with distinct names."""
     if not isinstance(raw_envs, list) or not raw_envs:
         raise fail("environments", raw_envs, "a non-empty array of tables [[environments]]")
     environments = []
@@ -350,62 +399,52 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
     names = [e.name for e in environments]
     if len(set(names)) != len(names):
         raise fail("environments", names, "environments with distinct names")
+    return tuple(environments)
 
-    views = check_keys("viewpoints", data.get("viewpoints", {}), SCHEMA["viewpoints"])
-    for key in ("distances_m", "angles_deg"):
-        if key not in views:
-            raise ConfigError(f"viewpoints.{key}: missing; give the list of {key.split('_')[0]} to render")
-    distances = _quantity_list("distance_m", "viewpoints.distances_m", views.get("distances_m", [1.0, 2.0, 3.0]))
-    angles = _quantity_list("angle_deg", "viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]))
-    height = check_quantity("camera_height_m", "viewpoints.camera_height_m", views.get("camera_height_m", 1.7),
-                            ConfigError)
 
-    max_length = design.get("max_green_length_mm") if isinstance(design.get("max_green_length_mm"), (int, float)) else None
-    lengths = _lengths(check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]), max_length)
+def _measurements(table: Any, base_dir: Path) -> tuple[Path | None, Path | None]:
+    """``[measurements]``: the Lab and reference chart tables, both or neither."""
+    measurements = check_keys("measurements", table, SCHEMA["measurements"])
+    if not measurements:
+        return None, None
+    if set(measurements) != {"lab", "chart"}:
+        raise ConfigError("measurements: give both 'lab' (Lab table) and 'chart' (reference chart table)")
+    lab_path = base_dir / string("measurements.lab", measurements["lab"])
+    chart_path = base_dir / string("measurements.chart", measurements["chart"])
+    for key, path in (("measurements.lab", lab_path), ("measurements.chart", chart_path)):
+        if not path.is_file():
+            raise ConfigError(f"{key}: file {str(path)!r} does not exist")
+    return lab_path, chart_path
 
-    quality = check_keys("quality", data.get("quality", {}), SCHEMA["quality"])
-    preset = string("quality.preset", quality.get("preset", "default"), QUALITY_PRESETS)
-    spp = int(check_quantity("spp", "quality.spp", quality["spp"], ConfigError)) if "spp" in quality else None
-    seed = int(check_quantity("seed", "quality.seed", quality.get("seed", 0), ConfigError))
 
-    measurements = check_keys("measurements", data.get("measurements", {}), SCHEMA["measurements"])
-    lab_path = chart_path = None
-    if measurements:
-        if set(measurements) != {"lab", "chart"}:
-            raise ConfigError("measurements: give both 'lab' (Lab table) and 'chart' (reference chart table)")
-        lab_path = base_dir / string("measurements.lab", measurements["lab"])
-        chart_path = base_dir / string("measurements.chart", measurements["chart"])
-        for key, path in (("measurements.lab", lab_path), ("measurements.chart", chart_path)):
-            if not path.is_file():
-                raise ConfigError(f"{key}: file {str(path)!r} does not exist")
+def _synthetic_reference(raw: Any) -> SyntheticReferenceSpec:
+    """``[synthetic_reference]``: the hidden materials and the simulated camera."""
+    table = check_keys("synthetic_reference", raw, SCHEMA["synthetic_reference"])
+    defaults = SyntheticReferenceSpec()
+    return SyntheticReferenceSpec(
+        yellow=_number_list("synthetic_reference.yellow", table.get("yellow", list(defaults.yellow)),
+                            0.0, 2.0, length=3),
+        green=_number_list("synthetic_reference.green", table.get("green", list(defaults.green)),
+                           0.0, 2.0, length=3),
+        exposure=number("synthetic_reference.exposure", table.get("exposure", defaults.exposure),
+                         0.0, 100.0, low_open=True),
+        white_balance=_number_list("synthetic_reference.white_balance",
+                                   table.get("white_balance", list(defaults.white_balance)),
+                                   0.0, 100.0, low_open=True, length=3),
+        noise=number("synthetic_reference.noise", table.get("noise", defaults.noise), 0.0, 1.0),
+        seed=_integer("synthetic_reference.seed", table.get("seed", defaults.seed), 0),
+        kind=string("synthetic_reference.kind", table.get("kind", defaults.kind), REFERENCE_KINDS),
+        spp=_integer("synthetic_reference.spp", table.get("spp", defaults.spp), 1),
+        design_seed_offset=_integer("synthetic_reference.design_seed_offset",
+                                    table.get("design_seed_offset", defaults.design_seed_offset), 0),
+        sensor_noise=_boolean("synthetic_reference.sensor_noise",
+                              table.get("sensor_noise", defaults.sensor_noise)),
+    )
 
-    synthetic = None
-    if "synthetic_reference" in data:
-        if measurements:
-            raise ConfigError("synthetic_reference: not allowed together with [measurements]")
-        table = check_keys("synthetic_reference", data["synthetic_reference"], SCHEMA["synthetic_reference"])
-        defaults = SyntheticReferenceSpec()
-        synthetic = SyntheticReferenceSpec(
-            yellow=_number_list("synthetic_reference.yellow", table.get("yellow", list(defaults.yellow)),
-                                0.0, 2.0, length=3),
-            green=_number_list("synthetic_reference.green", table.get("green", list(defaults.green)),
-                               0.0, 2.0, length=3),
-            exposure=number("synthetic_reference.exposure", table.get("exposure", defaults.exposure),
-                             0.0, 100.0, low_open=True),
-            white_balance=_number_list("synthetic_reference.white_balance",
-                                       table.get("white_balance", list(defaults.white_balance)),
-                                       0.0, 100.0, low_open=True, length=3),
-            noise=number("synthetic_reference.noise", table.get("noise", defaults.noise), 0.0, 1.0),
-            seed=_integer("synthetic_reference.seed", table.get("seed", defaults.seed), 0),
-            kind=string("synthetic_reference.kind", table.get("kind", defaults.kind), REFERENCE_KINDS),
-            spp=_integer("synthetic_reference.spp", table.get("spp", defaults.spp), 1),
-            design_seed_offset=_integer("synthetic_reference.design_seed_offset",
-                                        table.get("design_seed_offset", defaults.design_seed_offset), 0),
-            sensor_noise=_boolean("synthetic_reference.sensor_noise",
-                                  table.get("sensor_noise", defaults.sensor_noise)),
-        )
 
-    calibration = check_keys("calibration", data.get("calibration", {}), SCHEMA["calibration"])
+def _calibration(table: Any, lengths: Sequence[float], viewpoints: Sequence[tuple[float, float]]) -> dict[str, Any]:
+    """``[calibration]``: method, mode, calibration lengths (of the sweep) and held-out viewpoints."""
+    calibration = check_keys("calibration", table, SCHEMA["calibration"])
     method = string("calibration.method", calibration.get("method", "fast"), CALIBRATION_METHODS)
     mode = string("calibration.mode", calibration.get("mode", "per-viewpoint"), CALIBRATION_MODES)
     cal_lengths = _number_list("calibration.lengths_mm",
@@ -420,25 +459,12 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         tuple(_number_list(f"calibration.holdout[{i}]", pair, length=2)) for i, pair in enumerate(holdout_raw)
     )
     for pair in holdout:
-        if pair not in [(d, a) for d in distances for a in angles]:
+        if pair not in viewpoints:
             raise fail("calibration.holdout", list(pair), "a viewpoint of [viewpoints]")
     if holdout and mode != "joint":
         raise ConfigError("calibration.holdout: held-out viewpoints need mode = 'joint'")
-
-    mapping = check_keys("mapping", data.get("mapping", {}), SCHEMA["mapping"])
-    levels = check_levels(mapping.get("levels", 5), len(lengths), "mapping.levels", ConfigError,
-                          " in [lengths]")
-    tolerance = number("mapping.tolerance", mapping.get("tolerance", 3.0), 0.0, low_open=True)
-
-    return ExperimentConfig(
-        name=name, output=output, source=data, design_overrides=design,
-        environments=tuple(environments), distances_m=distances, angles_deg=angles,
-        camera_height_m=height, lengths_mm=lengths, quality_preset=preset, spp=spp, seed=seed,
-        measurements_lab=lab_path, measurements_chart=chart_path, synthetic_reference=synthetic,
-        calibration_method=method, calibration_mode=mode, calibration_lengths_mm=cal_lengths,
-        holdout=holdout, levels=levels, tolerance=tolerance, chart=chart,
-        material_model=material_model, scattering_radius_mm=radius,
-    )
+    return {"calibration_method": method, "calibration_mode": mode, "calibration_lengths_mm": cal_lengths,
+            "holdout": holdout}
 
 
 def load_experiment(path: str | Path) -> ExperimentConfig:

@@ -177,13 +177,23 @@ def tolerance_section(
         raise InputError(f"tolerance_section: n_angles must be >= 3, got {n_angles}")
     phi = np.linspace(0.0, 2.0 * math.pi, int(n_angles), endpoint=False)
     directions = np.cos(phi)[:, None] * basis[0] + np.sin(phi)[:, None] * basis[1]
-    # Coarse scan outwards in steps of tolerance/8, a chunk of radii at a time, until every
-    # direction has crossed the tolerance. dE00 per unit Lab distance is at least ~1/6 for real
-    # colours, so radii stay below ~6x the tolerance; give up at 40x.
+    low, high = _first_crossing_brackets(center, directions, tolerance)
+    radius = _illinois_radii(center, directions, tolerance, low, high, xtol)
+    return center + radius[:, None] * directions
+
+
+def _first_crossing_brackets(center: NDArray[np.float64], directions: NDArray[np.float64],
+                             tolerance: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Radii ``low < high`` along every direction bracketing where dE00 first reaches ``tolerance``.
+
+    A coarse scan outwards in steps of tolerance/8, a chunk of radii at a time, until every
+    direction has crossed the tolerance. dE00 per unit Lab distance is at least ~1/6 for real
+    colours, so radii stay below ~6x the tolerance; give up at 40x.
+    """
     step = tolerance / 8.0
     chunk = 48
-    low = np.full(phi.size, np.nan)
-    high = np.full(phi.size, np.nan)
+    low = np.full(len(directions), np.nan)
+    high = np.full(len(directions), np.nan)
     start = 0
     while np.isnan(high).any():
         if start * step >= 40.0 * tolerance:
@@ -200,14 +210,22 @@ def tolerance_section(
         high[todo[hit]] = radii_scan[k[hit]]
         low[todo[hit]] = radii_scan[k[hit]] - step
         start += chunk
-    # Regula falsi with the Illinois modification, on every direction at once: the bracket
-    # [low, high] holds the first crossing and shrinks around it superlinearly (about ten
-    # evaluations instead of one brentq per direction, or ~40 halvings).
+    return low, high
+
+
+def _illinois_radii(center: NDArray[np.float64], directions: NDArray[np.float64], tolerance: float,
+                    low: NDArray[np.float64], high: NDArray[np.float64], xtol: float) -> NDArray[np.float64]:
+    """The radius of the crossing in every bracket ``[low, high]``.
+
+    Regula falsi with the Illinois modification, on every direction at once: the bracket holds the
+    first crossing and shrinks around it superlinearly (about ten evaluations instead of one
+    brentq per direction, or ~40 halvings).
+    """
     def excess(radius: NDArray[np.float64]) -> NDArray[np.float64]:
         return delta_e00(center, center + radius[:, None] * directions) - tolerance
 
     f_low, f_high = excess(low), excess(high)
-    side = np.zeros(phi.size)
+    side = np.zeros(len(directions))
     radius = high.copy()
     for _ in range(200):
         span = f_high - f_low
@@ -222,8 +240,7 @@ def tolerance_section(
         high, f_high = np.where(upper, radius, high), np.where(upper, f_radius, f_high)
         low, f_low = np.where(upper, low, radius), np.where(upper, f_low, f_radius)
         side = np.where(upper, -1, 1)
-    vertices = center + radius[:, None] * directions
-    return vertices
+    return radius
 
 
 def _feasible(lengths_mm: NDArray[np.float64], labs: NDArray[np.float64], levels: int, tolerance: float) -> bool:
@@ -491,30 +508,8 @@ def figure_mapping(
             ax.plot(xy[:, 0], xy[:, 1], "-", color="0.6", linewidth=0.8, zorder=1)
             ax.scatter(xy[:, 0], xy[:, 1], s=14, c=_lab_display_rgb(labs), edgecolors="0.3", linewidths=0.5,
                        zorder=3, label=f"{series_label} Lab per length")
-            for n, detail in enumerate(details):
-                color = _level_color(n, levels)
-                curve = project(tolerance_section(references[n], tolerance, basis, n_angles=n_angles))
-                closed = np.vstack([curve, curve[:1]])
-                ax.plot(closed[:, 0], closed[:, 1], "-", color=REAL_COLOR, linewidth=0.9, zorder=2,
-                        label=f"dE00 = {tolerance:g} around Gn" if n == 0 else None)
-                ref_xy = project(references[n])[0]
-                ax.plot(ref_xy[0], ref_xy[1], "x", color="black", markersize=7, mew=1.5, zorder=5,
-                        label="references Gn" if n == 0 else None)
-                ax.annotate(f"G{n}", ref_xy, textcoords="offset points", xytext=(5, 5), fontsize=7)
-                candidates = [lab_at(float(v)) for v in detail.get("lengths_mm", [])]
-                candidates = [c for c in candidates if c is not None]
-                if candidates:
-                    cxy = project(np.array(candidates))
-                    ax.scatter(cxy[:, 0], cxy[:, 1], s=70, facecolors="none", edgecolors=[color], linewidths=1.1,
-                               zorder=4, label="candidates of a level" if n == 0 else None)
-            chosen = [(n, lab_at(float(v))) for n, v in enumerate(chosen_lengths_mm) if v is not None]
-            chosen = [(n, c) for n, c in chosen if c is not None]
-            if chosen:
-                cxy = project(np.array([c for _, c in chosen]))
-                ax.scatter(cxy[:, 0], cxy[:, 1], s=22, c=CG_COLOR, zorder=6, label="chosen length (CG)")
-                for (n, _), point in zip(chosen, cxy):
-                    ax.annotate(f"{chosen_lengths_mm[n]:.2f} mm", point, textcoords="offset points",
-                                xytext=(5, -9), fontsize=6, color=CG_COLOR)
+            _draw_levels(ax, project, details, references, lab_at, tolerance, basis, n_angles)
+            _draw_chosen(ax, project, chosen_lengths_mm, lab_at)
             ax.set_aspect("equal", adjustable="datalim")
             ax.set_xlabel(xlabel)
             ax.set_ylabel(ylabel)
@@ -526,6 +521,40 @@ def figure_mapping(
         fig.suptitle(f"Colour-scale mapping, {title}: {series_label} series, {levels} levels, "
                      f"tolerance dE00 {tolerance:g}{verdict}")
     return fig
+
+
+def _draw_levels(ax, project, details: Sequence[Mapping], references: NDArray[np.float64], lab_at,
+                 tolerance: float, basis: NDArray[np.float64], n_angles: int) -> None:
+    """Each level's tolerance section, its reference Gn and its candidates (ringed in its colour)."""
+    levels = len(details)
+    for n, detail in enumerate(details):
+        color = _level_color(n, levels)
+        curve = project(tolerance_section(references[n], tolerance, basis, n_angles=n_angles))
+        closed = np.vstack([curve, curve[:1]])
+        ax.plot(closed[:, 0], closed[:, 1], "-", color=REAL_COLOR, linewidth=0.9, zorder=2,
+                label=f"dE00 = {tolerance:g} around Gn" if n == 0 else None)
+        ref_xy = project(references[n])[0]
+        ax.plot(ref_xy[0], ref_xy[1], "x", color="black", markersize=7, mew=1.5, zorder=5,
+                label="references Gn" if n == 0 else None)
+        ax.annotate(f"G{n}", ref_xy, textcoords="offset points", xytext=(5, 5), fontsize=7)
+        candidates = [lab_at(float(v)) for v in detail.get("lengths_mm", [])]
+        candidates = [c for c in candidates if c is not None]
+        if candidates:
+            cxy = project(np.array(candidates))
+            ax.scatter(cxy[:, 0], cxy[:, 1], s=70, facecolors="none", edgecolors=[color], linewidths=1.1,
+                       zorder=4, label="candidates of a level" if n == 0 else None)
+
+
+def _draw_chosen(ax, project, chosen_lengths_mm: Sequence[float | None], lab_at) -> None:
+    """The lengths the CG mapping chose, as red dots at the series' Lab at those lengths."""
+    chosen = [(n, lab_at(float(v))) for n, v in enumerate(chosen_lengths_mm) if v is not None]
+    chosen = [(n, c) for n, c in chosen if c is not None]
+    if chosen:
+        cxy = project(np.array([c for _, c in chosen]))
+        ax.scatter(cxy[:, 0], cxy[:, 1], s=22, c=CG_COLOR, zorder=6, label="chosen length (CG)")
+        for (n, _), point in zip(chosen, cxy):
+            ax.annotate(f"{chosen_lengths_mm[n]:.2f} mm", point, textcoords="offset points",
+                        xytext=(5, -9), fontsize=6, color=CG_COLOR)
 
 
 # --------------------------------------------------------------------------------------------------

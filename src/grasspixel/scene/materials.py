@@ -395,40 +395,7 @@ class GrassMaterials:
             }
         alpha, ior = self._surface(part)
         if self.model == "thin":
-            color = _rgb(self.albedo(part))
-            weight = self.thin_yellow_transmission if part == "yellow" else self.thin_green_transmission
-            surface = {
-                "bsdf": {
-                    "type": "blendbsdf",
-                    "weight": weight,
-                    "reflection": {
-                        "type": "twosided",
-                        "surface": {
-                            "type": "roughplastic",
-                            "distribution": "beckmann",
-                            "alpha": alpha,
-                            "int_ior": ior,
-                            "ext_ior": 1.0,
-                            "diffuse_reflectance": color,
-                            "nonlinear": False,
-                        },
-                    },
-                    "transmission": {
-                        "type": "principledthin",
-                        "base_color": color,
-                        "diff_trans": 2.0,
-                        "spec_trans": 0.0,
-                        "roughness": 1.0,
-                        "eta": ior,
-                    },
-                }
-            }
-            clear = self.thin_yellow_clear_fraction if part == "yellow" else self.thin_green_clear_fraction
-            if clear > 0.0:
-                surface = {
-                    "bsdf": {"type": "blendbsdf", "weight": clear, "a": surface["bsdf"], "b": {"type": "null"}}
-                }
-            return surface
+            return self._thin_surface(part, alpha, ior)
         if self.model == "subsurface":
             boundary = {"type": "thindielectric", "int_ior": coat_ior(ior), "ext_ior": 1.0}
         else:
@@ -449,6 +416,44 @@ class GrassMaterials:
                 "phase": {"type": "isotropic"},
             },
         }
+
+    def _thin_surface(self, part: str, alpha: float, ior: float) -> dict:
+        """The thin model's grass surface: a rough plastic reflection blended with a diffuse
+        transmission, and a clear fraction (``null``) of the blade's area."""
+        color = _rgb(self.albedo(part))
+        weight = self.thin_yellow_transmission if part == "yellow" else self.thin_green_transmission
+        surface = {
+            "bsdf": {
+                "type": "blendbsdf",
+                "weight": weight,
+                "reflection": {
+                    "type": "twosided",
+                    "surface": {
+                        "type": "roughplastic",
+                        "distribution": "beckmann",
+                        "alpha": alpha,
+                        "int_ior": ior,
+                        "ext_ior": 1.0,
+                        "diffuse_reflectance": color,
+                        "nonlinear": False,
+                    },
+                },
+                "transmission": {
+                    "type": "principledthin",
+                    "base_color": color,
+                    "diff_trans": 2.0,
+                    "spec_trans": 0.0,
+                    "roughness": 1.0,
+                    "eta": ior,
+                },
+            }
+        }
+        clear = self.thin_yellow_clear_fraction if part == "yellow" else self.thin_green_clear_fraction
+        if clear > 0.0:
+            surface = {
+                "bsdf": {"type": "blendbsdf", "weight": clear, "a": surface["bsdf"], "b": {"type": "null"}}
+            }
+        return surface
 
     def parameter_values(self, shape_ids: dict[str, str] | None = None) -> dict[str, list[float]]:
         """Values to write into ``mi.traverse(scene)`` when only the scattering colours change.
