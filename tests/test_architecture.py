@@ -76,3 +76,48 @@ def test_the_checker_sees_a_lazy_downstream_import(tmp_path):
     module = tmp_path / "m.py"
     module.write_text("def f():\n    from grasspixel.report import build_report\n    import grasspixel.mapping.scale\n")
     assert _imported_stages(module) == {"report", "mapping"}
+
+
+#: The house limits (issue 14): no function over this many lines, its docstring included ...
+MAX_FUNCTION_LINES = 80
+#: ... and none taking more than this many parameters (``self``/``cls``, ``*args`` and ``**kwargs``
+#: not counted): settings travel as dataclasses.
+MAX_PARAMETERS = 10
+
+
+def _oversized_functions(source: str, name: str = "<source>") -> list[str]:
+    """``name:line function (N lines, M parameters)`` for each function of ``source`` over a limit."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        arguments = node.args
+        positional = arguments.posonlyargs + arguments.args
+        count = len(positional) + len(arguments.kwonlyargs)
+        if positional and positional[0].arg in ("self", "cls"):
+            count -= 1
+        lines = node.end_lineno - node.lineno + 1
+        if lines > MAX_FUNCTION_LINES or count > MAX_PARAMETERS:
+            found.append(f"{name}:{node.lineno} {node.name} ({lines} lines, {count} parameters)")
+    return found
+
+
+def test_no_function_is_too_long_or_takes_too_many_parameters():
+    found = [problem for path in sorted(PACKAGE.rglob("*.py"))
+             for problem in _oversized_functions(path.read_text(encoding="utf-8"), str(path.relative_to(PACKAGE)))]
+    assert not found, (f"over {MAX_FUNCTION_LINES} lines or {MAX_PARAMETERS} parameters (split it into the steps it "
+                       "already is; settings as a dataclass): " + "; ".join(found))
+
+
+def test_the_size_checker_sees_a_long_function_and_a_long_parameter_list():
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES - 1))
+    long_function = f"def long():\n{body}\n"  # exactly the limit: accepted
+    assert _oversized_functions(long_function) == []
+    assert _oversized_functions(long_function + "    return x0\n") == [f"<source>:1 long ({MAX_FUNCTION_LINES + 1} "
+                                                                         "lines, 0 parameters)"]
+    names = ", ".join(f"a{i}" for i in range(MAX_PARAMETERS))
+    assert _oversized_functions(f"class C:\n    def method(self, {names}):\n        pass\n") == []
+    many = f"def f({names}, *, extra, **options):\n    pass\n"
+    assert _oversized_functions(many) == [f"<source>:1 f (2 lines, {MAX_PARAMETERS + 1} parameters)"]
+    nested = f"def outer():\n    def inner({names}, one_more):\n        pass\n"
+    assert _oversized_functions(nested) == [f"<source>:2 inner (2 lines, {MAX_PARAMETERS + 1} parameters)"]
