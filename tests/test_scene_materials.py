@@ -169,7 +169,7 @@ def test_rgb_channels_are_independent_and_follow_their_own_colour(mitsuba):
 
 
 def test_refractive_and_thin_models_agree_roughly_for_a_1mm_slab(mitsuba):
-    """Recorded figures (docs/scene.md): dE00 of the thin model against the refractive model."""
+    """The thin model reflects what the refractive model reflects from a 1 mm slab over black, within dE00 5."""
     mi = mitsuba
     worst = 0.0
     for color in [(1.0, 1.0, 0.0), (1.0, 1.0, 1.0)]:
