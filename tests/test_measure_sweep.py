@@ -27,6 +27,23 @@ def test_bad_colors(text):
         parse_rgb(text, "--green")
 
 
+def test_sweep_settings_come_as_an_object_or_as_its_fields_never_both():
+    """The keywords build the settings (they were once ignored silently next to ``settings=``)."""
+    from grasspixel.calibrate import MitsubaSimulator
+    from grasspixel.measure.measurement import MeasurementSettings, split_settings
+    from grasspixel.measure.sweep import sweep
+    from grasspixel.scene import Viewpoint
+
+    settings, rest = split_settings(None, {"spp": 8, "seed": 3, "estimator": "per-pixel", "camera": None})
+    assert settings == MeasurementSettings(spp=8, seed=3, estimator="per-pixel") and rest == {"camera": None}
+    given = MeasurementSettings(spp=4)
+    assert split_settings(given, {"camera": None}) == (given, {"camera": None})
+    with pytest.raises(InputError, match=r"settings: give a MeasurementSettings or its fields \(seed, spp\), not both"):
+        sweep("iso3664", Viewpoint(1.0, 0.0), (0.0,), settings=given, spp=8, seed=1)
+    with pytest.raises(InputError, match=r"settings: .*\(seed\), not both"):
+        MitsubaSimulator("iso3664", 1.0, 0.0, settings=given, seed=1)
+
+
 def _cli(argv):
     from grasspixel.cli import main
 
