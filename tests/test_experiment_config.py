@@ -42,6 +42,24 @@ def test_defaults_are_the_papers_experiment():
     assert config.mode == "prediction" and len(config.viewpoints) == 12
 
 
+def test_measurement_and_pixel_height_default_to_the_one_measurement_and_the_scene():
+    import dataclasses
+    import inspect
+
+    from grasspixel.measure.crop import CROPS
+    from grasspixel.measure.measurement import MeasurementSettings
+    from grasspixel.scene import build_scene
+
+    config, defaults = parse({}), MeasurementSettings()
+    assert (config.estimator, config.crop, config.crop_size) == (defaults.estimator, defaults.crop, defaults.crop_size)
+    assert config.pixel_top_height_m == inspect.signature(build_scene).parameters["pixel_top_height_m"].default
+    other = next(c for c in CROPS if c != defaults.crop)
+    given = parse({"measurement": {"estimator": "adaptive", "crop": other, "crop_size": 0.5},
+                   "viewpoints": {"pixel_top_height_m": 1.0}})
+    assert (given.estimator, given.crop, given.crop_size, given.pixel_top_height_m) == ("adaptive", other, 0.5, 1.0)
+    assert dataclasses.replace(given, source={}) != dataclasses.replace(config, source={})
+
+
 def test_full_file(tmp_path):
     (tmp_path / "lab.csv").write_text("x")
     (tmp_path / "chart.csv").write_text("x")
@@ -119,6 +137,18 @@ tolerance = 2.0
         ({"synthetic_reference": {"yellow": [1, 1]}}, "a list of 3 numbers"),
         ({"synthetic_reference": {"green": [0.5, 2.5, 0.5]}}, r"green\[1\]: 2\.5"),
         ({"synthetic_reference": {"gain": 2}}, "unknown key"),
+        ({"measurement": {"estimator": "median"}}, r"measurement\.estimator: 'median' is not allowed; expected one of 'tiff'"),
+        ({"measurement": {"crop": "circle"}}, r"measurement\.crop: 'circle' is not allowed; expected one of 'square', 'bbox'"),
+        ({"measurement": {"crop_size": 0}}, r"measurement\.crop_size: 0 is not allowed; expected a number > 0 and <= 1"),
+        ({"measurement": {"crop_size": 1.5}}, r"measurement\.crop_size: 1\.5 is not allowed; expected a number > 0 and <= 1"),
+        ({"measurement": {"spp": 8}}, r"measurement\.spp: unknown key; allowed keys in \[measurement\]: estimator, crop, crop_size"),
+        ({"measurement": "square"}, r"measurement: 'square' is not allowed; expected a table"),
+        ({"viewpoints": {"pixel_top_height_m": 2.5}},
+         r"viewpoints\.pixel_top_height_m: 2\.5 is not allowed; expected a number >= 0 and <= 2 \(m\)"),
+        ({"viewpoints": {"pixel_top_height_m": -0.1}}, r"viewpoints\.pixel_top_height_m: -0\.1 is not allowed"),
+        ({"viewpoints": {"pixel_top_height_m": "table"}}, r"viewpoints\.pixel_top_height_m: 'table' is not allowed"),
+        ({"viewpoints": {"pixel_top_height_m": 1.8}},
+         r"viewpoints\.pixel_top_height_m: 1\.8 is not allowed; expected a height below camera_height_m = 1\.7 m"),
     ],
 )
 def test_errors_name_key_value_and_allowed(data, message):

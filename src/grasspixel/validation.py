@@ -105,6 +105,10 @@ RULES: dict[str, Rule] = {
                           "(GrassPixelDesign.max_green_length_mm)"),
     "camera_height_m": Rule("camera height", "m", 0.0, 20.0, low_open=True,
                             why="above the floor, below the roof of a hall"),
+    "pixel_top_height_m": Rule("pixel top height", "m", 0.0, 2.0,
+                               why="the foundation top above the floor: 0.30 m with the 300 mm frame standing on "
+                                   "the floor, about 1 m on a table; 2 m is above any table or stand of the "
+                                   "paper's rooms"),
     "spp": Rule("samples per pixel", "samples", 1, 2**24, integer=True,
                 why="at least one sample; 2**24 is the render stage's MAX_SPP"),
     "seed": Rule("sampler seed", "integer", 0, 2**32 - 1, integer=True,

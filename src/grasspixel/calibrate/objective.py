@@ -391,19 +391,25 @@ class MitsubaSimulator:
     settings
         A :class:`~grasspixel.measure.measurement.MeasurementSettings` instead of ``spp``,
         ``quality``, ``seed``, ``max_depth``, ``chart``.
+    pixel_top_height_m
+        Height of the foundation top above the floor (None: the scene's default, the frame standing
+        on the floor); an environment given by name is made for it (the booth's lamps).
     """
 
     def __init__(self, environment: Any, distance_m: float, angle_deg: float, *, spp: int | None = None,
                  quality: str = "default", seed: int = 0, max_depth: int | None = None, design: Any = None,
                  materials: Any = None, camera: Any = None, chart: str = "spydercheckr24",
                  height_m: float | None = None, cache: Any = None, environment_name: str | None = None,
-                 chart_spp: int | None = None, settings: Any = None) -> None:
+                 chart_spp: int | None = None, settings: Any = None,
+                 pixel_top_height_m: float | None = None) -> None:
         from grasspixel import scene as scene_stage
         from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
         from grasspixel.render.cache import RenderCache
 
+        height_option = {} if pixel_top_height_m is None else {"pixel_top_height_m": float(pixel_top_height_m)}
+        scene_options: dict[str, Any] = dict(height_option, **({} if camera is None else {"camera": camera}))
         if isinstance(environment, str):
-            environment = scene_stage.environment_from_name(environment)
+            environment = scene_stage.environment_from_name(environment, **height_option)
         self.environment = environment_name or str(getattr(environment, "name", "environment"))
         self._environment = environment
         self.distance_m = float(distance_m)
@@ -420,7 +426,7 @@ class MitsubaSimulator:
         self.cache = cache if cache is not None else RenderCache()
         self.measurement = ViewpointMeasurement(
             environment, self.viewpoint, settings, design=design, materials=materials, cache=self.cache,
-            **({} if camera is None else {"camera": camera}))
+            **scene_options)
         self.design = self.measurement.design
         self.materials = self.measurement.materials
         self._chart_spp = None if chart_spp is None else int(chart_spp)

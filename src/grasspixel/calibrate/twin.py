@@ -184,7 +184,8 @@ def make_twin_reference(
     **simulator_options
         How to render, passed to :class:`grasspixel.calibrate.objective.MitsubaSimulator` (``spp``,
         ``quality``, ``max_depth``, ``design``, ``materials``, ``camera``, ``chart``, ``cache``,
-        ``environment_name``, ``chart_spp``, ...; not its seed, which is ``seed``, nor the height,
+        ``environment_name``, ``chart_spp``, ``settings`` (its seed replaced by ``seed``),
+        ``pixel_top_height_m``, ...; not its seed, which is ``seed``, nor the height,
         which comes with the viewpoint).
 
     Returns
@@ -208,8 +209,10 @@ def make_twin_reference(
         else:
             distance, angle = (float(v) for v in viewpoint)
             height = None
-        simulator = MitsubaSimulator(environment, distance, angle, seed=int(seed), height_m=height,
-                                     **simulator_options)
+        options = dict(simulator_options)
+        if options.get("settings") is not None:  # a MeasurementSettings: the twin renders at its own seed
+            options["settings"] = options["settings"].with_seed(int(seed))
+        simulator = MitsubaSimulator(environment, distance, angle, seed=int(seed), height_m=height, **options)
         target = make_twin_target(simulator, hidden_yellow, hidden_green, lengths_mm, perturbation,
                                   seed=int(seed), chart_name=simulator.chart)
         series_list.append(target.series)

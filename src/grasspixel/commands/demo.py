@@ -32,14 +32,21 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
     Examples
     --------
     >>> demo_experiment(quick=True)["viewpoints"]
-    {'distances_m': [1.0, 3.0], 'angles_deg': [0.0]}
+    {'distances_m': [1.0, 3.0], 'angles_deg': [0.0], 'pixel_top_height_m': 0.3}
     >>> demo_experiment(reference="rgb")["synthetic_reference"]["kind"]
     'rgb'
     """
+    from grasspixel.experiment.config import DEFAULT_PIXEL_TOP_HEIGHT_M, measurement_default
+
+    # The measurement and the pixel's height spelled out at their defaults (the paper leaves the
+    # height open: its frame stands on the floor), so a user who saves this file sees the knobs.
+    measurement = {name: measurement_default(name) for name in ("estimator", "crop", "crop_size")}
     experiment: dict[str, Any] = {
         "experiment": {"name": "demo-quick" if quick else "demo"},
         "environments": [{"preset": "iso3664"}, {"preset": "classroom"}],
-        "viewpoints": {"distances_m": [1.0, 2.0, 3.0], "angles_deg": [0.0, 30.0, 60.0, 90.0]},
+        "viewpoints": {"distances_m": [1.0, 2.0, 3.0], "angles_deg": [0.0, 30.0, 60.0, 90.0],
+                       "pixel_top_height_m": DEFAULT_PIXEL_TOP_HEIGHT_M},
+        "measurement": measurement,
         "lengths": {"start_mm": 0.0, "stop_mm": 15.0, "step_mm": 0.75},
         "materials": {"model": "thin"},
         "quality": {"preset": "draft", "spp": 8, "seed": 0},
@@ -55,7 +62,8 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
     }
     if quick:
         experiment["environments"] = [{"preset": "iso3664"}]
-        experiment["viewpoints"] = {"distances_m": [1.0, 3.0], "angles_deg": [0.0]}
+        experiment["viewpoints"] = {"distances_m": [1.0, 3.0], "angles_deg": [0.0],
+                                    "pixel_top_height_m": DEFAULT_PIXEL_TOP_HEIGHT_M}
         experiment["lengths"] = {"start_mm": 0.0, "stop_mm": 15.0, "step_mm": 1.5}
         experiment["quality"] = {"preset": "draft", "spp": 8, "seed": 0}
     return experiment

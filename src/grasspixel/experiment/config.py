@@ -48,6 +48,8 @@ __all__ = [
     "EnvironmentSpec",
     "SyntheticReferenceSpec",
     "ExperimentConfig",
+    "measurement_default",
+    "DEFAULT_PIXEL_TOP_HEIGHT_M",
     "load_experiment",
     "parse_experiment",
     "ENVIRONMENT_PRESETS",
@@ -61,6 +63,35 @@ QUALITY_PRESETS = ("draft", "default", "final")
 CHARTS = ("spydercheckr24", "colorchecker-classic")
 #: Kinds of synthetic reference: the twin's own RGB renders, or simulated spectral photographs.
 REFERENCE_KINDS = ("rgb", "spectral")
+
+
+def measurement_default(name: str) -> Any:
+    """The default of a :class:`grasspixel.measure.measurement.MeasurementSettings` field: the
+    experiment's ``[measurement]`` defaults are the one measurement's own, never a second copy.
+
+    Examples
+    --------
+    >>> measurement_default("crop_size")
+    1.0
+    """
+    import dataclasses
+
+    from grasspixel.measure.measurement import MeasurementSettings
+
+    return {f.name: f.default for f in dataclasses.fields(MeasurementSettings)}[name]
+
+
+def _scene_default_pixel_top_height_m() -> float:
+    import inspect
+
+    from grasspixel.scene import build_scene
+
+    return float(inspect.signature(build_scene).parameters["pixel_top_height_m"].default)
+
+
+#: The pixel's foundation top above the floor when ``[viewpoints] pixel_top_height_m`` is absent:
+#: the scene's own default (0.30 m, the paper's 300 mm frame standing on the floor).
+DEFAULT_PIXEL_TOP_HEIGHT_M = _scene_default_pixel_top_height_m()
 
 
 # --------------------------------------------------------------------------- value checkers
@@ -123,6 +154,9 @@ SCHEMA: dict[str, dict[str, str]] = {
         "distances_m": "horizontal camera distances d (m, > 0 and <= 100); required",
         "angles_deg": "camera azimuths theta (deg, -360 to 360, 0 = across the slits, 90 = along them); required",
         "camera_height_m": "camera height (default 1.7)",
+        "pixel_top_height_m": "height of the pixel's foundation top above the floor (m, 0 to 2 and below "
+                              "camera_height_m; default 0.30: the 300 mm frame standing on the floor; a table "
+                              "makes every view flatter)",
     },
     "lengths": {
         "start_mm": "shortest green-grass length (default 0)",
@@ -133,6 +167,15 @@ SCHEMA: dict[str, dict[str, str]] = {
         "preset": "draft, default or final (noise targets of the renderer)",
         "spp": "samples per pixel (overrides preset)",
         "seed": "random seed of the renders (default 0)",
+    },
+    "measurement": {
+        "estimator": "how a rendered window becomes one Lab: tiff (clipped pixel means, as a 16-bit TIFF), adaptive "
+                     "(the converged render's measurement), unbiased or per-pixel (docs/rendering.md); default: "
+                     "grasspixel.measure.measurement.MeasurementSettings's",
+        "crop": "the measured window of renders and (synthetic) photographs alike: square (the largest centred "
+                "square inside the projected foundation top), bbox (its bounding box) or seen (the pixel as seen "
+                "with its grass); default: MeasurementSettings's (grasspixel.measure.crop.CROPS)",
+        "crop_size": "fraction in (0, 1] of the square's side (default 1: the largest square)",
     },
     "measurements": {
         "lab": "Lab table CSV of the reference measurements (relative path)",
@@ -224,6 +267,10 @@ class ExperimentConfig:
     chart: str = "spydercheckr24"
     material_model: str = "subsurface"
     scattering_radius_mm: float = 0.1
+    estimator: str = field(default_factory=lambda: measurement_default("estimator"))
+    crop: str = field(default_factory=lambda: measurement_default("crop"))
+    crop_size: float = field(default_factory=lambda: measurement_default("crop_size"))
+    pixel_top_height_m: float = field(default_factory=lambda: DEFAULT_PIXEL_TOP_HEIGHT_M)
 
     @property
     def viewpoints(self) -> tuple[tuple[float, float], ...]:
@@ -251,6 +298,33 @@ def _lengths(table: dict[str, Any], max_length_mm: float | None = None) -> tuple
     if len(lengths) < 3:
         raise fail("lengths.step_mm", step, "a step giving at least 3 lengths (the mapping needs 3)")
     return lengths
+
+
+def _measurement(table: Any) -> dict[str, Any]:
+    """``[measurement]``: the estimator, crop and crop size of every measurement of the run, checked
+    against :data:`grasspixel.measure.measurement.ESTIMATORS` and :data:`grasspixel.measure.crop.CROPS`."""
+    from grasspixel.measure.crop import CROPS
+    from grasspixel.measure.measurement import ESTIMATORS
+
+    table = check_keys("measurement", table, SCHEMA["measurement"])
+    return {
+        "estimator": string("measurement.estimator", table.get("estimator", measurement_default("estimator")),
+                            ESTIMATORS),
+        "crop": string("measurement.crop", table.get("crop", measurement_default("crop")), CROPS),
+        "crop_size": number("measurement.crop_size", table.get("crop_size", measurement_default("crop_size")),
+                            0.0, 1.0, low_open=True),
+    }
+
+
+def _pixel_top_height_m(views: dict[str, Any], camera_height_m: float) -> float:
+    """``[viewpoints] pixel_top_height_m``: within its rule and below the camera, which looks down on
+    the foundation top (from below it the measured top would not be seen)."""
+    height = check_quantity("pixel_top_height_m", "viewpoints.pixel_top_height_m",
+                            views.get("pixel_top_height_m", DEFAULT_PIXEL_TOP_HEIGHT_M), ConfigError)
+    if height >= camera_height_m:
+        raise fail("viewpoints.pixel_top_height_m", views["pixel_top_height_m"],
+                   f"a height below camera_height_m = {camera_height_m:g} m (the camera looks down on the pixel)")
+    return height
 
 
 def _design(table: Any, validate: Callable[[dict[str, Any]], None] | None) -> dict[str, Any]:
@@ -359,6 +433,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
     angles = _quantity_list("angle_deg", "viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]))
     height = check_quantity("camera_height_m", "viewpoints.camera_height_m", views.get("camera_height_m", 1.7),
                             ConfigError)
+    pixel_top_height = _pixel_top_height_m(views, height)
 
     max_length = design.get("max_green_length_mm") if isinstance(design.get("max_green_length_mm"), (int, float)) else None
     lengths = _lengths(check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]), max_length)
@@ -438,6 +513,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         calibration_method=method, calibration_mode=mode, calibration_lengths_mm=cal_lengths,
         holdout=holdout, levels=levels, tolerance=tolerance, chart=chart,
         material_model=material_model, scattering_radius_mm=radius,
+        pixel_top_height_m=pixel_top_height, **_measurement(data.get("measurement", {})),
     )
 
 

@@ -137,30 +137,40 @@ class SimulatorSettings:
     materials: Any
     height_m: float
     cache: Any
+    pixel_top_height_m: float = 0.30
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, design: Any, cache: Any) -> "SimulatorSettings":
-        """The settings an experiment asks for."""
+        """The settings an experiment asks for (its ``[measurement]`` and pixel height included)."""
         from grasspixel.measure.measurement import MeasurementSettings
         from grasspixel.scene import GrassMaterials
 
         return cls(sampling=MeasurementSettings(quality=config.quality_preset, spp=config.spp, seed=config.seed,
-                                                chart=config.chart),
+                                                chart=config.chart, estimator=config.estimator, crop=config.crop,
+                                                crop_size=config.crop_size),
                    design=design,
                    materials=GrassMaterials(model=config.material_model,
                                             scattering_radius_mm=config.scattering_radius_mm),
-                   height_m=config.camera_height_m, cache=cache)
+                   height_m=config.camera_height_m, cache=cache, pixel_top_height_m=config.pixel_top_height_m)
 
     def evaluator_options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`grasspixel.calibrate.make_evaluator_factory`."""
         return dict(settings=self.sampling, chart=self.sampling.chart, design=self.design,
-                    materials=self.materials, height_m=self.height_m, cache=self.cache)
+                    materials=self.materials, height_m=self.height_m, cache=self.cache,
+                    pixel_top_height_m=self.pixel_top_height_m)
 
     def twin_options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`grasspixel.calibrate.twin.make_twin_reference`: the sampling
-        but not its seed (the twin renders at its own) nor the height (it comes with the viewpoint)."""
-        return dict(spp=self.sampling.spp, quality=self.sampling.quality, chart=self.sampling.chart,
-                    design=self.design, materials=self.materials, cache=self.cache)
+        and crop (the twin's photos are measured in the same window as the renders), not its seed (the
+        twin renders at its own) nor the height (it comes with the viewpoint). A photo has no
+        estimator: the twin's is the measurement's default whatever the run's."""
+        import dataclasses
+
+        from grasspixel.experiment.config import measurement_default
+
+        photo = dataclasses.replace(self.sampling, estimator=measurement_default("estimator"))
+        return dict(settings=photo, chart=self.sampling.chart, design=self.design, materials=self.materials,
+                    cache=self.cache, pixel_top_height_m=self.pixel_top_height_m)
 
 
 @dataclass
@@ -329,6 +339,7 @@ def reference_from_twin(state: RunState) -> Reference:
     """Synthetic measurements: the simulator renders each viewpoint with the hidden materials of
     ``[synthetic_reference]`` and perturbs the images as a camera would."""
     from grasspixel.calibrate.twin import describe_perturbation, make_twin_reference
+    from grasspixel.scene import Viewpoint
 
     spec = state.config.synthetic_reference
     perturbation = camera_perturbation(spec)
@@ -342,7 +353,8 @@ def reference_from_twin(state: RunState) -> Reference:
     for view in state.views:
         state.progress.describe(f"reference  {view.label}")
         series, charts = make_twin_reference(
-            state.environments[view.environment], [(view.distance_m, view.angle_deg)], spec.yellow, spec.green,
+            state.environments[view.environment],
+            [Viewpoint(view.distance_m, view.angle_deg, height_m=state.simulator.height_m)], spec.yellow, spec.green,
             state.lengths_mm, perturbation, seed=spec.seed, environment_name=view.environment,
             **state.simulator.twin_options())
         reference.series[view.key], reference.charts[view.key] = series[0], charts[0]
@@ -595,7 +607,7 @@ class ExperimentChain:
             raise ConfigError(f"output: {str(out)!r} exists and is not a directory")
         cache = RenderCache(cache_dir)
         design = _design(config)
-        environments = {spec.name: _environment(spec) for spec in config.environments}
+        environments = {spec.name: _environment(spec, config.pixel_top_height_m) for spec in config.environments}
         views = [View(name, d, a) for name in environments for d, a in config.viewpoints]
         return RunState(config=config, out_dir=out, cache=cache, design=design, environments=environments,
                         views=views, simulator=SimulatorSettings.from_config(config, design, cache),
@@ -845,11 +857,11 @@ def reference_labs_at(series: Any, lengths: Sequence[float]) -> np.ndarray:
     return np.array([series.labs[int(np.argmin(np.abs(series.lengths_mm - length)))] for length in lengths])
 
 
-def _environment(spec: Any) -> Any:
+def _environment(spec: Any, pixel_top_height_m: float) -> Any:
     from grasspixel.scene import environment_from_name, hdri
 
-    if spec.preset is not None:
-        return environment_from_name(spec.preset)
+    if spec.preset is not None:  # the booth's lamps hang above the pixel top, wherever it stands
+        return environment_from_name(spec.preset, pixel_top_height_m)
     return hdri(spec.hdri, rotation_deg=spec.rotation_deg, scale=spec.scale)
 
 
@@ -927,6 +939,8 @@ def manifest(state: RunState, reference: Reference, started: str, finished: str,
         "versions": _versions(state.cluster),
         "seeds": {"render": config.seed, "reference": config.synthetic_reference.seed if synthetic else None},
         "quality": {"preset": config.quality_preset, "spp": config.spp, "material_model": config.material_model},
+        "measurement": _jsonable(state.simulator.sampling.as_dict()),
+        "geometry": {"camera_height_m": config.camera_height_m, "pixel_top_height_m": config.pixel_top_height_m},
         "started": started,
         "finished": finished,
         "wall_s": round(wall_s, 3),

@@ -73,6 +73,11 @@ class ReferenceSettings:
         :class:`~grasspixel.reference.camera.SensorSettings`.
     margin_px
         Black border of the canvas around the two rendered windows.
+    crop, crop_size
+        The crop of the session file (:func:`grasspixel.measure.crop.pixel_crop`): the same
+        definition as the twin's measurement (default: the measurement's default).
+    pixel_top_height_m
+        Height of the foundation top above the floor (default: the scene's, the frame on the floor).
     """
 
     design_seed_offset: int = 1
@@ -81,6 +86,15 @@ class ReferenceSettings:
     seed: int = 12345
     sensor: SensorSettings = field(default_factory=SensorSettings)
     margin_px: int = 8
+    crop: str = field(default_factory=lambda: _measurement_default("crop"))
+    crop_size: float = field(default_factory=lambda: _measurement_default("crop_size"))
+    pixel_top_height_m: float = 0.30
+
+
+def _measurement_default(name: str) -> Any:
+    from grasspixel.measure.measurement import MeasurementSettings
+
+    return {f.name: f.default for f in dataclasses.fields(MeasurementSettings)}[name]
 
 
 @dataclass(frozen=True)
@@ -150,7 +164,7 @@ def _chart_corners(scene: Any) -> list[list[float]]:
     return [quads[grid.index(cell), vertex].tolist() for cell, vertex in picks]
 
 
-def _write_session(path: Path, entries: list[dict], chart: str) -> None:
+def _write_session(path: Path, entries: list[dict], chart: str, crop: str = "") -> None:
     from grasspixel.fileio import write_text
 
     lines = ["# Simulated photographs (synthetic reference, not real measurements): grasspixel.reference",
@@ -159,6 +173,8 @@ def _write_session(path: Path, entries: list[dict], chart: str) -> None:
              "# at 16 spp: 26 % per pixel (median), flagged 'nonuniform'; the booth: 8 %), which leaves a patch",
              "# mean of ~300 px within ~1.5 %: keep them (a real photo's patches are smooth).",
              "exclude_flagged = false", ""]
+    if crop:
+        lines[1:1] = [f"# Each crop is the twin's measured window in canvas pixels: crop {crop} (grasspixel.measure.crop)."]
     for entry in entries:
         lines += ["[[viewpoint]]", f'environment = "{entry["environment"]}"',
                   f'distance_m = {entry["distance_m"]!r}', f'angle_deg = {entry["angle_deg"]!r}',
@@ -210,8 +226,8 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
     for view in views:
         viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=height_m)
         development = development_for(view.environment_name)
-        spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, chart, design=photo_design),
-                                       spectra)
+        spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, chart, design=photo_design,
+                                                         pixel_top_height_m=settings.pixel_top_height_m), spectra)
         chart_scene = spectral_chart.description
         exposure = gray_card_exposure(white_radiance_spd(view.environment, spectra), settings.sensor)
 
@@ -234,13 +250,12 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
         stem = f"{view.environment_name}_d{view.distance_m:.2f}_t{view.angle_deg:.2f}"
         for length in lengths_mm:
             scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, materials,
-                                              chart=chart), spectra)
+                                              chart=chart, pixel_top_height_m=settings.pixel_top_height_m), spectra)
             pixel_window = tuple(int(v) for v in scene.description.pixel_window_px)
             if canvas is None:
                 canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
-                # the photographs are measured in the paper's crop, as the twin's renders are: the
-                # largest centred square inside the projected foundation top (measure.crop)
-                square = pixel_crop(scene.description)
+                # the photographs are measured in the twin's crop (measure.crop), the same definition
+                square = pixel_crop(scene.description, settings.crop, settings.crop_size)
                 crop = (square[0] - canvas[0], square[1] - canvas[1], square[2] - canvas[0], square[3] - canvas[1])
                 paste = (pixel_window[0] - canvas[0], pixel_window[1] - canvas[1],
                          pixel_window[2] - canvas[0], pixel_window[3] - canvas[1])
@@ -267,7 +282,7 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
     from grasspixel.fileio import write_json
 
     session = out / "session.toml"
-    _write_session(session, entries, chart)
+    _write_session(session, entries, chart, f"{settings.crop!r}, size {settings.crop_size:g}")
     write_json(out / "direct.json", {"viewpoints": direct, "spectra": spectra.describe(), "variant": variant,
                                      "design_seed": photo_design.seed, "settings": asdict(settings)})
     return session
@@ -386,7 +401,9 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
     materials = GrassMaterials(model=config.material_model, scattering_radius_mm=config.scattering_radius_mm)
     settings = ReferenceSettings(seed=int(spec.seed), pixel_spp=int(spec.spp),
                                  design_seed_offset=int(spec.design_seed_offset),
-                                 sensor=SensorSettings(noise=bool(spec.sensor_noise)))
+                                 sensor=SensorSettings(noise=bool(spec.sensor_noise)),
+                                 crop=config.crop, crop_size=float(config.crop_size),
+                                 pixel_top_height_m=float(config.pixel_top_height_m))
     reference_views = [ReferenceView(v.environment, environments[v.environment], v.distance_m, v.angle_deg)
                        for v in views]
     share = (len(lengths) + 24) / (len(lengths) + 1)
