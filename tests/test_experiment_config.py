@@ -149,6 +149,13 @@ tolerance = 2.0
         ({"viewpoints": {"pixel_top_height_m": "table"}}, r"viewpoints\.pixel_top_height_m: 'table' is not allowed"),
         ({"viewpoints": {"pixel_top_height_m": 1.8}},
          r"viewpoints\.pixel_top_height_m: 1\.8 is not allowed; expected a height below camera_height_m = 1\.7 m"),
+        ({"report": {"closeups": "yes"}}, r"report\.closeups: 'yes' is not allowed; expected true or false"),
+        ({"report": {"closeup_lengths_mm": [0, 16]}}, r"report\.closeup_lengths_mm\[1\]: 16 is not allowed; expected a number >= 0 and <= 15"),
+        ({"report": {"closeup_lengths_mm": []}}, r"report\.closeup_lengths_mm: \[\] is not allowed"),
+        ({"report": {"closeup_width_px": 4000}}, r"report\.closeup_width_px: 4000 is not allowed; expected a whole number from 16 to 2470"),
+        ({"report": {"closeup_width_px": 8}}, r"report\.closeup_width_px: 8 is not allowed; expected an integer >= 16"),
+        ({"report": {"closeup_spp": 0}}, r"report\.closeup_spp: 0 is not allowed; expected an integer >= 1"),
+        ({"report": {"figures": True}}, r"report\.figures: unknown key; allowed keys in \[report\]: closeups"),
     ],
 )
 def test_errors_name_key_value_and_allowed(data, message):

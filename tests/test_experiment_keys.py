@@ -28,7 +28,7 @@ def _other_crop() -> str:
     return next(c for c in CROPS if c != DEFAULT_CROP)
 
 
-def _config(tmp_path, measurement=None, pixel_top_height_m=None, reference=False):
+def _config(tmp_path, measurement=None, pixel_top_height_m=None, reference=False, report=None):
     viewpoints = {"distances_m": [3.0], "angles_deg": [60.0]}
     if pixel_top_height_m is not None:
         viewpoints["pixel_top_height_m"] = pixel_top_height_m
@@ -37,6 +37,8 @@ def _config(tmp_path, measurement=None, pixel_top_height_m=None, reference=False
             "quality": {"spp": 2, "seed": 3}, "mapping": {"levels": 3}}
     if measurement is not None:
         data["measurement"] = measurement
+    if report is not None:
+        data["report"] = report
     if reference:
         data["synthetic_reference"] = {"kind": "rgb", "yellow": [1.0, 0.7, 0.0], "green": [0.0, 1.2, 1.0],
                                        "noise": 0.0}
@@ -64,6 +66,10 @@ def runs(tmp_path_factory, mitsuba):
         "spelled": _config(base, measurement=spelled, pixel_top_height_m=DEFAULT_PIXEL_TOP_HEIGHT_M),
         "crop": _config(base, measurement={"crop": _other_crop()}),
         "table": _config(base, pixel_top_height_m=1.0),
+        "adaptive": _config(base, measurement={"estimator": "adaptive"}),
+        # the default run's renders again (cache hits) and two tiny close-ups
+        "closeups": _config(base, report={"closeups": True, "closeup_lengths_mm": [15.0, 0.0],
+                                          "closeup_width_px": 64, "closeup_spp": 4}),
     }
     return {name: (config, *_run(config, base / name, cache)) for name, config in configs.items()} | {
         "cache": cache, "base": base}
@@ -153,3 +159,76 @@ def test_the_rgb_reference_is_measured_in_the_runs_crop_and_at_its_pixel_height(
     other = ExperimentChain(default).reference(default_state)
     assert not np.allclose(reference.series[state.views[0].key].labs, other.series[state.views[0].key].labs)
     assert evaluator.simulator.settings.crop == _other_crop()
+
+
+@pytest.mark.parametrize("name", ["default", "adaptive"])
+def test_noise_csv_holds_the_noise_and_bias_of_every_measured_length(runs, name):
+    from grasspixel.tables import read_noise_table
+
+    config, labs, _, _ = runs[name]
+    rows = read_noise_table(runs["base"] / name / "noise.csv")
+    assert [r.length_mm for r in rows] == list(config.lengths_mm) and len(rows) == len(labs)
+    assert {r.key for r in rows} == {("iso3664", 3.0, 60.0)} and {r.estimator for r in rows} == {config.estimator}
+    for row in rows:
+        assert row.total_noise_de00 == pytest.approx(np.hypot(row.window_noise_de00, row.chart_noise_de00), rel=1e-12)
+        assert row.spp >= 2 and row.window_noise_de00 > 0.0
+        if config.estimator == "adaptive":  # the adaptive estimator estimates its bias; the others none
+            assert row.bias_de00 is not None and row.bias_de00 >= 0.0 and row.bias_bound_de00 is not None
+        else:
+            assert row.bias_de00 is None and row.bias_bound_de00 is None
+
+
+def test_the_spectral_photographs_take_the_runs_crop_and_pixel_height(tmp_path, monkeypatch):
+    """What the runner's spectral reference step hands to the photographing process (which renders
+    the scenes at ``pixel_top_height_m`` and writes the session's crop with ``crop``, ``crop_size``)."""
+    import grasspixel.reference.photograph as photograph
+    from grasspixel.experiment.runner import ExperimentChain
+
+    rgb = _config(tmp_path, measurement={"crop": _other_crop(), "crop_size": 0.5}, pixel_top_height_m=1.0,
+                  reference=True)
+    config = parse_experiment({**rgb.source, "synthetic_reference": {"kind": "spectral"}}, tmp_path)
+    state = ExperimentChain(config).prepare(tmp_path / "out", tmp_path / "cache", None)
+    given = {}
+
+    def photographs(views, lengths, design, materials, chart, height_m, settings, **options):
+        given.update(views=views, height_m=height_m, settings=settings)
+        return [], [], {"key": "k", "cached": False, "warnings": [], "direct": {"design_seed": 1, "variant": "v"}}
+
+    monkeypatch.setattr(photograph, "spectral_reference", photographs)
+    photograph.experiment_reference(config, state.views, state.environments, state.design, state.cache, tmp_path)
+    settings = given["settings"]
+    assert (settings.crop, settings.crop_size, settings.pixel_top_height_m) == (_other_crop(), 0.5, 1.0)
+    assert given["views"][0].environment.pixel_top_height_m == 1.0  # the booth's lamps above the raised pixel
+    # the photographs of another crop or height are other photographs: their reference key differs
+    default = photograph.ReferenceSettings()
+    assert (default.crop, default.pixel_top_height_m) == (DEFAULT_CROP, DEFAULT_PIXEL_TOP_HEIGHT_M)
+    key = photograph.reference_key(given["views"], [0.0], state.design, state.simulator.materials, "spydercheckr24",
+                                   1.7, settings)
+    assert key != photograph.reference_key(given["views"], [0.0], state.design, state.simulator.materials,
+                                           "spydercheckr24", 1.7, dataclasses.replace(settings, crop=DEFAULT_CROP))
+
+
+def test_closeups_are_rendered_into_the_results_and_shown_in_the_report(runs):
+    import imageio.v3 as iio
+
+    from grasspixel.render.output import read_exr
+    from grasspixel.report import build_report
+
+    config, labs, summary, _ = runs["closeups"]
+    out = runs["base"] / "closeups"
+    assert np.array_equal(labs, runs["default"][1])  # close-ups change no measurement
+    assert summary.renders == 2  # the sweep's renders were the default run's: only the close-ups are new
+    pictures = {length: read_exr(out / "closeups" / f"closeup_{length:g}mm.exr") for length in (0.0, 15.0)}
+    for length, image in pictures.items():
+        assert image.shape == (42, 64, 3)  # 64 px wide, the frame's aspect ratio (2470 x 1636)
+        assert iio.imread(out / "closeups" / f"closeup_{length:g}mm.png").shape == (42, 64, 3)
+    # the close camera frames the pixel: at 15 mm the green grass fills its middle, greener than the
+    # bare slits at 0 mm (the default materials' green (0.5, 1, 0.5) against yellow (1, 1, 0))
+    def green_share(image):
+        middle = np.asarray(image[10:32, 16:48], dtype=np.float64).reshape(-1, 3).mean(axis=0)
+        return middle[1] / middle.sum()
+
+    assert green_share(pictures[15.0]) > green_share(pictures[0.0])
+    assert not (runs["base"] / "default" / "closeups").exists()  # off by default
+    page = build_report(out, max_levels=3).read_text(encoding="utf-8")
+    assert "Close-ups of the pixel" in page

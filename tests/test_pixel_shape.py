@@ -93,9 +93,8 @@ def test_share_curve_figure_draws_every_viewpoint_and_table4():
 def test_closeup_view_frames_the_pixel_closely():
     import math
 
-    from grasspixel.commands.render import CLOSEUP_DISTANCE_M, closeup_view
     from grasspixel.errors import InputError
-    from grasspixel.scene.camera import Camera
+    from grasspixel.scene.camera import CLOSEUP_DISTANCE_M, Camera, closeup_view
 
     view, camera = closeup_view(30.0, 35.0)
     offset = view.position_m() - np.array([0.0, 0.0, 0.30])
@@ -106,5 +105,10 @@ def test_closeup_view_frames_the_pixel_closely():
     corners = np.array([[-hx, -hx, 0.3], [hx, -hx, 0.3], [hx, hx, 0.3], [-hx, hx, 0.3]])
     x = camera.project(corners, view, (0.0, 0.0, 0.3))[:, 0]
     assert 0.5 * camera.width_px < x.max() - x.min() < Camera().width_px
-    with pytest.raises(InputError, match="closeup-elevation-deg"):
+    with pytest.raises(InputError, match="elevation_deg: 95.0 must lie in"):
         closeup_view(0.0, 95.0)
+    with pytest.raises(InputError, match="--closeup-elevation-deg: 95.0"):
+        closeup_view(0.0, 95.0, name="--closeup-elevation-deg")
+    # a smaller picture of the same view: the same field of view, the frame's aspect ratio
+    small = closeup_view(30.0, 35.0, width_px=618)[1]
+    assert small.fov_x_deg == pytest.approx(camera.fov_x_deg) and (small.width_px, small.height_px) == (618, 409)

@@ -306,3 +306,40 @@ def test_manifest_only_directory_reports_what_is_missing(tmp_path):
     assert "lab.csv is missing" in page and "No colour-scale mapping" in page and "No Lab series" in page
     assert "there is no Table 3" in page and "No calibration.json" in page
     assert "<img" not in page
+
+
+def test_noise_and_bias_per_length_are_read_from_noise_csv_and_shown(tmp_path):
+    from grasspixel.tables import LengthNoise, write_noise_table
+
+    root = tmp_path / "r"
+    build_results_dir(root, images=False, viewpoints=VIEWPOINTS[:2])
+    rows = [LengthNoise("iso3664", 1.0, 0.0, float(length), "adaptive", 96, 0.05 + 0.01 * i, 0.02, 0.0, 0.004 * i,
+                        0.001) for i, length in enumerate(LENGTHS[:3])]
+    rows = [LengthNoise(**{**r.__dict__, "total_noise_de00": float(np.hypot(r.window_noise_de00, 0.02))}) for r in rows]
+    rows += [LengthNoise("iso3664", 2.0, 0.0, 0.0, "tiff", 64, 0.2, 0.1, 0.2236, None, None),
+             LengthNoise("iso3664", 2.0, 0.0, 15.0, "tiff", 128, 0.1, 0.1, 0.1414, None, None)]
+    write_noise_table(root / "noise.csv", rows)
+    results = load_results(root)
+    assert results.noise[("iso3664", 1.0, 0.0)] == rows[:3] and results.noise[("iso3664", 2.0, 0.0)] == rows[3:]
+    page = build_report(root, max_levels=6).read_text(encoding="utf-8")
+    noise = page[page.index('id="noise"'):page.index('id="settings"')]
+    first, second = noise.split("<tr>")[2:4]
+    # the largest over the viewpoint's lengths: window 0.07, total hypot(0.07, 0.02), bias 0.008
+    assert ">adaptive<" in first and ">96<" in first and ">0.070<" in first and ">0.073<" in first
+    assert ">0.008<" in first and ">0.001<" in first
+    assert ">tiff<" in second and ">64-128<" in second and ">0.224<" in second and "not estimated" in second
+
+
+def test_a_run_without_noise_csv_says_so_and_a_bad_one_is_one_error(tmp_path, capsys):
+    root = tmp_path / "r"
+    build_results_dir(root, images=False, viewpoints=VIEWPOINTS[:1])
+    page = build_report(root, max_levels=6).read_text(encoding="utf-8")
+    assert "noise.csv is missing" in page[page.index('id="noise"'):]
+    (root / "noise.csv").write_text("environment,distance_m,angle_deg,length_mm,estimator,spp,window_noise_de00,"
+                                    "chart_noise_de00,total_noise_de00,bias_de00,bias_bound_de00\n"
+                                    "iso3664,1,0,0,tiff,64,-0.1,0.1,0.1,,\n")
+    before = (root / "report.html").read_text(encoding="utf-8")
+    assert main(["report", str(root)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "noise.csv: row 2, column window_noise_de00" in err[0]
+    assert (root / "report.html").read_text(encoding="utf-8") == before

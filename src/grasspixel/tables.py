@@ -30,6 +30,13 @@ command writes them (``map``, ``compare``, ``run``, ``demo``; ``docs/architectur
 - ``chart_check.csv`` (:data:`CHART_CHECK_COLUMNS`), one row per viewpoint, from
   :class:`ChartCheck` (Section 5.1.2).
 
+One table is written from the measurement of every rendered length (``run``, ``demo``):
+
+- ``noise.csv`` (:data:`NOISE_COLUMNS`), one row per viewpoint and length, from
+  :class:`LengthNoise`: the samples, the measured noise (window, chart, total) and, with the
+  adaptive estimator, the estimated bias of the Lab (empty otherwise: the other estimators do not
+  estimate theirs); read back by :func:`read_noise_table`.
+
 Their JSON companions (``mapping.json``, ``comparison.json``, ``chart_check.json``) are built here too
 (:func:`mapping_document`, :func:`comparison_document`, :func:`chart_check_document`); their keys
 are listed in ``docs/mapping.md``. This module only reads the mapping results' attributes, so it
@@ -83,6 +90,11 @@ __all__ = [
     "mapping_document",
     "comparison_document",
     "chart_check_document",
+    "NOISE_COLUMNS",
+    "LengthNoise",
+    "noise_table_text",
+    "write_noise_table",
+    "read_noise_table",
 ]
 
 #: Columns of the Lab table, in the order the writer uses.
@@ -975,3 +987,128 @@ def comparison_document(entries: Sequence[ViewpointComparison], levels: int, tol
 def chart_check_document(checks: Sequence[ChartCheck]) -> dict[str, Any]:
     """``chart_check.json``: ``viewpoints``, one :meth:`ChartCheck.to_dict` per viewpoint."""
     return {"viewpoints": [check.to_dict() for check in checks]}
+
+
+# --------------------------------------------------------------------------------------------------
+# noise.csv: the noise and bias of every measured length
+
+#: Columns of ``noise.csv``: one row per viewpoint and length, in the order the writer uses.
+NOISE_COLUMNS = ("environment", "distance_m", "angle_deg", "length_mm", "estimator", "spp",
+                 "window_noise_de00", "chart_noise_de00", "total_noise_de00", "bias_de00", "bias_bound_de00")
+
+
+@dataclass(frozen=True)
+class LengthNoise:
+    """How far one measured length may be from a converged render's measurement (issue 11).
+
+    Parameters
+    ----------
+    environment, distance_m, angle_deg, length_mm
+        The viewpoint and green-grass length, as in :class:`LabSeries`.
+    estimator
+        The measurement's estimator (``grasspixel.measure.measurement.ESTIMATORS``).
+    spp
+        Samples per pixel of the window, all its parts together (after any top-up).
+    window_noise_de00, chart_noise_de00, total_noise_de00
+        Seed-to-seed noise of the Lab measured from the independent parts: of the window's
+        pixels, of the chart the correction was fitted to, and both together (their root sum of
+        squares).
+    bias_de00
+        The adaptive estimator's estimate of its remaining bias (the clipped bright pixels'
+        ``1 / spp`` term), dE00; None where the estimator estimates none.
+    bias_bound_de00
+        The adaptive estimator's bound on the bias of pixels it may have misclassified; None likewise.
+
+    Examples
+    --------
+    >>> row = LengthNoise.from_measurement(("iso3664", 1.0, 0.0), "tiff",
+    ...                                    {"length_mm": 7.5, "spp": 64, "window": 0.1, "chart": 0.05, "total": 0.11})
+    >>> row.bias_de00 is None, row.total_noise_de00
+    (True, 0.11)
+    """
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    length_mm: float
+    estimator: str
+    spp: int
+    window_noise_de00: float
+    chart_noise_de00: float
+    total_noise_de00: float
+    bias_de00: float | None = None
+    bias_bound_de00: float | None = None
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        """``(environment, distance_m, angle_deg)``."""
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    @classmethod
+    def from_measurement(cls, key: tuple[str, float, float], estimator: str, noise: dict[str, Any]) -> "LengthNoise":
+        """The row of one length from its measurement's noise record
+        (``grasspixel.measure.measurement.LengthMeasurement.noise``: ``length_mm``, ``spp``,
+        ``window``, ``chart``, ``total`` and, adaptive, ``bias_de00`` and ``suspect_de00``)."""
+        def optional(name: str) -> float | None:
+            return None if noise.get(name) is None else float(noise[name])
+
+        environment, distance, angle = key
+        return cls(str(environment), float(distance), float(angle), float(noise["length_mm"]), str(estimator),
+                   int(noise["spp"]), float(noise["window"]), float(noise["chart"]), float(noise["total"]),
+                   optional("bias_de00"), optional("suspect_de00"))
+
+
+def noise_table_text(rows: Iterable[LengthNoise]) -> str:
+    """``noise.csv`` (:data:`NOISE_COLUMNS`): one row per viewpoint and length; an empty bias cell
+    means the estimator estimates no bias.
+
+    Examples
+    --------
+    >>> text = noise_table_text([LengthNoise("iso3664", 1, 0, 7.5, "adaptive", 96, 0.08, 0.02, 0.0825, 0.01, 0.0)])
+    >>> print(text, end="")
+    environment,distance_m,angle_deg,length_mm,estimator,spp,window_noise_de00,chart_noise_de00,total_noise_de00,bias_de00,bias_bound_de00
+    iso3664,1.0,0.0,7.5,adaptive,96,0.08,0.02,0.0825,0.01,0.0
+    """
+    table = [[r.environment, _number_cell(r.distance_m), _number_cell(r.angle_deg), _number_cell(r.length_mm),
+              r.estimator, int(r.spp), _number_cell(r.window_noise_de00), _number_cell(r.chart_noise_de00),
+              _number_cell(r.total_noise_de00), _number_cell(r.bias_de00), _number_cell(r.bias_bound_de00)]
+             for r in rows]
+    return _csv_text(NOISE_COLUMNS, table)
+
+
+def write_noise_table(path: str | os.PathLike, rows: Iterable[LengthNoise]) -> Path:
+    """Write ``noise.csv`` (:func:`noise_table_text`) atomically; returns ``path``."""
+    return write_text(path, noise_table_text(rows))
+
+
+def read_noise_table(path: str | os.PathLike) -> list[LengthNoise]:
+    """Read ``noise.csv``: every row checked (viewpoint rules, spp >= 1, noise and bias >= 0 or
+    an empty bias), errors naming the file, row and column.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "noise.csv"
+    >>> rows = [LengthNoise("iso3664", 1.0, 0.0, 0.0, "tiff", 64, 0.1, 0.05, 0.1118)]
+    >>> _ = write_noise_table(p, rows)
+    >>> read_noise_table(p) == rows
+    True
+    """
+    path = Path(path)
+    rows = []
+    for row in _read_rows(path, NOISE_COLUMNS):
+        environment, distance, angle = _viewpoint(path, row)
+
+        def noise(column: str, optional: bool = False) -> float | None:
+            if optional and not row.values[column]:
+                return None
+            return _number(path, row, column, low=0.0, allowed="a number >= 0 (dE00)" + (" or empty" if optional else ""))
+
+        spp = _number(path, row, "spp", low=1.0, allowed="a whole number >= 1")
+        if spp != int(spp):
+            raise DataFileError(f"{path}: row {row.line}, column spp: {row.values['spp']} is not a whole number")
+        rows.append(LengthNoise(environment, distance, angle, _ruled(path, row, "length_mm", "length_mm"),
+                                _text(path, row, "estimator"), int(spp), noise("window_noise_de00"),
+                                noise("chart_noise_de00"), noise("total_noise_de00"), noise("bias_de00", True),
+                                noise("bias_bound_de00", True)))
+    return rows

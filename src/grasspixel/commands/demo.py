@@ -21,7 +21,11 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-__all__ = ["register", "run", "demo_experiment"]
+__all__ = ["register", "run", "demo_experiment", "DEMO_CLOSEUP_WIDTH_PX", "DEMO_CLOSEUP_SPP"]
+
+#: The full demo's close-ups: a quarter of the 2470 px frame's width (618 x 409 px), 16 spp.
+DEMO_CLOSEUP_WIDTH_PX = 618
+DEMO_CLOSEUP_SPP = 16
 
 
 def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[str, Any]:
@@ -35,6 +39,8 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
     {'distances_m': [1.0, 3.0], 'angles_deg': [0.0], 'pixel_top_height_m': 0.3}
     >>> demo_experiment(reference="rgb")["synthetic_reference"]["kind"]
     'rgb'
+    >>> demo_experiment()["report"]["closeups"], demo_experiment(quick=True)["report"]["closeups"]
+    (True, False)
     """
     from grasspixel.experiment.config import DEFAULT_PIXEL_TOP_HEIGHT_M, measurement_default
 
@@ -59,6 +65,10 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
                                 "seed": 12345, "kind": reference},
         "calibration": {"method": "fast", "mode": "per-viewpoint"},
         "mapping": {"levels": 5, "tolerance": 3.0},
+        # Close-ups at issue 10's lengths, a quarter of the frame's width at 16 spp: about 1.5 min
+        # for the four on 2 cores (docs/experiment.md), enough to see the slits, the yellow field
+        # and the green above it; the full frame at this spp would take about 16 times as long.
+        "report": {"closeups": True, "closeup_width_px": DEMO_CLOSEUP_WIDTH_PX, "closeup_spp": DEMO_CLOSEUP_SPP},
     }
     if quick:
         experiment["environments"] = [{"preset": "iso3664"}]
@@ -66,6 +76,7 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
                                     "pixel_top_height_m": DEFAULT_PIXEL_TOP_HEIGHT_M}
         experiment["lengths"] = {"start_mm": 0.0, "stop_mm": 15.0, "step_mm": 1.5}
         experiment["quality"] = {"preset": "draft", "spp": 8, "seed": 0}
+        experiment["report"] = {"closeups": False}  # a first look and CI: no close-ups
     return experiment
 
 

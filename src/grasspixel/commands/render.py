@@ -13,41 +13,13 @@ import time
 from pathlib import Path
 
 from grasspixel.errors import InputError
+# the close-up camera lives in the scene stage (a run's close-ups use it too)
+from grasspixel.scene.camera import (CLOSEUP_DISTANCE_M, CLOSEUP_ELEVATION_DEG,  # noqa: F401
+                                     CLOSEUP_FOCAL_LENGTH_MM, closeup_view)
 from grasspixel.scene.materials import MATERIAL_MODELS
 
 __all__ = ["register", "run", "add_view_arguments", "add_sampling_arguments", "materials_from_args",
            "closeup_view"]
-
-#: The close-up camera (``--closeup``): a 90 mm lens on the same sensor (14.9 deg across) at
-#: ``CLOSEUP_DISTANCE_M`` from the foundation-top centre frames the 33.5 mm pixel with its frame
-#: plate around it (about 52 mm across) in the full 2470 x 1636 frame, about 74 px per mm.
-CLOSEUP_FOCAL_LENGTH_MM = 90.0
-CLOSEUP_DISTANCE_M = 0.2
-
-
-def closeup_view(angle_deg: float, elevation_deg: float, pixel_top_height_m: float = 0.30):
-    """The (Viewpoint, Camera) of a close oblique picture of the pixel (``render --closeup``).
-
-    The camera is :data:`CLOSEUP_DISTANCE_M` from the foundation-top centre, ``elevation_deg``
-    above its horizon at azimuth ``angle_deg``, with a :data:`CLOSEUP_FOCAL_LENGTH_MM` lens.
-
-    Examples
-    --------
-    >>> view, camera = closeup_view(0.0, 35.0)
-    >>> round(view.distance_m, 4), round(view.height_m, 4), camera.focal_length_mm
-    (0.1638, 0.4147, 90.0)
-    """
-    import math
-
-    from grasspixel.scene import Viewpoint
-    from grasspixel.scene.camera import Camera
-
-    if not (math.isfinite(elevation_deg) and 0.0 < elevation_deg < 90.0):
-        raise InputError(f"--closeup-elevation-deg: {elevation_deg!r} must lie in (0, 90)")
-    e = math.radians(elevation_deg)
-    view = Viewpoint(CLOSEUP_DISTANCE_M * math.cos(e), angle_deg,
-                     height_m=pixel_top_height_m + CLOSEUP_DISTANCE_M * math.sin(e))
-    return view, Camera(focal_length_mm=CLOSEUP_FOCAL_LENGTH_MM)
 
 
 def add_view_arguments(parser: argparse.ArgumentParser) -> None:
@@ -123,7 +95,7 @@ def register(subparsers) -> None:
     parser.add_argument("--closeup", action="store_true",
                         help="a close oblique full-frame picture of the pixel (90 mm lens, 0.2 m away, "
                              "at --angle-deg and --closeup-elevation-deg; --distance-m is not used)")
-    parser.add_argument("--closeup-elevation-deg", type=float, default=35.0,
+    parser.add_argument("--closeup-elevation-deg", type=float, default=CLOSEUP_ELEVATION_DEG,
                         help="with --closeup: camera elevation above the pixel's horizon (default 35)")
     parser.add_argument("--windows", default="pixel,chart",
                         help="windows to render without --full-frame: pixel, chart or both (default pixel,chart)")
@@ -148,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     viewpoint = check_viewpoint_args(args)
     closeup = getattr(args, "closeup", False)
     if closeup:
-        viewpoint, camera = closeup_view(args.angle_deg, args.closeup_elevation_deg)
+        viewpoint, camera = closeup_view(args.angle_deg, args.closeup_elevation_deg, name="--closeup-elevation-deg")
     quality = check_sampling_args(args)
     materials = materials_from_args(args)
     check_quantity("length_mm", "--length-mm", args.length_mm)

@@ -40,6 +40,7 @@ from typing import Any, Callable
 from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
 from grasspixel.validation import RULES, check_levels, check_quantity, lengths_from_range
+from grasspixel.scene.camera import Camera
 from grasspixel.scene.materials import MATERIAL_MODELS
 from grasspixel.validation import check_keys, fail, number, string
 
@@ -74,11 +75,9 @@ def measurement_default(name: str) -> Any:
     >>> measurement_default("crop_size")
     1.0
     """
-    import dataclasses
+    from grasspixel.measure.measurement import setting_default
 
-    from grasspixel.measure.measurement import MeasurementSettings
-
-    return {f.name: f.default for f in dataclasses.fields(MeasurementSettings)}[name]
+    return setting_default(name)
 
 
 def _scene_default_pixel_top_height_m() -> float:
@@ -203,7 +202,21 @@ SCHEMA: dict[str, dict[str, str]] = {
         "levels": "number of color-scale levels N, from 2 to the number of lengths (default 5)",
         "tolerance": "dE00 tolerance (default 3.0, CGATS)",
     },
+    "report": {
+        "closeups": "render close oblique pictures of the pixel into closeups/, shown in the report (default false; "
+                    "grasspixel run --closeups turns it on)",
+        "closeup_lengths_mm": "green lengths of the close-ups (default [0, 7.5, 10, 15])",
+        "closeup_width_px": "width of a close-up in px, 16 to 2470 (default 2470: the full frame; the height "
+                            "keeps the frame's aspect ratio)",
+        "closeup_spp": "samples per pixel of a close-up (default 16)",
+    },
 }
+
+#: Width of the camera's full frame (px): the close-ups' default and largest width.
+FULL_FRAME_WIDTH_PX = Camera().width_px
+#: Green lengths of the close-ups when ``[report] closeup_lengths_mm`` is absent: the lengths issue 10
+#: asks to see (the bare slits, the middle, the yellow tips, the longest).
+CLOSEUP_LENGTHS_MM = (0.0, 7.5, 10.0, 15.0)
 
 
 @dataclass(frozen=True)
@@ -271,6 +284,10 @@ class ExperimentConfig:
     crop: str = field(default_factory=lambda: measurement_default("crop"))
     crop_size: float = field(default_factory=lambda: measurement_default("crop_size"))
     pixel_top_height_m: float = field(default_factory=lambda: DEFAULT_PIXEL_TOP_HEIGHT_M)
+    closeups: bool = False
+    closeup_lengths_mm: tuple[float, ...] = CLOSEUP_LENGTHS_MM
+    closeup_width_px: int = field(default_factory=lambda: FULL_FRAME_WIDTH_PX)
+    closeup_spp: int = 16
 
     @property
     def viewpoints(self) -> tuple[tuple[float, float], ...]:
@@ -325,6 +342,23 @@ def _pixel_top_height_m(views: dict[str, Any], camera_height_m: float) -> float:
         raise fail("viewpoints.pixel_top_height_m", views["pixel_top_height_m"],
                    f"a height below camera_height_m = {camera_height_m:g} m (the camera looks down on the pixel)")
     return height
+
+
+def _report(table: Any, max_length_mm: float | None) -> dict[str, Any]:
+    """``[report]``: whether the run renders close-ups of the pixel, at which lengths, size and spp."""
+    table = check_keys("report", table, SCHEMA["report"])
+    lengths = table.get("closeup_lengths_mm", list(CLOSEUP_LENGTHS_MM))
+    if not isinstance(lengths, list) or not lengths:
+        raise fail("report.closeup_lengths_mm", lengths, "a non-empty list of green lengths (mm)")
+    checked = tuple(check_quantity("length_mm", f"report.closeup_lengths_mm[{i}]", v, ConfigError, max_length_mm)
+                    for i, v in enumerate(lengths))
+    width = _integer("report.closeup_width_px", table.get("closeup_width_px", FULL_FRAME_WIDTH_PX), 16)
+    if width > FULL_FRAME_WIDTH_PX:
+        raise fail("report.closeup_width_px", width, f"a whole number from 16 to {FULL_FRAME_WIDTH_PX} (the full frame)")
+    return {"closeups": _boolean("report.closeups", table.get("closeups", False)),
+            "closeup_lengths_mm": tuple(sorted(set(checked))),
+            "closeup_width_px": width,
+            "closeup_spp": int(check_quantity("spp", "report.closeup_spp", table.get("closeup_spp", 16), ConfigError))}
 
 
 def _design(table: Any, validate: Callable[[dict[str, Any]], None] | None) -> dict[str, Any]:
@@ -514,6 +548,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         holdout=holdout, levels=levels, tolerance=tolerance, chart=chart,
         material_model=material_model, scattering_radius_mm=radius,
         pixel_top_height_m=pixel_top_height, **_measurement(data.get("measurement", {})),
+        **_report(data.get("report", {}), max_length),
     )
 
 

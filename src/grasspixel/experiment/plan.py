@@ -46,6 +46,8 @@ CHART_RENDERS = 24
 WINDOW_PIXELS_AT_1M = 11200
 #: spp of a render when the experiment gives none (the quality preset's bound, as a worst case).
 DEFAULT_SPP_ESTIMATE = 4096
+#: Height over width of the camera's frame (1636 / 2470 px): a close-up's shape.
+FRAME_ASPECT = 1636 / 2470
 
 
 @dataclass(frozen=True)
@@ -119,7 +121,11 @@ def _estimated_renders(config: Any) -> tuple[int, float]:
         # a chart's patches together take about the samples of one window render (chart_spp's rule)
         windows = per_view - CHART_RENDERS * (1 + (config.synthetic_reference is not None)) + 2
         samples += windows * spp * pixels * len(config.environments)
-    return views * per_view, samples
+    closeups = len(config.closeup_lengths_mm) if getattr(config, "closeups", False) else 0
+    if closeups:  # whole (close) frames at the frame's aspect ratio
+        width = config.closeup_width_px
+        samples += closeups * config.closeup_spp * width * round(width * FRAME_ASPECT)
+    return views * per_view + closeups, samples
 
 
 def make_plan(config: Any, cache: Any) -> RunPlan:

@@ -20,6 +20,7 @@ signature (``ExperimentChain(config, reference=my_reference)``):
    (mean dE00 of the 24 patches, real vs CG after correction, Section 5.1.2);
 5. ``map`` (-> :class:`Mapping`): the colour-scale mappings of CG and reference (Section 5.3.1) and
    their comparison (Section 5.3.2);
+   ``closeups`` (optional, ``[report] closeups``): close oblique pictures of the pixel at a few lengths;
 6. ``report``: figures and ``report.html`` from the results directory (:mod:`grasspixel.report`).
 
 Per viewpoint, each viewpoint is calibrated, swept and its loaded scenes released before the next,
@@ -416,7 +417,7 @@ class ExperimentChain:
     ----------
     config
         A validated experiment (:func:`grasspixel.experiment.load_experiment`).
-    reference, calibrate, sweep, compare, map, report
+    reference, calibrate, sweep, compare, map, closeups, report
         Replacements of the steps of the same name: callables with the signature of the method
         (without ``self``). None keeps the method.
 
@@ -429,14 +430,14 @@ class ExperimentChain:
         summary = chain.run(out_dir="results/mine")
     """
 
-    STEPS = ("reference", "calibrate", "sweep", "compare", "map", "report")
+    STEPS = ("reference", "calibrate", "sweep", "compare", "map", "closeups", "report")
 
     def __init__(self, config: ExperimentConfig, *, reference: Step | None = None, calibrate: Step | None = None,
                  sweep: Step | None = None, compare: Step | None = None, map: Step | None = None,
-                 report: Step | None = None) -> None:
+                 closeups: Step | None = None, report: Step | None = None) -> None:
         self.config = config
         replacements = dict(reference=reference, calibrate=calibrate, sweep=sweep, compare=compare, map=map,
-                            report=report)
+                            closeups=closeups, report=report)
         for name, step in replacements.items():
             if step is not None:
                 if not callable(step):
@@ -556,6 +557,45 @@ class ExperimentChain:
             outcome.comparisons.append(ViewpointComparison(*key, comparison.series[key], cg, real,
                                                            compare_mappings(cg, real)))
         return outcome
+
+    def closeups(self, state: RunState, calibration: Calibration) -> dict[float, np.ndarray]:
+        """Optional step (``[report] closeups``, ``run --closeups``): close oblique pictures of the
+        pixel (:func:`grasspixel.scene.camera.closeup_view`, as ``grasspixel render --closeup``) at
+        ``closeup_lengths_mm``, ``closeup_width_px`` wide at ``closeup_spp``, in the run's first
+        environment, across the slits (theta 0) from :data:`~grasspixel.scene.camera.CLOSEUP_ELEVATION_DEG`
+        above the pixel's horizon, with the first viewpoint's calibrated materials (the default
+        ones in prediction mode). Rendered through the render cache and the one engine; returns the
+        linear ACEScg image of each length."""
+        import dataclasses
+
+        from grasspixel.render.backend import active_variant, ensure_mitsuba
+        from grasspixel.render.cache import render_key
+        from grasspixel.render.engine import Renderer
+        from grasspixel.scene import build_scene
+        from grasspixel.scene.camera import CLOSEUP_ELEVATION_DEG, closeup_view
+
+        config, first = state.config, state.views[0]
+        viewpoint, camera = closeup_view(0.0, CLOSEUP_ELEVATION_DEG, config.pixel_top_height_m,
+                                         config.closeup_width_px)
+        materials = state.simulator.materials
+        fitted = calibration.results.get(first.key)
+        if fitted is not None:
+            materials = dataclasses.replace(materials, yellow_scattering_color=tuple(fitted.yellow),
+                                            green_scattering_color=tuple(fitted.green))
+        ensure_mitsuba()
+        renderer = Renderer(max_scenes=1)  # one close-up scene loaded at a time
+        images: dict[float, np.ndarray] = {}
+        for length in config.closeup_lengths_mm:
+            state.progress.describe(f"close-up   {length:g} mm")
+            scene = build_scene(state.design, float(length), viewpoint, state.environments[first.environment],
+                                materials, chart=None, camera=camera, pixel_top_height_m=config.pixel_top_height_m)
+            depth = state.simulator.sampling.depth_for(scene)
+            key = render_key(scene.describe(), None, config.closeup_spp, config.seed, depth, str(active_variant()))
+            images[float(length)] = state.cache.get_or_render(
+                key, lambda: renderer.render_window(scene, None, config.closeup_spp, config.seed, depth))
+            state.progress.advance(1)
+        renderer.clear()
+        return images
 
     def report(self, state: RunState) -> Path | None:
         """Step 6: figures and ``report.html`` from the results directory."""
@@ -681,18 +721,20 @@ class ExperimentChain:
         lengths = len(state.lengths_mm)
         per_view = (lengths + (lengths + REFERENCE_CHART_PATCHES if config.synthetic_reference is not None else 0)
                     + (CALIBRATION_PROGRESS_UNITS if config.has_reference else 0))
-        display.total = len(state.views) * per_view
+        display.total = len(state.views) * per_view + (len(config.closeup_lengths_mm) if config.closeups else 0)
         if cluster is not None and cluster.distributed:  # one unit per viewpoint task (and a joint fit here)
             joint = config.has_reference and config.calibration_mode == "joint"
             display.total = len(state.views) * (1 + (lengths + CALIBRATION_PROGRESS_UNITS if joint else 0))
             if reference_method(config) == "spectral":  # photographed in the client
                 display.total += len(state.views) * (lengths + REFERENCE_CHART_PATCHES)
+            display.total += len(config.closeup_lengths_mm) if config.closeups else 0
         with _interrupt_message(console, command_hint), display:
             if cluster is not None and cluster.distributed:
                 reference, calibration, sweeps = self.run_on_cluster(state, cluster, console)
             else:
                 reference = self.reference(state)
                 calibration, sweeps = self.calibrate_and_sweep(state, reference)
+            closeups = self.closeups(state, calibration) if config.closeups else {}
         comparison = self.compare(state, reference, sweeps)
         mapping = self.map(state, reference, sweeps, comparison)
         corrupt = state.cache.stats.corrupt
@@ -706,7 +748,8 @@ class ExperimentChain:
         # every file of the run is written into a staging folder swapped in whole (store.py), so a
         # results directory always holds exactly one run
         with staged_results(state.out_dir, run_id) as stage:
-            write_results(state, reference, calibration, sweeps, comparison, mapping, directory=stage)
+            write_results(state, reference, calibration, sweeps, comparison, mapping, directory=stage,
+                          closeups=closeups)
             write_json(stage / "manifest.json", record)
         if reference.files is not None and Path(reference.files).parent.name.startswith("grasspixel-reference-"):
             import shutil
@@ -875,12 +918,15 @@ def _design(config: ExperimentConfig) -> Any:
 
 
 def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
-                  comparison: Comparison, mapping: Mapping, directory: Path | None = None) -> None:
+                  comparison: Comparison, mapping: Mapping, directory: Path | None = None,
+                  closeups: dict[float, np.ndarray] | None = None) -> None:
     """The results directory's tables and images (``docs/experiment.md``), each through its one
     writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into
-    ``directory`` (default the run's results directory)."""
+    ``directory`` (default the run's results directory); ``closeups`` (length -> image) go to
+    ``closeups/closeup_<L>mm.exr`` and ``.png``, which the report shows."""
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.tables import (
+        LengthNoise,
         chart_check_document,
         comparison_document,
         comparison_table_text,
@@ -889,6 +935,7 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
         write_chart_table,
         write_lab_table,
         write_mapping_table,
+        write_noise_table,
     )
     from grasspixel.fileio import write_text
 
@@ -897,6 +944,10 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     out.mkdir(parents=True, exist_ok=True)
     write_lab_table(out / "lab.csv", [s.series for s in sweeps])
     write_chart_table(out / "chart.csv", [s.chart for s in sweeps])
+    estimator = state.simulator.sampling.estimator
+    noise = [LengthNoise.from_measurement(s.view.key, estimator, n) for s in sweeps for n in s.noise_de00]
+    if noise:  # a replaced sweep step may measure no noise
+        write_noise_table(out / "noise.csv", noise)
     lab_tables = {"cg": "lab.csv"}
     if reference:
         keys = [s.view.key for s in sweeps if s.view.key in reference.series]
@@ -923,6 +974,11 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
             stem = image_stem(*sweep.view.key, length)
             write_exr(images / f"{stem}.exr", image)
             write_png_preview(images / f"{stem}.png", np.clip(image, 0.0, None))
+    for length, image in (closeups or {}).items():
+        # the windows' exposure (the scene's: a white diffuser on the pixel top = 1), the same for
+        # every length, so the pictures compare as the window images do
+        write_exr(out / "closeups" / f"closeup_{length:g}mm.exr", image)
+        write_png_preview(out / "closeups" / f"closeup_{length:g}mm.png", np.clip(image, 0.0, None))
 
 
 def manifest(state: RunState, reference: Reference, started: str, finished: str, wall_s: float) -> dict[str, Any]:

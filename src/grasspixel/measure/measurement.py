@@ -45,6 +45,7 @@ __all__ = [
     "PILOT_YELLOW",
     "PILOT_GREEN",
     "MeasurementSettings",
+    "setting_default",
     "LengthMeasurement",
     "ChartState",
     "ViewpointMeasurement",
@@ -162,6 +163,21 @@ class MeasurementSettings:
         data = dataclasses.asdict(self)
         data["quality"] = self.quality.name
         return data
+
+
+def setting_default(name: str) -> Any:
+    """The default of one :class:`MeasurementSettings` field, for inputs that restate it (an
+    experiment's ``[measurement]``, the spectral photographs' crop) without a second copy.
+
+    Examples
+    --------
+    >>> setting_default("crop_size"), setting_default("estimator") in ESTIMATORS
+    (1.0, True)
+    """
+    defaults = {f.name: f.default for f in dataclasses.fields(MeasurementSettings)}
+    if name not in defaults:
+        raise InputError(f"setting: {name!r} is not a MeasurementSettings field; allowed: {', '.join(defaults)}")
+    return defaults[name]
 
 
 @dataclass

@@ -92,9 +92,9 @@ class ReferenceSettings:
 
 
 def _measurement_default(name: str) -> Any:
-    from grasspixel.measure.measurement import MeasurementSettings
+    from grasspixel.measure.measurement import setting_default
 
-    return {f.name: f.default for f in dataclasses.fields(MeasurementSettings)}[name]
+    return setting_default(name)
 
 
 @dataclass(frozen=True)

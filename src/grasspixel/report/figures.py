@@ -940,6 +940,7 @@ def _shape_figures(results, drawing: "_Drawing") -> list[RenderedFigure]:
     if closeups:
         shape_figures.append(drawing.rendered(
             figure_closeups("Close-ups of the pixel", closeups), "closeups", "Close-ups of the pixel",
-            "Close oblique full-frame renders (grasspixel render --closeup) at the green lengths shown.",
+            "Close oblique renders of the pixel (grasspixel render --closeup, or a run's [report] closeups) at "
+            "the green lengths shown.",
         ))
     return shape_figures

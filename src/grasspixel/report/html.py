@@ -168,7 +168,7 @@ def _section_header(results: Results) -> str:
 def _nav() -> str:
     items = [("table3", "Table 3: CG vs reference"), ("fig8", "Fig. 8: L*a*b* series"),
              ("mapping", "Colour-scale mapping (Table 4, Fig. 10)"), ("viewpoints", "Viewpoint map"),
-             ("shape", "Colour change over length"), ("calibration", "Calibration"), ("chart", "Chart check"), ("settings", "Settings")]
+             ("shape", "Colour change over length"), ("calibration", "Calibration"), ("chart", "Chart check"), ("noise", "Noise and bias"), ("settings", "Settings")]
     return "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
 
 
@@ -499,6 +499,39 @@ def _section_chart(results: Results) -> str:
     return "\n".join(parts)
 
 
+def _section_noise(results: Results) -> str:
+    """Per viewpoint, the measured noise and the estimated bias of its lengths (``noise.csv``)."""
+    parts = ['<h2 id="noise">Noise and bias of the measurement</h2>',
+             '<p class="explain">How far each CG L*a*b* may be from what a converged render would measure: the '
+             "seed-to-seed noise measured from independent renders (window and chart together) and, with the "
+             "adaptive estimator, the estimate of its remaining bias (the clipped bright pixels of lamp glints). "
+             "Per camera position, the largest over its lengths; every length is in noise.csv.</p>"]
+    parts.append(_notes(results, None, "noise"))
+    if not results.noise:
+        return "\n".join(parts)
+    body = []
+    for key in sorted(results.noise, key=lambda k: (results.environments.index(k[0])
+                                                    if k[0] in results.environments else 99, k[2], k[1])):
+        rows = results.noise[key]
+        spp = sorted({r.spp for r in rows})
+        biases = [r.bias_de00 for r in rows if r.bias_de00 is not None]
+        bounds = [r.bias_bound_de00 for r in rows if r.bias_bound_de00 is not None]
+        bias = _fmt(max(biases), 3) if biases else "not estimated"
+        body.append(
+            f'<tr><td class="text">{_e(key[0])}</td><td>{_e(f"{key[1]:g}")}</td><td>{_e(f"{key[2]:g}")}</td>'
+            f'<td class="text">{_e(rows[0].estimator)}</td>'
+            f'<td>{_e(str(spp[0]) if len(spp) == 1 else f"{spp[0]}-{spp[-1]}")}</td>'
+            f"<td>{_fmt(max(r.window_noise_de00 for r in rows), 3)}</td>"
+            f"<td>{_fmt(max(r.chart_noise_de00 for r in rows), 3)}</td>"
+            f"<td>{_fmt(max(r.total_noise_de00 for r in rows), 3)}</td>"
+            f'<td class="text">{_e(bias)}</td><td>{_fmt(max(bounds), 3) if bounds else ""}</td></tr>')
+    parts.append('<table><tr><th class="text">environment</th><th>d [m]</th><th>theta [deg]</th>'
+                 '<th class="text">estimator</th><th>spp</th><th>max window noise dE00</th>'
+                 '<th>max chart noise dE00</th><th>max total noise dE00</th><th class="text">max bias dE00</th>'
+                 f'<th>max bias bound dE00</th></tr>{"".join(body)}</table>')
+    return "\n".join(parts)
+
+
 def _flatten(value: Any, prefix: str = "") -> list[tuple[str, str]]:
     if isinstance(value, dict):
         out = []
@@ -562,7 +595,7 @@ def render_html(results: Results, figures: FigureSet) -> str:
         _section_header(results), _nav(), _section_table3(results), _section_fig8(results, figures),
         _section_mapping(results, figures), _section_viewpoints(results, figures), _section_shape(figures),
         _section_calibration(results),
-        _section_chart(results), _section_settings(results),
+        _section_chart(results), _section_noise(results), _section_settings(results),
     ])
     return (
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"

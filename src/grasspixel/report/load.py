@@ -19,6 +19,8 @@ What is read, and from where:
 - the Table 3 figures (mean and max dE00 over lengths, per viewpoint) from ``comparison.json``;
   when it is missing they are recomputed from the two Lab tables (same lengths only);
 - the calibrations from ``calibration.json`` and the chart check from ``chart_check.json``;
+- the noise and bias of every measured length from ``noise.csv``
+  (:func:`grasspixel.tables.read_noise_table`);
 - the window images ``images/<env>_d<D>_t<T>_L<len>.png`` (:func:`image_path`).
 
 References
@@ -39,7 +41,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from grasspixel.errors import DataFileError
-from grasspixel.tables import LabSeries, read_lab_table
+from grasspixel.tables import LabSeries, LengthNoise, read_lab_table, read_noise_table
 
 __all__ = [
     "Results",
@@ -141,6 +143,9 @@ class Results:
         The objects of ``calibration.json``'s ``calibrations`` list.
     chart_check
         Chart check rows by viewpoint key.
+    noise
+        The noise and bias of each measured length (:class:`grasspixel.tables.LengthNoise`) by
+        viewpoint key, in the order of ``noise.csv``.
     notes
         Sentences about what was missing or recomputed, keyed by report section.
     """
@@ -153,6 +158,7 @@ class Results:
     table3: dict[Key, TableThreeRow] = field(default_factory=dict)
     calibrations: list[dict] = field(default_factory=list)
     chart_check: dict[Key, ChartCheckRow] = field(default_factory=dict)
+    noise: dict[Key, list[LengthNoise]] = field(default_factory=dict)
     notes: dict[str, list[str]] = field(default_factory=dict)
 
     @property
@@ -423,6 +429,15 @@ def _load_chart_check(results: Results) -> None:
                                                  _number(peak, path, f"entry {i} max"))
 
 
+def _load_noise(results: Results) -> None:
+    path = results.directory / "noise.csv"
+    if not path.is_file():
+        results.note("noise", "noise.csv is missing: this run recorded no noise per length.")
+        return
+    for row in read_noise_table(path):
+        results.noise.setdefault(viewpoint_key(*row.key), []).append(row)
+
+
 def load_results(directory: str | os.PathLike) -> Results:
     """Read a results directory.
 
@@ -474,6 +489,7 @@ def load_results(directory: str | os.PathLike) -> Results:
     _load_table3(results)
     _load_calibrations(results)
     _load_chart_check(results)
+    _load_noise(results)
     for key, row in results.table3.items():
         if not (math.isfinite(row.mean_delta_e) and math.isfinite(row.max_delta_e)):
             raise DataFileError(f"{directory / 'comparison.json'}: {viewpoint_label(key)}: dE00 is not finite")

@@ -40,6 +40,10 @@ __all__ = [
     "PAPER_VIEWPOINTS",
     "Camera",
     "Window",
+    "CLOSEUP_FOCAL_LENGTH_MM",
+    "CLOSEUP_DISTANCE_M",
+    "CLOSEUP_ELEVATION_DEG",
+    "closeup_view",
 ]
 
 Window = tuple[int, int, int, int]
@@ -308,3 +312,47 @@ def bounding_window(points_px: ArrayLike, camera: Camera, name: str = "points") 
     if x1 <= x0 or y1 <= y0:
         raise InputError(f"{name}: projects outside the frame (window {(x0, y0, x1, y1)})")
     return (x0, y0, x1, y1)
+
+
+#: The close-up camera (``grasspixel render --closeup``, a run's close-ups): a 90 mm lens on the same
+#: sensor (14.9 deg across) at ``CLOSEUP_DISTANCE_M`` from the foundation-top centre frames the 33.5 mm
+#: pixel with its frame plate around it (about 52 mm across) in the full 2470 x 1636 frame, about 74 px
+#: per mm.
+CLOSEUP_FOCAL_LENGTH_MM = 90.0
+CLOSEUP_DISTANCE_M = 0.2
+#: Default elevation of the close-up camera above the pixel's horizon (deg): between the 25 deg of the
+#: farthest viewpoint (3 m) and the 54 deg of the nearest, so the slits' depth and the grass's lean show.
+CLOSEUP_ELEVATION_DEG = 35.0
+
+
+def closeup_view(angle_deg: float, elevation_deg: float, pixel_top_height_m: float = 0.30,
+                 width_px: int | None = None, name: str = "elevation_deg") -> tuple[Viewpoint, Camera]:
+    """The (Viewpoint, Camera) of a close oblique picture of the pixel.
+
+    The camera is :data:`CLOSEUP_DISTANCE_M` from the foundation-top centre, ``elevation_deg``
+    above its horizon at azimuth ``angle_deg``, with a :data:`CLOSEUP_FOCAL_LENGTH_MM` lens.
+    ``width_px`` makes a smaller image of the same view (the frame's aspect ratio; None: the
+    full 2470 x 1636 frame); ``name`` is how error messages call the elevation.
+
+    Examples
+    --------
+    >>> view, camera = closeup_view(0.0, 35.0)
+    >>> round(view.distance_m, 4), round(view.height_m, 4), camera.focal_length_mm
+    (0.1638, 0.4147, 90.0)
+    >>> closeup_view(0.0, 35.0, width_px=618)[1].height_px
+    409
+    """
+    from grasspixel.errors import InputError
+
+    if not (math.isfinite(elevation_deg) and 0.0 < elevation_deg < 90.0):
+        raise InputError(f"{name}: {elevation_deg!r} must lie in (0, 90)")
+    e = math.radians(elevation_deg)
+    view = Viewpoint(CLOSEUP_DISTANCE_M * math.cos(e), angle_deg,
+                     height_m=pixel_top_height_m + CLOSEUP_DISTANCE_M * math.sin(e))
+    camera = Camera(focal_length_mm=CLOSEUP_FOCAL_LENGTH_MM)
+    if width_px is not None:
+        if int(width_px) != width_px or not 16 <= width_px <= camera.width_px:
+            raise InputError(f"closeup width_px: {width_px!r} must be a whole number from 16 to {camera.width_px}")
+        camera = Camera(focal_length_mm=CLOSEUP_FOCAL_LENGTH_MM, width_px=int(width_px),
+                        height_px=max(1, round(int(width_px) * camera.height_px / camera.width_px)))
+    return view, camera
