@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -232,3 +233,27 @@ def test_closeups_are_rendered_into_the_results_and_shown_in_the_report(runs):
     assert not (runs["base"] / "default" / "closeups").exists()  # off by default
     page = build_report(out, max_levels=3).read_text(encoding="utf-8")
     assert "Close-ups of the pixel" in page
+
+
+def test_the_spectral_session_crop_is_the_twins_window_at_the_runs_crop_and_height(tmp_path):
+    """Photographed for real (a spectral child process): the session file's crop, in canvas pixels,
+    is the window the twin measures with the same crop, size and pixel height."""
+    from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
+    from grasspixel.measure.session import load_session
+    from grasspixel.pixel import GrassPixelDesign
+    from grasspixel.reference import ReferenceSettings, ReferenceView, spectral_reference
+    from grasspixel.reference.camera import SensorSettings
+    from grasspixel.scene import GrassMaterials, Viewpoint, environment_from_name
+
+    booth = environment_from_name("iso3664", 1.0)
+    settings = ReferenceSettings(pixel_spp=1, chart_spp=1, sensor=SensorSettings(noise=False), crop=_other_crop(),
+                                 crop_size=0.5, pixel_top_height_m=1.0, design_seed_offset=0)
+    _, _, info = spectral_reference([ReferenceView("iso3664", booth, 3.0, 60.0)], [0.0], GrassPixelDesign(),
+                                    GrassMaterials(model="thin"), settings=settings, cache_dir=tmp_path / "cache")
+    session = load_session(Path(info["folder"]) / "session.toml")
+    canvas = info["direct"]["viewpoints"][0]["canvas_px"]
+    twin = ViewpointMeasurement(booth, Viewpoint(3.0, 60.0), MeasurementSettings(crop=_other_crop(), crop_size=0.5),
+                                materials=GrassMaterials(model="thin"), pixel_top_height_m=1.0)
+    x0, y0, x1, y1 = twin.window_px()
+    assert tuple(session.viewpoints[0].crop) == (x0 - canvas[0], y0 - canvas[1], x1 - canvas[0], y1 - canvas[1])
+    assert f"crop {_other_crop()!r}, size 0.5" in (Path(info["folder"]) / "session.toml").read_text()
