@@ -149,6 +149,8 @@ tolerance = 2.0
         ({"viewpoints": {"pixel_top_height_m": "table"}}, r"viewpoints\.pixel_top_height_m: 'table' is not allowed"),
         ({"viewpoints": {"pixel_top_height_m": 1.8}},
          r"viewpoints\.pixel_top_height_m: 1\.8 is not allowed; expected a height below camera_height_m = 1\.7 m"),
+        ({"viewpoints": {"camera_height_m": 0.2}},
+         r"viewpoints\.pixel_top_height_m: 0\.3 is not allowed; expected a height below camera_height_m = 0\.2 m"),
         ({"report": {"closeups": "yes"}}, r"report\.closeups: 'yes' is not allowed; expected true or false"),
         ({"report": {"closeup_lengths_mm": [0, 16]}}, r"report\.closeup_lengths_mm\[1\]: 16 is not allowed; expected a number >= 0 and <= 15"),
         ({"report": {"closeup_lengths_mm": []}}, r"report\.closeup_lengths_mm: \[\] is not allowed"),

@@ -339,7 +339,7 @@ def _pixel_top_height_m(views: dict[str, Any], camera_height_m: float) -> float:
     height = check_quantity("pixel_top_height_m", "viewpoints.pixel_top_height_m",
                             views.get("pixel_top_height_m", DEFAULT_PIXEL_TOP_HEIGHT_M), ConfigError)
     if height >= camera_height_m:
-        raise fail("viewpoints.pixel_top_height_m", views["pixel_top_height_m"],
+        raise fail("viewpoints.pixel_top_height_m", views.get("pixel_top_height_m", height),
                    f"a height below camera_height_m = {camera_height_m:g} m (the camera looks down on the pixel)")
     return height
 
