@@ -89,12 +89,17 @@ def test_keys_at_their_defaults_give_the_same_numbers_from_the_same_renders(runs
 def test_another_crop_or_pixel_height_gives_other_numbers(runs, name):
     from grasspixel.color import delta_e
 
+    from grasspixel.tables import read_noise_table
+
     _, default, _, _ = runs["default"]
     config, labs, summary, manifest = runs[name]
     assert summary.renders > 0  # other windows or another scene: other cache keys
-    # far beyond the seed-to-seed noise of these 2-spp windows (a few dE00 at most, and the same
-    # seed here): another window of the pixel, or the pixel seen 12 to 22 deg flatter
-    assert float(np.max(delta_e(labs, default))) > 1.0
+    # another window of the pixel, or the pixel seen 12 deg flatter (25 -> 13 deg from 3 m): beyond
+    # 1.5 x the dE00 two independent measurements of these 2-spp windows differ by (the two runs'
+    # measured noise in quadrature; measured: 8.3 dE00 against 2.6 for the crop, 8.8 against 4.7
+    # for the table)
+    noise = [max(r.total_noise_de00 for r in read_noise_table(runs["base"] / n / "noise.csv")) for n in ("default", name)]
+    assert float(np.max(delta_e(labs, default))) > 1.5 * float(np.hypot(*noise))
     assert manifest["measurement"]["crop"] == config.crop
     assert manifest["geometry"]["pixel_top_height_m"] == config.pixel_top_height_m
 
