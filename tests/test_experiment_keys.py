@@ -262,3 +262,49 @@ def test_the_spectral_session_crop_is_the_twins_window_at_the_runs_crop_and_heig
     x0, y0, x1, y1 = twin.window_px()
     assert tuple(session.viewpoints[0].crop) == (x0 - canvas[0], y0 - canvas[1], x1 - canvas[0], y1 - canvas[1])
     assert f"crop {_other_crop()!r}, size 0.5" in (Path(info["folder"]) / "session.toml").read_text()
+
+
+@pytest.mark.slow
+def test_two_dask_workers_give_the_serial_numbers_at_another_crop_and_pixel_height(tmp_path):
+    """The keys travel to real Dask workers (a LocalCluster of two) as to the serial run."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("distributed")
+    experiment = tmp_path / "exp.toml"
+    experiment.write_text(f"""
+[[environments]]
+preset = "iso3664"
+[viewpoints]
+distances_m = [1.0, 3.0]
+angles_deg = [60.0]
+pixel_top_height_m = 1.0
+[measurement]
+crop = "{_other_crop()}"
+crop_size = 0.5
+[lengths]
+start_mm = 0.0
+stop_mm = 15.0
+step_mm = 7.5
+[materials]
+model = "thin"
+[quality]
+spp = 2
+seed = 3
+[mapping]
+levels = 3
+""")
+    from grasspixel.tables import read_lab_table
+
+    labs = {}
+    for name, extra in (("serial", []), ("cluster", ["--workers", "2"])):
+        subprocess.run([sys.executable, "-m", "grasspixel", "run", str(experiment), "--out", str(tmp_path / name),
+                        "--cache", str(tmp_path / f"cache-{name}"), "--no-progress", *extra],
+                       check=True, capture_output=True, text=True, timeout=1800)
+        labs[name] = {s.key: s.labs for s in read_lab_table(tmp_path / name / "lab.csv")}
+        manifest = json.loads((tmp_path / name / "manifest.json").read_text())
+        assert manifest["geometry"]["pixel_top_height_m"] == 1.0 and manifest["measurement"]["crop"] == _other_crop()
+    assert labs["serial"].keys() == labs["cluster"].keys()
+    for key in labs["serial"]:
+        # Dr.Jit sums samples in another order with another number of threads (1e-9 relative seen)
+        np.testing.assert_allclose(labs["cluster"][key], labs["serial"][key], rtol=0, atol=1e-6)
