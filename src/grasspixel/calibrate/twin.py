@@ -184,9 +184,9 @@ def make_twin_reference(
     **simulator_options
         How to render, passed to :class:`grasspixel.calibrate.objective.MitsubaSimulator` (``spp``,
         ``quality``, ``max_depth``, ``design``, ``materials``, ``camera``, ``chart``, ``cache``,
-        ``environment_name``, ``chart_spp``, or ``settings``, a MeasurementSettings whose seed is
-        replaced by ``seed``, ...; not its seed, which is ``seed``, nor the height, which comes with
-        the viewpoint).
+        ``environment_name``, ``chart_spp``, ``pixel_top_height_m``, or ``settings``, a
+        MeasurementSettings whose seed is replaced by ``seed``, ...; not its seed, which is ``seed``,
+        nor the height, which comes with the viewpoint).
 
     Returns
     -------

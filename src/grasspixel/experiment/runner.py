@@ -20,6 +20,7 @@ signature (``ExperimentChain(config, reference=my_reference)``):
    (mean dE00 of the 24 patches, real vs CG after correction, Section 5.1.2);
 5. ``map`` (-> :class:`Mapping`): the colour-scale mappings of CG and reference (Section 5.3.1) and
    their comparison (Section 5.3.2);
+   ``closeups`` (optional, ``[report] closeups``): close oblique pictures of the pixel at a few lengths;
 6. ``report``: figures and ``report.html`` from the results directory (:mod:`grasspixel.report`).
 
 Per viewpoint, each viewpoint is calibrated, swept and its loaded scenes released before the next,
@@ -137,30 +138,39 @@ class SimulatorSettings:
     materials: Any
     height_m: float
     cache: Any
+    pixel_top_height_m: float = 0.30
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, design: Any, cache: Any) -> "SimulatorSettings":
-        """The settings an experiment asks for."""
+        """The settings an experiment asks for (its ``[measurement]`` and pixel height included)."""
         from grasspixel.measure.measurement import MeasurementSettings
         from grasspixel.scene import GrassMaterials
 
         return cls(sampling=MeasurementSettings(quality=config.quality_preset, spp=config.spp, seed=config.seed,
-                                                chart=config.chart),
+                                                chart=config.chart, estimator=config.estimator, crop=config.crop,
+                                                crop_size=config.crop_size),
                    design=design,
                    materials=GrassMaterials(model=config.material_model,
                                             scattering_radius_mm=config.scattering_radius_mm),
-                   height_m=config.camera_height_m, cache=cache)
+                   height_m=config.camera_height_m, cache=cache, pixel_top_height_m=config.pixel_top_height_m)
 
     def evaluator_options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`grasspixel.calibrate.make_evaluator_factory`."""
         return dict(settings=self.sampling, design=self.design, materials=self.materials, height_m=self.height_m,
-                    cache=self.cache)
+                    cache=self.cache, pixel_top_height_m=self.pixel_top_height_m)
 
     def twin_options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`grasspixel.calibrate.twin.make_twin_reference`: the sampling
-        but not its seed (the twin renders at its own) nor the height (it comes with the viewpoint)."""
-        return dict(spp=self.sampling.spp, quality=self.sampling.quality, chart=self.sampling.chart,
-                    design=self.design, materials=self.materials, cache=self.cache)
+        and crop (the twin's photos are measured in the same window as the renders), not its seed (the
+        twin renders at its own) nor the height (it comes with the viewpoint). A photo has no
+        estimator: the twin's is the measurement's default whatever the run's."""
+        import dataclasses
+
+        from grasspixel.experiment.config import measurement_default
+
+        photo = dataclasses.replace(self.sampling, estimator=measurement_default("estimator"))
+        return dict(settings=photo, design=self.design, materials=self.materials,
+                    cache=self.cache, pixel_top_height_m=self.pixel_top_height_m)
 
 
 @dataclass
@@ -329,6 +339,7 @@ def reference_from_twin(state: RunState) -> Reference:
     """Synthetic measurements: the simulator renders each viewpoint with the hidden materials of
     ``[synthetic_reference]`` and perturbs the images as a camera would."""
     from grasspixel.calibrate.twin import describe_perturbation, make_twin_reference
+    from grasspixel.scene import Viewpoint
 
     spec = state.config.synthetic_reference
     perturbation = camera_perturbation(spec)
@@ -342,7 +353,8 @@ def reference_from_twin(state: RunState) -> Reference:
     for view in state.views:
         state.progress.describe(f"reference  {view.label}")
         series, charts = make_twin_reference(
-            state.environments[view.environment], [(view.distance_m, view.angle_deg)], spec.yellow, spec.green,
+            state.environments[view.environment],
+            [Viewpoint(view.distance_m, view.angle_deg, height_m=state.simulator.height_m)], spec.yellow, spec.green,
             state.lengths_mm, perturbation, seed=spec.seed, environment_name=view.environment,
             **state.simulator.twin_options())
         reference.series[view.key], reference.charts[view.key] = series[0], charts[0]
@@ -404,7 +416,7 @@ class ExperimentChain:
     ----------
     config
         A validated experiment (:func:`grasspixel.experiment.load_experiment`).
-    reference, calibrate, sweep, compare, map, report
+    reference, calibrate, sweep, compare, map, closeups, report
         Replacements of the steps of the same name: callables with the signature of the method
         (without ``self``). None keeps the method.
 
@@ -417,14 +429,14 @@ class ExperimentChain:
         summary = chain.run(out_dir="results/mine")
     """
 
-    STEPS = ("reference", "calibrate", "sweep", "compare", "map", "report")
+    STEPS = ("reference", "calibrate", "sweep", "compare", "map", "closeups", "report")
 
     def __init__(self, config: ExperimentConfig, *, reference: Step | None = None, calibrate: Step | None = None,
                  sweep: Step | None = None, compare: Step | None = None, map: Step | None = None,
-                 report: Step | None = None) -> None:
+                 closeups: Step | None = None, report: Step | None = None) -> None:
         self.config = config
         replacements = dict(reference=reference, calibrate=calibrate, sweep=sweep, compare=compare, map=map,
-                            report=report)
+                            closeups=closeups, report=report)
         for name, step in replacements.items():
             if step is not None:
                 if not callable(step):
@@ -545,6 +557,45 @@ class ExperimentChain:
                                                            compare_mappings(cg, real)))
         return outcome
 
+    def closeups(self, state: RunState, calibration: Calibration) -> dict[float, np.ndarray]:
+        """Optional step (``[report] closeups``, ``run --closeups``): close oblique pictures of the
+        pixel (:func:`grasspixel.scene.camera.closeup_view`, as ``grasspixel render --closeup``) at
+        ``closeup_lengths_mm``, ``closeup_width_px`` wide at ``closeup_spp``, in the run's first
+        environment, across the slits (theta 0) from :data:`~grasspixel.scene.camera.CLOSEUP_ELEVATION_DEG`
+        above the pixel's horizon, with the first viewpoint's calibrated materials (the default
+        ones in prediction mode). Rendered through the render cache and the one engine; returns the
+        linear ACEScg image of each length."""
+        import dataclasses
+
+        from grasspixel.render.backend import active_variant, ensure_mitsuba
+        from grasspixel.render.cache import render_key
+        from grasspixel.render.engine import Renderer
+        from grasspixel.scene import build_scene
+        from grasspixel.scene.camera import CLOSEUP_ELEVATION_DEG, closeup_view
+
+        config, first = state.config, state.views[0]
+        viewpoint, camera = closeup_view(0.0, CLOSEUP_ELEVATION_DEG, config.pixel_top_height_m,
+                                         config.closeup_width_px)
+        materials = state.simulator.materials
+        fitted = calibration.results.get(first.key)
+        if fitted is not None:
+            materials = dataclasses.replace(materials, yellow_scattering_color=tuple(fitted.yellow),
+                                            green_scattering_color=tuple(fitted.green))
+        ensure_mitsuba()
+        renderer = Renderer(max_scenes=1)  # one close-up scene loaded at a time
+        images: dict[float, np.ndarray] = {}
+        for length in config.closeup_lengths_mm:
+            state.progress.describe(f"close-up   {length:g} mm")
+            scene = build_scene(state.design, float(length), viewpoint, state.environments[first.environment],
+                                materials, chart=None, camera=camera, pixel_top_height_m=config.pixel_top_height_m)
+            depth = state.simulator.sampling.depth_for(scene)
+            key = render_key(scene.describe(), None, config.closeup_spp, config.seed, depth, str(active_variant()))
+            images[float(length)] = state.cache.get_or_render(
+                key, lambda: renderer.render_window(scene, None, config.closeup_spp, config.seed, depth))
+            state.progress.advance(1)
+        renderer.clear()
+        return images
+
     def report(self, state: RunState) -> Path | None:
         """Step 6: figures and ``report.html`` from the results directory."""
         from grasspixel.report import build_report
@@ -595,7 +646,7 @@ class ExperimentChain:
             raise ConfigError(f"output: {str(out)!r} exists and is not a directory")
         cache = RenderCache(cache_dir)
         design = _design(config)
-        environments = {spec.name: _environment(spec) for spec in config.environments}
+        environments = {spec.name: _environment(spec, config.pixel_top_height_m) for spec in config.environments}
         views = [View(name, d, a) for name in environments for d, a in config.viewpoints]
         return RunState(config=config, out_dir=out, cache=cache, design=design, environments=environments,
                         views=views, simulator=SimulatorSettings.from_config(config, design, cache),
@@ -669,18 +720,20 @@ class ExperimentChain:
         lengths = len(state.lengths_mm)
         per_view = (lengths + (lengths + REFERENCE_CHART_PATCHES if config.synthetic_reference is not None else 0)
                     + (CALIBRATION_PROGRESS_UNITS if config.has_reference else 0))
-        display.total = len(state.views) * per_view
+        display.total = len(state.views) * per_view + (len(config.closeup_lengths_mm) if config.closeups else 0)
         if cluster is not None and cluster.distributed:  # one unit per viewpoint task (and a joint fit here)
             joint = config.has_reference and config.calibration_mode == "joint"
             display.total = len(state.views) * (1 + (lengths + CALIBRATION_PROGRESS_UNITS if joint else 0))
             if reference_method(config) == "spectral":  # photographed in the client
                 display.total += len(state.views) * (lengths + REFERENCE_CHART_PATCHES)
+            display.total += len(config.closeup_lengths_mm) if config.closeups else 0
         with _interrupt_message(console, command_hint), display:
             if cluster is not None and cluster.distributed:
                 reference, calibration, sweeps = self.run_on_cluster(state, cluster, console)
             else:
                 reference = self.reference(state)
                 calibration, sweeps = self.calibrate_and_sweep(state, reference)
+            closeups = self.closeups(state, calibration) if config.closeups else {}
         comparison = self.compare(state, reference, sweeps)
         mapping = self.map(state, reference, sweeps, comparison)
         corrupt = state.cache.stats.corrupt
@@ -694,7 +747,8 @@ class ExperimentChain:
         # every file of the run is written into a staging folder swapped in whole (store.py), so a
         # results directory always holds exactly one run
         with staged_results(state.out_dir, run_id) as stage:
-            write_results(state, reference, calibration, sweeps, comparison, mapping, directory=stage)
+            write_results(state, reference, calibration, sweeps, comparison, mapping, directory=stage,
+                          closeups=closeups)
             write_json(stage / "manifest.json", record)
         if reference.files is not None and Path(reference.files).parent.name.startswith("grasspixel-reference-"):
             import shutil
@@ -845,11 +899,11 @@ def reference_labs_at(series: Any, lengths: Sequence[float]) -> np.ndarray:
     return np.array([series.labs[int(np.argmin(np.abs(series.lengths_mm - length)))] for length in lengths])
 
 
-def _environment(spec: Any) -> Any:
+def _environment(spec: Any, pixel_top_height_m: float) -> Any:
     from grasspixel.scene import environment_from_name, hdri
 
-    if spec.preset is not None:
-        return environment_from_name(spec.preset)
+    if spec.preset is not None:  # the booth's lamps hang above the pixel top, wherever it stands
+        return environment_from_name(spec.preset, pixel_top_height_m)
     return hdri(spec.hdri, rotation_deg=spec.rotation_deg, scale=spec.scale)
 
 
@@ -863,12 +917,15 @@ def _design(config: ExperimentConfig) -> Any:
 
 
 def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
-                  comparison: Comparison, mapping: Mapping, directory: Path | None = None) -> None:
+                  comparison: Comparison, mapping: Mapping, directory: Path | None = None,
+                  closeups: dict[float, np.ndarray] | None = None) -> None:
     """The results directory's tables and images (``docs/experiment.md``), each through its one
     writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into
-    ``directory`` (default the run's results directory)."""
+    ``directory`` (default the run's results directory); ``closeups`` (length -> image) go to
+    ``closeups/closeup_<L>mm.exr`` and ``.png``, which the report shows."""
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.tables import (
+        LengthNoise,
         chart_check_document,
         comparison_document,
         comparison_table_text,
@@ -877,6 +934,7 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
         write_chart_table,
         write_lab_table,
         write_mapping_table,
+        write_noise_table,
     )
     from grasspixel.fileio import write_text
 
@@ -885,6 +943,10 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     out.mkdir(parents=True, exist_ok=True)
     write_lab_table(out / "lab.csv", [s.series for s in sweeps])
     write_chart_table(out / "chart.csv", [s.chart for s in sweeps])
+    estimator = state.simulator.sampling.estimator
+    noise = [LengthNoise.from_measurement(s.view.key, estimator, n) for s in sweeps for n in s.noise_de00]
+    if noise:  # a replaced sweep step may measure no noise
+        write_noise_table(out / "noise.csv", noise)
     lab_tables = {"cg": "lab.csv"}
     if reference:
         keys = [s.view.key for s in sweeps if s.view.key in reference.series]
@@ -911,6 +973,11 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
             stem = image_stem(*sweep.view.key, length)
             write_exr(images / f"{stem}.exr", image)
             write_png_preview(images / f"{stem}.png", np.clip(image, 0.0, None))
+    for length, image in (closeups or {}).items():
+        # the windows' exposure (the scene's: a white diffuser on the pixel top = 1), the same for
+        # every length, so the pictures compare as the window images do
+        write_exr(out / "closeups" / f"closeup_{length:g}mm.exr", image)
+        write_png_preview(out / "closeups" / f"closeup_{length:g}mm.png", np.clip(image, 0.0, None))
 
 
 def manifest(state: RunState, reference: Reference, started: str, finished: str, wall_s: float) -> dict[str, Any]:
@@ -927,6 +994,8 @@ def manifest(state: RunState, reference: Reference, started: str, finished: str,
         "versions": _versions(state.cluster),
         "seeds": {"render": config.seed, "reference": config.synthetic_reference.seed if synthetic else None},
         "quality": {"preset": config.quality_preset, "spp": config.spp, "material_model": config.material_model},
+        "measurement": _jsonable(state.simulator.sampling.as_dict()),
+        "geometry": {"camera_height_m": config.camera_height_m, "pixel_top_height_m": config.pixel_top_height_m},
         "started": started,
         "finished": finished,
         "wall_s": round(wall_s, 3),
