@@ -133,6 +133,18 @@ _FURNACE = textwrap.dedent("""
         out[name] = patch_means(image, boxes, inset=0.25).tolist()
         out[name + "_std"] = [float(np.std(image[int(b[1]):int(b[3]), int(b[0]):int(b[2])], axis=(0, 1)).max()
                               / np.sqrt((b[2] - b[0]) * (b[3] - b[1]) / 4)) for b in boxes]
+    # white diffusers under a one-colour HDRI named "classroom": its light is the classroom's lamps
+    from grasspixel.scene.lighting import HdriEnvironment
+    warm = np.tile(np.array([0.62, 0.5, 0.33], np.float32), (16, 32, 1))  # ACEScg, warm, luminance ~0.5
+    room = HdriEnvironment(name="classroom", path="", rotation_deg=0.0, scale=1.0, radiance_acescg=warm, sha256="")
+    room_spectra = default_spectra("spydercheckr24", "classroom")
+    room_spectra = SceneSpectra(room_spectra.light_spd, base.yellow_albedo, base.green_albedo,
+                                np.ones_like(base.chart_reflectances), hdri_light_spd=room_spectra.hdri_light_spd)
+    description = build_chart_scene(Viewpoint(1.0, 0.0), room, "spydercheckr24", exposure=1.0)
+    scene = SpectralScene(description, room_spectra)
+    image = Renderer(variant=variant).render_window(scene, window, 16, 7, 8)
+    out["room_white"] = patch_means(image, boxes, inset=0.25).tolist()
+    out["room_white_std"] = float(np.std(image, axis=(0, 1)).max() / np.sqrt(image.shape[0] * image.shape[1]))
     print(json.dumps(out))
 """)
 
@@ -163,6 +175,60 @@ def test_white_diffuser_under_the_led_is_rendered_as_the_camera_integral_and_dev
     predicted = camera.develop(expected[None, None], camera.BOOTH_DEVELOPMENT)[0, 0]
     np.testing.assert_allclose(paper / paper[1], predicted / predicted[1], atol=5e-3)
     assert np.abs(predicted / predicted[1] - 1.0).max() > 0.02  # the paper's setting is not this camera's spot
+
+
+def test_white_diffuser_under_the_classroom_hdri_is_lit_by_its_lamps(furnace):
+    """Furnace with a one-colour HDRI named "classroom": white-balanced, every texel is neutral at the
+    map's luminance Y, so a white diffuser's raw is ``Y * integral lamp S_c`` with the lamp (CIE F3)
+    at luminance 1, whatever the map's (warm) colour: the band factor ``F3 / D65`` on the film gives the
+    lamp's spectrum exactly, not Mitsuba's D65."""
+    from grasspixel.color.spaces import acescg_to_srgb_linear
+    from grasspixel.reference.spectral import _SRGB_LUMINANCE
+
+    white = np.asarray(furnace["room_white"])
+    y = float(acescg_to_srgb_linear(np.array([0.62, 0.5, 0.33])) @ _SRGB_LUMINANCE)
+    lamp = spectra.classroom_lamp_spd()
+    expected = y * camera.camera_response(lamp / _luminance(lamp))
+    sigma = 4 * furnace["room_white_std"] / expected.min()
+    np.testing.assert_allclose(white.mean(axis=0), expected, rtol=max(sigma, 5e-3))
+    # the same white under Mitsuba's D65 would have another colour: R/B is what tells F3 from D65
+    d65 = camera.camera_response(spectra.cie_illuminant_spd("D65"))
+    measured = white.mean(axis=0)
+    assert abs(measured[0] / measured[2] / (expected[0] / expected[2]) - 1) < 0.01
+    assert abs(d65[0] / d65[2] / (expected[0] / expected[2]) - 1) > 0.3
+
+
+def test_classroom_lamp_is_cie_f3_near_the_paper_3503_k():
+    """CIE 15:2004 lists F3 at 3450 K, Ra 57; colour-science measures the same on our 5 nm grid."""
+    check = spectra.light_check(spectra.classroom_lamp_spd())
+    assert abs(check["cct_k"] - 3450.0) < 10.0 and abs(check["cct_k"] - 3503.0) < 100.0
+    assert round(check["ra"]) == 57
+    assert abs(check["duv"]) < 2e-3
+    assert spectra.hdri_light_spd("classroom") is not None and spectra.hdri_light_spd("park") is None
+
+
+def test_hdri_light_white_balances_the_map_and_keeps_its_illuminance():
+    from grasspixel.color.spaces import srgb_linear_to_acescg
+    from grasspixel.reference.photograph import default_spectra
+    from grasspixel.reference.spectral import _SRGB_LUMINANCE, _d65_unit, _luminance_of_spectrum, \
+        _mean_sky_srgb, hdri_band_factor, hdri_srgb
+    from grasspixel.scene import environment_from_name
+
+    radiance = np.asarray(environment_from_name("classroom").radiance_acescg, dtype=np.float64)
+    lit = default_spectra("spydercheckr24", "classroom")
+    plain = default_spectra("spydercheckr24", "park")
+    before = _mean_sky_srgb(radiance)
+    after = _mean_sky_srgb(srgb_linear_to_acescg(hdri_srgb(radiance, lit).astype(np.float64)))
+    np.testing.assert_allclose(after / after[1], 1.0, atol=1e-3)  # the mean sky is neutral
+    assert abs(after @ _SRGB_LUMINANCE / (before @ _SRGB_LUMINANCE) - 1.0) < 1e-3  # same illuminance
+    assert before[2] / before[0] < 0.7  # the map itself is warm (~4900 K)
+    # without a light of its own (the park) the map is handed over as it is
+    from grasspixel.color.spaces import acescg_to_srgb_linear
+    np.testing.assert_allclose(hdri_srgb(radiance, plain)[::64, ::64],
+                               np.clip(acescg_to_srgb_linear(radiance[::64, ::64]), 0, None), rtol=1e-5, atol=1e-7)
+    factor = hdri_band_factor(lit)
+    assert hdri_band_factor(plain) is None
+    assert abs(_luminance_of_spectrum(factor * _d65_unit()) - 1.0) < 1e-9  # the rendered white keeps Y
 
 
 def test_rendered_chart_matches_colour_science_camera_integration(furnace):

@@ -4,8 +4,8 @@
 
 1. ``scenes``: the twin's scenes (:func:`grasspixel.scene.build_scene`) of a pixel with *its own*
    blade placement (design seed + :attr:`ReferenceSettings.design_seed_offset`), written with
-   spectra (:class:`~grasspixel.reference.spectral.SpectralScene`: the booth LED, the grass and
-   chart spectra of :mod:`grasspixel.reference.spectra`);
+   spectra (:class:`~grasspixel.reference.spectral.SpectralScene`: the booth LED, the classroom's
+   fluorescent lamps, the grass and chart spectra of :mod:`grasspixel.reference.spectra`);
 2. ``render``: Mitsuba's spectral variant renders the pixel window at every length and the chart
    window once, straight into the camera's raw channels (``specfilm``); each window is cached in the
    render cache, so a stopped run resumes;
@@ -49,7 +49,8 @@ __all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "default_s
            "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
-REFERENCE_VERSION = 3  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop)
+REFERENCE_VERSION = 4  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
+# 4: the classroom lit by its fluorescent lamps (spectra.hdri_light_spd)
 #: What every output says about this reference.
 REFERENCE_NOTICE = ("spectral camera simulation (Mitsuba spectral, LED / HDRI spectra, Nikon 5100 "
                     "sensitivities, raw noise, RawTherapee-style development)")
@@ -93,13 +94,15 @@ class ReferenceView:
     angle_deg: float
 
 
-def default_spectra(chart: str = "spydercheckr24") -> SceneSpectra:
-    """The booth LED, the yellow PLA and green PP albedos, the chart's reflectances."""
+def default_spectra(chart: str = "spydercheckr24", environment_name: str = "iso3664") -> SceneSpectra:
+    """The booth LED, the yellow PLA and green PP albedos, the chart's reflectances, and the light of
+    ``environment_name``'s HDRI (the classroom's lamps, :func:`~grasspixel.reference.spectra.hdri_light_spd`)."""
     from grasspixel.reference import spectra
 
     return SceneSpectra(light_spd=spectra.booth_led_spd(), yellow_albedo=spectra.grass_albedo("yellow"),
                         green_albedo=spectra.grass_albedo("green"),
-                        chart_reflectances=spectra.chart_reflectances(chart))
+                        chart_reflectances=spectra.chart_reflectances(chart),
+                        hdri_light_spd=spectra.hdri_light_spd(environment_name))
 
 
 def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
@@ -120,7 +123,7 @@ def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], d
         "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg] for v in views],
         "lengths_mm": [float(v) for v in lengths_mm],
         "design": asdict(design), "materials": materials.describe(), "chart": chart, "height_m": float(height_m),
-        "settings": asdict(settings), "spectra": default_spectra(chart).describe(),
+        "settings": asdict(settings), "spectra": [default_spectra(chart, v.environment_name).describe() for v in views],
     }
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
@@ -201,7 +204,6 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
 
     variant = select_variant(spectral=True)
     ensure_mitsuba(variant)
-    spectra = spectra or default_spectra(chart)
     renderer = Renderer(variant=variant)
     cache = RenderCache(cache_dir)
     photo_design = dataclasses.replace(design, seed=int(design.seed) + int(settings.design_seed_offset))
@@ -210,10 +212,11 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
     for view in views:
         viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=height_m)
         development = development_for(view.environment_name)
+        view_spectra = spectra or default_spectra(chart, view.environment_name)
         spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, chart, design=photo_design),
-                                       spectra)
+                                       view_spectra)
         chart_scene = spectral_chart.description
-        exposure = gray_card_exposure(white_radiance_spd(view.environment, spectra), settings.sensor)
+        exposure = gray_card_exposure(white_radiance_spd(view.environment, view_spectra), settings.sensor)
 
         def render(scene: SpectralScene, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
             depth = scene.description.default_max_depth
@@ -234,7 +237,7 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
         stem = f"{view.environment_name}_d{view.distance_m:.2f}_t{view.angle_deg:.2f}"
         for length in lengths_mm:
             scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, materials,
-                                              chart=chart), spectra)
+                                              chart=chart), view_spectra)
             pixel_window = tuple(int(v) for v in scene.description.pixel_window_px)
             if canvas is None:
                 canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
@@ -263,12 +266,13 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
         direct.append({"environment": view.environment_name, "distance_m": float(view.distance_m),
                        "angle_deg": float(view.angle_deg), "lengths_mm": [float(v) for v in lengths_mm],
                        "lab": labs.tolist(), "chart_rgb": chart_means.tolist(), "canvas_px": list(canvas),
-                       "exposure": exposure, "camera": describe_camera(settings.sensor, development)})
+                       "exposure": exposure, "camera": describe_camera(settings.sensor, development),
+                       "spectra": view_spectra.describe()})
     from grasspixel.fileio import write_json
 
     session = out / "session.toml"
     _write_session(session, entries, chart)
-    write_json(out / "direct.json", {"viewpoints": direct, "spectra": spectra.describe(), "variant": variant,
+    write_json(out / "direct.json", {"viewpoints": direct, "variant": variant,
                                      "design_seed": photo_design.seed, "settings": asdict(settings)})
     return session
 

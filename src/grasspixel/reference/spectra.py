@@ -11,9 +11,12 @@ Light
     and widths are :data:`BOOTH_LED`'s (chosen in a grid search for the highest CIE 13.3 Ra at
     5000 K); the two phosphor weights are solved so that the chromaticity lies on the Planckian
     locus at 5000 K (Duv = 0). :func:`light_check` measures CCT (Ohno 2013) and Ra with
-    colour-science: 5000 K, Ra 97.9. The classroom is an HDRI: its RGB radiances are upsampled
-    to spectra by Mitsuba (Jakob-Hanika sigmoid spectra times CIE D65, see
-    :mod:`grasspixel.reference.spectral`).
+    colour-science: 5000 K, Ra 97.9. The classroom is an HDRI lit by ceiling lamps
+    (:func:`classroom_lamp_spd`, CIE F3 "white" halophosphate fluorescent, 3450 K, Ra 57; why this
+    one: :data:`CLASSROOM_LAMP`): each texel's RGB, white-balanced to the map's mean sky colour, is
+    upsampled by Mitsuba to a reflectance-like Jakob-Hanika spectrum, the room's tint, and lit by
+    the lamp instead of Mitsuba's CIE D65 (see :mod:`grasspixel.reference.spectral`). Other HDRIs
+    (the park's daylight) keep Mitsuba's D65 (:func:`hdri_light_spd`).
 
 Grass (the hidden truth of the reference)
     Multiple-scattering albedo curves ``A(lambda)`` (the quantity the twin's scattering colour maps
@@ -44,6 +47,8 @@ tristimulus colours, Computer Graphics Forum 37(6), 2018.
 upsampling, Computer Graphics Forum 38(2), 2019 (Mitsuba's RGB upsampling).
 :cite:`CIE13` CIE 13.3-1995, Method of measuring and specifying colour rendering properties of
 light sources.
+:cite:`CIE15` CIE 15:2004, Colorimetry, 3rd edition (Table T.8: the F-series fluorescent
+illuminants; F3: 3450 K, Ra 57).
 """
 
 from __future__ import annotations
@@ -62,6 +67,10 @@ __all__ = [
     "BOOTH_LED",
     "phosphor_led_spd",
     "booth_led_spd",
+    "CLASSROOM_LAMP",
+    "cie_illuminant_spd",
+    "classroom_lamp_spd",
+    "hdri_light_spd",
     "light_check",
     "LogisticAlbedo",
     "PeakAlbedo",
@@ -170,6 +179,48 @@ def phosphor_led_spd(model: LedModel = BOOTH_LED) -> NDArray[np.float64]:
 def booth_led_spd() -> NDArray[np.float64]:
     """The ISO 3664 booth's LED (:data:`BOOTH_LED`)."""
     return phosphor_led_spd(BOOTH_LED)
+
+
+#: The classroom's ceiling lamps: CIE F3, the "white" halophosphate fluorescent tube (3450 K, Ra 57 in
+#: CIE 15:2004). The paper says only that it white-balanced the classroom at 3503 K with a tint of
+#: 0.755, a strong cut of the green multiplier: a greenish light near 3500 K. Of the CIE fluorescent
+#: and LED illuminants colour-science ships, F3 is the nearest to 3503 K, and seen by the stand-in
+#: camera it is the greenest of the candidates near 3500 K (a spot white balance on it is 3275 K, tint
+#: 0.924; a 3500 K phosphor LED of Ra 96 is 3512 K, tint 1.010; F11/F12 triphosphors: 3876 K / 0.968
+#: and 2858 K / 0.958): halophosphate tubes, with their mercury lines, are what old classrooms have.
+CLASSROOM_LAMP = "FL3"
+
+
+def cie_illuminant_spd(name: str) -> NDArray[np.float64]:
+    """Relative spectral power (peak 1) of one of colour-science's CIE illuminants on :data:`WAVELENGTHS_NM`.
+
+    Examples
+    --------
+    >>> round(light_check(cie_illuminant_spd("FL3"))["cct_k"], -1)
+    3450.0
+    """
+    import colour
+
+    if name not in colour.SDS_ILLUMINANTS:
+        raise InputError(f"illuminant: {name!r} is not one of colour-science's illuminants "
+                         f"(for example FL3, FL11, LED-B3, D50)")
+    values = _on_grid(colour.SDS_ILLUMINANTS[name])
+    return values / values.max()
+
+
+def classroom_lamp_spd() -> NDArray[np.float64]:
+    """The classroom's ceiling lamps (:data:`CLASSROOM_LAMP`), peak 1."""
+    return cie_illuminant_spd(CLASSROOM_LAMP)
+
+
+def hdri_light_spd(environment_name: str) -> NDArray[np.float64] | None:
+    """The light an HDRI environment's texels are lit by, or None for Mitsuba's CIE D65.
+
+    The classroom (any environment whose name says "classroom", as
+    :func:`grasspixel.reference.camera.development_for` reads it) has :func:`classroom_lamp_spd`;
+    other maps (the park) are daylight, which Mitsuba's D65 upsampling already is.
+    """
+    return classroom_lamp_spd() if "classroom" in str(environment_name) else None
 
 
 def light_check(spd: ArrayLike) -> dict[str, float]:

@@ -11,7 +11,14 @@ geometry, the camera pose and every other material to the scene modules:
   spectrum of 1 has Y = 1);
 - **HDRIs**: the equirectangular map is handed over in linear sRGB (converted from ACEScg, clipped
   at 0), which Mitsuba upsamples per texel (Jakob-Hanika spectra times CIE D65): "HDRIs upsampled
-  from RGB";
+  from RGB". An HDRI with a light of its own (``spectra.hdri_light_spd``, the classroom's
+  fluorescent lamps) is first white-balanced to its cosine-weighted mean sky colour (von Kries in
+  linear sRGB, mean luminance kept), so that a texel's upsampled spectrum is the room's *tint*
+  (reflectance-like, 1 where the room is neutral), and lit by that light instead of D65: Mitsuba's
+  ``envmap`` multiplies every texel by D65, hard-coded, so the film's bands are multiplied by
+  ``light / D65`` (both at luminance 1). That is exact, not an approximation: the map is the scene's
+  only emitter, every path's radiance is linear in its emission, and the factor is the same for
+  every texel, so it moves from the emitter to the sensor unchanged;
 - **chart**: the card keeps its neutral border; each of the 24 patches is a rectangle 0.1 mm in
   front of it with its own reflectance spectrum (a bitmap texture cannot hold spectra);
 - **grass**: the thin model's colours and the sub-surface media's albedos become spectra: the
@@ -35,7 +42,8 @@ from grasspixel.errors import InputError
 from grasspixel.reference.camera import camera_sensitivities
 from grasspixel.reference.spectra import WAVELENGTHS_NM
 
-__all__ = ["SceneSpectra", "SpectralScene", "spectrum_dict", "white_radiance_spd", "PATCH_OFFSET_M"]
+__all__ = ["SceneSpectra", "SpectralScene", "spectrum_dict", "white_radiance_spd", "hdri_srgb", "hdri_band_factor",
+           "PATCH_OFFSET_M"]
 
 #: Patch rectangles lie this far in front of the card (world metres): far above Mitsuba's ray
 #: offset at the card's distance (about 0.01 mm in millimetre scene units), far below anything a
@@ -73,6 +81,9 @@ class SceneSpectra:
         (24, n) patch reflectances, in the chart's patch order.
     sensitivities
         (3, n) camera sensitivities R, G, B (default: the stand-in camera's).
+    hdri_light_spd
+        Relative spectral power of the light an HDRI environment's texels are lit by (see the
+        module docstring; any scale); None: Mitsuba's CIE D65 and the map's colours as they are.
     """
 
     light_spd: NDArray[np.float64]
@@ -80,6 +91,7 @@ class SceneSpectra:
     green_albedo: NDArray[np.float64]
     chart_reflectances: NDArray[np.float64]
     sensitivities: NDArray[np.float64] | None = None
+    hdri_light_spd: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         n = WAVELENGTHS_NM.size
@@ -98,6 +110,12 @@ class SceneSpectra:
         if sens.shape != (3, n):
             raise InputError(f"sensitivities: expected (3, {n}), got {sens.shape}")
         object.__setattr__(self, "sensitivities", sens)
+        if self.hdri_light_spd is not None:
+            light = np.asarray(self.hdri_light_spd, dtype=np.float64)
+            if light.shape != (n,) or not np.all(np.isfinite(light)) or np.any(light < 0) or not light.max() > 0:
+                raise InputError(f"hdri_light_spd: expected {n} finite values >= 0 (not all 0) on 380..780 nm, "
+                                 f"got shape {light.shape}")
+            object.__setattr__(self, "hdri_light_spd", light)
 
     @property
     def light_luminance(self) -> float:
@@ -112,29 +130,83 @@ class SceneSpectra:
         for array in (self.light_spd, self.yellow_albedo, self.green_albedo, self.chart_reflectances,
                       self.sensitivities):
             digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+        if self.hdri_light_spd is not None:  # absent: the digest of the spectra before the HDRI had a light
+            digest.update(b"hdri_light_spd")
+            digest.update(np.ascontiguousarray(self.hdri_light_spd, dtype=np.float64).tobytes())
         return {"wavelengths_nm": [float(WAVELENGTHS_NM[0]), float(WAVELENGTHS_NM[-1]), 5.0],
                 "spectra_sha256": digest.hexdigest()}
+
+
+def _mean_sky_srgb(radiance_acescg: Any) -> NDArray[np.float64]:
+    """Cosine-weighted mean linear sRGB of an HDRI's upper hemisphere (what lights the pixel top)."""
+    from grasspixel.color.spaces import acescg_to_srgb_linear
+    from grasspixel.scene.lighting import _equirect_directions
+
+    directions, solid_angle = _equirect_directions(*radiance_acescg.shape[:2])  # world, z up
+    cosine = np.clip(directions[..., 2], 0.0, None)  # the pixel top faces +z; rotation keeps z
+    mean_acescg = np.einsum("hwc,hw->c", np.asarray(radiance_acescg, float), cosine * solid_angle)
+    return np.clip(acescg_to_srgb_linear(mean_acescg), 1e-6, None)
+
+
+def hdri_srgb(radiance_acescg: Any, spectra: SceneSpectra) -> NDArray[np.float32]:
+    """The linear sRGB texels handed to Mitsuba's ``envmap`` (clipped at 0).
+
+    With ``spectra.hdri_light_spd`` the map is white-balanced to its mean sky colour (von Kries in
+    linear sRGB, normalised to luminance 1, so the mean luminance, the scene's illuminance, is kept):
+    the texels become the room's tints, lit by that light (see the module docstring).
+    """
+    from grasspixel.color.spaces import acescg_to_srgb_linear
+
+    acescg = np.asarray(radiance_acescg, dtype=np.float64)
+    srgb = np.clip(acescg_to_srgb_linear(acescg.reshape(-1, 3)).reshape(acescg.shape), 0.0, None)
+    if spectra.hdri_light_spd is not None:
+        mean = _mean_sky_srgb(acescg)
+        srgb = srgb / (mean / float(mean @ _SRGB_LUMINANCE))
+    return np.ascontiguousarray(srgb, dtype=np.float32)
+
+
+#: Luminance (Y) of linear sRGB (Rec. 709 primaries, D65).
+_SRGB_LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+def _d65_unit() -> NDArray[np.float64]:
+    """CIE D65 on :data:`WAVELENGTHS_NM` at luminance 1, the white Mitsuba's ``envmap`` multiplies by."""
+    import colour
+
+    shape = colour.SpectralShape(float(WAVELENGTHS_NM[0]), float(WAVELENGTHS_NM[-1]), 5.0)
+    values = np.asarray(colour.SDS_ILLUMINANTS["D65"].copy().align(shape).values, dtype=np.float64)
+    return values / _luminance_of_spectrum(values)
+
+
+def hdri_band_factor(spectra: SceneSpectra) -> NDArray[np.float64] | None:
+    """``light / D65`` (both at luminance 1) by which the film's bands are multiplied under an HDRI.
+
+    None without ``spectra.hdri_light_spd``. Its luminance-weighted mean over D65 is 1, so the
+    rendered white keeps the twin's luminance.
+    """
+    if spectra.hdri_light_spd is None:
+        return None
+    light = spectra.hdri_light_spd / _luminance_of_spectrum(spectra.hdri_light_spd)
+    return light / _d65_unit()
 
 
 def white_radiance_spd(environment: Any, spectra: SceneSpectra) -> NDArray[np.float64]:
     """Spectral radiance of a perfect white diffuser on the pixel top, in the renderer's units (Y = 1).
 
     The scene's exposure makes that diffuser's luminance 1 (:mod:`grasspixel.scene.assemble`); its
-    spectrum is the lamps' (booth, uniform) or, for an HDRI, the Jakob-Hanika upsampling times D65 of
-    the cosine-weighted mean sky colour (an approximation: upsampling is not linear in RGB).
+    spectrum is the lamps' (booth, uniform), for an HDRI with a light of its own that light (the
+    white-balanced map's mean is neutral, which Jakob-Hanika upsamples to a flat spectrum), and for
+    another HDRI the Jakob-Hanika upsampling times D65 of the cosine-weighted mean sky colour (an
+    approximation: upsampling is not linear in RGB).
     """
     radiance = getattr(environment, "radiance_acescg", None)
     if radiance is None:
         return spectra.light_spd / spectra.light_luminance
+    if spectra.hdri_light_spd is not None:
+        return spectra.hdri_light_spd / _luminance_of_spectrum(spectra.hdri_light_spd)
     import colour
 
-    from grasspixel.color.spaces import acescg_to_srgb_linear
-    from grasspixel.scene.lighting import _equirect_directions
-
-    directions, solid_angle = _equirect_directions(*radiance.shape[:2])  # world, z up
-    cosine = np.clip(directions[..., 2], 0.0, None)  # the pixel top faces +z; rotation keeps z
-    mean_acescg = np.einsum("hwc,hw->c", np.asarray(radiance, float), cosine * solid_angle)
-    srgb = np.clip(acescg_to_srgb_linear(mean_acescg), 1e-6, None)
+    srgb = _mean_sky_srgb(radiance)
     shape = colour.SpectralShape(float(WAVELENGTHS_NM[0]), float(WAVELENGTHS_NM[-1]), 5.0)
     srgb_space = colour.RGB_COLOURSPACES["sRGB"]
     xyz_reflectance = colour.RGB_to_XYZ(srgb / srgb.max(), srgb_space.whitepoint, srgb_space.whitepoint,
@@ -179,7 +251,11 @@ class SpectralScene:
             "integrator": scene.integrator_to_mitsuba(max_depth),
             "sensor": dict(scene.camera.to_mitsuba(scene.viewpoint, scene.target_m, window_px, spp, seed, frame)),
         }
-        out["sensor"]["film"] = _specfilm(out["sensor"]["film"], self.spectra.sensitivities)
+        sensitivities = self.spectra.sensitivities
+        factor = hdri_band_factor(self.spectra)
+        if factor is not None and getattr(scene.environment, "radiance_acescg", None) is not None:
+            sensitivities = sensitivities * factor  # the HDRI's light (see the module docstring)
+        out["sensor"]["film"] = _specfilm(out["sensor"]["film"], sensitivities)
         out.update(self._environment(scene.environment.to_mitsuba(scale=scene.exposure, frame=frame)))
         if scene.chart is not None:
             out.update(self._chart(scene.chart, frame))
@@ -197,17 +273,13 @@ class SpectralScene:
         return out
 
     def _environment(self, entries: dict) -> dict:
-        from grasspixel.color.spaces import acescg_to_srgb_linear
-
         mi = _mitsuba()
         spd = self.spectra.light_spd / self.spectra.light_luminance
         result = {}
         for key, entry in entries.items():
             entry = dict(entry)
             if entry.get("type") == "envmap":
-                acescg = np.asarray(self.description.environment.radiance_acescg, dtype=np.float64)
-                srgb = np.clip(acescg_to_srgb_linear(acescg.reshape(-1, 3)).reshape(acescg.shape), 0.0, None)
-                entry["bitmap"] = mi.Bitmap(np.ascontiguousarray(srgb, dtype=np.float32))
+                entry["bitmap"] = mi.Bitmap(hdri_srgb(self.description.environment.radiance_acescg, self.spectra))
             elif entry.get("type") == "constant":
                 entry["radiance"] = spectrum_dict(spd * _rgb_luminance(entry["radiance"]))
             elif isinstance(entry.get("emitter"), dict):
