@@ -64,36 +64,48 @@ def test_white_balance_of_the_illuminant_itself_is_neutral_and_tint_moves_green(
     assert greener[1] / greener[[0, 2]].mean() > 1.05  # a higher tint: a greener picture (RawTherapee's)
 
 
+def _camera_chart_errors(camera_name):
+    """dE00 of the SpyderCheckr developed by ``camera_name`` under 5000 K daylight against colour-science's
+    own integration (``sd_to_XYZ``) of the same patches, compared at one white: the camera's ACEScg
+    (ACES white) adapted with CAT02 to the light's white, as the IDT adapts its training data."""
+    import colour
+
+    from grasspixel.color.spaces import acescg_to_xyz
+
+    light = spectra.illuminant_spd(5000.0)
+    reflectances = spectra.chart_reflectances("spydercheckr24")
+    raw = camera.camera_response(reflectances * light, camera_name)
+    white = camera.camera_response(light, camera_name)
+    acescg = camera.develop((raw / white[1])[None], camera.Development(5000.0, 1.0), camera_name)[0]
+    white_light = spectra.spectrum_xyz(np.ones_like(light), light)
+    white_light = white_light / white_light[1]
+    xyz_camera = colour.adaptation.chromatic_adaptation_VonKries(
+        acescg_to_xyz(acescg, adapt_to_d50=False), acescg_to_xyz(np.ones(3), adapt_to_d50=False), white_light,
+        transform="CAT02")
+    xyz_colour = spectra.spectrum_xyz(reflectances, light) / spectra.spectrum_xyz(np.ones_like(light), light)[1]
+    xy = colour.XYZ_to_xy(white_light)
+    return delta_e00(colour.XYZ_to_Lab(xyz_camera, xy), colour.XYZ_to_Lab(xyz_colour, xy))
+
+
 def test_camera_matches_colour_science_integration_of_the_chart_within_its_metameric_error():
     """The camera (sensitivities, white balance, IDT) against colour-science's XYZ of the patches.
 
     A camera that is not colorimetric (the Nikon's sensitivities are no linear mix of the CIE
-    functions) sees the chart with an error of a few dE00, none on perfectly flat grays.
+    functions) sees the chart with an error of a dE00 or two, none on perfectly flat grays; the
+    colorimetric camera (the CIE observer as sensitivities, its exact matrix) none at all.
     """
-    import colour
-
-    light = spectra.illuminant_spd(5000.0)
-    reflectances = spectra.chart_reflectances("spydercheckr24")
-    raw = camera.camera_response(reflectances * light)
-    white = camera.camera_response(light)
-    acescg = camera.develop((raw / white[1])[None], camera.Development(5000.0, 1.0))[0]
-    from grasspixel.color.spaces import acescg_to_xyz
-
-    xyz_camera = acescg_to_xyz(acescg, adapt_to_d50=False)
-    xyz_colour = spectra.spectrum_xyz(reflectances, light) / spectra.spectrum_xyz(np.ones_like(light), light)[1]
-    white_camera = colour.XYZ_to_xy(acescg_to_xyz(np.ones(3), adapt_to_d50=False))
-    white_colour = colour.XYZ_to_xy(spectra.spectrum_xyz(np.ones_like(light), light))
-    lab_camera = colour.XYZ_to_Lab(xyz_camera, white_camera)
-    lab_colour = colour.XYZ_to_Lab(xyz_colour, white_colour)
-    errors = delta_e00(lab_camera, lab_colour)
+    errors = _camera_chart_errors(camera.CAMERA_SENSITIVITIES)
     # flat (perfectly neutral) reflectances: no metamerism, the camera must be exact
+    light = spectra.illuminant_spd(5000.0)
+    white = camera.camera_response(light)
     flat = np.linspace(0.03, 0.9, 5)[:, None] * np.ones_like(light)
     raw_flat = camera.camera_response(flat * light)
     acescg_flat = camera.develop((raw_flat / white[1])[None], camera.Development(5000.0, 1.0))[0]
     np.testing.assert_allclose(acescg_flat, np.repeat(flat[:, :1], 3, axis=1), rtol=1e-5)
-    # a 3x3-matrix DSLR on a 24-patch chart: mean about 1.5 to 3 dE00, max 4 to 6 (measured: 1.63, 4.14);
+    # a 3x3-matrix DSLR on a 24-patch chart: mean about 1 to 3 dE00, max 2 to 6 (measured: 1.03, 2.60);
     # a swapped channel or a wrong matrix gives tens
     assert 0.5 < errors.mean() < 3.0 and errors.max() < 6.0
+    assert _camera_chart_errors(camera.COLORIMETRIC_CAMERA).max() < 1e-3
 
 
 def test_expose_raw_noise_is_shot_plus_read_noise():

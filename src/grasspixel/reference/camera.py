@@ -21,6 +21,11 @@ generation and sensor family, used here as the stand-in. The chain, as the paper
    its 190 training reflectances under the white-balance illuminant, followed by AP0 -> AP1), giving
    linear ACEScg, written as 16-bit TIFF.
 
+The camera is named by its sensitivities (:data:`CAMERAS`, one dispatcher
+:func:`camera_sensitivities`): the stand-in Nikon, or the CIE 1931 observer as a *colorimetric*
+camera (its raw is XYZ, so the IDT is exact: no metameric error), which ``bench/reference_ablation.py``
+swaps in to measure what the Nikon's own colour vision adds to the mismatch.
+
 References
 ----------
 :cite:`NPL` M. Mauer et al. / NPL camera sensitivity measurements, shipped by colour-science as
@@ -41,6 +46,8 @@ from grasspixel.reference.spectra import WAVELENGTHS_NM, illuminant_spd
 
 __all__ = [
     "CAMERA_SENSITIVITIES",
+    "COLORIMETRIC_CAMERA",
+    "CAMERAS",
     "SensorSettings",
     "Development",
     "BOOTH_DEVELOPMENT",
@@ -57,6 +64,10 @@ __all__ = [
 
 #: colour-science's sensitivities used as the stand-in for the paper's Nikon D7000.
 CAMERA_SENSITIVITIES = "Nikon 5100 (NPL)"
+#: A colorimetric camera: the CIE 1931 colour matching functions as sensitivities (raw = XYZ).
+COLORIMETRIC_CAMERA = "CIE 1931 2 Degree Standard Observer"
+#: Cameras by name: where colour-science keeps their sensitivities.
+CAMERAS = {CAMERA_SENSITIVITIES: "MSDS_CAMERA_SENSITIVITIES", COLORIMETRIC_CAMERA: "MSDS_CMFS"}
 
 
 @dataclass(frozen=True)
@@ -137,18 +148,24 @@ def development_for(environment_name: str) -> Development:
     return CLASSROOM_DEVELOPMENT if "classroom" in str(environment_name) else BOOTH_DEVELOPMENT
 
 
-@functools.lru_cache(maxsize=1)
-def _sensitivities() -> tuple[tuple[float, ...], ...]:
+def _msds(camera: str):
+    """colour-science's sensitivities of ``camera`` on :data:`WAVELENGTHS_NM`."""
     import colour
 
-    msds = colour.MSDS_CAMERA_SENSITIVITIES[CAMERA_SENSITIVITIES].copy()
+    if camera not in CAMERAS:
+        raise InputError(f"camera: {camera!r} has no sensitivities; allowed: {', '.join(CAMERAS)}")
     shape = colour.SpectralShape(float(WAVELENGTHS_NM[0]), float(WAVELENGTHS_NM[-1]), 5.0)
-    values = np.asarray(msds.align(shape).values, dtype=np.float64)
+    return getattr(colour, CAMERAS[camera])[camera].copy().align(shape)
+
+
+@functools.lru_cache(maxsize=4)
+def _sensitivities(camera: str) -> tuple[tuple[float, ...], ...]:
+    values = np.asarray(_msds(camera).values, dtype=np.float64)
     return tuple(tuple(row) for row in np.clip(values, 0.0, None).T.tolist())
 
 
-def camera_sensitivities() -> NDArray[np.float64]:
-    """Spectral sensitivities (3, len(WAVELENGTHS_NM)) of the stand-in camera, R, G, B.
+def camera_sensitivities(camera: str = CAMERA_SENSITIVITIES) -> NDArray[np.float64]:
+    """Spectral sensitivities (3, len(WAVELENGTHS_NM)) of a camera of :data:`CAMERAS`, R, G, B.
 
     Examples
     --------
@@ -156,26 +173,26 @@ def camera_sensitivities() -> NDArray[np.float64]:
     >>> s.shape, bool(s[1].argmax() < s[0].argmax())
     ((3, 81), True)
     """
-    return np.array(_sensitivities())
+    return np.array(_sensitivities(camera))
 
 
-def camera_response(radiance: ArrayLike) -> NDArray[np.float64]:
+def camera_response(radiance: ArrayLike, camera: str = CAMERA_SENSITIVITIES) -> NDArray[np.float64]:
     """Raw RGB ``sum_lambda L(lambda) S_c(lambda) dlambda`` of spectra (..., n_wavelengths).
 
     The same integral Mitsuba's ``specfilm`` estimates (rectangle rule on the 5 nm grid).
     """
     values = np.asarray(radiance, dtype=np.float64)
-    return values @ camera_sensitivities().T * 5.0
+    return values @ camera_sensitivities(camera).T * 5.0
 
 
 def gray_card_exposure(irradiance_spd: ArrayLike, sensor: SensorSettings = SensorSettings(),
-                       reflectance: float = 0.18) -> float:
+                       reflectance: float = 0.18, camera: str = CAMERA_SENSITIVITIES) -> float:
     """Factor from rendered raw to full-scale fraction that puts the gray card at ``gray_card_level``.
 
     ``irradiance_spd`` is the spectral radiance a perfect white diffuser on the pixel top reflects
     (the renderer's units): the card reflects ``reflectance`` of it.
     """
-    green = float(camera_response(reflectance * np.asarray(irradiance_spd, dtype=np.float64))[1])
+    green = float(camera_response(reflectance * np.asarray(irradiance_spd, dtype=np.float64), camera)[1])
     if not green > 0:
         raise InputError("irradiance_spd: the gray card gives no green signal")
     return sensor.gray_card_level / green
@@ -214,7 +231,7 @@ def expose_raw(raw: ArrayLike, exposure: float, sensor: SensorSettings, rng: np.
     return codes / levels
 
 
-def white_balance_gains(development: Development) -> NDArray[np.float64]:
+def white_balance_gains(development: Development, camera: str = CAMERA_SENSITIVITIES) -> NDArray[np.float64]:
     """Multipliers (R, G, B) of the raw, green-normalised: ``1 / response`` of the illuminant, G times tint.
 
     ``development.gains``, when given (a spot or as-shot white balance), are returned as they are.
@@ -227,33 +244,43 @@ def white_balance_gains(development: Development) -> NDArray[np.float64]:
     """
     if development.gains is not None:
         return np.array(development.gains, dtype=np.float64)
-    response = camera_response(illuminant_spd(development.temperature_k))
+    response = camera_response(illuminant_spd(development.temperature_k), camera)
     gains = response[1] / response
     gains[1] *= development.tint
     return gains
 
 
 @functools.lru_cache(maxsize=8)
-def _idt(temperature_k: float) -> tuple[tuple[float, ...], ...]:
+def _idt(temperature_k: float, camera: str) -> tuple[tuple[float, ...], ...]:
     import colour
 
-    shape = colour.SpectralShape(float(WAVELENGTHS_NM[0]), float(WAVELENGTHS_NM[-1]), 5.0)
-    sensitivities = colour.MSDS_CAMERA_SENSITIVITIES[CAMERA_SENSITIVITIES].copy().align(shape)
-    illuminant = colour.SpectralDistribution(dict(zip(WAVELENGTHS_NM, illuminant_spd(temperature_k))))
-    matrix, _ = colour.matrix_idt(sensitivities, illuminant)
+    light = illuminant_spd(temperature_k)
+    if camera == COLORIMETRIC_CAMERA:
+        # Raw = XYZ: white-balanced raw times the illuminant's white is XYZ, adapted to the ACES white
+        # with CAT02 (as matrix_idt adapts its training data), then XYZ -> ACEScg. Exact, where
+        # matrix_idt's fit is not (measured: 0.9 dE00 mean on the SpyderCheckr under 5000 K).
+        acescg = colour.RGB_COLOURSPACES["ACEScg"]
+        white = camera_response(light, camera)
+        white = white / white[1]
+        aces_white = colour.xy_to_XYZ(acescg.whitepoint)
+        cat = colour.adaptation.matrix_chromatic_adaptation_VonKries(white, aces_white, transform="CAT02")
+        return tuple(tuple(row) for row in (acescg.matrix_XYZ_to_RGB @ cat @ np.diag(white)).tolist())
+    illuminant = colour.SpectralDistribution(dict(zip(WAVELENGTHS_NM, light)))
+    matrix, _ = colour.matrix_idt(_msds(camera), illuminant)
     ap0_to_ap1 = colour.matrix_RGB_to_RGB(colour.RGB_COLOURSPACES["ACES2065-1"], colour.RGB_COLOURSPACES["ACEScg"])
     return tuple(tuple(row) for row in (ap0_to_ap1 @ matrix).tolist())
 
 
-def camera_to_acescg_matrix(development: Development) -> NDArray[np.float64]:
-    """3x3 matrix from white-balanced camera RGB to linear ACEScg (rawtoaces IDT, then AP0 -> AP1).
+def camera_to_acescg_matrix(development: Development, camera: str = CAMERA_SENSITIVITIES) -> NDArray[np.float64]:
+    """3x3 matrix from white-balanced camera RGB to linear ACEScg (rawtoaces IDT, then AP0 -> AP1;
+    for the colorimetric camera the exact XYZ -> ACEScg with a CAT02 adaptation).
 
     White-balanced camera white (1, 1, 1) maps to ACES white (1, 1, 1) (rows sum to 1).
     """
-    return np.array(_idt(float(development.temperature_k)))
+    return np.array(_idt(float(development.temperature_k), camera))
 
 
-def develop(raw: ArrayLike, development: Development) -> NDArray[np.float32]:
+def develop(raw: ArrayLike, development: Development, camera: str = CAMERA_SENSITIVITIES) -> NDArray[np.float32]:
     """Raw (h, w, 3) in full-scale fractions to linear ACEScg: white balance, then the IDT matrix.
 
     Examples
@@ -263,13 +290,13 @@ def develop(raw: ArrayLike, development: Development) -> NDArray[np.float32]:
     >>> develop(white[None, None, :], dev)[0, 0].round(3).tolist()
     [1.0, 1.0, 1.0]
     """
-    values = np.asarray(raw, dtype=np.float64) * white_balance_gains(development)
-    return (values @ camera_to_acescg_matrix(development).T).astype(np.float32)
+    values = np.asarray(raw, dtype=np.float64) * white_balance_gains(development, camera)
+    return (values @ camera_to_acescg_matrix(development, camera).T).astype(np.float32)
 
 
-def describe_camera(sensor: SensorSettings, development: Development) -> dict:
+def describe_camera(sensor: SensorSettings, development: Development, camera: str = CAMERA_SENSITIVITIES) -> dict:
     """JSON-able description of the camera and its development."""
-    return {"sensitivities": CAMERA_SENSITIVITIES, "stand_in_for": "Nikon D7000",
+    return {"sensitivities": camera, "stand_in_for": "Nikon D7000" if camera == CAMERA_SENSITIVITIES else None,
             "sensor": asdict(sensor), "development": asdict(development),
-            "white_balance_gains": white_balance_gains(development).tolist(),
-            "camera_to_acescg": camera_to_acescg_matrix(development).tolist()}
+            "white_balance_gains": white_balance_gains(development, camera).tolist(),
+            "camera_to_acescg": camera_to_acescg_matrix(development, camera).tolist()}

@@ -40,13 +40,13 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from grasspixel.errors import RenderError
-from grasspixel.reference.camera import SensorSettings, describe_camera, develop, development_for, expose_raw, \
-    gray_card_exposure
+from grasspixel.errors import InputError, RenderError
+from grasspixel.reference.camera import CAMERA_SENSITIVITIES, CAMERAS, Development, SensorSettings, \
+    camera_response, camera_sensitivities, describe_camera, develop, development_for, expose_raw, gray_card_exposure
 from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_radiance_spd
 
-__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "default_spectra", "reference_key",
-           "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
+__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "WHITE_BALANCES", "default_spectra",
+           "view_development", "reference_key", "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
 REFERENCE_VERSION = 4  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
@@ -54,6 +54,10 @@ REFERENCE_VERSION = 4  # 2: the session keeps flagged patches (render noise); 3:
 #: What every output says about this reference.
 REFERENCE_NOTICE = ("spectral camera simulation (Mitsuba spectral, LED / HDRI spectra, Nikon 5100 "
                     "sensitivities, raw noise, RawTherapee-style development)")
+
+
+#: The raw developer's white balance: the paper's setting, or a spot on the pixel top's white.
+WHITE_BALANCES = ("paper", "spot")
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,14 @@ class ReferenceSettings:
         :class:`~grasspixel.reference.camera.SensorSettings`.
     margin_px
         Black border of the canvas around the two rendered windows.
+    camera
+        The camera's sensitivities, one of :data:`~grasspixel.reference.camera.CAMERAS` (the
+        stand-in Nikon; the CIE 1931 observer is a colorimetric camera, for ablation studies).
+    white_balance
+        ``"paper"``: the paper's colour temperature and tint per environment
+        (:func:`~grasspixel.reference.camera.development_for`); ``"spot"``: multipliers taken on
+        the raw of a white on the pixel top (a camera that white-balances perfectly), the IDT
+        still fitted at the paper's temperature.
     """
 
     design_seed_offset: int = 1
@@ -82,6 +94,23 @@ class ReferenceSettings:
     seed: int = 12345
     sensor: SensorSettings = field(default_factory=SensorSettings)
     margin_px: int = 8
+    camera: str = CAMERA_SENSITIVITIES
+    white_balance: str = "paper"
+
+    def __post_init__(self) -> None:
+        if self.camera not in CAMERAS:
+            raise InputError(f"camera: {self.camera!r} is not a known camera; allowed: {', '.join(CAMERAS)}")
+        if self.white_balance not in WHITE_BALANCES:
+            raise InputError(f"white_balance: {self.white_balance!r} is not allowed; allowed: "
+                             f"{', '.join(WHITE_BALANCES)}")
+
+
+def view_development(environment_name: str, white_raw: Any, settings: ReferenceSettings) -> Development:
+    """The development of a view: the paper's (:func:`development_for`) or a spot on ``white_raw``."""
+    development = development_for(environment_name)
+    if settings.white_balance == "spot":
+        return Development.spot(white_raw, temperature_k=development.temperature_k)
+    return development
 
 
 @dataclass(frozen=True)
@@ -106,7 +135,8 @@ def default_spectra(chart: str = "spydercheckr24", environment_name: str = "iso3
 
 
 def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
-                  chart: str, height_m: float, settings: ReferenceSettings) -> str:
+                  chart: str, height_m: float, settings: ReferenceSettings,
+                  spectra: SceneSpectra | None = None) -> str:
     """SHA-256 of everything that determines the photographs (hex).
 
     Mitsuba's version is read from the package metadata: importing Mitsuba (and Dr.Jit) here, before
@@ -123,7 +153,7 @@ def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], d
         "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg] for v in views],
         "lengths_mm": [float(v) for v in lengths_mm],
         "design": asdict(design), "materials": materials.describe(), "chart": chart, "height_m": float(height_m),
-        "settings": asdict(settings), "spectra": [default_spectra(chart, v.environment_name).describe() for v in views],
+        "settings": asdict(settings), "spectra": [(spectra or default_spectra(chart, v.environment_name)).describe() for v in views],
     }
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
@@ -211,12 +241,14 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
     entries, direct = [], []
     for view in views:
         viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=height_m)
-        development = development_for(view.environment_name)
-        view_spectra = spectra or default_spectra(chart, view.environment_name)
+        view_spectra = dataclasses.replace(spectra or default_spectra(chart, view.environment_name),
+                                           sensitivities=camera_sensitivities(settings.camera))
         spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, chart, design=photo_design),
                                        view_spectra)
         chart_scene = spectral_chart.description
-        exposure = gray_card_exposure(white_radiance_spd(view.environment, view_spectra), settings.sensor)
+        white = white_radiance_spd(view.environment, view_spectra)
+        exposure = gray_card_exposure(white, settings.sensor, camera=settings.camera)
+        development = view_development(view.environment_name, camera_response(white, settings.camera), settings)
 
         def render(scene: SpectralScene, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
             depth = scene.description.default_max_depth
@@ -253,7 +285,7 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
             pixel_raw = render(scene, pixel_window, settings.pixel_spp, seed + 1 + int(round(float(length) * 100)))
             raw[paste[1]:paste[3], paste[0]:paste[2]] = pixel_raw
             noisy = expose_raw(raw, exposure, settings.sensor, rng, origin_px=(canvas[0], canvas[1]))
-            image = develop(noisy, development)
+            image = develop(noisy, development, settings.camera)
             name = f"{stem}/L{float(length):05.2f}.tif"
             write_tiff16(out / name, image)
             images.append(image)
@@ -266,7 +298,7 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
         direct.append({"environment": view.environment_name, "distance_m": float(view.distance_m),
                        "angle_deg": float(view.angle_deg), "lengths_mm": [float(v) for v in lengths_mm],
                        "lab": labs.tolist(), "chart_rgb": chart_means.tolist(), "canvas_px": list(canvas),
-                       "exposure": exposure, "camera": describe_camera(settings.sensor, development),
+                       "exposure": exposure, "camera": describe_camera(settings.sensor, development, settings.camera),
                        "spectra": view_spectra.describe()})
     from grasspixel.fileio import write_json
 
@@ -298,7 +330,8 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
                        chart: str = "spydercheckr24", height_m: float = 1.7,
                        settings: ReferenceSettings = ReferenceSettings(), cache_dir: Any = None,
                        out_dir: str | os.PathLike | None = None,
-                       progress: Callable[[int], None] | None = None) -> tuple[list, list, dict]:
+                       progress: Callable[[int], None] | None = None,
+                       spectra: SceneSpectra | None = None) -> tuple[list, list, dict]:
     """The spectral reference of ``views``: photographs made (or found cached), then measured.
 
     Parameters
@@ -316,6 +349,9 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
         When given, the photographs and ``session.toml`` are copied there (``reference/`` of a run).
     progress
         Called with the number of windows rendered.
+    spectra
+        The scene's spectra for every view (default: :func:`default_spectra` of each view's
+        environment); the camera's sensitivities are always ``settings.camera``'s.
 
     Returns
     -------
@@ -331,7 +367,7 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
     from grasspixel.render.cache import RenderCache
 
     cache = RenderCache(cache_dir)
-    key = reference_key(views, lengths_mm, design, materials, chart, height_m, settings)
+    key = reference_key(views, lengths_mm, design, materials, chart, height_m, settings, spectra)
     folder = Path(cache.directory) / "spectral-reference" / key[:24]
     complete = folder / "complete.json"
     cached = complete.is_file()
@@ -342,7 +378,7 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
         job = folder / "job.pickle"
         args = (list(views), list(lengths_mm), design, materials, chart, height_m, settings, folder)
         with open(job, "wb") as handle:
-            pickle.dump((args, {"cache_dir": cache.directory}), handle)
+            pickle.dump((args, {"cache_dir": cache.directory, "spectra": spectra}), handle)
         # A process of its own: Mitsuba's variant is process-wide and this one renders RGB.
         process = subprocess.Popen([sys.executable, "-m", "grasspixel.reference.photograph", str(job)],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
