@@ -108,6 +108,25 @@ def test_camera_matches_colour_science_integration_of_the_chart_within_its_metam
     assert _camera_chart_errors(camera.COLORIMETRIC_CAMERA).max() < 1e-3
 
 
+def test_reference_settings_name_the_camera_and_white_balance():
+    from grasspixel.errors import InputError
+    from grasspixel.reference import ReferenceSettings
+    from grasspixel.reference.photograph import view_development
+
+    with pytest.raises(InputError, match="camera: 'Canon'"):
+        ReferenceSettings(camera="Canon")
+    with pytest.raises(InputError, match="white_balance: 'auto'"):
+        ReferenceSettings(white_balance="auto")
+    led = spectra.booth_led_spd()
+    for name in camera.CAMERAS:
+        raw_white = camera.camera_response(led, name)
+        spot = view_development("iso3664", raw_white, ReferenceSettings(camera=name, white_balance="spot"))
+        developed = camera.develop(raw_white[None, None], spot, name)[0, 0]
+        np.testing.assert_allclose(developed / developed[1], 1.0, atol=1e-6)  # a spot white balance: neutral
+        paper = view_development("iso3664", raw_white, ReferenceSettings(camera=name))
+        assert (paper.temperature_k, paper.tint) == (4611.0, 0.907) and spot.temperature_k == 4611.0
+
+
 def test_expose_raw_noise_is_shot_plus_read_noise():
     sensor = camera.SensorSettings()
     rng = np.random.default_rng(3)

@@ -46,7 +46,8 @@ from grasspixel.reference.camera import CAMERA_SENSITIVITIES, CAMERAS, Developme
 from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_radiance_spd
 
 __all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "WHITE_BALANCES", "default_spectra",
-           "view_development", "reference_key", "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
+           "view_development", "reference_key", "photograph_views", "spectral_reference", "experiment_reference",
+           "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
 REFERENCE_VERSION = 4  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
@@ -153,7 +154,8 @@ def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], d
         "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg] for v in views],
         "lengths_mm": [float(v) for v in lengths_mm],
         "design": asdict(design), "materials": materials.describe(), "chart": chart, "height_m": float(height_m),
-        "settings": asdict(settings), "spectra": [(spectra or default_spectra(chart, v.environment_name)).describe() for v in views],
+        "settings": asdict(settings),
+        "spectra": [(spectra or default_spectra(chart, v.environment_name)).describe() for v in views],
     }
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
