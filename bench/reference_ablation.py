@@ -134,6 +134,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--viewpoints", default="1:0,3:60", help="d:theta pairs (m:deg)")
     parser.add_argument("--environment", default="iso3664", help="iso3664 (default) or classroom")
+    parser.add_argument("--lengths", default=",".join(f"{v:g}" for v in LENGTHS_MM),
+                        help="green lengths (mm), comma-separated; must include the calibration's 0 and 15")
     parser.add_argument("--variants", default=",".join(VARIANTS), help=f"comma-separated, of {', '.join(VARIANTS)}")
     parser.add_argument("--spp", type=int, default=32, help="reference pixel-window samples per pixel")
     parser.add_argument("--chart-spp", type=int, default=16, help="reference chart samples per pixel")
@@ -142,6 +144,9 @@ def main() -> int:
     parser.add_argument("--cache", default=None, help="render cache folder (default: the user's)")
     args = parser.parse_args()
     variants = [v for v in args.variants.split(",") if v]
+    lengths = tuple(float(v) for v in args.lengths.split(","))
+    if not set(CALIBRATION_LENGTHS_MM) <= set(lengths):
+        parser.error(f"--lengths: {args.lengths} must include {', '.join(f'{v:g}' for v in CALIBRATION_LENGTHS_MM)}")
     if args.environment == "iso3664" and args.variants == parser.get_default("variants"):
         variants.remove("hdri_without_lamp")  # the booth has no HDRI
     unknown = [v for v in variants if v not in VARIANTS]
@@ -170,7 +175,7 @@ def main() -> int:
     for name in variants:
         variant = variant_reference(name, base_settings, base_spectra)
         began = time.perf_counter()
-        series, charts, info = spectral_reference(views, LENGTHS_MM, design, materials, settings=variant.settings,
+        series, charts, info = spectral_reference(views, lengths, design, materials, settings=variant.settings,
                                                   cache_dir=cache.directory, spectra=variant.spectra)
         photographed = time.perf_counter() - began
         twin_sampling = MeasurementSettings(quality="draft", spp=args.twin_spp * variant.twin_spp_factor, seed=0,
@@ -183,21 +188,21 @@ def main() -> int:
             evaluator = factory(CalibrationTarget(lab_series, chart, CALIBRATION_LENGTHS_MM))
             result = calibrate(evaluator, method="fast", require_criterion=False, delta_e_stop=variant.delta_e_stop)
             by_length = next(iter(result.delta_e.values()))
-            errors = [float(by_length[length_key(v)]) for v in LENGTHS_MM]
+            errors = [float(by_length[length_key(v)]) for v in lengths]
             rows.append({"variant": name, "distance_m": view.distance_m, "angle_deg": view.angle_deg,
-                         "delta_e00": dict(zip((f"{v:g}" for v in LENGTHS_MM), [round(e, 3) for e in errors])),
+                         "delta_e00": dict(zip((f"{v:g}" for v in lengths), [round(e, 3) for e in errors])),
                          "max": round(max(errors), 3), "mean": round(float(np.mean(errors)), 3),
                          "reference_cached": info["cached"], "photograph_s": round(photographed, 1),
                          "calibrate_s": round(time.perf_counter() - began, 1), "twin_renders": result.renders})
             evaluator.simulator.release()
             print(f"{name:20s} ({view.distance_m:g} m, {view.angle_deg:g} deg): dE00 "
-                  + ", ".join(f"{v:g} mm {e:.2f}" for v, e in zip(LENGTHS_MM, errors)), file=sys.stderr)
+                  + ", ".join(f"{v:g} mm {e:.2f}" for v, e in zip(lengths, errors)), file=sys.stderr)
 
     baseline = {(r["distance_m"], r["angle_deg"]): r for r in rows if r["variant"] == "baseline"}
     for row in rows:
         base = baseline.get((row["distance_m"], row["angle_deg"]))
         row["explained_max"] = None if base is None else round(base["max"] - row["max"], 3)
-    result = {"viewpoints": args.viewpoints, "environment": args.environment, "lengths_mm": list(LENGTHS_MM),
+    result = {"viewpoints": args.viewpoints, "environment": args.environment, "lengths_mm": list(lengths),
               "calibration_lengths_mm": list(CALIBRATION_LENGTHS_MM), "reference_spp": args.spp,
               "reference_chart_spp": args.chart_spp, "twin_spp": args.twin_spp, "model": args.model,
               "rows": rows, "wall_s": round(time.perf_counter() - start, 1)}
