@@ -4,8 +4,8 @@
 
 1. ``scenes``: the twin's scenes (:func:`grasspixel.scene.build_scene`) of a pixel with *its own*
    blade placement (design seed + :attr:`ReferenceSettings.design_seed_offset`), written with
-   spectra (:class:`~grasspixel.reference.spectral.SpectralScene`: the booth LED, the grass and
-   chart spectra of :mod:`grasspixel.reference.spectra`);
+   spectra (:class:`~grasspixel.reference.spectral.SpectralScene`: the booth LED, the classroom's
+   fluorescent lamps, the grass and chart spectra of :mod:`grasspixel.reference.spectra`);
 2. ``render``: Mitsuba's spectral variant renders the pixel window at every length and the chart
    window once, straight into the camera's raw channels (``specfilm``); each window is cached in the
    render cache, so a stopped run resumes;
@@ -40,19 +40,25 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from grasspixel.errors import RenderError
-from grasspixel.reference.camera import SensorSettings, describe_camera, develop, development_for, expose_raw, \
-    gray_card_exposure
+from grasspixel.errors import InputError, RenderError
+from grasspixel.reference.camera import CAMERA_SENSITIVITIES, CAMERAS, Development, SensorSettings, \
+    camera_response, camera_sensitivities, describe_camera, develop, development_for, expose_raw, gray_card_exposure
 from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_radiance_spd
 
-__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "PhotoJob", "default_spectra", "reference_key",
-           "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
+__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "PhotoJob", "WHITE_BALANCES", "default_spectra",
+           "view_development", "reference_key", "photograph_views", "spectral_reference", "experiment_reference",
+           "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
-REFERENCE_VERSION = 3  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop)
+REFERENCE_VERSION = 4  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
+# 4: the classroom lit by its fluorescent lamps (spectra.hdri_light_spd)
 #: What every output says about this reference.
 REFERENCE_NOTICE = ("spectral camera simulation (Mitsuba spectral, LED / HDRI spectra, Nikon 5100 "
                     "sensitivities, raw noise, RawTherapee-style development)")
+
+
+#: The raw developer's white balance: the paper's setting, or a spot on the pixel top's white.
+WHITE_BALANCES = ("paper", "spot")
 
 
 @dataclass(frozen=True)
@@ -78,6 +84,14 @@ class ReferenceSettings:
         definition as the twin's measurement (default: the measurement's default).
     pixel_top_height_m
         Height of the foundation top above the floor (default: the scene's, the frame on the floor).
+    camera
+        The camera's sensitivities, one of :data:`~grasspixel.reference.camera.CAMERAS` (the
+        stand-in Nikon; the CIE 1931 observer is a colorimetric camera, for ablation studies).
+    white_balance
+        ``"paper"``: the paper's colour temperature and tint per environment
+        (:func:`~grasspixel.reference.camera.development_for`); ``"spot"``: multipliers taken on
+        the raw of a white on the pixel top (a camera that white-balances perfectly), the IDT
+        still fitted at the paper's temperature.
     """
 
     design_seed_offset: int = 1
@@ -89,12 +103,29 @@ class ReferenceSettings:
     crop: str = field(default_factory=lambda: _measurement_default("crop"))
     crop_size: float = field(default_factory=lambda: _measurement_default("crop_size"))
     pixel_top_height_m: float = 0.30
+    camera: str = CAMERA_SENSITIVITIES
+    white_balance: str = "paper"
+
+    def __post_init__(self) -> None:
+        if self.camera not in CAMERAS:
+            raise InputError(f"camera: {self.camera!r} is not a known camera; allowed: {', '.join(CAMERAS)}")
+        if self.white_balance not in WHITE_BALANCES:
+            raise InputError(f"white_balance: {self.white_balance!r} is not allowed; allowed: "
+                             f"{', '.join(WHITE_BALANCES)}")
 
 
 def _measurement_default(name: str) -> Any:
     from grasspixel.measure.measurement import setting_default
 
     return setting_default(name)
+
+
+def view_development(environment_name: str, white_raw: Any, settings: ReferenceSettings) -> Development:
+    """The development of a view: the paper's (:func:`development_for`) or a spot on ``white_raw``."""
+    development = development_for(environment_name)
+    if settings.white_balance == "spot":
+        return Development.spot(white_raw, temperature_k=development.temperature_k)
+    return development
 
 
 @dataclass(frozen=True)
@@ -107,17 +138,20 @@ class ReferenceView:
     angle_deg: float
 
 
-def default_spectra(chart: str = "spydercheckr24") -> SceneSpectra:
-    """The booth LED, the yellow PLA and green PP albedos, the chart's reflectances."""
+def default_spectra(chart: str = "spydercheckr24", environment_name: str = "iso3664") -> SceneSpectra:
+    """The booth LED, the yellow PLA and green PP albedos, the chart's reflectances, and the light of
+    ``environment_name``'s HDRI (the classroom's lamps, :func:`~grasspixel.reference.spectra.hdri_light_spd`)."""
     from grasspixel.reference import spectra
 
     return SceneSpectra(light_spd=spectra.booth_led_spd(), yellow_albedo=spectra.grass_albedo("yellow"),
                         green_albedo=spectra.grass_albedo("green"),
-                        chart_reflectances=spectra.chart_reflectances(chart))
+                        chart_reflectances=spectra.chart_reflectances(chart),
+                        hdri_light_spd=spectra.hdri_light_spd(environment_name))
 
 
 def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
-                  chart: str, height_m: float, settings: ReferenceSettings) -> str:
+                  chart: str, height_m: float, settings: ReferenceSettings,
+                  spectra: SceneSpectra | None = None) -> str:
     """SHA-256 of everything that determines the photographs (hex).
 
     Mitsuba's version is read from the package metadata: importing Mitsuba (and Dr.Jit) here, before
@@ -134,7 +168,8 @@ def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], d
         "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg] for v in views],
         "lengths_mm": [float(v) for v in lengths_mm],
         "design": asdict(design), "materials": materials.describe(), "chart": chart, "height_m": float(height_m),
-        "settings": asdict(settings), "spectra": default_spectra(chart).describe(),
+        "settings": asdict(settings),
+        "spectra": [(spectra or default_spectra(chart, v.environment_name)).describe() for v in views],
     }
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
@@ -244,7 +279,6 @@ def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = Non
 
     variant = select_variant(spectral=True)
     ensure_mitsuba(variant)
-    spectra = job.spectra or default_spectra(job.chart)
     renderer = Renderer(variant=variant)
     cache = RenderCache(job.cache_dir)
     photo_design = dataclasses.replace(job.design, seed=int(job.design.seed) + int(job.settings.design_seed_offset))
@@ -259,18 +293,18 @@ def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = Non
 
     entries, direct = [], []
     for view in job.views:
-        entry, described = _photograph_view(job, view, photo_design, spectra, render)
+        entry, described = _photograph_view(job, view, photo_design, render)
         entries.append(entry)
         direct.append(described)
     session = Path(job.out_dir) / "session.toml"
     _write_session(session, entries, job.chart, f"{job.settings.crop!r}, size {job.settings.crop_size:g}")
-    write_json(Path(job.out_dir) / "direct.json", {"viewpoints": direct, "spectra": spectra.describe(),
+    write_json(Path(job.out_dir) / "direct.json", {"viewpoints": direct,
                                                    "variant": variant, "design_seed": photo_design.seed,
                                                    "settings": asdict(job.settings)})
     return session
 
 
-def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any, spectra: SceneSpectra,
+def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
                      render: Callable[..., NDArray[np.float32]]) -> tuple[dict, dict]:
     """Photograph one viewpoint at every length: its session entry and its ``direct.json`` entry."""
     from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX
@@ -280,11 +314,14 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any, spec
 
     settings = job.settings
     viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=job.height_m)
-    development = development_for(view.environment_name)
+    spectra = dataclasses.replace(job.spectra or default_spectra(job.chart, view.environment_name),
+                                  sensitivities=camera_sensitivities(settings.camera))
     spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, job.chart, design=photo_design,
                                                      pixel_top_height_m=settings.pixel_top_height_m), spectra)
     chart_scene = spectral_chart.description
-    exposure = gray_card_exposure(white_radiance_spd(view.environment, spectra), settings.sensor)
+    white = white_radiance_spd(view.environment, spectra)
+    exposure = gray_card_exposure(white, settings.sensor, camera=settings.camera)
+    development = view_development(view.environment_name, camera_response(white, settings.camera), settings)
     chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
     # Seeds from the view itself, not its place in the list: a run over a subset of the views
     # (a held-out study) finds the same renders in the cache and draws the same sensor noise.
@@ -311,7 +348,7 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any, spec
         pixel_raw = render(scene, pixel_window, settings.pixel_spp, seed + 1 + int(round(float(length) * 100)))
         raw[paste[1]:paste[3], paste[0]:paste[2]] = pixel_raw
         noisy = expose_raw(raw, exposure, settings.sensor, rng, origin_px=(canvas[0], canvas[1]))
-        image = develop(noisy, development)
+        image = develop(noisy, development, settings.camera)
         name = f"{stem}/L{float(length):05.2f}.tif"
         write_tiff16(Path(job.out_dir) / name, image)
         images.append(image)
@@ -324,7 +361,8 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any, spec
     return ({**where, "crop": crop, "corners": corners, "photos": photos},
             {**where, "lengths_mm": [float(v) for v in job.lengths_mm], "lab": labs.tolist(),
              "chart_rgb": chart_means.tolist(), "canvas_px": list(canvas), "exposure": exposure,
-             "camera": describe_camera(settings.sensor, development)})
+             "camera": describe_camera(settings.sensor, development, settings.camera),
+             "spectra": spectra.describe()})
 
 
 def _child_main(job_path: str) -> int:
@@ -348,7 +386,8 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
                        chart: str = "spydercheckr24", height_m: float = 1.7,
                        settings: ReferenceSettings = ReferenceSettings(), cache_dir: Any = None,
                        out_dir: str | os.PathLike | None = None,
-                       progress: Callable[[int], None] | None = None) -> tuple[list, list, dict]:
+                       progress: Callable[[int], None] | None = None,
+                       spectra: SceneSpectra | None = None) -> tuple[list, list, dict]:
     """The spectral reference of ``views``: photographs made (or found cached), then measured.
 
     Parameters
@@ -366,6 +405,9 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
         When given, the photographs and ``session.toml`` are copied there (``reference/`` of a run).
     progress
         Called with the number of windows rendered.
+    spectra
+        The scene's spectra for every view (default: :func:`default_spectra` of each view's
+        environment); the camera's sensitivities are always ``settings.camera``'s.
 
     Returns
     -------
@@ -381,7 +423,7 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
     from grasspixel.render.cache import RenderCache
 
     cache = RenderCache(cache_dir)
-    key = reference_key(views, lengths_mm, design, materials, chart, height_m, settings)
+    key = reference_key(views, lengths_mm, design, materials, chart, height_m, settings, spectra)
     folder = Path(cache.directory) / "spectral-reference" / key[:24]
     complete = folder / "complete.json"
     cached = complete.is_file()
@@ -391,7 +433,7 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
         folder.mkdir(parents=True)
         job = folder / "job.pickle"
         photo_job = PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart, height_m,
-                             settings, folder, cache_dir=cache.directory)
+                             settings, folder, cache_dir=cache.directory, spectra=spectra)
         with open(job, "wb") as handle:
             pickle.dump(photo_job, handle)
         # A process of its own: Mitsuba's variant is process-wide and this one renders RGB.
