@@ -7,9 +7,10 @@ here, that is calibration's job):
     J = sum_n ((L_n - c_n) / 0.75)^2  +  sum_views (max(0, 12 - dE00(0, 15)) / 1.0)^2
 
 - ``L_n`` (n = 1, 2, 3): where the twin's curve dE00(0, L) / dE00(0, 15) reaches n / 4 at
-  (classroom, 3 m, 0 deg), measured on the pixel as it is seen with its grass (``--window seen``,
-  :func:`grasspixel.measure.crop.seen_pixel_window_px`; ``--window measured`` uses the sweep's
-  window, the projected foundation top, which the green above the yellow tips leaves), interpolated
+  (classroom, 3 m, 0 deg), measured on the measurement path's default crop (``--window measured``:
+  the largest centred square inside the pixel as it is seen with its grass, ``measure.crop``;
+  ``seen`` its bounding box, on which the geometry was fitted; ``top`` the square inside the
+  projected foundation top, which the green above the yellow tips leaves), interpolated
   between the rendered lengths
   (:data:`grasspixel.calibrate.shape.FIT_LENGTHS_MM`); ``c_n``: the middle of Table 4's real list of
   level n (9.00, 11.625, 13.125 mm); one mapping step (0.75 mm) is the unit.
@@ -70,7 +71,7 @@ def targets_mm() -> np.ndarray:
     return np.array([0.5 * (min(v) + max(v)) for _, v in sorted(TABLE4_REAL_LISTS_MM.items())])
 
 
-def evaluate(changes: dict, spp: int, views=None, model: str = "thin", window: str = "seen") -> dict:
+def evaluate(changes: dict, spp: int, views=None, model: str = "thin", window: str = "measured") -> dict:
     """Objective and measurements of the default design with ``changes``."""
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.calibrate.shape import measure_shape
@@ -137,14 +138,17 @@ def _line(record: dict) -> str:
 
 
 def main(argv=None) -> int:
+    from grasspixel.calibrate.shape import SHAPE_WINDOWS
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--spp", type=int, default=16)
     parser.add_argument("--evaluations", type=int, default=12, help="Nelder-Mead evaluations (fit)")
     parser.add_argument("--evaluate", default=None, help="JSON of GrassPixelDesign changes: one evaluation")
     parser.add_argument("--check", action="store_true", help="the defaults at all six mappable views")
     parser.add_argument("--model", default="thin")
-    parser.add_argument("--window", default="seen", choices=("seen", "measured"),
-                        help="seen (default): the pixel as seen with its grass; measured: the sweep's window")
+    parser.add_argument("--window", default="measured", choices=tuple(SHAPE_WINDOWS),
+                        help="measured (default): the measurement path's default crop (the square inside "
+                        "the pixel as seen); seen: its bounding box; top: the square inside the foundation top")
     parser.add_argument("--out", default=None, help="also write the JSON document here")
     parser.add_argument("--curves", default=None, metavar="PNG",
                         help="draw the curve at the 12 viewpoints of --room (with Table 4) to this PNG")

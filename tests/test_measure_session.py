@@ -308,9 +308,17 @@ def test_pixel_corners_give_the_centred_square_and_exclude_crop(tmp_path):
     session = parse_session(table, tmp_path, check_files=False)
     assert session.viewpoints[0].crop == centred_square(corners, 0.5)
     table["viewpoint"][0]["crop"] = [0, 0, 5, 5]
-    with pytest.raises(ConfigError, match="either crop or pixel_corners"):
+    with pytest.raises(ConfigError, match="not crop and pixel_corners"):
         parse_session(table, tmp_path, check_files=False)
     del table["viewpoint"][0]["crop"], table["viewpoint"][0]["pixel_corners"]
+    # the pixel as seen: any convex outline of three or more corners
+    outline = [[300, 60], [362, 64], [363, 110], [360, 160], [298, 158], [297, 105]]
+    table["viewpoint"][0]["pixel_outline"] = outline
+    assert parse_session(table, tmp_path, check_files=False).viewpoints[0].crop == centred_square(outline, 0.5)
+    table["viewpoint"][0]["pixel_outline"] = [[0, 0], [5, 5]]
+    with pytest.raises(ConfigError, match="pixel_outline.*three or more"):
+        parse_session(table, tmp_path, check_files=False)
+    del table["viewpoint"][0]["pixel_outline"]
     with pytest.raises(ConfigError, match="crop: missing"):
         parse_session(table, tmp_path, check_files=False)
 
@@ -363,11 +371,11 @@ def test_rendered_photos_measure_as_the_renderer_measures(tmp_path):
                    spp=16, seed=3)
     quads = build_chart_scene(viewpoint, environment).chart_patch_quads_px
     # The 'photo' is the part of the frame that holds both windows (full-frame px shifted by origin).
-    from grasspixel.measure.crop import foundation_top_quad_px
+    from grasspixel.measure.crop import pixel_outline_px
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.scene import build_scene
 
-    quad = foundation_top_quad_px(build_scene(GrassPixelDesign(), 0.0, viewpoint, environment))
+    quad = pixel_outline_px(build_scene(GrassPixelDesign(), 0.0, viewpoint, environment))
     boxes = np.array([result.chart_window_px, *result.window_px,
                       np.concatenate([np.floor(quad.min(axis=0)), np.ceil(quad.max(axis=0))]).astype(int)])
     origin = boxes[:, :2].min(axis=0) - 8
@@ -383,9 +391,9 @@ def test_rendered_photos_measure_as_the_renderer_measures(tmp_path):
     crop = [int(v) for v in np.asarray(result.window_px[0]) - np.tile(origin, 2)]
     path = write_session(tmp_path, photo_tables([0.0, 15.0]), corners=[[float(v) for v in c] for c in corners],
                          crop=crop)
-    # the photo's crop by the renders' definition: the foundation top's corners marked in the photo
+    # the photo's crop by the renders' definition: the pixel's outline as seen, marked in the photo
     top = quad - origin
-    path.write_text(path.read_text().replace(f"crop = {crop}", f"pixel_corners = {top.tolist()}"))
+    path.write_text(path.read_text().replace(f"crop = {crop}", f"pixel_outline = {top.tolist()}"))
     session = load_session(path)
     assert list(session.viewpoints[0].crop) == crop  # the same square as the renders measured
     measured = measure_session(session).viewpoints[0]

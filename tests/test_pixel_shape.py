@@ -1,10 +1,9 @@
 """The twin's colour curve over length has the real pixel's shape (Table 4, classroom, 3 m, 0 deg).
 
 Rendered with the calibrated materials of the demo (its hidden materials, which its calibration
-recovers), at low spp with one seed, and measured on the pixel as it is seen with its grass
-(:func:`grasspixel.measure.crop.seen_pixel_window_px`; the sweep's renderer, chart correction and
-estimator): the sweep's own window bounds the projected foundation top, which the green above the
-yellow tips leaves (docs/pixel.md, "What the camera sees"). The lengths are 0 and every 0.75 mm
+recovers), at low spp with one seed, and measured as every sweep measures: the one measurement's
+default crop (the largest centred square inside the pixel as it is seen with its grass,
+:mod:`grasspixel.measure.crop`), renderer, chart correction and estimator. The lengths are 0 and every 0.75 mm
 from 6 to 15 mm: below 6 mm the curve has reached less than a twentieth of dE00(0, 15) (measured:
 0.03 at 6 mm), so no shorter length can be the nearest to the level-1 reference at a quarter.
 """
@@ -35,7 +34,7 @@ def _materials(model: str):
 def _check_shape(model: str, spp: int) -> None:
     room, distance, angle = TABLE4_VIEW
     shape = measure_shape(GrassPixelDesign(), _materials(model), room, distance, angle,
-                          lengths_mm=LENGTHS_MM, spp=spp, window="seen")
+                          lengths_mm=LENGTHS_MM, spp=spp)
     # the pixel is mappable there: the real one was (Section 5.3.2)
     assert shape.delta_e_ends >= 12.0
     share = dict(zip(shape.lengths_mm.tolist(), share_curve(shape.labs)))

@@ -63,7 +63,7 @@ class ShapeMeasurement:
 #: Windows :func:`measure_shape` can measure: the measurement path's default crop (``measured``:
 #: the square inside the foundation top) or the pixel as it is seen with its grass (``seen``), as
 #: crops of the one measurement (:data:`grasspixel.measure.crop.CROPS`).
-SHAPE_WINDOWS = {"measured": "square", "seen": "seen"}
+SHAPE_WINDOWS = {"measured": "pixel", "seen": "seen", "top": "top"}
 
 
 def measure_shape(design: Any, materials: Any, environment: str = "classroom", distance_m: float = 3.0,

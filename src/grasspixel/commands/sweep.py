@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from grasspixel.measure.crop import CROPS, DEFAULT_CROP
 
 from grasspixel.commands.render import (
     add_sampling_arguments,
@@ -45,10 +46,11 @@ def register(subparsers) -> None:
     parser.add_argument("--estimator", default="tiff", choices=("tiff", "adaptive", "unbiased", "per-pixel"),
                         help="window estimator: tiff (clipped pixel means, today's default) or adaptive (the "
                         "converged render's measurement; docs/rendering.md)")
-    parser.add_argument("--crop", default="square", choices=("square", "bbox", "seen"),  # measure.crop.CROPS
-                        help="measured window: the largest centred square inside the projected foundation "
-                        "top (default, the paper's central region), its bounding box, or the pixel as seen "
-                        "with its grass (seen)")
+    parser.add_argument("--crop", default=DEFAULT_CROP, choices=CROPS,
+                        help="measured window: the largest centred square inside the pixel as it is seen "
+                        "with its grass (pixel, the default: the paper's square about the pixel's centre), "
+                        "the same inside the projected foundation top (top), or the bounding box of the "
+                        "top (bbox) or of the pixel as seen (seen); docs/rendering.md")
     parser.add_argument("--crop-size", type=float, default=1.0,
                         help="fraction in (0, 1] of the square's side (default 1: the largest)")
     parser.add_argument("--cache", default=None,

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
+from grasspixel.measure.crop import DEFAULT_CROP
 from grasspixel.render.quality import Quality, get_quality
 
 __all__ = [
@@ -105,10 +106,11 @@ class MeasurementSettings:
         spp is the quality's to choose). Never used by the calibrator (its Lab must be a smooth
         function of the colours).
     crop, crop_size
-        The measured window (:func:`grasspixel.measure.crop.pixel_crop`): ``"square"`` (default,
-        the paper's central region: the largest centred square wholly inside the projected
-        foundation top, shrunk to ``crop_size`` of its side) or ``"bbox"`` (the bounding box of the
-        projected top, partly aluminium plate at oblique views).
+        The measured window, a name of :data:`grasspixel.measure.crop.CROP_METHODS`: ``"pixel"``
+        (default, the paper's "square region about the center of the grass pixel": the largest
+        centred square wholly inside the pixel as it is seen with its grass, shrunk to ``crop_size``
+        of its side), ``"top"`` (the same inside the projected foundation top), ``"bbox"`` or
+        ``"seen"`` (bounding boxes of the top and of the pixel as seen).
     """
 
     quality: str | Quality = "default"
@@ -120,7 +122,7 @@ class MeasurementSettings:
     correction_method: str = "plantcv"
     chart: str = "spydercheckr24"
     top_up: bool | None = None
-    crop: str = "square"
+    crop: str = DEFAULT_CROP
     crop_size: float = 1.0
 
     def __post_init__(self) -> None:

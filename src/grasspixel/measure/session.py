@@ -16,7 +16,7 @@ Example (paths are relative to the session file)::
     environment = "iso3664"
     distance_m = 1.0
     angle_deg = 0
-    pixel_corners = [[1190, 770], [1282, 772], [1280, 862], [1188, 860]]   # the foundation top
+    pixel_outline = [[1190, 700], [1282, 702], [1283, 772], [1280, 862], [1188, 860], [1187, 770]]   # as seen
     chart_corners = [[402, 1010], [905, 1022], [898, 1361], [396, 1349]]   # in the 0 mm photo
     photos = "iso/d1_t0/len_{length_mm:05.2f}.tif"
     lengths_mm = { start = 0.0, stop = 15.0, step = 0.75 }
@@ -120,14 +120,19 @@ VIEWPOINT_KEYS = {
     "chart": "chart type at this viewpoint (default: [session] chart)",
     "chart_corners": "outer corners of the four corner patches in the reference photo, "
     "[[x, y], [x, y], [x, y], [x, y]] top-left, top-right, bottom-right, bottom-left",
-    "crop": "the pixel's window [x0, y0, x1, y1] in photo pixels (half-open); or give pixel_corners",
+    "crop": "the pixel's window [x0, y0, x1, y1] in photo pixels (half-open); or give pixel_outline or "
+    "pixel_corners",
+    "pixel_outline": "the corners [[x, y], ...] (three or more, in order around it) of the pixel's convex "
+    "outline as it is seen, its grass at the longest green included: the crop is the largest centred "
+    "square wholly inside it (the renders' default crop, 'pixel')",
     "pixel_corners": "the foundation top's four corners [[x, y], ...] in order around it: the crop is "
-    "the largest centred square wholly inside them (as for renders)",
-    "crop_size": "with pixel_corners: fraction in (0, 1] of that square's side (default 1)",
+    "the largest centred square wholly inside them (the renders' crop 'top')",
+    "crop_size": "with pixel_outline or pixel_corners: fraction in (0, 1] of that square's side (default 1)",
     "photos": "file-name pattern with {length_mm}, e.g. 'd1/len_{length_mm:05.2f}.tif' "
     "(with lengths_mm; or list [[viewpoint.photo]] tables)",
     "lengths_mm": "lengths for the photos pattern: a list or { start, stop, step }",
-    "photo": "one table per photo: length_mm, file, and optionally chart_corners, crop or pixel_corners",
+    "photo": "one table per photo: length_mm, file, and optionally chart_corners, crop, pixel_outline or "
+    "pixel_corners",
     "gray_card": "optional photo of the 18 % gray card for the exposure check: "
     "{ file, window = [x0, y0, x1, y1], reflectance = 0.18 }",
 }
@@ -143,6 +148,7 @@ PHOTO_KEYS = {
     "file": "the photo (TIFF, EXR, camera raw, JPEG/PNG), relative to the session file",
     "chart_corners": "this photo's chart corners, when the camera moved",
     "crop": "this photo's crop window, when the camera moved",
+    "pixel_outline": "this photo's outline of the pixel as seen, when the camera moved",
     "pixel_corners": "this photo's foundation-top corners, when the camera moved",
     "chart": "chart type in this photo; must be the viewpoint's (the drift correction pairs patches)",
 }
@@ -260,20 +266,33 @@ def _crop(key: str, value: Any) -> tuple[int, int, int, int]:
     return (x0, y0, x1, y1)
 
 
+def _outline(key: str, value: Any) -> tuple[tuple[float, float], ...]:
+    if not (isinstance(value, list) and len(value) >= 3 and all(isinstance(p, list) and len(p) == 2 for p in value)):
+        raise fail(key, value, "three or more [x, y] points in order around the pixel as it is seen")
+    return tuple((number(f"{key}[{i}][0]", p[0], 0.0), number(f"{key}[{i}][1]", p[1], 0.0)) for i, p in enumerate(value))
+
+
+#: The ways a table gives its crop, exclusive: an explicit window or an outline the square is centred in.
+_CROP_KEYS = ("crop", "pixel_outline", "pixel_corners")
+
+
 def _crop_or_corners(key: str, table: Any, size: float, required: bool) -> tuple[int, int, int, int] | None:
-    """The crop of a table: its ``crop`` window, or the centred square inside its ``pixel_corners``."""
+    """The crop of a table: its ``crop`` window, or the centred square inside its ``pixel_outline``
+    (the pixel as seen) or its ``pixel_corners`` (the foundation top)."""
     from grasspixel.measure.crop import centred_square
 
-    if "crop" in table and "pixel_corners" in table:
-        raise ConfigError(f"{key}: give either crop or pixel_corners, not both")
+    given = [name for name in _CROP_KEYS if name in table]
+    if len(given) > 1:
+        raise ConfigError(f"{key}: give one of {', '.join(_CROP_KEYS)}, not {' and '.join(given)}")
     if "crop" in table:
         return _crop(f"{key}.crop", table["crop"])
-    if "pixel_corners" in table:
-        corners = _corners(f"{key}.pixel_corners", table["pixel_corners"])
-        try:
-            return centred_square(corners, size, name=f"{key}.pixel_corners")
-        except InputError as error:
-            raise ConfigError(str(error)) from None
+    for name, parse in (("pixel_outline", _outline), ("pixel_corners", _corners)):
+        if name in table:
+            corners = parse(f"{key}.{name}", table[name])
+            try:
+                return centred_square(corners, size, name=f"{key}.{name}")
+            except InputError as error:
+                raise ConfigError(str(error)) from None
     if required:
         raise ConfigError(f"{key}.crop: missing; expected {VIEWPOINT_KEYS['crop']}")
     return None
