@@ -9,6 +9,10 @@ Usage::
 
     python bench/reference.py
     python bench/reference.py --viewpoints 1:0,2:30 --lengths 21 --spp 32
+    python bench/reference.py --environment classroom --viewpoints 1:0,2:0,3:0 --lengths 3 --spp 16
+
+Also reports the photographed pixel's contrast dE00(0, 15 mm) at each viewpoint (the reference's
+own: is it mappable, >= 12, as the paper's real pixel was at (d, 0 deg)?).
 
 Prints one JSON document and a readable line.
 """
@@ -32,6 +36,7 @@ def main() -> int:
 
     import numpy as np
 
+    from grasspixel.color import delta_e00
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.reference import ReferenceSettings, ReferenceView, spectral_reference
     from grasspixel.scene import GrassMaterials, environment_from_name
@@ -44,8 +49,8 @@ def main() -> int:
     windows = []
     with tempfile.TemporaryDirectory() as cache:
         start = time.perf_counter()
-        _, _, info = spectral_reference(views, lengths, GrassPixelDesign(), GrassMaterials(model=args.model),
-                                        settings=settings, cache_dir=cache, progress=windows.append)
+        series, _, info = spectral_reference(views, lengths, GrassPixelDesign(), GrassMaterials(model=args.model),
+                                             settings=settings, cache_dir=cache, progress=windows.append)
         first = time.perf_counter() - start
         start = time.perf_counter()
         _, _, again = spectral_reference(views, lengths, GrassPixelDesign(), GrassMaterials(model=args.model),
@@ -54,10 +59,13 @@ def main() -> int:
     result = {"viewpoints": args.viewpoints, "environment": args.environment, "lengths": len(lengths),
               "pixel_spp": args.spp, "windows_rendered": sum(windows), "photograph_s": round(first, 2),
               "s_per_window": round(first / max(1, sum(windows)), 3), "cached_s": round(second, 2),
-              "cached": again["cached"], "variant": info["direct"]["variant"]}
+              "cached": again["cached"], "variant": info["direct"]["variant"],
+              "delta_e_0_15": {f"{s.distance_m:g}:{s.angle_deg:g}": round(float(delta_e00(s.labs[0], s.labs[-1])), 2)
+                               for s in series}}
     print(json.dumps(result, indent=2))
     print(f"{len(views)} viewpoints x {len(lengths)} lengths: photographed in {first:.1f} s "
-          f"({result['s_per_window']} s per window, {info['direct']['variant']}), found again in {second:.1f} s")
+          f"({result['s_per_window']} s per window, {info['direct']['variant']}), found again in {second:.1f} s; "
+          f"dE00(0, 15) {result['delta_e_0_15']}")
     return 0
 
 

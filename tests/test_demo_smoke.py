@@ -34,13 +34,12 @@ def test_quick_demo_results_are_consistent(demo_run):
     assert set(cg) == set(real) == {("iso3664", 1.0, 0.0), ("iso3664", 3.0, 0.0)}
     for key in cg:
         assert len(cg[key].lengths_mm) == 11
-        # The grass turns from yellow toward green with length in both series: clearly at 1 m; at
-        # 3 m (25 deg above the horizon) the dense yellow field hides most of the green from the
-        # default crop (the square inside the foundation top), measured 4 deg in both series
-        # (docs/pixel.md, "What the camera sees"), so there only the direction is asserted.
+        # The grass turns from yellow toward green with length in both series, the pixel mappable
+        # (dE00(0, 15) >= 12, as the paper's real pixel was at (d, 0 deg), Section 5.3.2).
         for series in (cg[key], real[key]):
             hue = np.degrees(np.arctan2(series.labs[:, 2], series.labs[:, 1]))
-            assert hue[-1] > hue[0] + (5 if key[1] == 1.0 else 0), (key, hue.round(1).tolist())
+            assert hue[-1] > hue[0] + 5, (key, hue.round(1).tolist())
+            assert float(delta_e00(series.labs[0], series.labs[-1])) >= 12.0, key
     assert len(read_chart_table(out / "chart.csv")) == 2
 
     # Table 3 in comparison.json is the dE00 between the two Lab tables.

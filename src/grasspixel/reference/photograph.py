@@ -49,7 +49,9 @@ __all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "default_s
            "photograph_views", "spectral_reference", "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
-REFERENCE_VERSION = 3  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop)
+REFERENCE_VERSION = 4  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
+# 4: the photographs show the pixel as it is seen with its grass, the crop is the default's (pixel), and
+# the grass spectra are those of the demo's dense yellow grass (spectra.YELLOW_PLA, GREEN_PP)
 #: What every output says about this reference.
 REFERENCE_NOTICE = ("spectral camera simulation (Mitsuba spectral, LED / HDRI spectra, Nikon 5100 "
                     "sensitivities, raw noise, RawTherapee-style development)")
@@ -197,7 +199,7 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
     from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
     from grasspixel.render.output import write_tiff16
     from grasspixel.scene import Viewpoint, build_chart_scene, build_scene
-    from grasspixel.measure.crop import pixel_crop
+    from grasspixel.measure.crop import pixel_crop, seen_pixel_window_px
 
     variant = select_variant(spectral=True)
     ensure_mitsuba(variant)
@@ -235,11 +237,15 @@ def photograph_views(views: Sequence[ReferenceView], lengths_mm: Sequence[float]
         for length in lengths_mm:
             scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, materials,
                                               chart=chart), spectra)
-            pixel_window = tuple(int(v) for v in scene.description.pixel_window_px)
+            # the pixel as it is seen (its top and its grass up to the longest green), so that any
+            # crop of measure.crop lies inside the photographed region
+            top_box, seen_box = scene.description.pixel_window_px, seen_pixel_window_px(scene.description)
+            pixel_window = (min(top_box[0], seen_box[0]), min(top_box[1], seen_box[1]),
+                            max(top_box[2], seen_box[2]), max(top_box[3], seen_box[3]))
             if canvas is None:
                 canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
                 # the photographs are measured in the paper's crop, as the twin's renders are: the
-                # largest centred square inside the projected foundation top (measure.crop)
+                # largest centred square inside the pixel as it is seen (measure.crop)
                 square = pixel_crop(scene.description)
                 crop = (square[0] - canvas[0], square[1] - canvas[1], square[2] - canvas[0], square[3] - canvas[1])
                 paste = (pixel_window[0] - canvas[0], pixel_window[1] - canvas[1],

@@ -22,10 +22,14 @@ Grass (the hidden truth of the reference)
     (:func:`logistic_step_albedo`), as yellow azo dyes do; the green polypropylene has a
     reflectance peak in the green over a floor and rises again in the near infrared, as
     phthalocyanine-green pigmented plastics do (:func:`green_peak_albedo`). Their parameters
-    (:data:`YELLOW_PLA`, :data:`GREEN_PP`) were fitted so that under D50 their ACEScg reflectance
-    equals the demo's hidden RGB albedos (scattering colours (1.12, 0.92, 0.18) and
-    (0.38, 0.86, 0.33)) to 1e-3: the same colours, but as smooth spectra the RGB twin can
-    only approximate.
+    (:data:`YELLOW_PLA`, :data:`GREEN_PP`): the yellow was fitted (least squares, the step no
+    sharper than 13.5 nm and no lower than 0.02) to the demo's hidden RGB albedo (scattering
+    colour (1.0, 0.7, 0.0)): its ACEScg reflectance under D50 is within 0.06 of it (the blue of an
+    RGB albedo of 0 is no smooth spectrum's). The demo's hidden green (0.0, 1.2, 1.0) has no red at
+    all, which no smooth spectrum over a floor gives (the least-squares curve misses it by 0.2), so
+    the green was chosen instead: a blue-green pigment peaking at 490 nm (0.95, 50 nm sigma, floor
+    0.02), with which the photographed pixel is mappable, dE00(0, 15) >= 12, at (1, 2, 3 m, 0 deg) in
+    both rooms, as the paper's real pixel was (measured 14.2 - 28.6 at 16 spp, docs/reference.md).
 
 Charts
     ColorChecker Classic: colour-science's published "BabelColor Average" spectra.
@@ -240,11 +244,11 @@ class PeakAlbedo:
     infrared_width_nm: float
 
 
-#: Dyed yellow polylactide: absorbs the blue below ~504 nm (fitted, see the module docstring).
-YELLOW_PLA = LogisticAlbedo(low=0.198, high=0.841, edge_nm=504.05, width_nm=13.47)
-#: Green polypropylene: a green peak at ~535 nm over a floor, rising past 700 nm (fitted; the
-#: infrared rise 0.3 at 700 nm, 15 nm wide, is set, not fitted, as phthalocyanine greens show).
-GREEN_PP = PeakAlbedo(floor=0.333, peak=0.532, peak_nm=535.39, sigma_nm=35.49, infrared_rise=0.3,
+#: Dyed yellow polylactide: absorbs the blue below ~516 nm (fitted, see the module docstring).
+YELLOW_PLA = LogisticAlbedo(low=0.02, high=0.813, edge_nm=515.75, width_nm=13.5)
+#: Green polypropylene: a blue-green peak at 490 nm over a floor, rising past 700 nm (chosen, see
+#: the module docstring; the infrared rise 0.3 at 700 nm, 15 nm wide, as phthalocyanine greens show).
+GREEN_PP = PeakAlbedo(floor=0.02, peak=0.95, peak_nm=490.0, sigma_nm=50.0, infrared_rise=0.3,
                       infrared_edge_nm=700.0, infrared_width_nm=15.0)
 
 
