@@ -50,8 +50,9 @@ __all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "PhotoJob"
            "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
-REFERENCE_VERSION = 4  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
-# 4: the classroom lit by its fluorescent lamps (spectra.hdri_light_spd)
+REFERENCE_VERSION = 5  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
+# 4: the classroom lit by its fluorescent lamps (spectra.hdri_light_spd); 5: the photographs show the pixel
+# as it is seen with its grass, and the grass spectra are those of the demo's dense yellow grass
 #: What every output says about this reference.
 REFERENCE_NOTICE = ("spectral camera simulation (Mitsuba spectral, LED / HDRI spectra, Nikon 5100 "
                     "sensitivities, raw noise, RawTherapee-style development)")
@@ -310,7 +311,7 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
     from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX
     from grasspixel.render.output import write_tiff16
     from grasspixel.scene import Viewpoint, build_chart_scene, build_scene
-    from grasspixel.measure.crop import pixel_crop
+    from grasspixel.measure.crop import pixel_crop, seen_pixel_window_px
 
     settings = job.settings
     viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=job.height_m)
@@ -334,7 +335,11 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
     for length in job.lengths_mm:
         scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, job.materials,
                                           chart=job.chart, pixel_top_height_m=settings.pixel_top_height_m), spectra)
-        pixel_window = tuple(int(v) for v in scene.description.pixel_window_px)
+        # the pixel as it is seen (its top and its grass up to the longest green), so that any
+        # crop of measure.crop lies inside the photographed region
+        top_box, seen_box = scene.description.pixel_window_px, seen_pixel_window_px(scene.description)
+        pixel_window = (min(top_box[0], seen_box[0]), min(top_box[1], seen_box[1]),
+                        max(top_box[2], seen_box[2]), max(top_box[3], seen_box[3]))
         if canvas is None:
             canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
             # the photographs are measured in the twin's crop (measure.crop), the same definition
