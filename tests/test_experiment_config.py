@@ -138,7 +138,7 @@ tolerance = 2.0
         ({"synthetic_reference": {"green": [0.5, 2.5, 0.5]}}, r"green\[1\]: 2\.5"),
         ({"synthetic_reference": {"gain": 2}}, "unknown key"),
         ({"measurement": {"estimator": "median"}}, r"measurement\.estimator: 'median' is not allowed; expected one of 'tiff'"),
-        ({"measurement": {"crop": "circle"}}, r"measurement\.crop: 'circle' is not allowed; expected one of 'square', 'bbox'"),
+        ({"measurement": {"crop": "circle"}}, r"measurement\.crop: 'circle' is not allowed; expected one of 'pixel', 'top'"),
         ({"measurement": {"crop_size": 0}}, r"measurement\.crop_size: 0 is not allowed; expected a number > 0 and <= 1"),
         ({"measurement": {"crop_size": 1.5}}, r"measurement\.crop_size: 1\.5 is not allowed; expected a number > 0 and <= 1"),
         ({"measurement": {"spp": 8}}, r"measurement\.spp: unknown key; allowed keys in \[measurement\]: estimator, crop, crop_size"),

@@ -171,9 +171,10 @@ SCHEMA: dict[str, dict[str, str]] = {
         "estimator": "how a rendered window becomes one Lab: tiff (clipped pixel means, as a 16-bit TIFF), adaptive "
                      "(the converged render's measurement), unbiased or per-pixel (docs/rendering.md); default: "
                      "grasspixel.measure.measurement.MeasurementSettings's",
-        "crop": "the measured window of renders and (synthetic) photographs alike: square (the largest centred "
-                "square inside the projected foundation top), bbox (its bounding box) or seen (the pixel as seen "
-                "with its grass); default: MeasurementSettings's (grasspixel.measure.crop.CROPS)",
+        "crop": "the measured window of renders and (synthetic) photographs alike: pixel (the largest centred "
+                "square inside the pixel as it is seen with its grass, the paper's square about its centre), top "
+                "(the same inside the projected foundation top), bbox or seen (the bounding boxes of the top and "
+                "of the pixel as seen); default: MeasurementSettings's (grasspixel.measure.crop.CROP_METHODS)",
         "crop_size": "fraction in (0, 1] of the square's side (default 1: the largest square)",
     },
     "measurements": {
