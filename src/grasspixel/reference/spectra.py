@@ -25,14 +25,13 @@ Grass (the hidden truth of the reference)
     (:func:`logistic_step_albedo`), as yellow azo dyes do; the green polypropylene has a
     reflectance peak in the green over a floor and rises again in the near infrared, as
     phthalocyanine-green pigmented plastics do (:func:`green_peak_albedo`). Their parameters
-    (:data:`YELLOW_PLA`, :data:`GREEN_PP`): the yellow was fitted (least squares, the step no
-    sharper than 13.5 nm and no lower than 0.02) to the demo's hidden RGB albedo (scattering
-    colour (1.0, 0.7, 0.0)): its ACEScg reflectance under D50 is within 0.06 of it (the blue of an
-    RGB albedo of 0 is no smooth spectrum's). The demo's hidden green (0.0, 1.2, 1.0) has no red at
-    all, which no smooth spectrum over a floor gives (the least-squares curve misses it by 0.2), so
-    the green was chosen instead: a blue-green pigment peaking at 490 nm (0.95, 50 nm sigma, floor
-    0.02), with which the photographed pixel is mappable, dE00(0, 15) >= 12, at (1, 2, 3 m, 0 deg) in
-    both rooms, as the paper's real pixel was (measured 14.2 - 28.6 at 16 spp, docs/reference.md).
+    (:data:`YELLOW_PLA`, :data:`GREEN_PP`) were chosen, not fitted, within two limits measured
+    with the demo (docs/reference.md, "Grass albedo"): the photographed pixel must be mappable,
+    dE00(0, 15) >= 12, at (1, 2, 3 m, 0 deg) in both rooms as the paper's real pixel was, and the
+    RGB twin must be able to match it inside the paper's GA search ranges (a brighter yellow, 0.95,
+    or a bluer green, peaking at 490 - 500 nm, put the measured colours out of their reach). They
+    are near the demo's hidden RGB albedos (scattering colours (1.0, 0.7, 0.0) and (0.0, 1.2, 1.0)),
+    not equal to them: an RGB albedo with a channel at 0 is no smooth spectrum's.
 
 Charts
     ColorChecker Classic: colour-science's published "BabelColor Average" spectra.
@@ -295,11 +294,11 @@ class PeakAlbedo:
     infrared_width_nm: float
 
 
-#: Dyed yellow polylactide: absorbs the blue below ~516 nm (fitted, see the module docstring).
-YELLOW_PLA = LogisticAlbedo(low=0.02, high=0.813, edge_nm=515.75, width_nm=13.5)
-#: Green polypropylene: a blue-green peak at 490 nm over a floor, rising past 700 nm (chosen, see
-#: the module docstring; the infrared rise 0.3 at 700 nm, 15 nm wide, as phthalocyanine greens show).
-GREEN_PP = PeakAlbedo(floor=0.02, peak=0.95, peak_nm=490.0, sigma_nm=50.0, infrared_rise=0.3,
+#: Dyed yellow polylactide: absorbs the blue below ~512 nm (chosen, see the module docstring).
+YELLOW_PLA = LogisticAlbedo(low=0.02, high=0.85, edge_nm=512.0, width_nm=13.5)
+#: Green polypropylene: a green peak at 505 nm over a floor, rising past 700 nm (chosen, see the
+#: module docstring; the infrared rise 0.3 at 700 nm, 15 nm wide, as phthalocyanine greens show).
+GREEN_PP = PeakAlbedo(floor=0.02, peak=0.9, peak_nm=505.0, sigma_nm=45.0, infrared_rise=0.3,
                       infrared_edge_nm=700.0, infrared_width_nm=15.0)
 
 
