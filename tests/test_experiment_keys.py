@@ -196,8 +196,8 @@ def test_the_spectral_photographs_take_the_runs_crop_and_pixel_height(tmp_path, 
     state = ExperimentChain(config).prepare(tmp_path / "out", tmp_path / "cache", None)
     given = {}
 
-    def photographs(views, lengths, design, materials, chart, height_m, settings, **options):
-        given.update(views=views, height_m=height_m, settings=settings)
+    def photographs(views, lengths, design, materials, chart, settings, **options):
+        given.update(views=views, settings=settings)
         return [], [], {"key": "k", "cached": False, "warnings": [], "direct": {"design_seed": 1, "variant": "v"}}
 
     monkeypatch.setattr(photograph, "spectral_reference", photographs)
@@ -208,10 +208,11 @@ def test_the_spectral_photographs_take_the_runs_crop_and_pixel_height(tmp_path, 
     # the photographs of another crop or height are other photographs: their reference key differs
     default = photograph.ReferenceSettings()
     assert (default.crop, default.pixel_top_height_m) == (DEFAULT_CROP, DEFAULT_PIXEL_TOP_HEIGHT_M)
+    assert given["views"][0].height_m == config.camera_height_m
     key = photograph.reference_key(given["views"], [0.0], state.design, state.simulator.materials, "spydercheckr24",
-                                   1.7, settings)
+                                   settings)
     assert key != photograph.reference_key(given["views"], [0.0], state.design, state.simulator.materials,
-                                           "spydercheckr24", 1.7, dataclasses.replace(settings, crop=DEFAULT_CROP))
+                                           "spydercheckr24", dataclasses.replace(settings, crop=DEFAULT_CROP))
 
 
 def test_closeups_are_rendered_into_the_results_and_shown_in_the_report(runs):

@@ -430,15 +430,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
             raise ConfigError(f"{section}: missing; an experiment must say what to render, for example {example}")
     environments = _environments(data.get("environments"), base_dir)
 
-    views = check_keys("viewpoints", data.get("viewpoints", {}), SCHEMA["viewpoints"])
-    for key in ("distances_m", "angles_deg"):
-        if key not in views:
-            raise ConfigError(f"viewpoints.{key}: missing; give the list of {key.split('_')[0]} to render")
-    distances = _quantity_list("distance_m", "viewpoints.distances_m", views.get("distances_m", [1.0, 2.0, 3.0]))
-    angles = _quantity_list("angle_deg", "viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]))
-    height = check_quantity("camera_height_m", "viewpoints.camera_height_m", views.get("camera_height_m", 1.7),
-                            ConfigError)
-    pixel_top_height = _pixel_top_height_m(views, height)
+    distances, angles, height, pixel_top_height = _viewpoints(data.get("viewpoints", {}))
 
     max_length = design.get("max_green_length_mm") if isinstance(design.get("max_green_length_mm"), (int, float)) else None
     lengths = _lengths(check_keys("lengths", data.get("lengths", {}), SCHEMA["lengths"]), max_length)
@@ -472,6 +464,19 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         pixel_top_height_m=pixel_top_height, **_measurement(data.get("measurement", {})),
         **_report(data.get("report", {}), max_length),
     )
+
+
+def _viewpoints(table: Any) -> tuple[tuple[float, ...], tuple[float, ...], float, float]:
+    """``[viewpoints]``: distances (m), azimuths (deg), the camera's and the pixel top's heights (m)."""
+    views = check_keys("viewpoints", table, SCHEMA["viewpoints"])
+    for key in ("distances_m", "angles_deg"):
+        if key not in views:
+            raise ConfigError(f"viewpoints.{key}: missing; give the list of {key.split('_')[0]} to render")
+    distances = _quantity_list("distance_m", "viewpoints.distances_m", views.get("distances_m", [1.0, 2.0, 3.0]))
+    angles = _quantity_list("angle_deg", "viewpoints.angles_deg", views.get("angles_deg", [0, 30, 60, 90]))
+    height = check_quantity("camera_height_m", "viewpoints.camera_height_m", views.get("camera_height_m", 1.7),
+                            ConfigError)
+    return distances, angles, height, _pixel_top_height_m(views, height)
 
 
 def _materials(table: Any) -> tuple[str, float]:

@@ -131,12 +131,14 @@ def view_development(environment_name: str, white_raw: Any, settings: ReferenceS
 
 @dataclass(frozen=True)
 class ReferenceView:
-    """One photographed viewpoint: environment (name and object), distance, azimuth."""
+    """One photographed viewpoint: environment (name and object), distance, azimuth and the camera's
+    height above the floor (the paper's tripod, 1.7 m, as :class:`grasspixel.scene.Viewpoint`)."""
 
     environment_name: str
     environment: Any
     distance_m: float
     angle_deg: float
+    height_m: float = 1.7
 
 
 def default_spectra(chart: str = "spydercheckr24", environment_name: str = "iso3664") -> SceneSpectra:
@@ -151,7 +153,7 @@ def default_spectra(chart: str = "spydercheckr24", environment_name: str = "iso3
 
 
 def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
-                  chart: str, height_m: float, settings: ReferenceSettings,
+                  chart: str, settings: ReferenceSettings,
                   spectra: SceneSpectra | None = None) -> str:
     """SHA-256 of everything that determines the photographs (hex).
 
@@ -166,9 +168,10 @@ def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], d
     payload = {
         "version": REFERENCE_VERSION, "grasspixel": __version__, "mitsuba": metadata.version("mitsuba"),
         "scene_version": SCENE_VERSION,
-        "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg] for v in views],
+        "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg, float(v.height_m)]
+                  for v in views],
         "lengths_mm": [float(v) for v in lengths_mm],
-        "design": asdict(design), "materials": materials.describe(), "chart": chart, "height_m": float(height_m),
+        "design": asdict(design), "materials": materials.describe(), "chart": chart,
         "settings": asdict(settings),
         "spectra": [(spectra or default_spectra(chart, v.environment_name)).describe() for v in views],
     }
@@ -245,8 +248,8 @@ class PhotoJob:
         The viewpoints and the green lengths photographed at each.
     design, materials
         The twin's pixel design (its seed is offset for the photographed pixel) and material model.
-    chart, height_m, settings
-        Chart beside the pixel, camera height, :class:`ReferenceSettings`.
+    chart, settings
+        Chart beside the pixel, :class:`ReferenceSettings`.
     out_dir
         Folder of the photographs, ``session.toml`` and ``direct.json``.
     cache_dir
@@ -260,7 +263,6 @@ class PhotoJob:
     design: Any
     materials: Any
     chart: str
-    height_m: float
     settings: ReferenceSettings
     out_dir: Path
     cache_dir: Any = None
@@ -314,7 +316,7 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
     from grasspixel.measure.crop import pixel_crop, seen_pixel_window_px
 
     settings = job.settings
-    viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=job.height_m)
+    viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=view.height_m)
     spectra = dataclasses.replace(job.spectra or default_spectra(job.chart, view.environment_name),
                                   sensitivities=camera_sensitivities(settings.camera))
     spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, job.chart, design=photo_design,
@@ -387,9 +389,34 @@ def _child_main(job_path: str) -> int:
     return 0
 
 
+def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) -> None:
+    """Run :func:`photograph_views` on ``job`` in a process of its own (Mitsuba's variant is
+    process-wide and this one renders RGB); its progress lines are passed on to ``progress``."""
+    import pickle
+    import subprocess
+    import sys
+
+    job_file = Path(job.out_dir) / "job.pickle"
+    with open(job_file, "wb") as handle:
+        pickle.dump(job, handle)
+    process = subprocess.Popen([sys.executable, "-m", "grasspixel.reference.photograph", str(job_file)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    done = False
+    for line in process.stdout:
+        if line.startswith("progress ") and progress is not None:
+            progress(int(line.split()[1]))
+        done = done or line.strip() == "done"
+    stderr = process.stderr.read()
+    if process.wait() != 0 or not done:
+        tail = " | ".join(line for line in stderr.strip().splitlines()[-3:])
+        raise RenderError(f"spectral reference: the photographing process failed (exit {process.returncode}): "
+                          f"{tail}")
+    job_file.unlink()
+
+
 def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
-                       chart: str = "spydercheckr24", height_m: float = 1.7,
-                       settings: ReferenceSettings = ReferenceSettings(), cache_dir: Any = None,
+                       chart: str = "spydercheckr24", settings: ReferenceSettings = ReferenceSettings(),
+                       cache_dir: Any = None,
                        out_dir: str | os.PathLike | None = None,
                        progress: Callable[[int], None] | None = None,
                        spectra: SceneSpectra | None = None) -> tuple[list, list, dict]:
@@ -402,8 +429,8 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
     design, materials
         The twin's pixel design (its seed is offset for the photographed pixel) and material model
         (the grass colours are replaced by the spectra).
-    chart, height_m, settings
-        Chart beside the pixel, camera height, :class:`ReferenceSettings`.
+    chart, settings
+        Chart beside the pixel, :class:`ReferenceSettings`.
     cache_dir
         Render cache folder; the photographs go to ``<cache>/spectral-reference/<key>``.
     out_dir
@@ -420,15 +447,12 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
         What ``grasspixel measure`` makes of the photographs, and a description (key, folder,
         whether it was cached, the camera).
     """
-    import pickle
-    import subprocess
-    import sys
-
+    from grasspixel.fileio import write_json
     from grasspixel.measure.session import load_session, measure_session
     from grasspixel.render.cache import RenderCache
 
     cache = RenderCache(cache_dir)
-    key = reference_key(views, lengths_mm, design, materials, chart, height_m, settings, spectra)
+    key = reference_key(views, lengths_mm, design, materials, chart, settings, spectra)
     folder = Path(cache.directory) / "spectral-reference" / key[:24]
     complete = folder / "complete.json"
     cached = complete.is_file()
@@ -436,27 +460,8 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
         if folder.exists():
             shutil.rmtree(folder)
         folder.mkdir(parents=True)
-        job = folder / "job.pickle"
-        photo_job = PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart, height_m,
-                             settings, folder, cache_dir=cache.directory, spectra=spectra)
-        with open(job, "wb") as handle:
-            pickle.dump(photo_job, handle)
-        # A process of its own: Mitsuba's variant is process-wide and this one renders RGB.
-        process = subprocess.Popen([sys.executable, "-m", "grasspixel.reference.photograph", str(job)],
-                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        done = False
-        for line in process.stdout:
-            if line.startswith("progress ") and progress is not None:
-                progress(int(line.split()[1]))
-            done = done or line.strip() == "done"
-        stderr = process.stderr.read()
-        if process.wait() != 0 or not done:
-            tail = " | ".join(line for line in stderr.strip().splitlines()[-3:])
-            raise RenderError(f"spectral reference: the photographing process failed (exit {process.returncode}): "
-                              f"{tail}")
-        job.unlink()
-        from grasspixel.fileio import write_json
-
+        _photograph_in_child(PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart,
+                                      settings, folder, cache_dir=cache.directory, spectra=spectra), progress)
         write_json(complete, {"key": key})
     session = load_session(folder / "session.toml")
     measured = measure_session(session)
@@ -491,12 +496,12 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
                                  sensor=SensorSettings(noise=bool(spec.sensor_noise)),
                                  crop=config.crop, crop_size=float(config.crop_size),
                                  pixel_top_height_m=float(config.pixel_top_height_m))
-    reference_views = [ReferenceView(v.environment, environments[v.environment], v.distance_m, v.angle_deg)
-                       for v in views]
+    reference_views = [ReferenceView(v.environment, environments[v.environment], v.distance_m, v.angle_deg,
+                                     float(config.camera_height_m)) for v in views]
     share = (len(lengths) + 24) / (len(lengths) + 1)
     series, charts, info = spectral_reference(
-        reference_views, lengths, design, materials, chart=config.chart, height_m=config.camera_height_m,
-        settings=settings, cache_dir=cache.directory, out_dir=Path(out_dir) / "reference",
+        reference_views, lengths, design, materials, chart=config.chart, settings=settings,
+        cache_dir=cache.directory, out_dir=Path(out_dir) / "reference",
         progress=None if advance is None else (lambda n: advance(n * share)))
     keys = [(s.environment, s.distance_m, s.angle_deg) for s in series]
     described = {"kind": "spectral", "notice": REFERENCE_NOTICE, "settings": asdict(settings), "key": info["key"],
