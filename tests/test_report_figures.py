@@ -139,3 +139,21 @@ def test_render_figure_is_deterministic_and_has_no_date():
     assert png1 == png2 and svg1 == svg2
     assert png1.startswith(b"\x89PNG") and b"<svg" in svg1
     assert b"<dc:date>" not in svg1
+
+
+def test_mapping_figure_of_a_series_without_colour_change_is_drawn():
+    """A crop the green never reaches measures one colour at 0 and 15 mm: the mapping is infeasible
+    and its figure is still drawn (it once failed the whole run's report)."""
+    from grasspixel.report.figures import figure_mapping
+    from grasspixel.tables import LabSeries
+
+    lengths = np.array([0.0, 7.5, 15.0])
+    labs = np.array([[60.0, 5.0, 50.0], [60.2, 5.0, 50.0], [60.0, 5.0, 50.0]])
+    series = LabSeries("iso3664", 1.0, 60.0, lengths, labs)
+    mapping = color_scale_mapping(lengths, labs, levels=3, tolerance=3.0)
+    assert not mapping.feasible
+    figure = figure_mapping("iso3664 1 m 60 deg", series, mapping.to_dict(), [None, None, None], 3.0)
+    axes_titles = [ax.get_title() for ax in figure.axes]
+    assert any("no colour change" in title for title in axes_titles), axes_titles
+    png, _ = render_figure(figure)
+    assert png.startswith(b"\x89PNG")

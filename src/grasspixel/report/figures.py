@@ -482,7 +482,11 @@ def figure_mapping(
     details = sorted(mapping["levels_detail"], key=lambda d: int(d["level"]))
     references = np.array([d["reference_lab"] for d in details], dtype=np.float64)
     levels = len(details)
-    basis_segment = segment_plane_basis(references[0], references[-1])
+    # A series whose ends have one colour (a crop the green never reaches) has no segment: its
+    # second panel falls back to the a*-L* plane instead of failing the report.
+    moving = bool(np.linalg.norm(references[-1] - references[0]) > 0.0)
+    basis_segment = segment_plane_basis(references[0], references[-1]) if moving else np.array(
+        [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
     labs = series.labs
     lengths = series.lengths_mm
 
@@ -493,7 +497,9 @@ def figure_mapping(
     planes = (
         ("a*b* plane (section at L* of each Gn)", AB_PLANE, np.zeros(3), ("a*", "b*")),
         ("plane of G0-G(N-1) and L*", basis_segment, references[0],
-         ("along G0 -> G(N-1) [Lab units]", "across, toward +L* [Lab units]")),
+         ("along G0 -> G(N-1) [Lab units]", "across, toward +L* [Lab units]")) if moving else
+        ("a*-L* plane (G0 = G(N-1): no colour change)", basis_segment, references[0],
+         ("a* - a*(G0)", "L* - L*(G0)")),
     )
     with matplotlib.rc_context(_RC):
         fig = _new_figure(9.0, 4.2, layout=None)
