@@ -50,7 +50,7 @@ def test_every_measured_pixel_looks_at_the_pixel_at_all_12_viewpoints(mitsuba):
             assert _inside_fraction((x0 - 1, y0 - 1, x1 + 1, y1 + 1), outline) < 1.0
             into, behind = trace_window(scene, window)
             assert into + behind == 1.0, (viewpoint, length_mm, into, behind)
-            # measured: 0.74 (3 m, 90 deg, 0 mm, where the view runs along the slits) to 1.0
+            # measured: 0.74 (3 m, 90 deg, 0 mm, where the view runs along the slits) to 0.99 (bench/crop.py)
             assert into >= 0.7, (viewpoint, length_mm, into)
     # the test can fail: the same square moved just beside the pixel's outline sees the plate there
     side, right = x1 - x0, int(np.ceil(outline[:, 0].max()))
