@@ -13,6 +13,7 @@ Usage::
 
     python bench/table3.py --out /tmp/table3
     python bench/table3.py --rooms iso3664 --distances 1,3 --angles 0 --reference rgb --out /tmp/t3
+    python bench/table3.py --angles 30,60,90 --step-mm 15 --out /tmp/t3-oblique   # every view calibrates
 
 Prints one JSON document and one readable line per viewpoint.
 """
@@ -30,6 +31,9 @@ def main() -> int:
     parser.add_argument("--distances", default="1,2,3", help="comma list, m")
     parser.add_argument("--angles", default="0", help="comma list, deg")
     parser.add_argument("--reference", default="spectral", choices=("spectral", "rgb"))
+    parser.add_argument("--step-mm", type=float, default=None,
+                        help="length step (default the demo's, 0.75 mm); 15 renders only the calibration's "
+                        "0 and 15 mm: a check that every viewpoint calibrates")
     parser.add_argument("--out", required=True, help="results directory (written as by grasspixel run)")
     parser.add_argument("--cache", default=None, help="render cache (default: the user cache)")
     args = parser.parse_args()
@@ -45,6 +49,9 @@ def main() -> int:
     experiment["viewpoints"] = dict(experiment["viewpoints"], distances_m=[float(v) for v in args.distances.split(",")],
                                     angles_deg=[float(v) for v in args.angles.split(",")])
     experiment["report"] = {"closeups": False}
+    if args.step_mm is not None:
+        experiment["lengths"] = dict(experiment["lengths"], step_mm=float(args.step_mm))
+        experiment["mapping"] = dict(experiment["mapping"], levels=min(5, int(round(15.0 / args.step_mm)) + 1))
     out = Path(args.out)
     config = parse_experiment(experiment, out.parent)
     run_experiment(config, out, args.cache, progress=False, command_hint="python bench/table3.py")
