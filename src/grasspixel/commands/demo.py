@@ -65,8 +65,8 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
                                 "seed": 12345, "kind": reference},
         "calibration": {"method": "fast", "mode": "per-viewpoint"},
         "mapping": {"levels": 5, "tolerance": 3.0},
-        # Close-ups at issue 10's lengths, a quarter of the frame's width at 16 spp: about 1.5 min
-        # for the four on 2 cores (docs/experiment.md), enough to see the slits, the yellow field
+        # Close-ups at issue 10's lengths, a quarter of the frame's width at 16 spp: about a minute
+        # for the four on 2 cores (bench/closeups.py), enough to see the slits, the yellow field
         # and the green above it; the full frame at this spp would take about 16 times as long.
         "report": {"closeups": True, "closeup_width_px": DEMO_CLOSEUP_WIDTH_PX, "closeup_spp": DEMO_CLOSEUP_SPP},
     }
