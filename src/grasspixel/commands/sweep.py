@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from grasspixel.measure.crop import CROPS, DEFAULT_CROP
+from grasspixel.measure.measurement import ESTIMATORS, setting_default
 
 from grasspixel.commands.render import (
     add_sampling_arguments,
@@ -43,8 +44,8 @@ def register(subparsers) -> None:
     parser.add_argument("--chart", default=None,
                         help="reference chart table (CSV) to correct to; default: the datasheet chart")
     parser.add_argument("--out", required=True, help="output folder")
-    parser.add_argument("--estimator", default="tiff", choices=("tiff", "adaptive", "unbiased", "per-pixel"),
-                        help="window estimator: tiff (clipped pixel means, today's default) or adaptive (the "
+    parser.add_argument("--estimator", default=setting_default("estimator"), choices=ESTIMATORS,
+                        help="window estimator: tiff (clipped pixel means, the default) or adaptive (the "
                         "converged render's measurement; docs/rendering.md)")
     parser.add_argument("--crop", default=DEFAULT_CROP, choices=CROPS,
                         help="measured window: the largest centred square inside the pixel as it is seen "
