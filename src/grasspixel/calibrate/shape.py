@@ -60,9 +60,10 @@ class ShapeMeasurement:
                 "crossings_mm": np.round(self.crossings_mm, 3).tolist(), "seconds": round(self.seconds, 1)}
 
 
-#: Windows :func:`measure_shape` can measure: the measurement path's default crop (``measured``:
-#: the square inside the foundation top) or the pixel as it is seen with its grass (``seen``), as
-#: crops of the one measurement (:data:`grasspixel.measure.crop.CROPS`).
+#: Windows :func:`measure_shape` can measure, as crops of the one measurement
+#: (:data:`grasspixel.measure.crop.CROP_METHODS`): its default (``measured``: the square inside the
+#: pixel as it is seen), the box around the pixel as seen (``seen``, on which the geometry was
+#: fitted) and the square inside the projected foundation top (``top``).
 SHAPE_WINDOWS = {"measured": "pixel", "seen": "seen", "top": "top"}
 
 

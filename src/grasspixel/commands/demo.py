@@ -56,10 +56,11 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
         "lengths": {"start_mm": 0.0, "stop_mm": 15.0, "step_mm": 0.75},
         "materials": {"model": "thin"},
         "quality": {"preset": "draft", "spp": 8, "seed": 0},
-        # Hidden materials (within the GA's ranges): an orange-yellow and a blue-green, so that the
-        # twin is mappable, dE00(0, 15 mm) >= 12, at (1, 2, 3 m, 0 deg) in both rooms, as the
-        # paper's pixel was (Section 5.3.2), measured on the pixel as seen; docs/pixel.md gives
-        # the values on that and on the sweep's window.
+        # Hidden materials of the RGB reference (within the GA's ranges): an orange-yellow and a
+        # blue-green, so that the twin is mappable, dE00(0, 15 mm) >= 12, at (1, 2, 3 m, 0 deg) in
+        # both rooms, as the paper's pixel was (Section 5.3.2): 15.4 - 25.4 on the default crop
+        # (docs/rendering.md, "The paper's crop"). The spectral reference's grass spectra near them
+        # are in grasspixel.reference.spectra.
         "synthetic_reference": {"yellow": [1.0, 0.7, 0.0], "green": [0.0, 1.2, 1.0],
                                 "exposure": 0.85, "white_balance": [1.06, 1.0, 0.9], "noise": 0.01,
                                 "seed": 12345, "kind": reference},
