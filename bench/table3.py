@@ -14,6 +14,7 @@ Usage::
     python bench/table3.py --out /tmp/table3
     python bench/table3.py --rooms iso3664 --distances 1,3 --angles 0 --reference rgb --out /tmp/t3
     python bench/table3.py --angles 30,60,90 --step-mm 15 --out /tmp/t3-oblique   # every view calibrates
+    python bench/table3.py --rooms iso3664 --angles 0,90 --step-mm 3 --holdout 2:0,1:90,2:90,3:0 --out /tmp/t3-joint
 
 Prints one JSON document and one readable line per viewpoint.
 """
@@ -34,6 +35,9 @@ def main() -> int:
     parser.add_argument("--step-mm", type=float, default=None,
                         help="length step (default the demo's, 0.75 mm); 15 renders only the calibration's "
                         "0 and 15 mm: a check that every viewpoint calibrates")
+    parser.add_argument("--holdout", default=None,
+                        help="d:theta pairs held out of a joint calibration on the other viewpoints (joint mode); "
+                        "the figure a user needs to decide how many viewpoints to photograph")
     parser.add_argument("--out", required=True, help="results directory (written as by grasspixel run)")
     parser.add_argument("--cache", default=None, help="render cache (default: the user cache)")
     args = parser.parse_args()
@@ -49,6 +53,9 @@ def main() -> int:
     experiment["viewpoints"] = dict(experiment["viewpoints"], distances_m=[float(v) for v in args.distances.split(",")],
                                     angles_deg=[float(v) for v in args.angles.split(",")])
     experiment["report"] = {"closeups": False}
+    if args.holdout is not None:
+        held = [[float(v) for v in pair.split(":")] for pair in args.holdout.split(",")]
+        experiment["calibration"] = dict(experiment["calibration"], mode="joint", holdout=held)
     if args.step_mm is not None:
         experiment["lengths"] = dict(experiment["lengths"], step_mm=float(args.step_mm))
         experiment["mapping"] = dict(experiment["mapping"], levels=min(5, int(round(15.0 / args.step_mm)) + 1))
@@ -66,11 +73,12 @@ def main() -> int:
                      "paper_mean": None if paper is None else paper[0], "paper_max": None if paper is None else paper[1],
                      "twin_delta_e_0_15": round(entry["cg_mapping"]["delta_e_ends"], 2),
                      "reference_delta_e_0_15": round(entry["real_mapping"]["delta_e_ends"], 2),
-                     "mapping_agrees": bool(entry["all_in_real_lists"])})
+                     "mapping_agrees": bool(entry["all_in_real_lists"]),
+                     "held_out": args.holdout is not None and [key[1], key[2]] in held})
     print(json.dumps({"reference": args.reference, "out": str(out), "rows": rows}, indent=1))
     for r in rows:
         paper = "" if r["paper_mean"] is None else f" (paper {r['paper_mean']:.2f} / {r['paper_max']:.2f})"
-        print(f"{r['environment']} {r['distance_m']:g} m {r['angle_deg']:g} deg: mean {r['mean_delta_e']:.2f}, max "
+        print(f"{r['environment']} {r['distance_m']:g} m {r['angle_deg']:g} deg{' (held out)' if r['held_out'] else ''}: mean {r['mean_delta_e']:.2f}, max "
               f"{r['max_delta_e']:.2f}{paper}; dE00(0,15) twin {r['twin_delta_e_0_15']:.1f}, reference "
               f"{r['reference_delta_e_0_15']:.1f}; mapping agrees: {r['mapping_agrees']}")
     return 0
