@@ -288,6 +288,20 @@ def trace_window(scene: Any, window_px: Sequence[int], rays_per_pixel: int = 4) 
     footprint, farther from the camera than its centre), seen over the far yellow tips. The rest
     hit something beside or before the pixel.
 
+    Parameters
+    ----------
+    scene
+        A pixel scene (:class:`grasspixel.scene.SceneDescription`).
+    window_px
+        The full-frame window ``(x0, y0, x1, y1)`` whose rays are traced.
+    rays_per_pixel
+        Rays per pixel, at uniform random positions in it (a fixed seed: the same figures each call).
+
+    Returns
+    -------
+    (float, float)
+        The fractions of rays into the pixel and onto the plate behind it.
+
     Examples
     --------
     >>> from grasspixel.pixel import GrassPixelDesign
