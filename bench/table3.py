@@ -35,6 +35,7 @@ def main() -> int:
     parser.add_argument("--step-mm", type=float, default=None,
                         help="length step (default the demo's, 0.75 mm); 15 renders only the calibration's "
                         "0 and 15 mm: a check that every viewpoint calibrates")
+    parser.add_argument("--spp", type=int, default=None, help="the twin's spp (default the demo's)")
     parser.add_argument("--holdout", default=None,
                         help="d:theta pairs held out of a joint calibration on the other viewpoints (joint mode); "
                         "the figure a user needs to decide how many viewpoints to photograph")
@@ -53,6 +54,8 @@ def main() -> int:
     experiment["viewpoints"] = dict(experiment["viewpoints"], distances_m=[float(v) for v in args.distances.split(",")],
                                     angles_deg=[float(v) for v in args.angles.split(",")])
     experiment["report"] = {"closeups": False}
+    if args.spp is not None:
+        experiment["quality"] = dict(experiment["quality"], spp=int(args.spp))
     if args.holdout is not None:
         held = [[float(v) for v in pair.split(":")] for pair in args.holdout.split(",")]
         experiment["calibration"] = dict(experiment["calibration"], mode="joint", holdout=held)

@@ -55,7 +55,10 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
         "measurement": measurement,
         "lengths": {"start_mm": 0.0, "stop_mm": 15.0, "step_mm": 0.75},
         "materials": {"model": "thin"},
-        "quality": {"preset": "draft", "spp": 8, "seed": 0},
+        # 16 spp: at 8 the twin's noise alone put one Table 3 maximum over the paper's 3.0 (booth,
+        # 3 m, 60 deg, where the crop is 25 x 25 px: 3.08 at 8 spp, 2.26 at 16; bench/table3.py,
+        # docs/reference.md). The quick demo keeps 8 (its two views are at 0 deg).
+        "quality": {"preset": "draft", "spp": 16, "seed": 0},
         # Hidden materials of the RGB reference (within the GA's ranges): an orange-yellow and a
         # blue-green, so that the twin is mappable, dE00(0, 15 mm) >= 12, at (1, 2, 3 m, 0 deg) in
         # both rooms, as the paper's pixel was (Section 5.3.2): 15.4 - 25.4 on the default crop
