@@ -68,10 +68,22 @@ def _experiment(tmp_path: Path, step_mm: float, synthetic: bool) -> Path:
     return path
 
 
-def _run(experiment: Path, out: Path, cache: Path, *extra: str, check: bool = True) -> subprocess.CompletedProcess:
+def _run(experiment: Path, out: Path, cache: Path, *extra: str, check: bool = True,
+         threads: int | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, **({} if threads is None else {"GRASSPIXEL_DRJIT_THREADS": str(threads)}))
     return subprocess.run(GRASSPIXEL + ["run", str(experiment), "--out", str(out), "--cache", str(cache),
                                         "--no-progress", *extra],
-                          check=check, capture_output=True, text=True, timeout=1800)
+                          check=check, capture_output=True, text=True, timeout=1800, env=env)
+
+
+def _serial_like_two_workers(experiment: Path, tmp_path: Path) -> None:
+    """The serial run with the Dr.Jit thread count of each of two local workers: Dr.Jit adds a
+    pixel's samples in an order that depends on its thread count, and a calibration carries that to
+    about 1e-4 in L*a*b* (measured: serial on 2 threads against 2 single-threaded workers), so only
+    runs with the same count can be compared to the last digit."""
+    from grasspixel.experiment.distributed import drjit_threads_per_worker
+
+    _run(experiment, tmp_path / "serial", tmp_path / "cache-serial", threads=drjit_threads_per_worker(2))
 
 
 def _lab(path: Path) -> np.ndarray:
@@ -85,16 +97,15 @@ def _assert_same_tables(serial: Path, cluster: Path) -> None:
     a, b = _lab(serial / "lab.csv"), _lab(cluster / "lab.csv")
     assert a.shape == b.shape
     assert np.array_equal(a[:, 0], b[:, 0])
-    assert float(np.max(delta_e(a[:, 1:], b[:, 1:]))) <= 1e-6
+    assert float(np.max(delta_e(a[:, 1:], b[:, 1:]))) == 0.0  # the same thread count: the same numbers
     for table in ("mapping.csv", "comparison.csv"):
         if (serial / table).exists():
             _assert_same_cells(serial / table, cluster / table)
 
 
 def _assert_same_cells(a: Path, b: Path) -> None:
-    """Same rows and columns; text cells (levels, lists of lengths, flags) identical, numbers equal up
-    to floating-point summation order (Dr.Jit accumulates samples in another order with another
-    number of threads: 1e-9 relative seen)."""
+    """Same rows and columns; text cells (levels, lists of lengths, flags) identical, numbers equal to
+    the digits written (the runs have the same Dr.Jit thread count)."""
     with a.open() as fa, b.open() as fb:
         rows_a, rows_b = list(csv.reader(fa)), list(csv.reader(fb))
     assert len(rows_a) == len(rows_b) and rows_a[0] == rows_b[0]
@@ -106,7 +117,7 @@ def _assert_same_cells(a: Path, b: Path) -> None:
             except ValueError:
                 assert x == y
                 continue
-            assert abs(fx - fy) <= 1e-6 * max(1.0, abs(fx)), (a.name, row_a, row_b)
+            assert fx == fy, (a.name, row_a, row_b)
 
 
 def _entries(cache: Path) -> set[str]:
@@ -116,7 +127,7 @@ def _entries(cache: Path) -> set[str]:
 def test_two_workers_give_the_serial_tables(tmp_path):
     """Prediction mode (no reference: default materials, datasheet chart), so that it is quick."""
     experiment = _experiment(tmp_path, 7.5, synthetic=False)
-    _run(experiment, tmp_path / "serial", tmp_path / "cache-serial")
+    _serial_like_two_workers(experiment, tmp_path)
     _run(experiment, tmp_path / "cluster", tmp_path / "cache-cluster", "--workers", "2")
     _assert_same_tables(tmp_path / "serial", tmp_path / "cluster")
     manifest = json.loads((tmp_path / "cluster" / "manifest.json").read_text())
@@ -159,7 +170,7 @@ def test_bad_cluster_flags_are_one_line_before_anything_runs(tmp_path, flags, me
 @pytest.mark.slow
 def test_calibrated_run_on_two_workers_equals_serial(tmp_path):
     experiment = _experiment(tmp_path, 7.5, synthetic=True)
-    _run(experiment, tmp_path / "serial", tmp_path / "cache-serial")
+    _serial_like_two_workers(experiment, tmp_path)
     _run(experiment, tmp_path / "cluster", tmp_path / "cache-cluster", "--workers", "2")
     _assert_same_tables(tmp_path / "serial", tmp_path / "cluster")
 
@@ -180,7 +191,7 @@ def _worker_pids(parent: int) -> list[int]:
 @pytest.mark.slow
 def test_a_worker_killed_mid_run_is_replaced_and_no_finished_render_is_lost(tmp_path):
     experiment = _experiment(tmp_path, 7.5, synthetic=True)
-    _run(experiment, tmp_path / "serial", tmp_path / "cache-serial")
+    _serial_like_two_workers(experiment, tmp_path)
     cache = tmp_path / "cache"
     process = subprocess.Popen(GRASSPIXEL + ["run", str(experiment), "--out", str(tmp_path / "cluster"),
                                              "--cache", str(cache), "--no-progress", "--workers", "2"],

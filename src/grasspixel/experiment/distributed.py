@@ -176,7 +176,13 @@ def _drjit_threads_plugin(threads: int | None) -> Any:
 
 
 def apply_drjit_threads() -> int | None:
-    """Apply ``GRASSPIXEL_DRJIT_THREADS`` (set on a worker) to Dr.Jit; returns the count in force.
+    """Apply ``GRASSPIXEL_DRJIT_THREADS`` to Dr.Jit; returns the count in force (None: not set).
+
+    A worker plugin sets it on every worker; a serial run applies it too when the user sets it. Dr.Jit
+    adds a pixel's samples in an order that depends on its thread count, so runs with other counts
+    differ in the last bits of a render, and a calibration can carry that to about 1e-4 in L*a*b*
+    (measured: a serial run on 2 threads against 2 single-threaded workers); runs with the same
+    count give the same numbers to the last digit (``tests/test_experiment_distributed_run.py``).
 
     Mitsuba is set up first (:func:`grasspixel.render.backend.ensure_mitsuba`), so that the worker
     selects its variant exactly as a serial run does (LLVM found, ``llvm_ad_rgb``).

@@ -707,8 +707,11 @@ class ExperimentChain:
         Dask workers (:meth:`run_on_cluster`)."""
         from rich.console import Console
 
+        from grasspixel.experiment.distributed import apply_drjit_threads
+
         config = self.config
         console = console or Console(stderr=True)
+        apply_drjit_threads()  # GRASSPIXEL_DRJIT_THREADS, when the user set it (workers get it from a plugin)
         started_wall = time.perf_counter()
         started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
         display = _Progress(0, console, progress)
