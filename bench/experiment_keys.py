@@ -19,7 +19,8 @@ import tempfile
 from pathlib import Path
 
 from grasspixel.color import delta_e
-from grasspixel.experiment.config import measurement_default, parse_experiment
+from grasspixel.experiment.config import parse_experiment
+from grasspixel.measure.measurement import setting_default
 from grasspixel.experiment.runner import run_experiment
 from grasspixel.measure.crop import CROPS
 from grasspixel.tables import read_lab_table, read_noise_table
@@ -35,7 +36,7 @@ def _config(base: Path, extra: dict) -> object:
 
 def main(argv: list[str]) -> int:
     base = Path(argv[0]) if argv else Path(tempfile.mkdtemp(prefix="grasspixel-bench-keys-"))
-    other = next(c for c in CROPS if c != measurement_default("crop"))
+    other = next(c for c in CROPS if c != setting_default("crop"))
     runs = {"default": {}, f"crop={other}": {"measurement": {"crop": other}},
             "pixel_top_height_m=1.0": {"viewpoints": {"pixel_top_height_m": 1.0}},
             "estimator=adaptive": {"measurement": {"estimator": "adaptive"}}}

@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasspixel.experiment.config import DEFAULT_PIXEL_TOP_HEIGHT_M, measurement_default, parse_experiment
+from grasspixel.experiment.config import DEFAULT_PIXEL_TOP_HEIGHT_M, parse_experiment
+from grasspixel.measure.measurement import setting_default
 
 #: The one measurement's defaults, read and never written here (the default crop may change).
-DEFAULT_CROP = measurement_default("crop")
+DEFAULT_CROP = setting_default("crop")
 
 
 def _other_crop() -> str:
@@ -60,8 +61,8 @@ def _run(config, out, cache):
 def runs(tmp_path_factory, mitsuba):
     base = tmp_path_factory.mktemp("keys")
     cache = base / "cache"
-    spelled = {"estimator": measurement_default("estimator"), "crop": DEFAULT_CROP,
-               "crop_size": measurement_default("crop_size")}
+    spelled = {"estimator": setting_default("estimator"), "crop": DEFAULT_CROP,
+               "crop_size": setting_default("crop_size")}
     configs = {
         "default": _config(base),
         "spelled": _config(base, measurement=spelled, pixel_top_height_m=DEFAULT_PIXEL_TOP_HEIGHT_M),

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from grasspixel.errors import InputError
-from grasspixel.measure.crop import centred_square, foundation_top_quad_px, pixel_crop, points_in_quad, trace_window
+from grasspixel.measure.crop import centred_square, foundation_top_quad_px, pixel_crop, points_in_polygon, trace_window
 
 
 def _inside_fraction(window, quad, samples: int = 4) -> float:
@@ -108,5 +108,5 @@ def test_the_square_lies_inside_any_convex_quad(angle, radius, aspect, shear, dx
         return  # too thin to hold a pixel at its centre
     x0, y0, x1, y1 = window
     corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
-    assert np.all(points_in_quad(corners, quad))
+    assert np.all(points_in_polygon(corners, quad))
     assert x1 - x0 == y1 - y0 >= 1

@@ -42,11 +42,12 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
     >>> demo_experiment()["report"]["closeups"], demo_experiment(quick=True)["report"]["closeups"]
     (True, False)
     """
-    from grasspixel.experiment.config import DEFAULT_PIXEL_TOP_HEIGHT_M, measurement_default
+    from grasspixel.experiment.config import DEFAULT_PIXEL_TOP_HEIGHT_M
+    from grasspixel.measure.measurement import setting_default
 
     # The measurement and the pixel's height spelled out at their defaults (the paper leaves the
     # height open: its frame stands on the floor), so a user who saves this file sees the knobs.
-    measurement = {name: measurement_default(name) for name in ("estimator", "crop", "crop_size")}
+    measurement = {name: setting_default(name) for name in ("estimator", "crop", "crop_size")}
     experiment: dict[str, Any] = {
         "experiment": {"name": "demo-quick" if quick else "demo"},
         "environments": [{"preset": "iso3664"}, {"preset": "classroom"}],

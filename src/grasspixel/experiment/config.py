@@ -39,6 +39,7 @@ from typing import Any, Callable, Sequence
 
 from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
+from grasspixel.measure.measurement import setting_default
 from grasspixel.validation import RULES, check_levels, check_quantity, lengths_from_range
 from grasspixel.scene.camera import Camera
 from grasspixel.scene.materials import MATERIAL_MODELS
@@ -49,7 +50,6 @@ __all__ = [
     "EnvironmentSpec",
     "SyntheticReferenceSpec",
     "ExperimentConfig",
-    "measurement_default",
     "DEFAULT_PIXEL_TOP_HEIGHT_M",
     "load_experiment",
     "parse_experiment",
@@ -64,20 +64,6 @@ QUALITY_PRESETS = ("draft", "default", "final")
 CHARTS = ("spydercheckr24", "colorchecker-classic")
 #: Kinds of synthetic reference: the twin's own RGB renders, or simulated spectral photographs.
 REFERENCE_KINDS = ("rgb", "spectral")
-
-
-def measurement_default(name: str) -> Any:
-    """The default of a :class:`grasspixel.measure.measurement.MeasurementSettings` field: the
-    experiment's ``[measurement]`` defaults are the one measurement's own, never a second copy.
-
-    Examples
-    --------
-    >>> measurement_default("crop_size")
-    1.0
-    """
-    from grasspixel.measure.measurement import setting_default
-
-    return setting_default(name)
 
 
 def _scene_default_pixel_top_height_m() -> float:
@@ -281,9 +267,9 @@ class ExperimentConfig:
     chart: str = "spydercheckr24"
     material_model: str = "subsurface"
     scattering_radius_mm: float = 0.1
-    estimator: str = field(default_factory=lambda: measurement_default("estimator"))
-    crop: str = field(default_factory=lambda: measurement_default("crop"))
-    crop_size: float = field(default_factory=lambda: measurement_default("crop_size"))
+    estimator: str = field(default_factory=lambda: setting_default("estimator"))
+    crop: str = field(default_factory=lambda: setting_default("crop"))
+    crop_size: float = field(default_factory=lambda: setting_default("crop_size"))
     pixel_top_height_m: float = field(default_factory=lambda: DEFAULT_PIXEL_TOP_HEIGHT_M)
     closeups: bool = False
     closeup_lengths_mm: tuple[float, ...] = CLOSEUP_LENGTHS_MM
@@ -326,10 +312,10 @@ def _measurement(table: Any) -> dict[str, Any]:
 
     table = check_keys("measurement", table, SCHEMA["measurement"])
     return {
-        "estimator": string("measurement.estimator", table.get("estimator", measurement_default("estimator")),
+        "estimator": string("measurement.estimator", table.get("estimator", setting_default("estimator")),
                             ESTIMATORS),
-        "crop": string("measurement.crop", table.get("crop", measurement_default("crop")), CROPS),
-        "crop_size": number("measurement.crop_size", table.get("crop_size", measurement_default("crop_size")),
+        "crop": string("measurement.crop", table.get("crop", setting_default("crop")), CROPS),
+        "crop_size": number("measurement.crop_size", table.get("crop_size", setting_default("crop_size")),
                             0.0, 1.0, low_open=True),
     }
 

@@ -166,9 +166,9 @@ class SimulatorSettings:
         estimator: the twin's is the measurement's default whatever the run's."""
         import dataclasses
 
-        from grasspixel.experiment.config import measurement_default
+        from grasspixel.measure.measurement import setting_default
 
-        photo = dataclasses.replace(self.sampling, estimator=measurement_default("estimator"))
+        photo = dataclasses.replace(self.sampling, estimator=setting_default("estimator"))
         return dict(settings=photo, design=self.design, materials=self.materials,
                     cache=self.cache, pixel_top_height_m=self.pixel_top_height_m)
 

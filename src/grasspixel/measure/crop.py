@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
 
-__all__ = ["CROPS", "CROP_METHODS", "DEFAULT_CROP", "check_crop_size", "points_in_quad", "points_in_polygon",
+__all__ = ["CROPS", "CROP_METHODS", "DEFAULT_CROP", "check_crop_size", "points_in_polygon",
            "centred_square", "convex_outline", "foundation_top_quad_px", "pixel_outline_px",
            "seen_pixel_window_px", "pixel_crop", "trace_window"]
 
@@ -95,10 +95,6 @@ def points_in_polygon(points_px: ArrayLike, polygon_px: ArrayLike) -> NDArray[np
     cross = edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0]
     orientation = np.sign(edges[0, 0] * edges[1, 1] - edges[0, 1] * edges[1, 0])
     return np.all(cross * orientation >= -1e-9, axis=1)
-
-
-#: A four-cornered outline's name for :func:`points_in_polygon` (the foundation top's quadrilateral).
-points_in_quad = points_in_polygon
 
 
 def _outline_centre(polygon: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -176,22 +172,16 @@ def centred_square(quad_px: ArrayLike, size: float = 1.0, name: str = "pixel cor
 
 def foundation_top_quad_px(scene: Any) -> NDArray[np.float64]:
     """The projected corners (4, 2) of a pixel scene's foundation top, full-frame px, in order."""
-    design = getattr(scene, "design", None)
-    if design is None:
+    if getattr(scene, "design", None) is None:
         raise InputError("scene: has no grass pixel (a chart-only scene has no foundation top)")
-    hx, hy = design.foundation_width_mm / 2e3, design.foundation_depth_mm / 2e3
-    target = np.asarray(scene.target_m, dtype=float)
-    top = np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]]) + target
-    return scene.camera.project(top, scene.viewpoint, target)
+    return scene.camera.project(scene.foundation_top_corners_m(), scene.viewpoint, scene.target_m)
 
 
 def _pixel_volume_corners(scene: Any, height_mm: float | None) -> NDArray[np.float64]:
     """The eight world corners (m) of the foundation top and the grass volume above it."""
-    design = scene.design
-    height = design.max_green_length_mm if height_mm is None else float(height_mm)
-    hx, hy = design.foundation_width_mm / 2e3, design.foundation_depth_mm / 2e3
-    top = np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]])
-    return np.concatenate([top, top + [0.0, 0.0, height * 1e-3]]) + scene.target_m
+    height = scene.design.max_green_length_mm if height_mm is None else float(height_mm)
+    top = scene.foundation_top_corners_m()
+    return np.concatenate([top, top + [0.0, 0.0, height * 1e-3]])
 
 
 def pixel_outline_px(scene: Any, height_mm: float | None = None) -> NDArray[np.float64]:

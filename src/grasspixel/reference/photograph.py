@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasspixel.errors import InputError, RenderError
+from grasspixel.measure.measurement import setting_default
 from grasspixel.reference.camera import CAMERA_SENSITIVITIES, CAMERAS, Development, SensorSettings, \
     camera_response, camera_sensitivities, describe_camera, develop, development_for, expose_raw, gray_card_exposure
 from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_radiance_spd
@@ -101,8 +102,8 @@ class ReferenceSettings:
     seed: int = 12345
     sensor: SensorSettings = field(default_factory=SensorSettings)
     margin_px: int = 8
-    crop: str = field(default_factory=lambda: _measurement_default("crop"))
-    crop_size: float = field(default_factory=lambda: _measurement_default("crop_size"))
+    crop: str = field(default_factory=lambda: setting_default("crop"))
+    crop_size: float = field(default_factory=lambda: setting_default("crop_size"))
     pixel_top_height_m: float = 0.30
     camera: str = CAMERA_SENSITIVITIES
     white_balance: str = "paper"
@@ -113,12 +114,6 @@ class ReferenceSettings:
         if self.white_balance not in WHITE_BALANCES:
             raise InputError(f"white_balance: {self.white_balance!r} is not allowed; allowed: "
                              f"{', '.join(WHITE_BALANCES)}")
-
-
-def _measurement_default(name: str) -> Any:
-    from grasspixel.measure.measurement import setting_default
-
-    return setting_default(name)
 
 
 def view_development(environment_name: str, white_raw: Any, settings: ReferenceSettings) -> Development:
@@ -337,11 +332,9 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
     for length in job.lengths_mm:
         scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, job.materials,
                                           chart=job.chart, pixel_top_height_m=settings.pixel_top_height_m), spectra)
-        # the pixel as it is seen (its top and its grass up to the longest green), so that any
-        # crop of measure.crop lies inside the photographed region
-        top_box, seen_box = scene.description.pixel_window_px, seen_pixel_window_px(scene.description)
-        pixel_window = (min(top_box[0], seen_box[0]), min(top_box[1], seen_box[1]),
-                        max(top_box[2], seen_box[2]), max(top_box[3], seen_box[3]))
+        # the pixel as it is seen (its top and its grass up to the longest green, which bounds the
+        # top's own box too), so that any crop of measure.crop lies inside the photographed region
+        pixel_window = seen_pixel_window_px(scene.description)
         if canvas is None:
             canvas = _canvas([pixel_window, chart_window], settings.margin_px, (FRAME_WIDTH_PX, FRAME_HEIGHT_PX))
             # the photographs are measured in the twin's crop (measure.crop), the same definition

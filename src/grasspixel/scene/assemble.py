@@ -166,9 +166,8 @@ class SceneDescription:
         target = self.target_m
         pixel_window = None
         if self.design is not None:
-            hx, hy = self.design.foundation_width_mm / 2e3, self.design.foundation_depth_mm / 2e3
-            top = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]]) + target
-            pixel_window = bounding_window(self.camera.project(top, self.viewpoint, target), self.camera, "pixel top")
+            pixel_window = bounding_window(self.camera.project(self.foundation_top_corners_m(), self.viewpoint, target),
+                                           self.camera, "pixel top")
         object.__setattr__(self, "pixel_window_px", pixel_window)
         chart_window, boxes = None, None
         if self.chart is not None:
@@ -186,6 +185,11 @@ class SceneDescription:
     def target_m(self) -> NDArray[np.float64]:
         """The camera's aim: the foundation-top centre."""
         return np.array([0.0, 0.0, self.pixel_top_height_m])
+
+    def foundation_top_corners_m(self) -> NDArray[np.float64]:
+        """The four world corners (4, 3) of the foundation top, in order around it (m)."""
+        hx, hy = self.design.foundation_width_mm / 2e3, self.design.foundation_depth_mm / 2e3
+        return np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]]) + self.target_m
 
     @property
     def has_pixel(self) -> bool:
