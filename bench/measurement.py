@@ -1,30 +1,47 @@
-"""Measurement benchmark: Lab against spp, bias and noise of each estimator, seconds per length.
+"""Measurement benchmark: each estimator's error against a converged render, at every spp, per preset.
 
-For each setting (room, model, viewpoint; default (1 m, 0), (2 m, 30), (3 m, 60) in both rooms for
-the default and the thin model) and length (``--lengths``, default 0 mm), the one measurement
-(:class:`grasspixel.measure.measurement.ViewpointMeasurement`, correction to the datasheet chart,
-the paper's crop) is run at each spp of ``--spp`` with ``--seeds`` seeds, with each estimator of
-``--estimators`` (``tiff``: today's, clipped pixel means; ``adaptive``: the converged render's):
+The question (issue 11): does a measured Lab estimate what a *converged* render measures, at each
+quality preset, within the preset's noise target? Its error has two parts, noise (seed to seed) and
+bias (what the mean over many seeds misses), and both are measured here against one converged render
+per setting (room, model, viewpoint) and length.
 
-- ``lab``: the mean Lab over the seeds at each spp, and each seed's;
-- ``noise``: the mean dE00 between two seeds' Lab (mean over the seed pairs);
-- ``bias``: dE00 between the mean Lab at that spp and the *converged* Lab;
-- ``seconds``: wall time per length (renders included, nothing cached between spp levels).
+How, so that 8 to 8192 spp cost one render's samples rather than the sum of them all: each length's
+window is rendered once as a **pool** of independent parts (``--base-spp`` samples each for the first
+``--fine-spp`` samples, then ``--coarse-spp``), through the one measurement's render
+(:meth:`grasspixel.measure.measurement.ViewpointMeasurement.render`, the same scene, crop, depth and
+engine as every command). Then, for each spp ``n``:
 
-"Converged" is the issue's rule: spp is doubled (the ``adaptive`` estimator, mean over the seeds)
-from ``--converge-from`` until two successive doublings agree within ``--converge-tolerance`` dE00
-(a tenth of the default preset's target, 0.01), or ``--converge-max`` is reached (then the record
-says ``converged: false`` and the last difference). Then, for each preset (draft 0.5, default 0.1
-dE00), the spp its noise target alone needs by each estimator's measured noise (noise ~ 1 / sqrt(spp)
-from the largest spp measured), and the bias there.
+- a measurement at ``n`` is the estimator applied to disjoint consecutive parts that sum to ``n``,
+  in as many groups as the estimator renders parts (``tiff``: two, the mean clipped then corrected;
+  ``jackknife``: four, :mod:`grasspixel.measure.jackknife`, with the remaining bias it reports;
+  ``adaptive``: two triples, its classification and bright-pixel means taken from parts outside the
+  measurement's own, at the spp
+  :func:`grasspixel.measure.adaptive.classify_spp` and :func:`~grasspixel.measure.adaptive.bright_spp`
+  give); the pool holds ``total / n`` of them, all independent (their bright parts may overlap);
+- ``bias``: dE00 between the mean of those measurements (in corrected linear RGB) and the converged
+  Lab, with its uncertainty (the spread of the measurements over sqrt(count));
+- ``noise``: the mean dE00 between two of them (the quantity a preset's noise target bounds);
+- ``error``: the mean dE00 of one measurement from the converged Lab, what a user gets.
+
+"Converged" is the tiff rule (clip, correct, average) on the whole pool; the issue's rule, doubling
+until two doublings agree within a tenth of the target, is reported as the changes from a quarter to
+a half and from a half to the whole pool (``agreed`` when both are within ``--tolerance``).
+The correction is one fit to a chart rendered once at ``--chart-spp`` (the chart's own noise is
+another term, measured by the measurement's chart noise; the errors here are the window's).
+
+Then for each preset (draft 0.5, default 0.1 dE00) and estimator: the spp the tool chooses (its pilot
+renders, :meth:`~grasspixel.measure.measurement.ViewpointMeasurement.window_spp`), the error and
+bias there (log-interpolated between the levels around it), the samples per length it costs
+(window + the adaptive's classification and bright pixels), and the ratio to today's noise-only
+cost (tiff at its preset spp). With ``--timed`` one real ``measure_length`` per preset and estimator
+gives the seconds per length.
 
 Usage::
 
-    python bench/measurement.py --quick            # thin model, (3 m, 60 deg), booth, 8..512 spp
-    python bench/measurement.py --models thin --rooms iso3664,classroom --viewpoints 3:60 \
-        --spp 8,32,128,512 --seeds 3 --plot docs/figures/measurement_bias.png
+    python bench/measurement.py --quick                        # thin, booth, (3 m, 60 deg), 0 mm
+    python bench/measurement.py --models thin --lengths 0,15 --timed --json out.json --plot fig.png
 
-Prints one JSON document and one readable line per setting.
+Prints one JSON document and one readable line per setting and preset.
 """
 
 from __future__ import annotations
@@ -35,163 +52,335 @@ import json
 import math
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 
-def _pairs(text: str) -> list[tuple[float, float]]:
-    return [tuple(float(v) for v in item.split(":")) for item in text.split(",")]  # type: ignore[misc]
+@dataclass
+class Pool:
+    """Independent renders of one window: ``parts[i]`` at ``spp[i]`` samples."""
+
+    parts: np.ndarray  # (N, h, w, 3) float32
+    spp: np.ndarray  # (N,) int
+    seconds: float
+
+    @property
+    def total_spp(self) -> int:
+        return int(self.spp.sum())
+
+    def mean(self, index) -> np.ndarray:
+        weights = self.spp[index].astype(np.float64)
+        return np.tensordot(weights / weights.sum(), self.parts[index].astype(np.float64), axes=1)
+
+    def blocks(self, spp: int, groups: int) -> list[list[np.ndarray]]:
+        """Disjoint runs of consecutive parts, each ``groups`` groups of ``spp / groups`` samples."""
+        size = spp // groups
+        out, cursor, edges = [], 0, np.concatenate([[0], np.cumsum(self.spp)])
+        while cursor < len(self.spp):
+            block, start = [], cursor
+            for _ in range(groups):
+                stop = int(np.searchsorted(edges, edges[start] + size))
+                if stop > len(self.spp) or edges[stop] - edges[start] != size:
+                    block = None
+                    break
+                block.append(np.arange(start, stop))
+                start = stop
+            if block is None:
+                cursor += 1  # not aligned here (a coarse part): try from the next part
+                continue
+            out.append(block)
+            cursor = start
+        return out
+
+    def outside(self, used: np.ndarray, spp: int) -> np.ndarray:
+        """Parts after ``used`` (cyclically, never in it) summing to at least ``spp`` samples."""
+        order = [(int(used[-1]) + 1 + k) % len(self.spp) for k in range(len(self.spp))]
+        chosen, total = [], 0
+        for index in order:
+            if index in used:
+                continue
+            chosen.append(index)
+            total += int(self.spp[index])
+            if total >= spp:
+                return np.array(chosen)
+        raise ValueError(f"the pool ({self.total_spp} spp) is too small for {spp} spp outside a measurement")
 
 
-def _measure(environment, viewpoint, model, estimator, spp, seed, length, renderer):
-    from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
-    from grasspixel.scene import GrassMaterials
-
-    settings = MeasurementSettings(spp=spp, seed=seed, estimator=estimator)
-    measurement = ViewpointMeasurement(environment, viewpoint, settings, materials=GrassMaterials(model=model),
-                                       renderer=renderer)
+def render_pool(measurement, length_mm: float, base_spp: int, fine_spp: int, coarse_spp: int, total_spp: int) -> Pool:
+    """The pool of one length: ``fine_spp`` samples in parts of ``base_spp``, the rest in ``coarse_spp``."""
+    scene = measurement.scene(length_mm)
+    window = measurement.measured_window(scene)
+    sizes = [base_spp] * (fine_spp // base_spp) + [coarse_spp] * ((total_spp - fine_spp) // coarse_spp)
     start = time.perf_counter()
-    result = measurement.measure_length(length, top_up=False)
-    return result, time.perf_counter() - start
+    parts = [measurement.render(scene, window, size, 3 * 2**30 + index) for index, size in enumerate(sizes)]
+    return Pool(np.asarray(parts, dtype=np.float32), np.asarray(sizes), time.perf_counter() - start)
 
 
-def _level(environment, viewpoint, model, estimator, spp, seeds, length, renderer):
+def tiff_value(image: np.ndarray, correction, clip: float) -> np.ndarray:
+    """Corrected window mean (3,) of the tiff rule: clip, correct, average."""
+    return correction.apply(np.clip(image, 0.0, clip)).reshape(-1, 3).mean(axis=0)
+
+
+def estimates(pool: Pool, estimator: str, spp: int, correction, clip: float) -> list[dict]:
+    """Every independent measurement at ``spp`` in the pool, by the one measurement's estimator
+    functions: its corrected mean, the corrected mean of the converged render *without* its samples,
+    the samples it cost, and the bias it reports (jackknife: ``jackknife_bias_de00``)."""
+    from grasspixel.measure.adaptive import adaptive_corrected_mean, bright_pixels, bright_spp, classify_spp
+    from grasspixel.measure.jackknife import jackknife_bias_de00, jackknife_pixel_values
+    from grasspixel.measure.measurement import MeasurementSettings
+
+    pixels = pool.parts.shape[1] * pool.parts.shape[2]
+    weights = pool.spp.astype(np.float64)
+    total = np.tensordot(weights, pool.parts.astype(np.float64), axes=1)
+    out = []
+    for block in pool.blocks(spp, MeasurementSettings(estimator=estimator).part_count):
+        used = np.concatenate(block)
+        rest = (total - np.tensordot(weights[used], pool.parts[used].astype(np.float64), axes=1)) / (weights.sum() - spp)
+        row = {"reference": tiff_value(rest, correction, clip), "samples": spp * pixels}
+        groups = [pool.mean(g) for g in block]
+        if estimator == "tiff":
+            row["value"] = tiff_value(pool.mean(used), correction, clip)
+        elif estimator == "jackknife":
+            row["value"] = jackknife_pixel_values(groups, correction, clip)[0].mean(axis=0)
+            row["reported_bias_de00"] = jackknife_bias_de00(groups, correction, clip)["bias_de00"]
+        else:
+            try:
+                classify = pool.outside(used, classify_spp(spp))
+                bright_parts = pool.outside(np.concatenate([used, classify]), bright_spp(spp))
+            except ValueError:
+                break
+            classification = pool.mean(classify)
+            h, w = classification.shape[:2]
+            found = bright_pixels(classification, (0, 0, w, h), clip)
+            mask = np.zeros((h, w), dtype=bool)
+            mask[found[:, 1], found[:, 0]] = True
+            row["value"] = adaptive_corrected_mean(groups, mask, pool.mean(bright_parts)[mask], correction, clip)
+            row["samples"] += classify_spp(spp) * pixels + bright_spp(spp) * int(mask.sum())
+        out.append(row)
+    return out
+
+
+def level_record(rows: list[dict], spp: int, converged_lab) -> dict:
+    """Bias, noise and error of the measurements at one spp (see the module docstring).
+
+    ``error``: each measurement against the converged render without its own samples (independent
+    of it); ``bias``: the mean of the measurements, which together hold the whole pool's samples,
+    against the converged render of the same samples (common random numbers: what differs is only
+    the estimator's non-linearity); its uncertainty, the spread over sqrt(2 count), is an upper bound.
+    """
+    from grasspixel.color import acescg_to_lab, delta_e00
+
+    values = [row["value"] for row in rows]
+    labs = np.array([acescg_to_lab(v) for v in values])
+    errors = [float(delta_e00(acescg_to_lab(row["value"]), acescg_to_lab(row["reference"]))) for row in rows]
+    pairs = [float(delta_e00(labs[i], labs[i + 1])) for i in range(0, len(labs) - 1, 2)]
+    noise = float(np.mean(pairs)) if pairs else math.nan
+    mean_lab = acescg_to_lab(np.mean(values, axis=0))
+    record = {"spp": int(spp), "count": len(labs), "lab_mean": mean_lab.round(4).tolist(),
+              "bias_de00": float(delta_e00(mean_lab, converged_lab)),
+              "bias_uncertainty_de00": noise / math.sqrt(2 * len(labs)) if pairs else math.nan,
+              "noise_de00": noise, "error_de00": float(np.mean(errors)),
+              "error_p90_de00": float(np.percentile(errors, 90)),
+              "samples_per_length": float(np.mean([row["samples"] for row in rows]))}
+    if "reported_bias_de00" in rows[0]:
+        record["reported_bias_de00"] = float(np.mean([row["reported_bias_de00"] for row in rows]))
+    return record
+
+
+def converged(pool: Pool, correction, clip: float) -> dict:
+    """The tiff rule on the whole pool, and the issue's doubling check (a quarter, a half, all)."""
+    from grasspixel.color import acescg_to_lab, delta_e00
+
+    edges = np.cumsum(pool.spp)
+    labs = []
+    for fraction in (0.25, 0.5, 1.0):
+        count = int(np.searchsorted(edges, fraction * pool.total_spp)) + 1
+        labs.append(acescg_to_lab(tiff_value(pool.mean(np.arange(min(count, len(pool.spp)))), correction, clip)))
+    return {"lab": labs[-1].round(4).tolist(), "spp": pool.total_spp,
+            "changes_de00": [float(delta_e00(labs[0], labs[1])), float(delta_e00(labs[1], labs[2]))]}
+
+
+#: Fewest measurements at a level (so that the converged render without one keeps 3/4 of the pool).
+MIN_MEASUREMENTS = 4
+
+
+def interpolate(levels: list[dict], spp: float, key: str) -> float:
+    """``key`` at ``spp``, linear in log(spp) and log(value) between the measured levels around it;
+    NaN outside them (the record then says ``measured: false``)."""
+    points = [(row["spp"], row[key]) for row in levels if row[key] > 0]
+    if not points or not points[0][0] <= spp <= points[-1][0]:
+        return math.nan
+    xs, ys = np.log([p[0] for p in points]), np.log([p[1] for p in points])
+    return float(np.exp(np.interp(math.log(spp), xs, ys)))
+
+
+def preset_record(measurement_for, quality: str, estimator: str, levels: list[dict], converged_lab, length_mm: float,
+                  timed: bool) -> dict:
+    """What the preset does with this estimator: its spp (pilot, then the top-up), error, bias, cost."""
     from grasspixel.color import delta_e00
+    from grasspixel.render.quality import QUALITY_PRESETS
 
-    labs, seconds, rows = [], [], []
-    for seed in seeds:
-        result, wall = _measure(environment, viewpoint, model, estimator, spp, seed, length, renderer)
-        labs.append(result.lab)
-        seconds.append(wall)
-        rows.append(result.noise)
-    labs = np.array(labs)
-    pair = [float(delta_e00(a, b)) for a, b in itertools.combinations(labs, 2)]
-    return {"spp": int(spp), "lab_mean": labs.mean(axis=0).round(4).tolist(), "labs": labs.round(4).tolist(),
-            "noise_between_seeds": float(np.mean(pair)) if pair else math.nan,
-            "noise_reported": float(np.mean([r["total"] for r in rows])),
-            "bright_pixels": rows[0].get("bright_pixels"), "bright_spp": rows[0].get("bright_spp"),
-            "seconds_per_length": float(np.mean(seconds))}
+    goal = QUALITY_PRESETS[quality].noise_target_de00
+    measurement = measurement_for(quality, estimator)
+    start = time.perf_counter()
+    spp, constant = measurement.window_spp()
+    record = {"noise_target_de00": goal, "pilot_spp": int(spp), "noise_constant": constant,
+              "pilot_seconds": time.perf_counter() - start}
+    if timed:
+        start = time.perf_counter()
+        result = measurement.measure_length(length_mm, top_up=True)
+        record.update(seconds_per_length=time.perf_counter() - start, spp=int(result.noise["spp"]),
+                      reported_noise_de00=float(result.noise["total"]),
+                      one_measurement_error_de00=float(delta_e00(result.lab, converged_lab)))
+    else:
+        record["spp"] = int(spp)
+    for key in ("error_de00", "bias_de00", "noise_de00", "samples_per_length"):
+        record[key] = interpolate(levels, record["spp"], key)
+    record["measured"] = bool(math.isfinite(record["error_de00"]))
+    record["meets_target"] = bool(record["error_de00"] <= goal) if record["measured"] else None
+    return record
+
+
+def run_setting(room: str, model: str, viewpoint, length_mm: float, args, renderer) -> dict:
+    from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
+    from grasspixel.scene import GrassMaterials, Viewpoint
+
+    materials = GrassMaterials(model=model)
+    view = Viewpoint(*viewpoint)
+
+    def measurement_for(quality="default", estimator="tiff", spp=None):
+        settings = MeasurementSettings(quality=quality, estimator=estimator, spp=spp)
+        return ViewpointMeasurement(room, view, settings, materials=materials, renderer=renderer)
+
+    chart = measurement_for(spp=args.chart_spp)
+    correction, _ = chart.corrections()
+    clip = chart.settings.clip_level
+    pool = render_pool(chart, length_mm, args.base_spp, args.fine_spp, args.coarse_spp, args.total_spp)
+    reference = converged(pool, correction, clip)
+    record = {"room": room, "model": model, "distance_m": view.distance_m, "angle_deg": view.angle_deg,
+              "length_mm": length_mm, "window_pixels": int(pool.parts.shape[1] * pool.parts.shape[2]),
+              "pool_seconds": pool.seconds, "converged": reference}
+    reference["agreed"] = bool(max(reference["changes_de00"]) <= args.tolerance)
+    for estimator in args.estimators.split(","):
+        levels = []
+        for spp in sorted({int(v) for v in args.spp.split(",")}):
+            rows = estimates(pool, estimator, spp, correction, clip)
+            # four or more: the converged render without one measurement still holds 3/4 of the pool
+            if len(rows) >= MIN_MEASUREMENTS:
+                levels.append(level_record(rows, spp, np.array(reference["lab"])))
+        presets = {q: preset_record(measurement_for, q, estimator, levels, reference["lab"], length_mm, args.timed)
+                   for q in args.presets.split(",")}
+        record[estimator] = {"levels": levels, "presets": presets}
+    tiff = record.get("tiff", {}).get("presets", {})
+    for estimator in args.estimators.split(","):
+        for name, preset in record[estimator]["presets"].items():
+            today = tiff.get(name, {}).get("samples_per_length")
+            preset["cost_vs_tiff"] = preset["samples_per_length"] / today if today else math.nan
+    return record
+
+
+def summary(record: dict) -> str:
+    lines = [f"{record['room']} {record['model']} ({record['distance_m']:g} m, {record['angle_deg']:g} deg) "
+             f"L={record['length_mm']:g} mm, {record['window_pixels']} px: converged {record['converged']['lab']} "
+             f"at {record['converged']['spp']} spp (doublings {record['converged']['changes_de00'][0]:.3f}, "
+             f"{record['converged']['changes_de00'][1]:.3f})"]
+    for estimator in [key for key in record if isinstance(record[key], dict) and "presets" in record[key]]:
+        for name, p in record[estimator]["presets"].items():
+            verdict = {True: "meets", False: "MISSES", None: "beyond the pool"}[p["meets_target"]]
+            lines.append(f"  {estimator:8s} {name:7s} spp {p['spp']:6d}: error {p['error_de00']:.3f} (target "
+                         f"{p['noise_target_de00']:g}, {verdict}), bias "
+                         f"{p['bias_de00']:.3f}, noise {p['noise_de00']:.3f}, cost x{p['cost_vs_tiff']:.2f} of tiff"
+                         + (f", {p['seconds_per_length']:.1f} s / length" if "seconds_per_length" in p else ""))
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="thin model, booth, (3 m, 60 deg), 8..512 spp, 2 seeds")
+    parser.add_argument("--quick", action="store_true", help="thin model, booth, (3 m, 60 deg), 0 mm, 2048 spp pool")
     parser.add_argument("--rooms", default="iso3664,classroom")
     parser.add_argument("--models", default="subsurface,thin")
     parser.add_argument("--viewpoints", default="1:0,2:30,3:60", help="d:theta,...")
     parser.add_argument("--lengths", default="0", help="comma list of mm")
-    parser.add_argument("--spp", default="8,16,32,64,128,256,512,1024,2048,4096,8192")
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--estimators", default="tiff,adaptive")
-    parser.add_argument("--converge-from", type=int, default=1024)
-    parser.add_argument("--converge-max", type=int, default=16384)
-    parser.add_argument("--converge-tolerance", type=float, default=0.01)
+    parser.add_argument("--spp", default=",".join(str(v) for v in sorted({b * 2**k for b in (4, 6) for k in range(12)})))
+    parser.add_argument("--estimators", default="tiff,jackknife,adaptive")
+    parser.add_argument("--presets", default="draft,default")
+    parser.add_argument("--base-spp", type=int, default=2, help="spp of each fine part of the pool")
+    parser.add_argument("--fine-spp", type=int, default=768, help="samples of the pool in fine parts")
+    parser.add_argument("--coarse-spp", type=int, default=64, help="spp of each further part")
+    parser.add_argument("--total-spp", type=int, default=16384, help="samples per pixel of the whole pool")
+    parser.add_argument("--chart-spp", type=int, default=4096, help="window spp the correction's chart is scaled from")
+    parser.add_argument("--tolerance", type=float, default=0.05, help="the doubling rule's agreement, dE00")
+    parser.add_argument("--timed", action="store_true", help="one real measure_length per preset (seconds, top-up)")
     parser.add_argument("--json", default=None, help="also write the JSON here")
-    parser.add_argument("--plot", default=None, help="write a PNG of Lab and bias against spp")
+    parser.add_argument("--plot", default=None, help="write a PNG of error and bias against spp")
     args = parser.parse_args(argv)
     if args.quick:
         args.rooms, args.models, args.viewpoints = "iso3664", "thin", "3:60"
-        args.spp, args.seeds, args.converge_from, args.converge_max = "8,32,128,512", 2, 512, 2048
+        args.total_spp = 8448
 
-    from grasspixel.color import delta_e00
     from grasspixel.render.backend import active_variant, ensure_mitsuba
     from grasspixel.render.engine import Renderer
-    from grasspixel.render.quality import QUALITY_PRESETS
-    from grasspixel.scene import Viewpoint, environment_from_name
 
     ensure_mitsuba()
     renderer = Renderer(max_scenes=2)
-    spps = [int(v) for v in args.spp.split(",")]
-    seeds = list(range(1, args.seeds + 1))
-    estimators = args.estimators.split(",")
-    settings_out = []
-    for room, model, (distance, angle), length in itertools.product(
-            args.rooms.split(","), args.models.split(","), _pairs(args.viewpoints),
+    records = []
+    for room, model, viewpoint, length in itertools.product(
+            args.rooms.split(","), args.models.split(","),
+            [tuple(float(v) for v in item.split(":")) for item in args.viewpoints.split(",")],
             [float(v) for v in args.lengths.split(",")]):
-        environment, viewpoint = environment_from_name(room), Viewpoint(distance, angle)
-        record = {"room": room, "model": model, "distance_m": distance, "angle_deg": angle, "length_mm": length}
-        # the converged Lab: doubling spp until two doublings agree
-        spp, previous, history = args.converge_from, None, []
-        while True:
-            level = _level(environment, viewpoint, model, "adaptive", spp, seeds, length, renderer)
-            history.append(level)
-            print(f"  converge {room} {model} ({distance:g}, {angle:g}) {spp} spp: {level['lab_mean']}",
-                  file=sys.stderr, flush=True)
-            if previous is not None:
-                change = float(delta_e00(previous["lab_mean"], level["lab_mean"]))
-                level["change_from_half"] = change
-                if change <= args.converge_tolerance or spp * 2 > args.converge_max:
-                    break
-            previous, spp = level, spp * 2
-        converged = np.array(history[-1]["lab_mean"])
-        record["converged"] = {"lab": converged.round(4).tolist(), "spp": history[-1]["spp"],
-                               "agreed": bool(history[-1].get("change_from_half", math.inf) <= args.converge_tolerance),
-                               "last_change_de00": history[-1].get("change_from_half"), "levels": history}
-        for estimator in estimators:
-            levels = []
-            for spp in spps:
-                level = _level(environment, viewpoint, model, estimator, spp, seeds, length, renderer)
-                level["bias_de00"] = float(delta_e00(level["lab_mean"], converged))
-                # the bias is known to within the mean's noise (noise between two seeds / sqrt(2 n))
-                level["bias_uncertainty_de00"] = level["noise_between_seeds"] / math.sqrt(2 * len(seeds))
-                levels.append(level)
-                print(f"  {estimator:8s} {spp:5d} spp: Lab {level['lab_mean']} bias {level['bias_de00']:.3f} "
-                      f"noise {level['noise_between_seeds']:.3f} {level['seconds_per_length']:.1f} s",
-                      file=sys.stderr, flush=True)
-            top = levels[-1]
-            presets = {}
-            for name in ("draft", "default"):
-                goal = QUALITY_PRESETS[name].noise_target_de00
-                need = top["spp"] * (top["noise_between_seeds"] / goal) ** 2
-                near = min(levels, key=lambda row: abs(math.log(row["spp"] / max(need, 1.0))))
-                presets[name] = {"noise_target_de00": goal, "spp_for_noise": math.ceil(need),
-                                 "nearest_spp_measured": near["spp"], "bias_there_de00": near["bias_de00"],
-                                 "meets_target": bool(near["bias_de00"] <= goal)}
-            record[estimator] = {"levels": levels, "presets": presets}
-        settings_out.append(record)
-        line = "; ".join(f"{e}: bias at {spps[0]}/{spps[-1]} spp {record[e]['levels'][0]['bias_de00']:.2f}/"
-                         f"{record[e]['levels'][-1]['bias_de00']:.2f}" for e in estimators)
-        print(f"{room} {model} d={distance:g} theta={angle:g} L={length:g}: converged {converged.round(2).tolist()} "
-              f"({record['converged']['spp']} spp, agreed {record['converged']['agreed']}); {line}", flush=True)
+        record = run_setting(room, model, viewpoint, length, args, renderer)
+        records.append(record)
+        print(summary(record), file=sys.stderr, flush=True)
+        renderer.clear()
     result = {"variant": active_variant(), "command": " ".join(["python", "bench/measurement.py", *(argv or sys.argv[1:])]),
-              "seeds": seeds, "spp": spps, "settings": settings_out}
+              "settings": records}
     text = json.dumps(result, indent=1)
     print(text)
     if args.json:
         with open(args.json, "w") as handle:
             handle.write(text)
     if args.plot:
-        _plot(result, args.plot)
+        plot(result, args.plot)
+    for record in records:
+        print(summary(record), flush=True)
     return 0
 
 
-def _plot(result: dict, path: str) -> None:
+def plot(result: dict, path: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     settings = result["settings"]
-    figure, axes = plt.subplots(1, len(settings), figsize=(4.2 * len(settings), 3.4), squeeze=False)
-    for axis, record in zip(axes[0], settings):
-        for estimator, style in (("tiff", "o-"), ("adaptive", "s-")):
+    columns = min(len(settings), 6)
+    rows = math.ceil(len(settings) / columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(3.3 * columns, 2.9 * rows), squeeze=False)
+    for axis, record in zip(axes.ravel(), settings):
+        for estimator, colour in (("tiff", "tab:red"), ("jackknife", "tab:green"), ("adaptive", "tab:blue")):
             if estimator not in record:
                 continue
-            levels = record[estimator]["levels"]
-            axis.errorbar([row["spp"] for row in levels], [row["bias_de00"] for row in levels],
-                          yerr=[row["bias_uncertainty_de00"] for row in levels], fmt=style, label=estimator, capsize=2)
-        for name, goal in (("draft", 0.5), ("default", 0.1)):
+            levels = [row for row in record[estimator]["levels"] if row["count"] >= 2]
+            spp = [row["spp"] for row in levels]
+            axis.plot(spp, [row["error_de00"] for row in levels], "-", color=colour, label=f"{estimator} error")
+            axis.errorbar(spp, [row["bias_de00"] for row in levels], yerr=[row["bias_uncertainty_de00"] for row in levels],
+                          fmt="o", ms=3, color=colour, capsize=1.5, alpha=0.7, label=f"{estimator} bias")
+            for name, preset in record[estimator]["presets"].items():
+                axis.plot([preset["spp"]], [preset["error_de00"]], "*", ms=9, color=colour)
+        for goal in (0.5, 0.1):
             axis.axhline(goal, color="grey", lw=0.8, ls="--")
-            axis.text(axis.get_xlim()[0] if False else 8, goal * 1.05, name, fontsize=7, color="grey")
         axis.set_xscale("log", base=2)
         axis.set_yscale("log")
         axis.set_xlabel("spp")
-        axis.set_ylabel("|Lab - converged| dE00")
-        axis.set_title(f"{record['room']} {record['model']} ({record['distance_m']:g} m, {record['angle_deg']:g} deg)",
-                       fontsize=8)
-        axis.legend(fontsize=7)
+        axis.set_title(f"{record['room']} {record['model']} ({record['distance_m']:g} m, {record['angle_deg']:g})"
+                       f" {record['length_mm']:g} mm", fontsize=7)
+    axes[0, 0].set_ylabel("dE00 from converged")
+    axes[0, 0].legend(fontsize=6)
+    for axis in axes.ravel()[len(settings):]:
+        axis.axis("off")
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    figure.savefig(path, dpi=110)
 
 
 if __name__ == "__main__":
