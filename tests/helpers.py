@@ -2,7 +2,10 @@
 
 - grays on the neutral axis, where CIEDE2000 has a closed form, and series built like the CG and
   real columns of Table 4 of the paper (Section 5.3.2), for the mapping and comparison tests;
-- minimal independent PLY and OBJ readers for the mesh writers.
+- minimal independent PLY and OBJ readers for the mesh writers;
+- heavy-tailed Monte Carlo pixels simulated sample by sample (a rare sample sees a lamp at tens of
+  clip levels, as in the ISO booth), whose converged measurement is known exactly, for the
+  estimator tests.
 
 Fixtures, and ``assert_same_as_a_fresh_load`` of the render tests, are in ``conftest.py``.
 """
@@ -137,3 +140,45 @@ def read_obj(path):
         elif words[0] == "f":
             groups[current].append([int(w.split("/")[0]) - 1 for w in words[1:]])
     return np.array(vertices), {k: np.array(v, dtype=np.int64) for k, v in groups.items()}
+
+
+# --- heavy-tailed pixels, sample by sample (the estimator tests) ---------------------------------
+
+LAMP_TINT = np.array([1.0, 0.95, 0.8])  # the lamp's colour
+
+
+def lamp_pixels(rng, pixels=600, glint_range=(60.0, 60.0)):
+    """Per-pixel diffuse values, lamp-sample probabilities and the range of a lamp sample's value
+    (clip levels; log-uniform between the two): most pixels rarely see a lamp, a few often (those
+    converge above the clip)."""
+    diffuse = rng.uniform(0.05, 0.45, size=(pixels, 3))
+    rate = np.where(rng.random(pixels) < 0.05, rng.uniform(0.02, 0.2, pixels), rng.uniform(0.0, 2e-3, pixels))
+    return diffuse, rate, glint_range
+
+
+def render_lamp_pixels(rng, scene, spp):
+    """Per-pixel means (pixels, 1, 3) of ``spp`` samples of :func:`lamp_pixels`' ``scene``."""
+    diffuse, rate, (low, high) = scene
+    hits = rng.binomial(spp, rate)
+    if low == high:
+        glints = hits * low
+    else:
+        glints = np.array([np.exp(rng.uniform(np.log(low), np.log(high), k)).sum() for k in hits])
+    return (((spp - hits)[:, None] * diffuse + glints[:, None] * LAMP_TINT) / spp)[:, None, :]
+
+
+def converged_lamp_pixels(scene, correction, clip=1.0):
+    """The converged measurement ``mean_p f(clip(mu_p))`` (3,) of :func:`lamp_pixels`' ``scene``."""
+    diffuse, rate, (low, high) = scene
+    glint = low if low == high else (high - low) / math.log(high / low)
+    mu = (1 - rate)[:, None] * diffuse + rate[:, None] * glint * LAMP_TINT
+    return correction.apply(np.clip(mu, 0.0, clip)).mean(axis=0)
+
+
+def nonlinear_camera_correction():
+    """A PlantCV correction fitted to a chart seen by a non-linear camera (its cubic terms matter)."""
+    from grasspixel.color import fit_correction, get_chart
+
+    chart = np.asarray(get_chart("spydercheckr24").reflectance_acescg, float)
+    rendered = chart * np.array([0.9, 1.0, 1.1]) + 0.15 * chart**2
+    return fit_correction(rendered, chart, method="plantcv")

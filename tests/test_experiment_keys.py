@@ -179,8 +179,10 @@ def test_noise_csv_holds_the_noise_and_bias_of_every_measured_length(runs, name)
     for row in rows:
         assert row.total_noise_de00 == pytest.approx(np.hypot(row.window_noise_de00, row.chart_noise_de00), rel=1e-12)
         assert row.spp >= 2 and row.window_noise_de00 > 0.0
-        if config.estimator == "adaptive":  # the adaptive estimator estimates its bias; the others none
+        if config.estimator == "adaptive":  # the adaptive estimator estimates its bias and bounds it
             assert row.bias_de00 is not None and row.bias_de00 >= 0.0 and row.bias_bound_de00 is not None
+        elif config.estimator == "jackknife":  # the default: its remaining bias, no bound
+            assert row.bias_de00 is not None and row.bias_de00 >= 0.0 and row.bias_bound_de00 is None
         else:
             assert row.bias_de00 is None and row.bias_bound_de00 is None
 

@@ -11,45 +11,21 @@ import pytest
 
 from grasspixel.measure.adaptive import (BRIGHT_FRACTION, adaptive_corrected_mean, bright_pixels,
                                          bright_spp, classify_spp)
-
-LAMP = 60.0  # one lamp sample, in clip levels
-
-
-def _scene(rng, pixels=600):
-    """Per-pixel diffuse values and lamp probabilities: most pixels rarely see a lamp, a few often."""
-    diffuse = rng.uniform(0.05, 0.45, size=(pixels, 3))
-    q = np.where(rng.random(pixels) < 0.05, rng.uniform(0.02, 0.2, pixels), rng.uniform(0.0, 2e-3, pixels))
-    tint = np.array([1.0, 0.95, 0.8])  # the lamp's colour
-    return diffuse, q, tint
-
-
-def _render(rng, diffuse, q, tint, spp):
-    """Per-pixel means of ``spp`` samples (a sample is the diffuse value or the lamp)."""
-    hits = rng.binomial(spp, q)
-    return ((spp - hits)[:, None] * diffuse + hits[:, None] * LAMP * tint) / spp
-
-
-def _correction():
-    from grasspixel.color import fit_correction, get_chart
-
-    chart = np.asarray(get_chart("spydercheckr24").reflectance_acescg, float)
-    rendered = chart * np.array([0.9, 1.0, 1.1]) + 0.15 * chart**2  # a non-linear camera
-    return fit_correction(rendered, chart, method="plantcv")
-
+from helpers import converged_lamp_pixels, lamp_pixels, nonlinear_camera_correction, render_lamp_pixels
 
 def test_adaptive_estimator_hits_the_converged_measurement_where_tiff_misses():
     rng = np.random.default_rng(7)
-    diffuse, q, tint = _scene(rng)
-    correction = _correction()
-    mu = (1 - q)[:, None] * diffuse + q[:, None] * LAMP * tint
-    converged = correction.apply(np.clip(mu, 0.0, 1.0)).mean(axis=0)
+    scene = lamp_pixels(rng)
+    correction = nonlinear_camera_correction()
+    converged = converged_lamp_pixels(scene, correction)
     spp = 8
     adaptive, tiff = [], []
     for _ in range(300):
-        parts = [_render(rng, diffuse, q, tint, spp)[:, None, :] for _ in range(3)]
-        classification = _render(rng, diffuse, q, tint, classify_spp(3 * spp))[:, None, :]
+        parts = [render_lamp_pixels(rng, scene, spp) for _ in range(3)]
+        classification = render_lamp_pixels(rng, scene, classify_spp(3 * spp))
         mask = classification.max(axis=-1) > BRIGHT_FRACTION
-        bright = _render(rng, diffuse[mask[:, 0]], q[mask[:, 0]], tint, bright_spp(3 * spp))
+        bright_scene = (scene[0][mask[:, 0]], scene[1][mask[:, 0]], scene[2])
+        bright = render_lamp_pixels(rng, bright_scene, bright_spp(3 * spp))[:, 0]
         adaptive.append(adaptive_corrected_mean(parts, mask, bright, correction, 1.0))
         tiff.append(correction.apply(np.clip(np.mean(parts, axis=0)[:, 0], 0.0, 1.0)).mean(axis=0))
     for name, values in (("adaptive", np.array(adaptive)), ("tiff", np.array(tiff))):
@@ -72,7 +48,7 @@ def test_bright_pixels_and_their_spp():
 
 
 def test_adaptive_estimator_is_exact_on_noiseless_pixels():
-    correction = _correction()
+    correction = nonlinear_camera_correction()
     image = np.random.default_rng(1).uniform(0.0, 0.9, size=(5, 6, 3))
     mask = np.zeros((5, 6), bool)
     mask[1, 2] = mask[3, 4] = True

@@ -91,10 +91,11 @@ def test_run_and_sweep_measure_the_same_lab_to_the_last_digit(mitsuba, tmp_path)
     assert record["renders"] <= 1 and record["cache_hits"] > 0
 
 
-def test_the_evaluator_measures_what_the_sweep_measures(mitsuba):
+@pytest.mark.parametrize("estimator", ["jackknife", "tiff"])
+def test_the_evaluator_measures_what_the_sweep_measures(mitsuba, estimator):
     """The calibrator's Lab of the sweep's colours is the sweep's Lab, digit for digit."""
     from grasspixel.calibrate.objective import CalibrationTarget, Evaluator, MitsubaSimulator
-    from grasspixel.color import get_chart
+    from grasspixel.color import delta_e00, get_chart
     from grasspixel.measure.sweep import sweep
     from grasspixel.render.cache import RenderCache
     from grasspixel.scene import GrassMaterials, Viewpoint
@@ -102,17 +103,25 @@ def test_the_evaluator_measures_what_the_sweep_measures(mitsuba):
 
     cache = RenderCache(enabled=False, memory_entries=512)
     materials = GrassMaterials(model="thin", yellow_scattering_color=(1.1, 0.9, 0.1))
-    result = sweep("iso3664", Viewpoint(3.0, 60.0), (0.0, 15.0), materials=materials, spp=2, seed=1,
-                   cache=cache, chart_image_spp=0)
+    spp = 4  # the jackknife's four parts of one sample
+    result = sweep("iso3664", Viewpoint(3.0, 60.0), (0.0, 15.0), materials=materials, spp=spp, seed=1,
+                   cache=cache, chart_image_spp=0, estimator=estimator)
     chart = get_chart("spydercheckr24")
     reference = ChartMeasurement("iso3664", 3.0, 60.0, tuple(chart.patch_ids), np.asarray(chart.reflectance_acescg))
-    evaluator = Evaluator(MitsubaSimulator("iso3664", 3.0, 60.0, spp=2, seed=1, materials=materials, cache=cache),
-                          CalibrationTarget(result.series, reference, (0.0, 15.0)))
+    simulator = MitsubaSimulator("iso3664", 3.0, 60.0, spp=spp, seed=1, materials=materials, cache=cache,
+                                 estimator=estimator)
+    evaluator = Evaluator(simulator, CalibrationTarget(result.series, reference, (0.0, 15.0)))
     labs = evaluator.labs(materials.yellow_scattering_color, materials.green_scattering_color)
     assert np.array_equal(labs, result.series.labs)
-    # the raw image the fast calibrator models, measured by the evaluator, is the same measurement
+    # the raw image the fast calibrator models is the mean of the same renders: measured by the tiff
+    # rule it is the tiff Lab; the jackknife's differs by the drift it reports removing (calibrate.fast
+    # adds that difference back to its surrogate)
     image = evaluator.image(materials.yellow_scattering_color, materials.green_scattering_color, 15.0)
-    assert np.array_equal(evaluator.measure(image), result.series.labs[1])
+    if estimator == "tiff":
+        assert np.array_equal(evaluator.measure(image), result.series.labs[1])
+    else:
+        removed = result.noise_de00[1]["removed_de00"]
+        assert removed > 0 and abs(float(delta_e00(evaluator.measure(image), result.series.labs[1])) - removed) < 1e-9
     assert cache.stats.misses == result.renders  # the evaluator traced nothing new
 
 

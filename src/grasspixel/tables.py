@@ -34,8 +34,8 @@ One table is written from the measurement of every rendered length (``run``, ``d
 
 - ``noise.csv`` (:data:`NOISE_COLUMNS`), one row per viewpoint and length, from
   :class:`LengthNoise`: the samples, the measured noise (window, chart, total) and, with the
-  adaptive estimator, the estimated bias of the Lab (empty otherwise: the other estimators do not
-  estimate theirs); read back by :func:`read_noise_table`.
+  jackknife and adaptive estimators, the estimated remaining bias of the Lab (empty otherwise: the
+  other estimators do not estimate theirs); read back by :func:`read_noise_table`.
 
 Their JSON companions (``mapping.json``, ``comparison.json``, ``chart_check.json``) are built here too
 (:func:`mapping_document`, :func:`comparison_document`, :func:`chart_check_document`); their keys
@@ -1014,10 +1014,13 @@ class LengthNoise:
         pixels, of the chart the correction was fitted to, and both together (their root sum of
         squares).
     bias_de00
-        The adaptive estimator's estimate of its remaining bias (the clipped bright pixels'
-        ``1 / spp`` term), dE00; None where the estimator estimates none.
+        The estimator's estimate of its remaining bias, dE00: the jackknife's, how far its Lab still
+        moves from half the samples to all of them (:func:`grasspixel.measure.jackknife.jackknife_bias_de00`);
+        the adaptive estimator's, its clipped bright pixels' ``1 / spp`` term; None where the
+        estimator estimates none.
     bias_bound_de00
-        The adaptive estimator's bound on the bias of pixels it may have misclassified; None likewise.
+        The adaptive estimator's bound on the bias of pixels it may have misclassified; None for
+        the others.
 
     Examples
     --------
@@ -1048,7 +1051,8 @@ class LengthNoise:
     def from_measurement(cls, key: tuple[str, float, float], estimator: str, noise: dict[str, Any]) -> "LengthNoise":
         """The row of one length from its measurement's noise record
         (``grasspixel.measure.measurement.LengthMeasurement.noise``: ``length_mm``, ``spp``,
-        ``window``, ``chart``, ``total`` and, adaptive, ``bias_de00`` and ``suspect_de00``)."""
+        ``window``, ``chart``, ``total`` and, jackknife, ``bias_de00``; adaptive, ``bias_de00`` and
+        ``suspect_de00``)."""
         def optional(name: str) -> float | None:
             return None if noise.get(name) is None else float(noise[name])
 

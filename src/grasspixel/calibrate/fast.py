@@ -267,14 +267,20 @@ class _Problem:
         for ev in self.evaluators:
             for length in ev.target.lengths_mm:
                 self.terms.append((ev, length, ChannelSurrogate(box, smoothing), ev.target.lab_at(length)))
+        # per term, the evaluator's Lab minus the Lab of the developed image at the last render: zero for
+        # the tiff estimator, the drift the jackknife removes for it (smooth in the colours), added to
+        # the surrogate's predictions so that they predict the evaluator's own measurement
+        self.offsets = [np.zeros(3) for _ in self.terms]
 
     def render(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Render at x for every term, add to the surrogates; return the verified dE00 per term."""
         values = []
-        for ev, length, surrogate, lab in self.terms:
+        for j, (ev, length, surrogate, lab) in enumerate(self.terms):
             image = ev.develop(ev.image(x[:3], x[3:], length))
             surrogate.add(x, image)
-            values.append(float(delta_e00(lab, ev.measure(image))))
+            measured = ev.labs(x[:3], x[3:], (length,))[0]  # the same renders, measured by the evaluator
+            self.offsets[j] = measured - ev.measure(image)
+            values.append(float(delta_e00(lab, measured)))
         return np.array(values)
 
     def predict_delta_e(self, units: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -294,7 +300,7 @@ class _Problem:
                 if correction is not None:
                     pixels = correction.apply(pixels)
                 mean_rgb = pixels.mean(axis=1)
-            labs = acescg_to_lab(mean_rgb)
+            labs = acescg_to_lab(mean_rgb) + self.offsets[j]
             result[:, j] = delta_e00(np.broadcast_to(lab, labs.shape), labs)
         return result
 

@@ -45,8 +45,9 @@ def register(subparsers) -> None:
                         help="reference chart table (CSV) to correct to; default: the datasheet chart")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--estimator", default=setting_default("estimator"), choices=ESTIMATORS,
-                        help="window estimator: tiff (clipped pixel means, the default) or adaptive (the "
-                        "converged render's measurement; docs/rendering.md)")
+                        help="window estimator: jackknife (the default: the tiff measurement with its 1 / spp "
+                        "drift removed, and the remaining bias reported), tiff (clipped pixel means, as a 16-bit "
+                        "TIFF), adaptive (the converged render's measurement pixel by pixel; docs/rendering.md)")
     parser.add_argument("--crop", default=DEFAULT_CROP, choices=CROPS,
                         help="measured window: the largest centred square inside the pixel as it is seen "
                         "with its grass (pixel, the default: the paper's square about the pixel's centre), "

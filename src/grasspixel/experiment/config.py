@@ -154,8 +154,9 @@ SCHEMA: dict[str, dict[str, str]] = {
         "seed": "random seed of the renders (default 0)",
     },
     "measurement": {
-        "estimator": "how a rendered window becomes one Lab: tiff (clipped pixel means, as a 16-bit TIFF), adaptive "
-                     "(the converged render's measurement), unbiased or per-pixel (docs/rendering.md); default: "
+        "estimator": "how a rendered window becomes one Lab: jackknife (the tiff measurement with its 1 / spp drift "
+                     "removed), tiff (clipped pixel means, as a 16-bit TIFF), adaptive (the converged render's "
+                     "measurement pixel by pixel), unbiased or per-pixel (docs/rendering.md); default: "
                      "grasspixel.measure.measurement.MeasurementSettings's",
         "crop": "the measured window of renders and (synthetic) photographs alike: pixel (the largest centred "
                 "square inside the pixel as it is seen with its grass, the paper's square about its centre), top "

@@ -163,12 +163,11 @@ class SimulatorSettings:
         """Keyword arguments of :func:`grasspixel.calibrate.twin.make_twin_reference`: the sampling
         and crop (the twin's photos are measured in the same window as the renders), not its seed (the
         twin renders at its own) nor the height (it comes with the viewpoint). A photo has no
-        estimator: the twin's is the measurement's default whatever the run's."""
+        estimator: it is one image at the sampling's spp, the mean of the ``tiff`` estimator's two
+        renders, whatever the run's estimator."""
         import dataclasses
 
-        from grasspixel.measure.measurement import setting_default
-
-        photo = dataclasses.replace(self.sampling, estimator=setting_default("estimator"))
+        photo = dataclasses.replace(self.sampling, estimator="tiff")
         return dict(settings=photo, design=self.design, materials=self.materials,
                     cache=self.cache, pixel_top_height_m=self.pixel_top_height_m)
 

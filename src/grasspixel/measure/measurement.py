@@ -57,9 +57,10 @@ __all__ = [
 DEFAULT_LENGTHS_MM: tuple[float, ...] = tuple(round(0.75 * i, 10) for i in range(21))
 #: Largest value a 16-bit TIFF holds at the scene's exposure (a white diffuser on the pixel top = 1).
 TIFF_CLIP = 1.0
-#: Measurement estimators: ``adaptive`` (:mod:`grasspixel.measure.adaptive`: the converged render's
-#: measurement), and :func:`grasspixel.measure.sweep.corrected_window_lab`'s.
-ESTIMATORS = ("tiff", "adaptive", "unbiased", "per-pixel")
+#: Measurement estimators: ``jackknife`` (:mod:`grasspixel.measure.jackknife`: the tiff measurement
+#: with its 1 / spp drift removed), ``adaptive`` (:mod:`grasspixel.measure.adaptive`: the converged
+#: render's measurement, pixel by pixel), and :func:`grasspixel.measure.sweep.corrected_window_lab`'s.
+ESTIMATORS = ("tiff", "jackknife", "adaptive", "unbiased", "per-pixel")
 #: Colours of the pilot renders that choose spp: the centres of the paper's GA ranges (Section
 #: 5.1.2), so spp depends on the viewpoint and the model, never on the colours being measured.
 PILOT_YELLOW = (1.0, 1.0, 0.0)
@@ -72,6 +73,12 @@ PILOT_CHART_SEED = 1_000_003
 #: low-spp window (the draft preset, a small crop at 3 m) would give the patches a few samples each;
 #: the inner patch areas are about 4 % of the card's bounding box, so the floor costs little.
 MIN_CHART_SPP = 1024
+#: With top-up, a jackknife measurement whose estimated remaining bias is above this share of the
+#: noise target is rendered once more with as many samples again: bias and noise then fit the
+#: target together (0.5^2 + 0.71^2 = 0.75 of its square, with the noise at its 1 / sqrt(2) share).
+BIAS_SHARE = 0.5
+#: Estimators that measure the pixels clipped to the TIFF range (their pilots measure clipped noise).
+CLIPPED = ("tiff", "jackknife", "adaptive")
 #: Seeds of the adaptive estimator's classification render and bright-pixel samples are the
 #: measurement seed plus these offsets (apart from split_seeds and top_up_seeds of seeds < 2**30).
 CLASSIFY_SEED_OFFSET = 2**30 + 17
@@ -119,7 +126,7 @@ class MeasurementSettings:
     spp: int | None = None
     seed: int = 0
     max_depth: int | None = None
-    estimator: str = "tiff"
+    estimator: str = "jackknife"
     clip_level: float | None = TIFF_CLIP
     correction_method: str = "plantcv"
     chart: str = "spydercheckr24"
@@ -155,9 +162,12 @@ class MeasurementSettings:
 
     @property
     def part_count(self) -> int:
-        """Independent renders per window: three for the ``unbiased`` estimator's products, six (two
-        triples, whose difference is the noise) for ``adaptive``, else two."""
-        return {"unbiased": 3, "adaptive": 6}.get(self.estimator, 2)
+        """Independent renders per window: three for the ``unbiased`` estimator's products, four (two
+        halves of two) for ``jackknife``, six (two triples, whose difference is the noise) for
+        ``adaptive``, else two."""
+        from grasspixel.measure.jackknife import JACKKNIFE_PARTS
+
+        return {"unbiased": 3, "jackknife": JACKKNIFE_PARTS, "adaptive": 6}.get(self.estimator, 2)
 
     def with_seed(self, seed: int) -> "MeasurementSettings":
         return dataclasses.replace(self, seed=int(seed))
@@ -166,6 +176,20 @@ class MeasurementSettings:
         data = dataclasses.asdict(self)
         data["quality"] = self.quality.name
         return data
+
+
+def bias_top_up_seeds(seed: int, count: int) -> tuple[int, ...]:
+    """Seeds of the renders a jackknife measurement adds for its bias (apart from the measurement's
+    :func:`grasspixel.measure.sweep.split_seeds` and the noise's ``top_up_seeds``, offset by 2**31).
+
+    Examples
+    --------
+    >>> bias_top_up_seeds(0, 4)
+    (3221225472, 3221225473, 3221225474, 3221225475)
+    """
+    from grasspixel.measure.sweep import split_seeds
+
+    return tuple((value + 3 * 2**30) % 2**32 for value in split_seeds(seed, count))
 
 
 def setting_default(name: str) -> Any:
@@ -419,7 +443,7 @@ class ViewpointMeasurement:
                                         max_depth=settings.depth_for(scenes[0]), render=self.render,
                                         seeds=PILOT_SEEDS,
                                         # adaptive: its dim pixels' noise (the bright ones are re-sampled)
-                                        clip=settings.clip_level if settings.estimator in ("tiff", "adaptive") else None)
+                                        clip=settings.clip_level if settings.estimator in CLIPPED else None)
                 # the chart's noise reaches the Lab through the correction: half the variance budget
                 spp = quality.spp_for(window, constant * CHART_NOISE_FACTOR)
             self._spp = (parts * max(1, math.ceil(spp / parts)), constant)
@@ -472,39 +496,46 @@ class ViewpointMeasurement:
 
         With ``top_up`` a length whose measured noise is above 1.25 x the quality's target is
         rendered once more (:func:`grasspixel.measure.sweep.top_up_seeds`) with the samples its
-        measurement says it lacks, and the chart once when its share is above ``CHART_SHARE``.
+        measurement says it lacks, the chart once when its share is above ``CHART_SHARE``, and a
+        jackknife measurement whose remaining bias is above :data:`BIAS_SHARE` of the target once
+        more with as many samples again (:meth:`_top_up`).
         """
-        from grasspixel.measure.sweep import (CHART_PARTS, CHART_SHARE, _extra_spp, _pooled, chart_noise_de00,
-                                              corrected_window_lab, top_up_seeds, window_noise_de00)
-        from grasspixel.render.quality import CHART_MAX_SPP
-
         start = time.perf_counter()
         settings = self.settings
-        estimator, clip = settings.estimator, settings.clip_level
-        quality = settings.quality
         target = self.target_chart_rgb if target_chart_rgb is None else self._check_target(target_chart_rgb)
         spp, _ = self.window_spp()
-        count = settings.part_count
-        part_spp = spp // count
         scene = self.scene(length_mm, materials)
         window = self.measured_window(scene)
         parts = self.window_parts(length_mm, materials)
         correction, part_corrections = self.corrections(target)
-        bright = self._bright(scene, window, spp) if estimator == "adaptive" else None
-
-        def measured(parts):
-            if bright is not None:
-                from grasspixel.measure.adaptive import adaptive_noise_de00
-
-                return adaptive_noise_de00(parts, bright[0], bright[1], correction, part_corrections,
-                                           TIFF_CLIP if clip is None else clip)
-            return (window_noise_de00(parts, correction, estimator, clip),
-                    chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator, clip))
-
-        window_noise, chart_noise = measured(parts)
-        goal = quality.noise_target_de00
+        bright = self._bright(scene, window, spp) if settings.estimator == "adaptive" else None
+        window_noise, chart_noise = self._noise(parts, bright, correction, part_corrections)
         length_spp = spp
-        if top_up and chart_noise > CHART_SHARE * goal:
+        if top_up:
+            parts, length_spp, (correction, part_corrections), (window_noise, chart_noise) = self._top_up(
+                scene, window, parts, spp, target, bright, (window_noise, chart_noise))
+        noise = {"length_mm": float(length_mm), "spp": int(length_spp), "window": window_noise,
+                 "chart": chart_noise, "total": math.hypot(window_noise, chart_noise)}
+        lab = self._lab(parts, bright, correction, noise)
+        return LengthMeasurement(float(length_mm), lab, np.mean(parts, axis=0).astype(np.float32), window,
+                                 int(length_spp), noise, time.perf_counter() - start)
+
+    def _top_up(self, scene: Any, window: Sequence[int], parts: list[Any], spp: int, target: Any, bright: Any,
+                noise: tuple[float, float]) -> tuple[list[Any], int, tuple[Any, list[Any]], tuple[float, float]]:
+        """The top-ups of :meth:`measure_length`: the chart once when its share of the noise is above
+        ``CHART_SHARE``, the window when its noise is above 1.25 x the target, and (jackknife) the
+        window once more when its remaining bias is above :data:`BIAS_SHARE` of the target.
+
+        Returns (parts, their spp, (correction, part corrections), (window noise, chart noise)).
+        """
+        from grasspixel.measure.sweep import CHART_PARTS, CHART_SHARE, _extra_spp, _pooled, top_up_seeds
+        from grasspixel.render.quality import CHART_MAX_SPP
+
+        settings, quality = self.settings, self.settings.quality
+        goal, count = quality.noise_target_de00, settings.part_count
+        window_noise, chart_noise = noise
+        correction, part_corrections = self.corrections(target)
+        if chart_noise > CHART_SHARE * goal:
             # One chart serves every length: bring its share down once, rather than every window.
             chart = self.chart()
             each = chart.spp // CHART_PARTS
@@ -514,31 +545,64 @@ class ViewpointMeasurement:
             chart.spp = CHART_PARTS * (each + extra)
             self._corrections.clear()
             correction, part_corrections = self.corrections(target)
-            window_noise, chart_noise = measured(parts)
-        if top_up and math.hypot(window_noise, chart_noise) > 1.25 * goal and spp < quality.max_spp:
+            window_noise, chart_noise = self._noise(parts, bright, correction, part_corrections)
+        length_spp = spp
+        if math.hypot(window_noise, chart_noise) > 1.25 * goal and spp < quality.max_spp:
             budget = math.sqrt(max(goal ** 2 - chart_noise ** 2, (0.5 * goal) ** 2))
-            extra = min(_extra_spp(part_spp, window_noise, budget), quality.max_spp)
+            extra = min(_extra_spp(spp // count, window_noise, budget), quality.max_spp)
             if extra >= 1:
                 more = [self.render(scene, window, extra, s) for s in top_up_seeds(settings.seed, count)]
-                parts = _pooled(parts, part_spp, more, extra)
-                length_spp = count * (part_spp + extra)
-                window_noise, chart_noise = measured(parts)
-        if bright is not None:
-            from grasspixel.measure.adaptive import adaptive_window_lab
+                parts = _pooled(parts, spp // count, more, extra)
+                length_spp = count * (spp // count + extra)
+                window_noise, chart_noise = self._noise(parts, bright, correction, part_corrections)
+        if settings.estimator == "jackknife" and length_spp < quality.max_spp:
+            from grasspixel.measure.jackknife import jackknife_bias_de00
 
-            lab = adaptive_window_lab(parts, bright[0], bright[1], correction, TIFF_CLIP if clip is None else clip)
-        else:
-            lab = corrected_window_lab(parts, correction, estimator, clip)
-        noise = {"length_mm": float(length_mm), "spp": int(length_spp), "window": window_noise,
-                 "chart": chart_noise, "total": math.hypot(window_noise, chart_noise)}
-        if bright is not None:
-            from grasspixel.measure.adaptive import adaptive_bias_de00
+            if jackknife_bias_de00(parts, correction, settings.clip_level)["bias_de00"] > BIAS_SHARE * goal:
+                # as many samples again: the drift falls at least by half, and the length costs at most
+                # twice what its noise needed (issue 11's budget for removing the bias)
+                each = length_spp // count
+                more = [self.render(scene, window, each, s) for s in bias_top_up_seeds(settings.seed, count)]
+                parts, length_spp = _pooled(parts, each, more, each), 2 * length_spp
+                window_noise, chart_noise = self._noise(parts, bright, correction, part_corrections)
+        return parts, length_spp, (correction, part_corrections), (window_noise, chart_noise)
 
+    def _noise(self, parts: Sequence[Any], bright: Any, correction: Any,
+               part_corrections: Sequence[Any]) -> tuple[float, float]:
+        """(window, chart) noise of the settings' estimator from a length's parts."""
+        from grasspixel.measure.sweep import chart_noise_de00, window_noise_de00
+
+        estimator, clip = self.settings.estimator, self.settings.clip_level
+        if estimator == "jackknife":
+            from grasspixel.measure.jackknife import jackknife_noise_de00
+
+            return jackknife_noise_de00(parts, correction, part_corrections, clip)
+        if bright is not None:
+            from grasspixel.measure.adaptive import adaptive_noise_de00
+
+            return adaptive_noise_de00(parts, bright[0], bright[1], correction, part_corrections,
+                                       TIFF_CLIP if clip is None else clip)
+        return (window_noise_de00(parts, correction, estimator, clip),
+                chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator, clip))
+
+    def _lab(self, parts: Sequence[Any], bright: Any, correction: Any, noise: dict[str, Any]) -> NDArray[np.float64]:
+        """The Lab of a length's parts by the settings' estimator; its bias estimates go into ``noise``."""
+        from grasspixel.measure.sweep import corrected_window_lab
+
+        estimator, clip = self.settings.estimator, self.settings.clip_level
+        if bright is not None:
+            from grasspixel.measure.adaptive import adaptive_bias_de00, adaptive_window_lab
+
+            level = TIFF_CLIP if clip is None else clip
             noise["bright_pixels"] = int(bright[0].sum())
             noise["bright_spp"] = int(bright[2])
-            noise.update(adaptive_bias_de00(parts, bright[0], bright[3], correction, TIFF_CLIP if clip is None else clip))
-        return LengthMeasurement(float(length_mm), lab, np.mean(parts, axis=0).astype(np.float32), window,
-                                 int(length_spp), noise, time.perf_counter() - start)
+            noise.update(adaptive_bias_de00(parts, bright[0], bright[3], correction, level))
+            return adaptive_window_lab(parts, bright[0], bright[1], correction, level)
+        if estimator == "jackknife":
+            from grasspixel.measure.jackknife import jackknife_bias_de00
+
+            noise.update(jackknife_bias_de00(parts, correction, clip))
+        return corrected_window_lab(parts, correction, estimator, clip)
 
     def _bright(self, scene: Any, window: tuple[int, int, int, int], spp: int) -> tuple[Any, Any, int, Any]:
         """(bright mask, bright pixels' means, their spp, the two halves) of the adaptive estimator."""

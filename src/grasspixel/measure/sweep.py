@@ -333,12 +333,10 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
 
     ``"tiff"`` is what the paper measured: its renders were 16-bit TIFFs (Section 5.1.2), so every
     pixel is clipped to [0, :data:`TIFF_CLIP`] (the scene's exposure puts a white diffuser on the
-    pixel top at 1.0, as the paper's gray-card exposure did for its camera) and then corrected per
-    pixel and averaged (:func:`image_to_lab`). It is the default of :func:`sweep` because it is the
-    only one that stays sane for the sub-surface model, whose converged pixels hold highlights far
-    above 1; the clip of a noisy pixel is biased low, less as spp grows, so compare renders at
-    similar spp. The measurements behind these choices are in ``docs/rendering.md`` ("Lab per
-    length").
+    pixel top at 1.0, as the paper's gray-card exposure did for its camera), corrected per pixel and
+    averaged (:func:`image_to_lab`); on a noisy render it drifts with spp (a lamp sample is cut at low
+    spp). ``"jackknife"``, the default of :func:`sweep`, removes that drift's 1 / spp term from the
+    same samples (:mod:`grasspixel.measure.jackknife`; ``docs/rendering.md``).
 
     Parameters
     ----------
@@ -348,7 +346,8 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     correction
         A :class:`grasspixel.color.ColorCorrection`, or None for the uncorrected mean.
     estimator
-        ``"tiff"`` (default), ``"unbiased"`` or ``"per-pixel"``.
+        ``"tiff"`` (default), ``"jackknife"`` (:func:`grasspixel.measure.jackknife.jackknife_window_lab`:
+        two or four images, halves of equal spp), ``"unbiased"`` or ``"per-pixel"``.
 
     Returns
     -------
@@ -362,10 +361,13 @@ def corrected_window_lab(images: Sequence[ArrayLike], correction: Any = None,
     [49.5, 0.0, -0.0]
     """
     from grasspixel.color import acescg_to_lab
+    from grasspixel.measure.jackknife import jackknife_window_lab
     from grasspixel.measure.window import image_to_lab
 
     if estimator not in ESTIMATORS:
         raise InputError(f"estimator: {estimator!r}; allowed: {', '.join(ESTIMATORS)}")
+    if estimator == "jackknife":
+        return jackknife_window_lab(images, correction, clip)
     stack = np.stack([np.asarray(img, dtype=np.float64) for img in images])
     mean_image = stack.mean(axis=0)
     if correction is None:
@@ -448,8 +450,9 @@ def chart_noise_de00(image: ArrayLike, corrections: Sequence[Any], estimator: st
 
     from grasspixel.color import delta_e00
 
-    labs = [corrected_window_lab([image], c, "per-pixel" if estimator == "unbiased" else estimator, clip_level)
-            for c in corrections]
+    # one image: the unbiased products and the jackknife need parts; their chart share is the tiff's
+    single = {"unbiased": "per-pixel", "jackknife": "tiff"}.get(estimator, estimator)
+    labs = [corrected_window_lab([image], c, single, clip_level) for c in corrections]
     pairs = [float(delta_e00(a, b)) for a, b in combinations(labs, 2)]
     return float(np.mean(pairs)) / math.sqrt(len(labs))
 

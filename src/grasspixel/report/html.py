@@ -504,7 +504,8 @@ def _section_noise(results: Results) -> str:
     parts = ['<h2 id="noise">Noise and bias of the measurement</h2>',
              '<p class="explain">How far each CG L*a*b* may be from what a converged render would measure: the '
              "seed-to-seed noise measured from independent renders (window and chart together) and, with the "
-             "adaptive estimator, the estimate of its remaining bias (the clipped bright pixels of lamp glints). "
+             "jackknife estimator (the default), the estimate of its remaining bias: how far its Lab still moves "
+             "from half the samples to all of them (with the adaptive estimator: its clipped bright pixels). "
              "Per camera position, the largest over its lengths; every length is in noise.csv.</p>"]
     parts.append(_notes(results, None, "noise"))
     if not results.noise:
