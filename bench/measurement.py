@@ -74,8 +74,11 @@ class Pool:
         return np.tensordot(weights / weights.sum(), self.parts[index].astype(np.float64), axes=1)
 
     def blocks(self, spp: int, groups: int) -> list[list[np.ndarray]]:
-        """Disjoint runs of consecutive parts, each ``groups`` groups of ``spp / groups`` samples."""
+        """Disjoint runs of consecutive parts, each ``groups`` groups of ``spp / groups`` samples
+        (none when ``spp`` is not a multiple of ``groups`` or of the pool's parts)."""
         size = spp // groups
+        if size < 1 or size * groups != spp:
+            return []
         out, cursor, edges = [], 0, np.concatenate([[0], np.cumsum(self.spp)])
         while cursor < len(self.spp):
             block, start = [], cursor
@@ -246,12 +249,16 @@ def run_setting(room: str, model: str, viewpoint, length_mm: float, args, render
     from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
     from grasspixel.scene import GrassMaterials, Viewpoint
 
+    from grasspixel.render.cache import RenderCache
+
     materials = GrassMaterials(model=model)
     view = Viewpoint(*viewpoint)
+    # in memory only: the presets' pilot renders are the same for every estimator
+    cache = RenderCache(enabled=False, memory_entries=256)
 
     def measurement_for(quality="default", estimator="tiff", spp=None):
         settings = MeasurementSettings(quality=quality, estimator=estimator, spp=spp)
-        return ViewpointMeasurement(room, view, settings, materials=materials, renderer=renderer)
+        return ViewpointMeasurement(room, view, settings, materials=materials, renderer=renderer, cache=cache)
 
     chart = measurement_for(spp=args.chart_spp)
     correction, _ = chart.corrections()
