@@ -232,6 +232,9 @@ def preset_record(measurement_for, quality: str, estimator: str, levels: list[di
               "pilot_seconds": time.perf_counter() - start}
     if timed:
         start = time.perf_counter()
+        measurement.chart()  # once per viewpoint, shared by its lengths: not a length's time
+        record["chart_seconds"] = time.perf_counter() - start
+        start = time.perf_counter()
         result = measurement.measure_length(length_mm, top_up=True)
         record.update(seconds_per_length=time.perf_counter() - start, spp=int(result.noise["spp"]),
                       reported_noise_de00=float(result.noise["total"]),

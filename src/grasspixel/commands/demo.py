@@ -45,9 +45,15 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
     from grasspixel.experiment.config import DEFAULT_PIXEL_TOP_HEIGHT_M
     from grasspixel.measure.measurement import setting_default
 
-    # The measurement and the pixel's height spelled out at their defaults (the paper leaves the
-    # height open: its frame stands on the floor), so a user who saves this file sees the knobs.
-    measurement = {name: setting_default(name) for name in ("estimator", "crop", "crop_size")}
+    # The measurement and the pixel's height spelled out (the paper leaves the height open: its frame
+    # stands on the floor), so a user who saves this file sees the knobs. The crop and height at their
+    # defaults; the estimator is ``tiff``, not the default jackknife, because the twin is calibrated to
+    # synthetic photographs rendered at 32 spp and measured as photographs are (clipped), which carry
+    # the tiff measurement's own drift: a drift-free twin put it into the colours, and the calibration
+    # at (booth, 1 m, 60 deg) went out of the GA's reach (dE00 1.03 at 0 mm with yellow_b at its bound;
+    # docs/reference.md). Against real photographs (converged by the camera) the default is right.
+    measurement = {name: setting_default(name) for name in ("crop", "crop_size")}
+    measurement["estimator"] = "tiff"
     experiment: dict[str, Any] = {
         "experiment": {"name": "demo-quick" if quick else "demo"},
         "environments": [{"preset": "iso3664"}, {"preset": "classroom"}],
