@@ -324,7 +324,16 @@ def main(argv=None) -> int:
     parser.add_argument("--timed", action="store_true", help="one real measure_length per preset (seconds, top-up)")
     parser.add_argument("--json", default=None, help="also write the JSON here")
     parser.add_argument("--plot", default=None, help="write a PNG of error and bias against spp")
+    parser.add_argument("--from-json", default=None, help="comma list of earlier --json outputs: no renders, "
+                        "their settings summarised (and plotted with --plot) together")
     args = parser.parse_args(argv)
+    if args.from_json:
+        records = [r for path in args.from_json.split(",") for r in json.load(open(path))["settings"]]
+        for record in records:
+            print(summary(record), flush=True)
+        if args.plot:
+            plot({"settings": records}, args.plot)
+        return 0
     if args.quick:
         args.rooms, args.models, args.viewpoints = "iso3664", "thin", "3:60"
         args.total_spp = 8448
