@@ -6,7 +6,7 @@ Applied to a Monte Carlo render of ``n`` samples per pixel it is biased: a rare 
 lamp or a bright texel of the room (tens of clip levels) is cut at low ``n`` and counted at high
 ``n``, and the cube of a noisy pixel is biased high. Both terms fall as spp grows, and measured on
 the renderer (``bench/measurement.py``, docs/rendering.md) the bias of ``F`` falls close to ``B / n``
-above a few tens of samples per pixel (thin model, booth, (3 m, 60 deg): 0.33 dE00 at 64 spp, 0.10 at
+above a few tens of samples per pixel (thin model, booth, (3 m, 60 deg): 0.36 dE00 at 64 spp, 0.11 at
 256, 0.04 at 768), so the measured Lab moves with spp by far more than its noise.
 
 The jackknife (Quenouille 1956; Efron & Tibshirani 1993, ch. 10) removes the ``1 / n`` term from the
