@@ -179,8 +179,9 @@ class MeasurementSettings:
 
 
 def bias_top_up_seeds(seed: int, count: int) -> tuple[int, ...]:
-    """Seeds of the renders a jackknife measurement adds for its bias (apart from the measurement's
-    :func:`grasspixel.measure.sweep.split_seeds` and the noise's ``top_up_seeds``, offset by 2**31).
+    """Seeds of the renders a jackknife measurement adds for its bias: its
+    :func:`grasspixel.measure.sweep.split_seeds` offset by 3 * 2**30, apart from the measurement's own
+    and from the noise's ``top_up_seeds`` (offset by 2**31).
 
     Examples
     --------
