@@ -19,9 +19,11 @@ engine as every command). Then, for each spp ``n``:
   :func:`grasspixel.measure.adaptive.classify_spp` and :func:`~grasspixel.measure.adaptive.bright_spp`
   give); the pool holds ``total / n`` of them, all independent (their bright parts may overlap);
 - ``bias``: dE00 between the mean of those measurements (in corrected linear RGB) and the converged
-  Lab, with its uncertainty (the spread of the measurements over sqrt(count));
+  Lab of the same samples (common random numbers), with an upper bound on its uncertainty (the
+  spread of the measurements over sqrt(2 count));
 - ``noise``: the mean dE00 between two of them (the quantity a preset's noise target bounds);
-- ``error``: the mean dE00 of one measurement from the converged Lab, what a user gets.
+- ``error``: the mean dE00 of one measurement from the converged Lab *without its own samples*
+  (independent of it), what a user gets; at least four measurements per level.
 
 "Converged" is the tiff rule (clip, correct, average) on the whole pool; the issue's rule, doubling
 until two doublings agree within a tenth of the target, is reported as the changes from a quarter to
@@ -33,8 +35,9 @@ Then for each preset (draft 0.5, default 0.1 dE00) and estimator: the spp the to
 renders, :meth:`~grasspixel.measure.measurement.ViewpointMeasurement.window_spp`), the error and
 bias there (log-interpolated between the levels around it), the samples per length it costs
 (window + the adaptive's classification and bright pixels), and the ratio to today's noise-only
-cost (tiff at its preset spp). With ``--timed`` one real ``measure_length`` per preset and estimator
-gives the seconds per length.
+cost (tiff at its preset spp). With ``--timed`` one real ``measure_length`` per preset and estimator,
+with top-up, gives the spp the preset ends at and the seconds per length (the viewpoint's chart
+rendered before the clock starts). ``--from-json`` summarises and plots earlier runs.
 
 Usage::
 
@@ -307,7 +310,7 @@ def summary(record: dict) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="thin model, booth, (3 m, 60 deg), 0 mm, 2048 spp pool")
+    parser.add_argument("--quick", action="store_true", help="thin model, booth, (3 m, 60 deg), 0 mm, 8448 spp pool")
     parser.add_argument("--rooms", default="iso3664,classroom")
     parser.add_argument("--models", default="subsurface,thin")
     parser.add_argument("--viewpoints", default="1:0,2:30,3:60", help="d:theta,...")
