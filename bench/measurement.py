@@ -124,8 +124,10 @@ def render_pool(measurement, length_mm: float, base_spp: int, fine_spp: int, coa
 
 
 def tiff_value(image: np.ndarray, correction, clip: float) -> np.ndarray:
-    """Corrected window mean (3,) of the tiff rule: clip, correct, average."""
-    return correction.apply(np.clip(image, 0.0, clip)).reshape(-1, 3).mean(axis=0)
+    """Corrected window mean (3,) of the tiff rule: clip, correct, average (the one measurement's)."""
+    from grasspixel.measure.jackknife import tiff_pixel_values
+
+    return tiff_pixel_values(image, correction, clip).mean(axis=0)
 
 
 def estimates(pool: Pool, estimator: str, spp: int, correction, clip: float) -> list[dict]:
