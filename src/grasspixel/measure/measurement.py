@@ -74,9 +74,13 @@ PILOT_CHART_SEED = 1_000_003
 #: the inner patch areas are about 4 % of the card's bounding box, so the floor costs little.
 MIN_CHART_SPP = 1024
 #: With top-up, a jackknife measurement whose estimated remaining bias is above this share of the
-#: noise target is rendered once more with as many samples again: bias and noise then fit the
-#: target together (0.5^2 + 0.71^2 = 0.75 of its square, with the noise at its 1 / sqrt(2) share).
-BIAS_SHARE = 0.5
+#: noise target is rendered once more with as many samples again. The estimate is the change of the
+#: jackknife over one halving of the samples, the remaining bias if the drift fell as 1 / spp; at a
+#: few spp the renderer's drift falls about as spp^-1/2 (``bench/measurement.py``: tiff drift 0.94,
+#: 0.45 dE00 at 16, 64 spp in the booth at 1 m), and then the remaining bias is 1 / (sqrt(2) - 1) = 2.4 times
+#: the estimate (the benchmark: reported 0.18 - 0.24 against 0.48 - 0.66 at 16 - 28 spp). A quarter of
+#: the target keeps such a bias near 0.6 of it; the top-up costs at most twice the noise's samples.
+BIAS_SHARE = 0.25
 #: Estimators that measure the pixels clipped to the TIFF range (their pilots measure clipped noise).
 CLIPPED = ("tiff", "jackknife", "adaptive")
 #: Seeds of the adaptive estimator's classification render and bright-pixel samples are the
