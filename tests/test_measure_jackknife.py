@@ -127,3 +127,32 @@ def test_jackknife_on_the_renderer_is_nearer_a_converged_render_than_tiff(mitsub
     assert bias_jackknife < 0.75 * bias_tiff
     one = measurement.measure_length(0.0)  # the one measurement's jackknife: seed 0, four parts of 4 spp
     assert one.spp == 16 and all(np.isfinite(one.noise[k]) for k in ("window", "chart", "bias_de00", "removed_de00"))
+
+
+def test_a_length_whose_bias_is_above_its_share_is_rendered_again_with_as_many_samples(mitsuba):
+    """The bias top-up of a quality preset (``BIAS_SHARE``): at a target the measured noise meets but
+    a quarter of which the reported remaining bias exceeds, the length is rendered once more with as
+    many samples (16 -> 32 spp); at a target whose share the bias meets, it is left as it is."""
+    from grasspixel.measure.measurement import BIAS_SHARE, MeasurementSettings, ViewpointMeasurement
+    from grasspixel.render.quality import Quality
+    from grasspixel.scene import GrassMaterials, Viewpoint
+
+    def measure(quality=None):
+        extra = {} if quality is None else {"quality": quality}
+        settings = MeasurementSettings(spp=16, seed=0, estimator="jackknife", **extra)
+        measurement = ViewpointMeasurement("iso3664", Viewpoint(3.0, 60.0), settings,
+                                           materials=GrassMaterials(model="thin"))
+        return measurement.measure_length(0.0, top_up=quality is not None)
+
+    plain = measure()
+    bias, noise = plain.noise["bias_de00"], plain.noise["total"]
+    # targets between "the noise meets it" (no noise top-up above 1.25 x) and "the bias's share does not"
+    low, high = noise / 1.25, bias / BIAS_SHARE
+    print(f"16 spp: noise {noise:.3f}, reported bias {bias:.3f}: bias top-up for targets in ({low:.3f}, {high:.3f})")
+    assert low < high  # at 16 spp in the booth the drift is well above a quarter of the noise
+    topped = measure(Quality("t", float(np.sqrt(low * high)), min_spp=1, pilot_spp=4))
+    kept = measure(Quality("t", 1.1 * max(low, high), min_spp=1, pilot_spp=4))
+    print("topped up:", topped.spp, topped.noise["bias_de00"], "kept:", kept.spp, kept.noise["bias_de00"])
+    assert topped.spp == 32 and kept.spp == 16
+    assert kept.noise["bias_de00"] == pytest.approx(bias)
+    assert topped.noise["window"] < plain.noise["window"]
