@@ -30,6 +30,8 @@ until two doublings agree within a tenth of the target, is reported as the chang
 a half and from a half to the whole pool (``agreed`` when both are within ``--tolerance``).
 The correction is one fit to a chart rendered once at ``--chart-spp`` (the chart's own noise is
 another term, measured by the measurement's chart noise; the errors here are the window's).
+``drift_by_cause`` splits the tiff drift by its two non-linear steps (the clip and the cubic
+correction, each on or off) at 8, 32, 128 and 512 spp: which one makes it.
 
 Then for each preset (draft 0.5, default 0.1 dE00) and estimator: the spp the tool chooses (its pilot
 renders, :meth:`~grasspixel.measure.measurement.ViewpointMeasurement.window_spp`), the error and
@@ -213,6 +215,42 @@ def converged(pool: Pool, correction, clip: float) -> dict:
 MIN_MEASUREMENTS = 4
 
 
+#: The tiff rule's two non-linear steps, each on or off: (clip to the TIFF range, colour correction).
+CAUSES = {"clip and correction": (True, True), "correction only": (False, True), "clip only": (True, False),
+          "neither": (False, False)}
+#: spp at which the drift is split by cause.
+CAUSE_SPP = (8, 32, 128, 512)
+
+
+def drift_by_cause(pool: Pool, correction, clip: float) -> dict:
+    """Which step of the tiff rule makes its drift: the bias of its mean measurement at each of
+    :data:`CAUSE_SPP` (against the same rule on the whole pool: common random numbers) with the clip
+    and the correction each on or off, and the share of pixels whose mean is above the clip (any
+    channel) there and in the whole pool. "neither" (a plain mean) is unbiased: its figure is the
+    method's own floor."""
+    from grasspixel.color import acescg_to_lab, delta_e00
+
+    whole = pool.mean(np.arange(len(pool.spp)))
+    record = {"above_clip_share": {"pool": float((whole.reshape(-1, 3).max(axis=1) > clip).mean())}}
+    for name, (clipped, corrected) in CAUSES.items():
+        def rule(image, corrected=corrected, clipped=clipped):
+            return tiff_value(image, correction if corrected else None, clip if clipped else None)
+
+        converged_lab = acescg_to_lab(rule(whole))
+        record[name] = {}
+        for spp in CAUSE_SPP:
+            blocks = pool.blocks(spp, 1)
+            if len(blocks) < MIN_MEASUREMENTS:
+                continue
+            images = [pool.mean(block[0]) for block in blocks]
+            mean = np.mean([rule(image) for image in images], axis=0)
+            record[name][str(spp)] = float(delta_e00(acescg_to_lab(mean), converged_lab))
+            if clipped and corrected:
+                record["above_clip_share"][str(spp)] = float(np.mean(
+                    [(image.reshape(-1, 3).max(axis=1) > clip).mean() for image in images]))
+    return record
+
+
 def interpolate(levels: list[dict], spp: float, key: str) -> float:
     """``key`` at ``spp``, linear in log(spp) and log(value) between the measured levels around it;
     NaN outside them (the record then says ``measured: false``)."""
@@ -277,6 +315,7 @@ def run_setting(room: str, model: str, viewpoint, length_mm: float, args, render
               "length_mm": length_mm, "window_pixels": int(pool.parts.shape[1] * pool.parts.shape[2]),
               "pool_seconds": pool.seconds, "converged": reference}
     reference["agreed"] = bool(max(reference["changes_de00"]) <= args.tolerance)
+    record["drift_by_cause"] = drift_by_cause(pool, correction, clip)
     for estimator in args.estimators.split(","):
         levels = []
         for spp in sorted({int(v) for v in args.spp.split(",")}):
@@ -300,6 +339,12 @@ def summary(record: dict) -> str:
              f"L={record['length_mm']:g} mm, {record['window_pixels']} px: converged {record['converged']['lab']} "
              f"at {record['converged']['spp']} spp (doublings {record['converged']['changes_de00'][0]:.3f}, "
              f"{record['converged']['changes_de00'][1]:.3f})"]
+    causes = record.get("drift_by_cause")
+    if causes:
+        spps = list(causes["clip and correction"])
+        lines.append(f"  tiff drift at {'/'.join(spps)} spp by cause: " + "; ".join(
+            f"{name} {'/'.join(f'{causes[name][n]:.2f}' for n in spps)}" for name in CAUSES)
+            + f" (pixels above the clip: {causes['above_clip_share']['pool']:.3f} converged)")
     for estimator in [key for key in record if isinstance(record[key], dict) and "presets" in record[key]]:
         for name, p in record[estimator]["presets"].items():
             verdict = {True: "meets", False: "MISSES", None: "beyond the pool"}[p["meets_target"]]
