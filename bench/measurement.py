@@ -31,7 +31,7 @@ a half and from a half to the whole pool (``agreed`` when both are within ``--to
 The correction is one fit to a chart rendered once at ``--chart-spp`` (the chart's own noise is
 another term, measured by the measurement's chart noise; the errors here are the window's).
 ``drift_by_cause`` splits the tiff drift by its two non-linear steps (the clip and the cubic
-correction, each on or off) at 8, 32, 128 and 512 spp: which one makes it.
+correction, each on or off; a plain mean has none) at 8, 32, 128 and 512 spp: which one makes it.
 
 Then for each preset (draft 0.5, default 0.1 dE00) and estimator: the spp the tool chooses (its pilot
 renders, :meth:`~grasspixel.measure.measurement.ViewpointMeasurement.window_spp`), the error and
@@ -216,38 +216,37 @@ MIN_MEASUREMENTS = 4
 
 
 #: The tiff rule's two non-linear steps, each on or off: (clip to the TIFF range, colour correction).
-CAUSES = {"clip and correction": (True, True), "correction only": (False, True), "clip only": (True, False),
-          "neither": (False, False)}
+#: With neither (a plain mean) the measurement is unbiased: against the same samples, exactly 0.
+CAUSES = {"clip and correction": (True, True), "correction only": (False, True), "clip only": (True, False)}
 #: spp at which the drift is split by cause.
 CAUSE_SPP = (8, 32, 128, 512)
 
 
 def drift_by_cause(pool: Pool, correction, clip: float) -> dict:
     """Which step of the tiff rule makes its drift: the bias of its mean measurement at each of
-    :data:`CAUSE_SPP` (against the same rule on the whole pool: common random numbers) with the clip
-    and the correction each on or off, and the share of pixels whose mean is above the clip (any
-    channel) there and in the whole pool. "neither" (a plain mean) is unbiased: its figure is the
-    method's own floor."""
+    :data:`CAUSE_SPP` with the clip and the correction each on or off, against the same rule on the
+    samples those measurements used (common random numbers, as the levels' bias), and the share of
+    pixels whose mean is above the clip (any channel) there and in the whole pool."""
     from grasspixel.color import acescg_to_lab, delta_e00
 
     whole = pool.mean(np.arange(len(pool.spp)))
     record = {"above_clip_share": {"pool": float((whole.reshape(-1, 3).max(axis=1) > clip).mean())}}
-    for name, (clipped, corrected) in CAUSES.items():
-        def rule(image, corrected=corrected, clipped=clipped):
-            return tiff_value(image, correction if corrected else None, clip if clipped else None)
-
-        converged_lab = acescg_to_lab(rule(whole))
+    for name in CAUSES:
         record[name] = {}
-        for spp in CAUSE_SPP:
-            blocks = pool.blocks(spp, 1)
-            if len(blocks) < MIN_MEASUREMENTS:
-                continue
-            images = [pool.mean(block[0]) for block in blocks]
+    for spp in CAUSE_SPP:
+        blocks = pool.blocks(spp, 1)
+        if len(blocks) < MIN_MEASUREMENTS:
+            continue
+        images = [pool.mean(block[0]) for block in blocks]
+        used = pool.mean(np.concatenate([block[0] for block in blocks]))
+        record["above_clip_share"][str(spp)] = float(np.mean(
+            [(image.reshape(-1, 3).max(axis=1) > clip).mean() for image in images]))
+        for name, (clipped, corrected) in CAUSES.items():
+            def rule(image, corrected=corrected, clipped=clipped):
+                return tiff_value(image, correction if corrected else None, clip if clipped else None)
+
             mean = np.mean([rule(image) for image in images], axis=0)
-            record[name][str(spp)] = float(delta_e00(acescg_to_lab(mean), converged_lab))
-            if clipped and corrected:
-                record["above_clip_share"][str(spp)] = float(np.mean(
-                    [(image.reshape(-1, 3).max(axis=1) > clip).mean() for image in images]))
+            record[name][str(spp)] = float(delta_e00(acescg_to_lab(mean), acescg_to_lab(rule(used))))
     return record
 
 
