@@ -19,8 +19,10 @@ engine as every command). Then, for each spp ``n``:
   :func:`grasspixel.measure.adaptive.classify_spp` and :func:`~grasspixel.measure.adaptive.bright_spp`
   give); the pool holds ``total / n`` of them, all independent (their bright parts may overlap);
 - ``bias``: dE00 between the mean of those measurements (in corrected linear RGB) and the converged
-  Lab of the same samples (common random numbers), with an upper bound on its uncertainty (the
-  spread of the measurements over sqrt(2 count));
+  Lab, with an upper bound on its uncertainty (the spread of the measurements over sqrt(2 count)).
+  From 64 spp up the measurements hold the whole pool (common random numbers: only the estimator's
+  non-linearity differs); below, they hold its fine parts only, and the figure also holds the
+  difference between those parts' mean and the whole pool's (noise, except where fireflies are);
 - ``noise``: the mean dE00 between two of them (the quantity a preset's noise target bounds);
 - ``error``: the mean dE00 of one measurement from the converged Lab *without its own samples*
   (independent of it), what a user gets; at least four measurements per level.
@@ -175,9 +177,9 @@ def level_record(rows: list[dict], spp: int, converged_lab) -> dict:
     """Bias, noise and error of the measurements at one spp (see the module docstring).
 
     ``error``: each measurement against the converged render without its own samples (independent
-    of it); ``bias``: the mean of the measurements, which together hold the whole pool's samples,
-    against the converged render of the same samples (common random numbers: what differs is only
-    the estimator's non-linearity); its uncertainty, the spread over sqrt(2 count), is an upper bound.
+    of it); ``bias``: the mean of the measurements against the converged render (of the same samples
+    from 64 spp up, where they hold the whole pool: common random numbers; below, of the whole pool,
+    while they hold its fine parts); its uncertainty, the spread over sqrt(2 count), is an upper bound.
     """
     from grasspixel.color import acescg_to_lab, delta_e00
 
