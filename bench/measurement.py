@@ -41,7 +41,8 @@ bias there (log-interpolated between the levels around it), the samples per leng
 (window + the adaptive's classification and bright pixels), and the ratio to today's noise-only
 cost (tiff at its preset spp). With ``--timed`` one real ``measure_length`` per preset and estimator,
 with top-up, gives the spp the preset ends at and the seconds per length (the viewpoint's chart
-rendered before the clock starts). ``--from-json`` summarises and plots earlier runs.
+rendered before the clock starts). ``--from-json`` summarises and plots earlier runs; ``--markdown``
+writes the tables of docs/rendering.md.
 
 Usage::
 
@@ -60,6 +61,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -356,6 +358,88 @@ def summary(record: dict) -> str:
     return "\n".join(lines)
 
 
+ESTIMATOR_COLUMNS = ("tiff", "jackknife", "adaptive")
+#: spp of the bias / noise table's columns, each with the level to show where the pool has not that one.
+TABLE_SPP = {8: 12, 32: 24, 128: 96, 512: 384, 2048: 1536}
+
+
+def _number(value, digits: int = 2) -> str:
+    return "-" if value is None or value != value else f"{value:.{digits}f}"
+
+
+def _setting(record: dict, units: str = " m") -> str:
+    return (f"{record['room']}, {record['model']}, ({record['distance_m']:g}{units}, {record['angle_deg']:g}), "
+            f"{record['length_mm']:g} mm")
+
+
+def _preset_cell(preset: dict, estimator: str) -> str:
+    verdict = "" if preset["meets_target"] is None else (" ok" if preset["meets_target"] else " **miss**")
+    cell = f"{preset['spp']} spp: {_number(preset['error_de00'])} / {_number(preset['bias_de00'])}{verdict}"
+    if estimator != "tiff":
+        cell += f", x{_number(preset['cost_vs_tiff'], 1)}"
+    if "seconds_per_length" in preset:
+        cell += f", {preset['seconds_per_length']:.1f} s"
+    return cell
+
+
+def preset_table(records: list[dict]) -> list[str]:
+    """Per setting and preset: each estimator's spp, error / bias, cost and seconds (docs/rendering.md)."""
+    lines = ["| room, model, view (px) | converged L\\*a\\*b\\* (doublings) | preset | "
+             + " | ".join(f"{e} (default)" if e == "jackknife" else e for e in ESTIMATOR_COLUMNS) + " |",
+             "| --- | --- | --- | " + " | ".join("---" for _ in ESTIMATOR_COLUMNS) + " |"]
+    for record in records:
+        c = record["converged"]
+        for quality in record["tiff"]["presets"]:
+            first = quality == next(iter(record["tiff"]["presets"]))
+            head = f"{_setting(record)} ({record['window_pixels']})" if first else ""
+            conv = (f"({', '.join(f'{v:.2f}' for v in c['lab'])}) at {c['spp']} spp "
+                    f"({_number(c['changes_de00'][0])}, {_number(c['changes_de00'][1])})") if first else ""
+            cells = [_preset_cell(record[e]["presets"][quality], e) if e in record else "not run"
+                     for e in ESTIMATOR_COLUMNS]
+            goal = record["tiff"]["presets"][quality]["noise_target_de00"]
+            lines.append(f"| {head} | {conv} | {quality} ({goal:g}) | " + " | ".join(cells) + " |")
+    return lines
+
+
+def level_table(records: list[dict]) -> list[str]:
+    """Bias / noise per estimator at the spp of :data:`TABLE_SPP`."""
+    lines = ["| room, model, view | estimator | " + " | ".join(f"{n} spp" for n in TABLE_SPP) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in TABLE_SPP) + " |"]
+    for record in records:
+        for estimator in [e for e in ESTIMATOR_COLUMNS if e in record]:
+            by = {level["spp"]: level for level in record[estimator]["levels"]}
+            cells = []
+            for spp, other in TABLE_SPP.items():
+                level = by.get(spp) or by.get(other)
+                cells.append("-" if level is None else f"{_number(level['bias_de00'])} / {_number(level['noise_de00'])}"
+                             + ("" if level is None or level["spp"] == spp else f" ({level['spp']})"))
+            name = _setting(record, "") if estimator == "tiff" else ""
+            lines.append(f"| {name} | {estimator} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def cause_table(records: list[dict]) -> list[str]:
+    """The tiff drift split by cause (:func:`drift_by_cause`), for the records that have it."""
+    lines = ["| room, model, view, length | " + " | ".join(
+                 f"{name} (the paper's)" if name == "clip and correction" else name for name in CAUSES)
+             + " | pixels above the clip at 8 spp / converged |",
+             "| --- | " + " | ".join("---" for _ in CAUSES) + " | --- |"]
+    for record in records:
+        causes = record.get("drift_by_cause")
+        if not causes or any(name not in causes for name in CAUSES):
+            continue
+        cells = [" / ".join(_number(causes[name].get(str(n))) for n in CAUSE_SPP) for name in CAUSES]
+        share = causes["above_clip_share"]
+        lines.append(f"| {_setting(record, '')} | " + " | ".join(cells)
+                     + f" | {100 * share.get('8', math.nan):.1f} % / {100 * share['pool']:.1f} % |")
+    return lines
+
+
+def markdown(records: list[dict]) -> str:
+    """The three tables of docs/rendering.md's benchmark section, for ``--markdown``."""
+    return "\n\n".join("\n".join(table(records)) for table in (preset_table, level_table, cause_table)) + "\n"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="thin model, booth, (3 m, 60 deg), 0 mm, 8448 spp pool")
@@ -375,6 +459,7 @@ def main(argv=None) -> int:
     parser.add_argument("--timed", action="store_true", help="one real measure_length per preset (seconds, top-up)")
     parser.add_argument("--json", default=None, help="also write the JSON here")
     parser.add_argument("--plot", default=None, help="write a PNG of error and bias against spp")
+    parser.add_argument("--markdown", default=None, help="write the tables of docs/rendering.md here")
     parser.add_argument("--from-json", default=None, help="comma list of earlier --json outputs: no renders, "
                         "their settings summarised (and plotted with --plot) together")
     args = parser.parse_args(argv)
@@ -384,6 +469,8 @@ def main(argv=None) -> int:
             print(summary(record), flush=True)
         if args.plot:
             plot({"settings": records}, args.plot)
+        if args.markdown:
+            Path(args.markdown).write_text(markdown(records), encoding="utf-8")
         return 0
     if args.quick:
         args.rooms, args.models, args.viewpoints = "iso3664", "thin", "3:60"
@@ -412,6 +499,8 @@ def main(argv=None) -> int:
             handle.write(text)
     if args.plot:
         plot(result, args.plot)
+    if args.markdown:
+        Path(args.markdown).write_text(markdown(records), encoding="utf-8")
     for record in records:
         print(summary(record), flush=True)
     return 0
@@ -450,7 +539,7 @@ def plot(result: dict, path: str) -> None:
     for axis in axes.ravel()[len(settings):]:
         axis.axis("off")
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    figure.savefig(path, dpi=80)
 
 
 if __name__ == "__main__":
