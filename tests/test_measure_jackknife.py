@@ -149,7 +149,7 @@ def test_a_length_whose_bias_is_above_its_share_is_rendered_again_with_as_many_s
     # targets between "the noise meets it" (no noise top-up above 1.25 x) and "the bias's share does not"
     low, high = noise / 1.25, bias / BIAS_SHARE
     print(f"16 spp: noise {noise:.3f}, reported bias {bias:.3f}: bias top-up for targets in ({low:.3f}, {high:.3f})")
-    assert low < high  # at 16 spp in the booth the drift is well above a quarter of the noise
+    assert low < high  # such targets exist: at 16 spp in the booth the reported bias is above a fifth of the noise
     topped = measure(Quality("t", float(np.sqrt(low * high)), min_spp=1, pilot_spp=4))
     kept = measure(Quality("t", 1.1 * max(low, high), min_spp=1, pilot_spp=4))
     print("topped up:", topped.spp, topped.noise["bias_de00"], "kept:", kept.spp, kept.noise["bias_de00"])
