@@ -23,7 +23,7 @@ ALLOWED = {
     "tables": {"color"} | BASE,
     "pixel": {"errors", "fileio"},
     "scene": {"color", "pixel"} | BASE,
-    "render": {"color"} | BASE,
+    "render": {"color", "pixel", "scene"} | BASE,
     "measure": {"color", "pixel", "scene", "render", "tables"} | BASE,
     "mapping": {"color"} | BASE,
     "calibrate": {"color", "pixel", "scene", "render", "measure", "tables", "mapping"} | BASE,
@@ -121,3 +121,40 @@ def test_the_size_checker_sees_a_long_function_and_a_long_parameter_list():
     assert _oversized_functions(many) == [f"<source>:1 f (2 lines, {MAX_PARAMETERS + 1} parameters)"]
     nested = f"def outer():\n    def inner({names}, one_more):\n        pass\n"
     assert _oversized_functions(nested) == [f"<source>:2 inner (2 lines, {MAX_PARAMETERS + 1} parameters)"]
+
+
+#: What reaches a render engine directly: only the render service (src/grasspixel/render/) may use these.
+ENGINE_ENTRY_POINTS = {"Renderer", "CyclesRenderer", "default_renderer", "render_window", "render_frame",
+                       "render_pixels", "engine_class"}
+
+
+def _engine_reaches(path: Path) -> list[str]:
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("grasspixel.render"):
+            found += [alias.name for alias in node.names if alias.name in ENGINE_ENTRY_POINTS]
+        if isinstance(node, ast.Attribute) and node.attr == "render":
+            owner = node.value
+            if isinstance(owner, ast.Name) and owner.id in ("mi", "mitsuba"):
+                found.append(f"{owner.id}.render")
+            if isinstance(owner, ast.Attribute) and owner.attr == "render":  # bpy.ops.render.render
+                found.append("ops.render.render")
+    return found
+
+
+def test_only_the_render_service_calls_the_engines():
+    """One render path (issue 23): every caller outside render/ renders through RenderService."""
+    wrong = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        inside = path.relative_to(PACKAGE).parts
+        if inside[0] == "render" or inside == ("__init__.py",):
+            continue  # the service and its engines; the lazy public API re-exports them for users
+        wrong += [f"{path.relative_to(PACKAGE)}: {name}" for name in _engine_reaches(path)]
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_engine_check_sees_a_direct_render(tmp_path):
+    module = tmp_path / "m.py"
+    module.write_text("from grasspixel.render.engine import Renderer\nimport mitsuba as mi\nmi.render(s)\n"
+                      "bpy.ops.render.render()\n")
+    assert sorted(_engine_reaches(module)) == ["Renderer", "mi.render", "ops.render.render"]

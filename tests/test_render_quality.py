@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from grasspixel.errors import InputError
-from grasspixel.render.engine import Renderer
+from grasspixel.render.service import RenderService
 from grasspixel.measure.sweep import measure_noise_de00
 from grasspixel.render.quality import (
     NOISE_CONSTANT_DE00,
@@ -50,13 +50,13 @@ def test_chart_spp_matches_patch_noise_to_window_noise():
 def test_noise_falls_as_one_over_root_samples(mitsuba, furnace_scene):
     """The model noise ~ K / sqrt(spp * pixels) that the presets rest on, measured on a furnace."""
     scene = furnace_scene(rho=(0.6, 0.4, 0.2))
-    renderer = Renderer()
+    service = RenderService()
     window = (1219, 810, 1251, 826)  # 32 x 16 px
     constants = {}
     for spp in (4, 64):
         # dE00 of one seed pair is one draw of a |normal|-like variable: average several pairs
         noise = np.mean([measure_noise_de00(scene, window, spp, seeds=(2 * k + 1, 2 * k + 2), max_depth=8,
-                                            renderer=renderer) for k in range(8)])
+                                            service=service) for k in range(8)])
         constants[spp] = noise_constant(noise, spp, window)
     # K is the same at 16x the samples within the spread of an 8-pair average (~ 1 / sqrt(8) each)
     ratio = constants[64] / constants[4]

@@ -52,6 +52,9 @@ def register(subparsers) -> None:
     parser.add_argument("--correction", default="plantcv", help="colour correction method (default plantcv)")
     parser.add_argument("--model", choices=MATERIAL_MODELS, default="subsurface",
                         help="grass material model: subsurface (default, Table 2), refractive or the cheaper thin one")
+    from grasspixel.commands.render import add_engine_argument
+
+    add_engine_argument(parser)
     parser.add_argument("--cache", default=None, help="render cache folder (default: the user cache folder)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the render cache")
     parser.add_argument("--out", required=True, help="output folder")
@@ -232,7 +235,8 @@ def run(args: argparse.Namespace) -> int:
     cache = RenderCache(args.cache, enabled=not args.no_cache)
     factory = make_evaluator_factory(environment=environment, spp=args.spp, quality=quality.name, seed=args.seed,
                                      max_depth=args.max_depth, cache=cache, correction_method=args.correction,
-                                     chart=CHART_NAME, materials=GrassMaterials(model=args.model))
+                                     chart=CHART_NAME, materials=GrassMaterials(model=args.model),
+                                     engine=args.engine)
     evaluators = [factory(t) for t in targets]
 
     out = Path(args.out)

@@ -105,8 +105,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="synthetic reference: simulated spectral photographs (default) or the twin's own "
                         "RGB renders")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    from grasspixel.commands.render import add_engine_argument
     from grasspixel.commands.run import add_cluster_arguments
 
+    add_engine_argument(parser, default=None)
     add_cluster_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -120,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
 
     cluster = cluster_settings(args)
     data = demo_experiment(quick=args.quick, reference=args.reference)
+    if args.engine is not None:
+        data.setdefault("render", {})["engine"] = args.engine
     config = parse_experiment(data, Path.cwd(), default_name=data["experiment"]["name"])
     check_output_locations(args.out if args.out is not None else config.output, args.cache)
     console = Console(stderr=True)

@@ -31,6 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--cache", type=Path, default=None,
                         help="render cache folder (default: $XDG_CACHE_HOME/grasspixel)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    from grasspixel.commands.render import add_engine_argument
+
+    add_engine_argument(parser, default=None)
     parser.add_argument("--closeups", action="store_true",
                         help="also render close-ups of the pixel into closeups/ ([report] closeups = true; "
                         "its closeup_* keys set lengths, size and spp)")
@@ -89,10 +92,12 @@ def run(args: argparse.Namespace) -> int:
 
     cluster = cluster_settings(args)
     config = load_experiment(args.experiment)
-    if args.closeups:
-        import dataclasses
+    import dataclasses
 
+    if args.closeups:
         config = dataclasses.replace(config, closeups=True)
+    if args.engine is not None:
+        config = dataclasses.replace(config, engine=args.engine)
     check_output_locations(args.out if args.out is not None else config.output, args.cache,
                            "--out" if args.out is not None else "experiment.output")
     console = Console(stderr=True)

@@ -64,7 +64,6 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from grasspixel.fileio import check_writable_dir, write_json
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.render.backend import active_variant, ensure_mitsuba
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
     from grasspixel.measure.sweep import parse_lengths, reference_chart_rgb
@@ -78,14 +77,14 @@ def run(args: argparse.Namespace) -> int:
     design = GrassPixelDesign()
     lengths = parse_lengths(args.lengths, design.max_green_length_mm)
     check_writable_dir(args.out, "--out")
-    ensure_mitsuba()
     environment = environment_from_name(args.environment)
     target = None
     if args.chart is not None:
         target = reference_chart_rgb(args.chart, environment.name, viewpoint.distance_m, viewpoint.angle_deg)
 
     settings = MeasurementSettings(quality=quality, spp=args.spp, seed=args.seed, max_depth=args.max_depth,
-                                   crop=args.crop, crop_size=args.crop_size, estimator=args.estimator)
+                                   crop=args.crop, crop_size=args.crop_size, estimator=args.estimator,
+                                   engine=args.engine)
     measurement = ViewpointMeasurement(environment, viewpoint, settings, design=design, materials=materials,
                                        target_chart_rgb=target, cache=RenderCache(args.cache))
     result = measurement.sweep(lengths, chart_image_spp=CHART_PREVIEW_SPP, progress=not args.no_progress)
@@ -101,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         write_exr(out / "windows" / "chart.exr", result.chart_image)
         write_png_preview(out / "windows" / "chart.png", result.chart_image, None)
     write_json(out / "sweep.json", {
-        "command": "sweep", "variant": active_variant(), "environment": environment.describe(),
+        "command": "sweep", "engine": settings.engine, "variant": measurement.service.engine_tag(), "environment": environment.describe(),
         "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
         "lengths_mm": list(lengths), "spp": result.spp, "chart_spp": result.chart_spp,
         "seed": result.seed, "max_depth": result.max_depth, "quality": quality.name,

@@ -153,6 +153,10 @@ SCHEMA: dict[str, dict[str, str]] = {
         "spp": "samples per pixel (overrides preset)",
         "seed": "random seed of the renders (default 0)",
     },
+    "render": {
+        "engine": "the render engine of the twin: mitsuba (default) or cycles (Blender Cycles, random-walk "
+                  "sub-surface scattering as the paper's Redshift); grasspixel.render.service.ENGINES",
+    },
     "measurement": {
         "estimator": "how a rendered window becomes one Lab: jackknife (the tiff measurement with its 1 / spp drift "
                      "removed), tiff (clipped pixel means, as a 16-bit TIFF), adaptive (the converged render's "
@@ -269,6 +273,7 @@ class ExperimentConfig:
     material_model: str = "subsurface"
     scattering_radius_mm: float = 0.1
     estimator: str = field(default_factory=lambda: setting_default("estimator"))
+    engine: str = field(default_factory=lambda: setting_default("engine"))
     crop: str = field(default_factory=lambda: setting_default("crop"))
     crop_size: float = field(default_factory=lambda: setting_default("crop_size"))
     pixel_top_height_m: float = field(default_factory=lambda: DEFAULT_PIXEL_TOP_HEIGHT_M)
@@ -319,6 +324,14 @@ def _measurement(table: Any) -> dict[str, Any]:
         "crop_size": number("measurement.crop_size", table.get("crop_size", setting_default("crop_size")),
                             0.0, 1.0, low_open=True),
     }
+
+
+def _render(table: Any) -> dict[str, Any]:
+    """``[render]``: the engine of every render of the twin (:data:`grasspixel.render.service.ENGINES`)."""
+    from grasspixel.render.service import ENGINES
+
+    table = check_keys("render", table, SCHEMA["render"])
+    return {"engine": string("render.engine", table.get("engine", setting_default("engine")), tuple(ENGINES))}
 
 
 def _pixel_top_height_m(views: dict[str, Any], camera_height_m: float) -> float:
@@ -449,6 +462,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         levels=levels, tolerance=tolerance, chart=chart,
         material_model=material_model, scattering_radius_mm=radius, **calibration,
         pixel_top_height_m=pixel_top_height, **_measurement(data.get("measurement", {})),
+        **_render(data.get("render", {})),
         **_report(data.get("report", {}), max_length),
     )
 

@@ -148,7 +148,7 @@ class SimulatorSettings:
 
         return cls(sampling=MeasurementSettings(quality=config.quality_preset, spp=config.spp, seed=config.seed,
                                                 chart=config.chart, estimator=config.estimator, crop=config.crop,
-                                                crop_size=config.crop_size),
+                                                crop_size=config.crop_size, engine=config.engine),
                    design=design,
                    materials=GrassMaterials(model=config.material_model,
                                             scattering_radius_mm=config.scattering_radius_mm),
@@ -566,9 +566,7 @@ class ExperimentChain:
         linear ACEScg image of each length."""
         import dataclasses
 
-        from grasspixel.render.backend import active_variant, ensure_mitsuba
-        from grasspixel.render.cache import render_key
-        from grasspixel.render.engine import Renderer
+        from grasspixel.render.service import RenderService
         from grasspixel.scene import build_scene
         from grasspixel.scene.camera import CLOSEUP_ELEVATION_DEG, closeup_view
 
@@ -580,19 +578,17 @@ class ExperimentChain:
         if fitted is not None:
             materials = dataclasses.replace(materials, yellow_scattering_color=tuple(fitted.yellow),
                                             green_scattering_color=tuple(fitted.green))
-        ensure_mitsuba()
-        renderer = Renderer(max_scenes=1)  # one close-up scene loaded at a time
+        sampling = state.simulator.sampling
+        service = RenderService(sampling.engine, state.cache, max_scenes=1)  # one close-up scene loaded at a time
         images: dict[float, np.ndarray] = {}
         for length in config.closeup_lengths_mm:
             state.progress.describe(f"close-up   {length:g} mm")
             scene = build_scene(state.design, float(length), viewpoint, state.environments[first.environment],
                                 materials, chart=None, camera=camera, pixel_top_height_m=config.pixel_top_height_m)
-            depth = state.simulator.sampling.depth_for(scene)
-            key = render_key(scene.describe(), None, config.closeup_spp, config.seed, depth, str(active_variant()))
-            images[float(length)] = state.cache.get_or_render(
-                key, lambda: renderer.render_window(scene, None, config.closeup_spp, config.seed, depth))
+            images[float(length)] = service.render_window(scene, None, config.closeup_spp, config.seed,
+                                                          sampling.depth_for(scene))
             state.progress.advance(1)
-        renderer.clear()
+        service.clear()
         return images
 
     def report(self, state: RunState) -> Path | None:

@@ -301,11 +301,12 @@ def trace_window(scene: Any, window_px: Sequence[int], rays_per_pixel: int = 4) 
     >>> into
     1.0
     """
-    from grasspixel.render import Renderer, ensure_mitsuba
+    from grasspixel.render import ensure_mitsuba
+    from grasspixel.render.service import RenderService
     from grasspixel.scene import PIXEL_SHAPE_IDS
 
     mi = ensure_mitsuba()
-    mi_scene, sensor, (x0, y0, x1, y1) = Renderer().prepare(scene, tuple(window_px), 1, 0, 8)
+    mi_scene, sensor, (x0, y0, x1, y1) = RenderService().prepared_mitsuba_scene(scene, window_px)
     width, height = x1 - x0, y1 - y0
     rng = np.random.default_rng(7)
     count = width * height * rays_per_pixel

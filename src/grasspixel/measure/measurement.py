@@ -20,7 +20,7 @@ What is fixed here, once:
   candidate of a calibration and the sweep of its result share one spp per viewpoint and model
   (common random numbers), whatever lengths or colours are measured;
 - every render goes through the content-hash render cache (:class:`grasspixel.render.cache.RenderCache`)
-  and one :class:`grasspixel.render.Renderer`, so a command killed at any moment and started again
+  and one :class:`grasspixel.render.service.RenderService`, so a command killed at any moment and started again
   redoes no finished render.
 """
 
@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from grasspixel.errors import InputError
 from grasspixel.measure.crop import DEFAULT_CROP
 from grasspixel.render.quality import Quality, get_quality
+from grasspixel.render.service import DEFAULT_ENGINE, RenderService, path_depth, validate_engine
 
 __all__ = [
     "DEFAULT_LENGTHS_MM",
@@ -124,6 +125,9 @@ class MeasurementSettings:
         centred square wholly inside the pixel as it is seen with its grass, shrunk to ``crop_size``
         of its side), ``"top"`` (the same inside the projected foundation top), ``"bbox"`` or
         ``"seen"`` (bounding boxes of the top and of the pixel as seen).
+    engine
+        The render engine, a name of :data:`grasspixel.render.service.ENGINES` (``mitsuba``, the
+        default, or ``cycles``).
     """
 
     quality: str | Quality = "default"
@@ -137,9 +141,11 @@ class MeasurementSettings:
     top_up: bool | None = None
     crop: str = DEFAULT_CROP
     crop_size: float = 1.0
+    engine: str = DEFAULT_ENGINE
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "quality", get_quality(self.quality))
+        object.__setattr__(self, "engine", validate_engine(self.engine))
         if self.spp is not None and (int(self.spp) != self.spp or self.spp < 1):
             raise InputError(f"spp: {self.spp!r} must be an integer >= 1 (or None: from the quality)")
         if int(self.seed) != self.seed or not 0 <= self.seed < 2**30:
@@ -157,12 +163,9 @@ class MeasurementSettings:
         object.__setattr__(self, "crop_size", check_crop_size(self.crop_size))
 
     def depth_for(self, scene: Any) -> int:
-        """The path depth of ``scene``: explicit, else the quality's, else the scene's own."""
-        if self.max_depth is not None:
-            return int(self.max_depth)
-        if self.quality.max_depth is not None:
-            return int(self.quality.max_depth)
-        return int(getattr(scene, "default_max_depth", 64))
+        """The path depth of ``scene``: explicit, else the quality's, else the scene's own
+        (:func:`grasspixel.render.service.path_depth`, the one rule)."""
+        return path_depth(scene, self.max_depth, self.quality.max_depth)
 
     @property
     def part_count(self) -> int:
@@ -254,7 +257,8 @@ class ViewpointMeasurement:
     target_chart_rgb
         (n, 3) linear ACEScg target of the correction; None: the datasheet ``reflectance_acescg``.
     renderer
-        The :class:`grasspixel.render.Renderer` (default: a new one keeping 4 loaded scenes).
+        An engine instance to share (default: a new engine of ``settings.engine`` keeping 4 loaded
+        scenes); the measurement renders through its :class:`grasspixel.render.service.RenderService`.
     cache
         A :class:`grasspixel.render.cache.RenderCache` (default: memory only, nothing on disk).
     **scene_options
@@ -266,8 +270,6 @@ class ViewpointMeasurement:
                  renderer: Any = None, cache: Any = None, **scene_options: Any) -> None:
         from grasspixel.color import get_chart
         from grasspixel.pixel import GrassPixelDesign
-        from grasspixel.render.cache import RenderCache
-        from grasspixel.render.engine import Renderer
         from grasspixel.scene import GrassMaterials, environment_from_name
 
         self.settings = settings if settings is not None else MeasurementSettings()
@@ -275,8 +277,7 @@ class ViewpointMeasurement:
         self.viewpoint = viewpoint
         self.design = GrassPixelDesign() if design is None else design
         self.materials = GrassMaterials() if materials is None else materials
-        self.renderer = renderer if renderer is not None else Renderer(max_scenes=4)
-        self.cache = cache if cache is not None else RenderCache(enabled=False, memory_entries=0)
+        self.service = RenderService(renderer if renderer is not None else self.settings.engine, cache, max_scenes=4)
         self.scene_options = dict(scene_options)
         self.chart_data = get_chart(self.settings.chart)
         self.target_chart_rgb = self._check_target(target_chart_rgb)
@@ -285,7 +286,21 @@ class ViewpointMeasurement:
         self._chart: ChartState | None = None
         self._spp: tuple[int, float | None] | None = None
         self._corrections: dict[bytes, tuple[Any, list[Any]]] = {}
-        self.render_seconds = 0.0
+
+    @property
+    def renderer(self) -> Any:
+        """The render engine (shared by measurements of other seeds of this viewpoint)."""
+        return self.service.engine
+
+    @property
+    def cache(self) -> Any:
+        """The render cache of :attr:`service`."""
+        return self.service.cache
+
+    @property
+    def render_seconds(self) -> float:
+        """Seconds spent rendering (cache misses) by this measurement."""
+        return self.service.render_seconds
 
     # --- inputs --------------------------------------------------------------------------------
     def _check_target(self, target: ArrayLike | None) -> NDArray[np.float64]:
@@ -343,52 +358,18 @@ class ViewpointMeasurement:
         """Drop the built scenes and the loaded Mitsuba scenes (the chart and spp are kept)."""
         self._scenes.clear()
         self._chart_scene = None
-        self.renderer.clear()
+        self.service.clear()
 
     # --- rendering -----------------------------------------------------------------------------
     def render(self, scene: Any, window_px: Sequence[int], spp: int, seed: int, max_depth: int | None = None) -> NDArray[np.float32]:
-        """One window of ``scene`` through the render cache (the only render call of the measurement)."""
-        from grasspixel.render.backend import active_variant, ensure_mitsuba
-        from grasspixel.render.cache import render_key
-
-        ensure_mitsuba()
-        window = tuple(int(v) for v in window_px)
+        """One window of ``scene`` through the render service (the only render call of the measurement)."""
         depth = self.settings.depth_for(scene) if max_depth is None else int(max_depth)
-        key = render_key(scene.describe(), window, int(spp), int(seed), depth, str(active_variant()))
-
-        def render() -> NDArray[np.float32]:
-            start = time.perf_counter()
-            image = self.renderer.render_window(scene, window, int(spp), int(seed), depth)
-            self.render_seconds += time.perf_counter() - start
-            return image
-
-        return self.cache.get_or_render(key, render, shape=(window[3] - window[1], window[2] - window[0], 3))
+        return self.service.render_window(scene, window_px, int(spp), int(seed), depth)
 
     def render_bright(self, scene: Any, window_px: Sequence[int], pixels_xy: ArrayLike, spp: int,
                       seed: int) -> NDArray[np.float32]:
-        """Per-pixel means (n, 3) of listed pixels at ``spp`` (the adaptive estimator's), through the cache."""
-        import hashlib
-
-        from grasspixel.render.backend import active_variant, ensure_mitsuba
-        from grasspixel.render.cache import render_key
-
-        ensure_mitsuba()
-        pixels = np.ascontiguousarray(np.asarray(pixels_xy, dtype=np.int64).reshape(-1, 2))
-        if len(pixels) == 0:
-            return np.zeros((0, 3), dtype=np.float32)
-        window = tuple(int(v) for v in window_px)
-        depth = self.settings.depth_for(scene)
-        listed = {"scene": scene.describe(), "pixels_sha256": hashlib.sha256(pixels.tobytes()).hexdigest(),
-                  "render": "render_pixels"}
-        key = render_key(listed, window, int(spp), int(seed), depth, str(active_variant()))
-
-        def render() -> NDArray[np.float32]:
-            start = time.perf_counter()
-            values = self.renderer.render_pixels(scene, window, pixels, int(spp), int(seed), depth)
-            self.render_seconds += time.perf_counter() - start
-            return np.asarray(values, dtype=np.float32).reshape(-1, 1, 3)
-
-        return np.asarray(self.cache.get_or_render(key, render, shape=(len(pixels), 1, 3))).reshape(-1, 3)
+        """Per-pixel means (n, 3) of listed pixels at ``spp`` (the adaptive estimator's), through the service."""
+        return self.service.render_pixels(scene, window_px, pixels_xy, int(spp), int(seed), self.settings.depth_for(scene))
 
     def render_chart_patches(self, spp: int, seed: int) -> NDArray[np.float64]:
         """Patch means (n, 3) of the chart, rendering only the sampled inner part of each patch."""

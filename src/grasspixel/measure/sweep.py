@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
-from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
+from grasspixel.render.service import RenderService
 from grasspixel.measure.measurement import (DEFAULT_LENGTHS_MM, ESTIMATORS, TIFF_CLIP, MeasurementSettings,
                                             ViewpointMeasurement, split_settings)
 from grasspixel.render.quality import Quality
@@ -248,8 +248,7 @@ def chart_patch_crops(chart_scene: Any, inset: float = 0.25) -> list[tuple[tuple
     windows = patch_windows(chart_scene.chart_patch_boxes_px, inset)
     width = max(w[2] - w[0] for w in windows)
     height = max(w[3] - w[1] for w in windows)
-    frame_w = int(getattr(getattr(chart_scene, "camera", None), "width_px", FRAME_WIDTH_PX))
-    frame_h = int(getattr(getattr(chart_scene, "camera", None), "height_px", FRAME_HEIGHT_PX))
+    _, _, frame_w, frame_h = RenderService.frame_window(chart_scene)
     crops = []
     for x0, y0, x1, y1 in windows:
         cx0 = min(max(0, x0), frame_w - width)
@@ -464,14 +463,14 @@ def measure_noise_de00(
     seeds: tuple[int, int] = (1, 2),
     correction: Any = None,
     max_depth: int = 64,
-    renderer: Any = None,
+    service: Any = None,
 ) -> float:
     """Render ``window_px`` of ``scene`` with two seeds; dE00 between the two window Lab values.
 
     Parameters
     ----------
     scene
-        A scene for :func:`grasspixel.render.engine.render_window`.
+        A scene (:class:`grasspixel.scene.SceneDescription`).
     window_px
         Full-frame window.
     spp
@@ -480,15 +479,14 @@ def measure_noise_de00(
         The two seeds.
     correction
         A colour correction applied before measuring (None: the uncorrected render).
+    service
+        The :class:`grasspixel.render.service.RenderService` that renders (None: a new one).
     """
     from grasspixel.color import delta_e00
     from grasspixel.measure.window import image_to_lab
-    from grasspixel.render.engine import render_window
 
-    labs = [
-        image_to_lab(render_window(scene, window_px, spp, seed, max_depth, renderer), correction)
-        for seed in seeds
-    ]
+    service = service if service is not None else RenderService()
+    labs = [image_to_lab(service.render_window(scene, window_px, spp, seed, max_depth), correction) for seed in seeds]
     return float(delta_e00(labs[0], labs[1]))
 
 
@@ -574,7 +572,8 @@ def sweep(
         The settings' fields (see ``settings``), else keyword arguments of
         :class:`~grasspixel.measure.measurement.ViewpointMeasurement`: ``target_chart_rgb`` ((n, 3)
         linear ACEScg target of the correction; None: the datasheet ``reflectance_acescg``),
-        ``renderer`` (whose scene cache to use; default: a new one), ``cache`` (a
+        ``renderer`` (an engine instance whose loaded scenes to share; default: a new engine of
+        the settings' ``engine``), ``cache`` (a
         :class:`grasspixel.render.cache.RenderCache` every render goes through; default: memory
         only) and the ``build_scene`` options (``camera``, ``pixel_top_height_m``).
 

@@ -272,19 +272,17 @@ def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = Non
     """
     from grasspixel.fileio import write_json
     from grasspixel.render.backend import ensure_mitsuba, select_variant
-    from grasspixel.render.cache import RenderCache, render_key
-    from grasspixel.render.engine import Renderer
+    from grasspixel.render.cache import RenderCache
+    from grasspixel.render.service import RenderService
 
     variant = select_variant(spectral=True)
     ensure_mitsuba(variant)
-    renderer = Renderer(variant=variant)
-    cache = RenderCache(job.cache_dir)
+    # the spectral reference stays on Mitsuba's spectral mode, whatever engine the twin uses
+    service = RenderService("mitsuba", RenderCache(job.cache_dir), variant=variant)
     photo_design = dataclasses.replace(job.design, seed=int(job.design.seed) + int(job.settings.design_seed_offset))
 
     def render(scene: SpectralScene, window: Sequence[int], spp: int, seed: int) -> NDArray[np.float32]:
-        depth = scene.description.default_max_depth
-        key = render_key(scene.describe(), window, spp, seed, depth, variant)
-        image = cache.get_or_render(key, lambda: renderer.render_window(scene, window, spp, seed, depth))
+        image = service.render_window(scene, window, spp, seed, scene.description.default_max_depth)
         if progress is not None:
             progress(1)
         return image

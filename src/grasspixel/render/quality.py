@@ -226,7 +226,7 @@ def pilot_spp(
     spp: int = 4,
     correction: Any = None,
     max_depth: int | None = None,
-    renderer: Any = None,
+    service: Any = None,
     seeds: tuple[int, int] = (1_000_001, 1_000_002),
     clip: float | None = None,
     render: Any = None,
@@ -236,18 +236,17 @@ def pilot_spp(
     Each scene (for example the shortest and the longest green length of a sweep) is rendered
     twice at ``spp`` with ``seeds`` (kept apart from the seeds of real renders); K is the largest
     ``estimate_noise_de00 * sqrt(spp * pixels)`` among them. ``render(scene, window, spp, seed,
-    max_depth)`` renders (default :func:`grasspixel.render.engine.render_window` with ``renderer``;
-    the measurement passes its cached render).
+    max_depth)`` renders (default: ``service.render_window``, a new
+    :class:`grasspixel.render.service.RenderService` when None; the measurement passes its own).
     """
-    from grasspixel.render.engine import render_window
+    from grasspixel.render.service import RenderService, path_depth
 
     if render is None:
-        def render(scene, window, spp, seed, depth):
-            return render_window(scene, window, spp, seed, depth, renderer)
+        render = (service if service is not None else RenderService()).render_window
 
     constants = []
     for scene in scenes:
-        depth = max_depth if max_depth is not None else getattr(scene, "default_max_depth", 64)
+        depth = path_depth(scene, max_depth)
         pair = [render(scene, window_px, spp, seed, depth) for seed in seeds]
         noise = estimate_noise_de00(pair[0], pair[1], correction, clip=clip)
         constants.append(noise_constant(noise, spp, window_px))
