@@ -33,10 +33,12 @@ hiding it.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -289,8 +291,16 @@ class SceneDescription:
         return materials.parameter_values({p: PIXEL_SHAPE_IDS[p] for p in ("yellow", "green")})
 
     def with_materials(self, materials: GrassMaterials) -> "SceneDescription":
-        """The same scene with other materials (geometry is reused, not rebuilt)."""
-        return dataclasses.replace(self, materials=materials)
+        """The same scene with other materials (geometry, windows and their digests are reused).
+
+        A shallow copy with the materials replaced: nothing :meth:`__post_init__` computes depends
+        on the materials, and a calibration asks for hundreds of candidates of one scene.
+        """
+        if materials is self.materials:
+            return self
+        clone = copy.copy(self)
+        object.__setattr__(clone, "materials", materials)
+        return clone
 
     def chart_scene(self) -> "SceneDescription":
         """The chart-only scene of this view (no pixel): one chart render per viewpoint/environment."""
@@ -300,7 +310,12 @@ class SceneDescription:
 
     # --- description ---------------------------------------------------------------------------
     def mesh_sha256(self) -> str | None:
-        """Digest of the pixel meshes (vertices and faces of every part)."""
+        """Digest of the pixel meshes (vertices and faces of every part); computed once per scene
+        and shared by its :meth:`with_materials` copies."""
+        return self._mesh_sha256
+
+    @cached_property
+    def _mesh_sha256(self) -> str | None:
         if self.geometry is None:
             return None
         digest = hashlib.sha256()

@@ -50,11 +50,12 @@ little more; ``tests/test_scene_lighting.py`` measures the total with Mitsuba's 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -217,8 +218,10 @@ def read_equirect(path: str | os.PathLike) -> tuple[NDArray[np.float32], str]:
     return _read_equirect_cached(str(resolved), resolved.stat().st_mtime)
 
 
+@lru_cache(maxsize=8)
 def _equirect_directions(height: int, width: int) -> tuple[NDArray, NDArray]:
-    """World directions (before rotation) and solid angles of the texels of an H x W map."""
+    """World directions (before rotation) and solid angles of the texels of an H x W map
+    (read-only; computed once per map size)."""
     theta = (np.arange(height) + 0.5) / height * math.pi
     phi = (np.arange(width) + 0.5) / width * 2.0 * math.pi
     st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
@@ -227,7 +230,9 @@ def _equirect_directions(height: int, width: int) -> tuple[NDArray, NDArray]:
         axis=-1,
     )
     solid_angle = (2.0 * math.pi / width) * (math.pi / height) * np.broadcast_to(st, (height, width))
-    return local @ _ENVMAP_LOCAL_TO_WORLD.T, solid_angle
+    directions = local @ _ENVMAP_LOCAL_TO_WORLD.T
+    directions.setflags(write=False)
+    return directions, solid_angle
 
 
 class Environment:
@@ -291,8 +296,10 @@ class HdriEnvironment(Environment):
         weight = np.maximum(directions @ n, 0.0) * solid_angle
         return float(self.scale * np.einsum("hw,hw->", luminance(self.radiance_acescg), weight))
 
-    @property
+    @cached_property
     def reference_illuminance_lx(self) -> float:
+        # An integral over the whole map: computed once per environment (every render's describe()
+        # and exposure read it; recomputed it was a quarter of a calibration's time).
         return self.illuminance_lx_at()
 
     def to_mitsuba(self, scale: float = 1.0, frame: SceneFrame | None = None) -> dict[str, dict]:
@@ -568,8 +575,8 @@ def hdri(
         if native <= 0:
             raise DataFileError(f"{path}: the upper hemisphere is black; cannot scale to {illuminance_lx} lx")
         scale = illuminance_lx / native
-    object.__setattr__(environment, "scale", float(scale))
-    return environment
+    # a new object, not a changed one: the illuminance is cached on the environment
+    return dataclasses.replace(environment, scale=float(scale))
 
 
 def classroom(rotation_deg: float = 0.0, illuminance_lx: float = 500.0) -> HdriEnvironment:
