@@ -106,7 +106,7 @@ def test_jackknife_on_the_renderer_is_nearer_a_converged_render_than_tiff(mitsub
     the jackknife's, from the same renders, by clearly less; the measurement reports the jackknife's
     noise and bias per length."""
     from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
-    from grasspixel.measure.sweep import split_seeds
+    from grasspixel.measure.parts import split_seeds
     from grasspixel.scene import GrassMaterials, Viewpoint
 
     settings = MeasurementSettings(spp=16, seed=0, estimator="jackknife")

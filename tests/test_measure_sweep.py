@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from grasspixel.errors import InputError
-from grasspixel.measure.sweep import DEFAULT_LENGTHS_MM, parse_lengths, parse_rgb
+from grasspixel.measure.measurement import DEFAULT_LENGTHS_MM
+from grasspixel.measure.sweep import parse_lengths, parse_rgb
 
 
 def test_default_lengths_are_the_papers():
@@ -131,7 +132,8 @@ def test_render_command_writes_exr_tiff_png(mitsuba, tmp_path):
 
 def test_sweep_chooses_spp_from_a_pilot_measurement(mitsuba):
     from grasspixel.render.quality import Quality
-    from grasspixel.measure.sweep import CHART_NOISE_FACTOR, sweep
+    from grasspixel.measure.parts import CHART_NOISE_FACTOR
+    from grasspixel.measure.sweep import sweep
     from grasspixel.scene import GrassMaterials, Viewpoint
 
     loose = Quality("loose", 2.0, min_spp=1, pilot_spp=2)

@@ -52,7 +52,7 @@ def test_hue_rises_and_the_mapping_is_possible_thin_model(mitsuba):
 
 @pytest.mark.slow
 def test_hue_rises_over_the_papers_21_lengths_thin_model(mitsuba):
-    from grasspixel.measure.sweep import DEFAULT_LENGTHS_MM
+    from grasspixel.measure.measurement import DEFAULT_LENGTHS_MM
 
     labs, hue = _sweep(DEFAULT_LENGTHS_MM, "thin", 48)
     _check(labs, hue)

@@ -8,7 +8,7 @@ import pytest
 from conftest import assert_same_as_a_fresh_load
 from grasspixel.color import delta_e00, get_chart
 from grasspixel.render.engine import Renderer
-from grasspixel.measure.sweep import measure_chart
+from grasspixel.measure.parts import measure_chart
 
 
 @pytest.fixture(scope="module")

@@ -44,7 +44,8 @@ from grasspixel.color import delta_e00, fit_correction, get_chart
 from grasspixel.color.correction import ColorCorrection
 from grasspixel.errors import CalibrationError, InputError
 from grasspixel.measure.measurement import TIFF_CLIP
-from grasspixel.measure.window import image_to_lab, patch_means
+from grasspixel.measure.estimators import ESTIMATORS
+from grasspixel.measure.window import patch_means
 from grasspixel.tables import ChartMeasurement, LabSeries
 
 __all__ = [
@@ -476,7 +477,7 @@ class MitsubaSimulator:
     def window_image(self, yellow: Sequence[float], green: Sequence[float], length_mm: float,
                      seed: int | None = None) -> NDArray[np.float32]:
         """The measured window image: the mean of the measurement's independent renders (float64,
-        averaged as :func:`grasspixel.measure.sweep.corrected_window_lab` averages them, so that
+        averaged as :func:`grasspixel.measure.estimators.corrected_window_lab` averages them, so that
         :meth:`Evaluator.measure` of it is :meth:`window_lab` to the last digit)."""
         parts = self._for_seed(seed).window_parts(length_mm, self._materials(yellow, green))
         return np.stack([np.asarray(p, dtype=np.float64) for p in parts]).mean(axis=0)
@@ -644,8 +645,9 @@ class Evaluator:
         return np.clip(array, 0.0, self.white_level)
 
     def measure(self, image: ArrayLike) -> NDArray[np.float64]:
-        """Lab of a window image: develop (clip), correct each pixel, average, convert."""
-        return image_to_lab(self.develop(image), self.correction, None)
+        """Lab of a window image by the paper's tiff estimator (clip to ``white_level``, correct each
+        pixel, average, convert): the one measurement's, :data:`grasspixel.measure.estimators.ESTIMATORS`."""
+        return ESTIMATORS["tiff"].window_lab([image], self.correction, self.white_level)
 
     def labs(self, yellow: Sequence[float], green: Sequence[float],
              lengths_mm: Sequence[float] | None = None) -> NDArray[np.float64]:

@@ -202,7 +202,7 @@ def adaptive_noise_de00(parts: Sequence[ArrayLike], bright_mask: ArrayLike, brig
     estimates (their differences are pure noise; pixels are independent), over ``sqrt(2)`` (the
     measurement averages both). Chart: the mean pairwise dE00 between the adaptive Lab measured
     through each chart part's correction, over ``sqrt(len(part_corrections))``, as
-    :func:`grasspixel.measure.sweep.chart_noise_de00` does for the other estimators.
+    :func:`grasspixel.measure.estimators.chart_noise_de00` does for the other estimators.
     """
     from itertools import combinations
 

@@ -37,6 +37,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
 from grasspixel.measure.crop import DEFAULT_CROP
+from grasspixel.measure.estimators import CLIPPED, ESTIMATORS, TIFF_CLIP, validate_estimator
+from grasspixel.measure.parts import (CHART_NOISE_FACTOR, CHART_PARTS, CHART_SHARE, bias_top_up_seeds,
+                                      chart_patch_crops, extra_spp, pooled_parts, render_chart_patch_image,
+                                      split_seeds, top_up_seeds)
 from grasspixel.render.quality import Quality, get_quality
 from grasspixel.render.service import DEFAULT_ENGINE, RenderService, path_depth, validate_engine
 
@@ -47,6 +51,8 @@ __all__ = [
     "PILOT_YELLOW",
     "PILOT_GREEN",
     "MeasurementSettings",
+    "SweepResult",
+    "sweep_progress",
     "setting_default",
     "LengthMeasurement",
     "ChartState",
@@ -56,12 +62,6 @@ __all__ = [
 
 #: The paper's lengths: 0 to 15 mm every 0.75 mm (Section 5.1.1), 21 values.
 DEFAULT_LENGTHS_MM: tuple[float, ...] = tuple(round(0.75 * i, 10) for i in range(21))
-#: Largest value a 16-bit TIFF holds at the scene's exposure (a white diffuser on the pixel top = 1).
-TIFF_CLIP = 1.0
-#: Measurement estimators: ``jackknife`` (:mod:`grasspixel.measure.jackknife`: the tiff measurement
-#: with its 1 / spp drift removed), ``adaptive`` (:mod:`grasspixel.measure.adaptive`: the converged
-#: render's measurement, pixel by pixel), and :func:`grasspixel.measure.sweep.corrected_window_lab`'s.
-ESTIMATORS = ("tiff", "jackknife", "adaptive", "unbiased", "per-pixel")
 #: Colours of the pilot renders that choose spp: the centres of the paper's GA ranges (Section
 #: 5.1.2), so spp depends on the viewpoint and the model, never on the colours being measured.
 PILOT_YELLOW = (1.0, 1.0, 0.0)
@@ -82,12 +82,6 @@ MIN_CHART_SPP = 1024
 #: the estimate (the benchmark: reported 0.18 - 0.24 against 0.48 - 0.66 at 16 - 28 spp). A quarter of
 #: the target keeps such a bias near 0.6 of it; the top-up costs at most twice the noise's samples.
 BIAS_SHARE = 0.25
-#: Estimators that measure the pixels clipped to the TIFF range (their pilots measure clipped noise).
-CLIPPED = ("tiff", "jackknife", "adaptive")
-#: Seeds of the adaptive estimator's classification render and bright-pixel samples are the
-#: measurement seed plus these offsets (apart from split_seeds and top_up_seeds of seeds < 2**30).
-CLASSIFY_SEED_OFFSET = 2**30 + 17
-BRIGHT_SEED_OFFSET = 2**30 + 4099
 
 
 @dataclass(frozen=True)
@@ -152,8 +146,7 @@ class MeasurementSettings:
             raise InputError(f"seed: {self.seed!r} must be an integer in [0, 2**30)")
         if self.max_depth is not None and not (self.max_depth == -1 or self.max_depth >= 1):
             raise InputError(f"max_depth: {self.max_depth!r} must be >= 1 (or -1 for unlimited)")
-        if self.estimator not in ESTIMATORS:
-            raise InputError(f"estimator: {self.estimator!r}; allowed: {', '.join(ESTIMATORS)}")
+        validate_estimator(self.estimator)
         if self.clip_level is not None and not (math.isfinite(self.clip_level) and self.clip_level > 0):
             raise InputError(f"clip_level: {self.clip_level!r} must be > 0 (or None: no clip)")
         from grasspixel.measure.crop import CROPS, check_crop_size
@@ -168,13 +161,16 @@ class MeasurementSettings:
         return path_depth(scene, self.max_depth, self.quality.max_depth)
 
     @property
-    def part_count(self) -> int:
-        """Independent renders per window: three for the ``unbiased`` estimator's products, four (two
-        halves of two) for ``jackknife``, six (two triples, whose difference is the noise) for
-        ``adaptive``, else two."""
-        from grasspixel.measure.jackknife import JACKKNIFE_PARTS
+    def estimator_object(self) -> Any:
+        """The :class:`grasspixel.measure.estimators.Estimator` of :attr:`estimator`."""
+        return ESTIMATORS[self.estimator]
 
-        return {"unbiased": 3, "jackknife": JACKKNIFE_PARTS, "adaptive": 6}.get(self.estimator, 2)
+    @property
+    def part_count(self) -> int:
+        """Independent renders per window, the estimator's: three for ``unbiased``'s products, four
+        (two halves of two) for ``jackknife``, six (two triples, whose difference is the noise) for
+        ``adaptive``, else two."""
+        return self.estimator_object.parts
 
     def with_seed(self, seed: int) -> "MeasurementSettings":
         return dataclasses.replace(self, seed=int(seed))
@@ -183,21 +179,6 @@ class MeasurementSettings:
         data = dataclasses.asdict(self)
         data["quality"] = self.quality.name
         return data
-
-
-def bias_top_up_seeds(seed: int, count: int) -> tuple[int, ...]:
-    """Seeds of the renders a jackknife measurement adds for its bias: its
-    :func:`grasspixel.measure.sweep.split_seeds` offset by 3 * 2**30, apart from the measurement's own
-    and from the noise's ``top_up_seeds`` (offset by 2**31).
-
-    Examples
-    --------
-    >>> bias_top_up_seeds(0, 4)
-    (3221225472, 3221225473, 3221225474, 3221225475)
-    """
-    from grasspixel.measure.sweep import split_seeds
-
-    return tuple((value + 3 * 2**30) % 2**32 for value in split_seeds(seed, count))
 
 
 def setting_default(name: str) -> Any:
@@ -213,6 +194,79 @@ def setting_default(name: str) -> Any:
     if name not in defaults:
         raise InputError(f"setting: {name!r} is not a MeasurementSettings field; allowed: {', '.join(defaults)}")
     return defaults[name]
+
+
+@dataclass
+class SweepResult:
+    """What :func:`grasspixel.measure.sweep.sweep` and :meth:`ViewpointMeasurement.sweep` return.
+
+    Attributes
+    ----------
+    series
+        :class:`grasspixel.tables.LabSeries`: the corrected Lab per length.
+    chart
+        :class:`grasspixel.tables.ChartMeasurement`: the rendered chart's patch means (ACEScg).
+    correction
+        The :class:`grasspixel.color.ColorCorrection` fitted from ``chart`` to the target.
+    windows
+        Rendered pixel windows (float32 ACEScg), one per length, in the order of the lengths.
+    window_px
+        Full-frame window of each length, as the scene reports it (the projected foundation top,
+        which does not move with the pin; kept per length for the record).
+    chart_image, chart_window_px
+        The rendered chart window (None with ``chart_image_spp=0``) and its full-frame box.
+    spp, chart_spp, seed, max_depth
+        Sampling used.
+    noise_constant
+        K of the window measured by the pilot renders (None when ``spp`` was given); the spp is
+        chosen for ``K * CHART_NOISE_FACTOR`` (room for the chart's noise).
+    seconds
+        Wall time: ``chart``, ``lengths`` (list), ``total``.
+    noise_de00
+        The noise each length's Lab was *measured* to have, from its own renders (see
+        :func:`grasspixel.measure.sweep.sweep`): one dict per length with ``window``, ``chart`` and ``total`` (the expected
+        dE00 between the Lab of two sweeps with other seeds) and ``spp`` (after any top-up).
+    renders, cache_hits
+        Renders traced and renders found in the render cache by this sweep.
+    settings
+        The :class:`grasspixel.measure.measurement.MeasurementSettings` used.
+    """
+
+    series: Any
+    chart: Any
+    correction: Any
+    windows: list[NDArray[np.float32]]
+    window_px: list[tuple[int, int, int, int]]
+    chart_image: NDArray[np.float32] | None
+    chart_window_px: tuple[int, int, int, int]
+    spp: int
+    chart_spp: int
+    seed: int
+    max_depth: int
+    noise_constant: float | None = None
+    seconds: dict[str, Any] = field(default_factory=dict)
+    noise_de00: list[dict[str, float]] = field(default_factory=list)
+    renders: int = 0
+    cache_hits: int = 0
+    settings: Any = None
+
+    @property
+    def max_noise_de00(self) -> float:
+        """Largest measured total noise over the lengths (NaN when none was measured)."""
+        values = [row["total"] for row in self.noise_de00 if math.isfinite(row.get("total", math.nan))]
+        return max(values) if values else math.nan
+
+
+def sweep_progress(enabled: bool):
+    """A rich progress bar of a sweep's lengths (a null context when not ``enabled``)."""
+    from contextlib import nullcontext
+
+    if not enabled:
+        return nullcontext(None)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeElapsedColumn(), transient=False)
 
 
 @dataclass
@@ -373,8 +427,6 @@ class ViewpointMeasurement:
 
     def render_chart_patches(self, spp: int, seed: int) -> NDArray[np.float64]:
         """Patch means (n, 3) of the chart, rendering only the sampled inner part of each patch."""
-        from grasspixel.measure.sweep import chart_patch_crops
-
         scene = self.chart_scene
         depth = self.settings.depth_for(scene)
         means = []
@@ -387,10 +439,8 @@ class ViewpointMeasurement:
     def chart_image(self, spp: int, seed: int | None = None, patches_only: bool = False) -> NDArray[np.float32]:
         """A render of the whole chart window (for looking, and for the synthetic reference's photo);
         with ``patches_only`` only the patches' measured inner parts are rendered, zero elsewhere
-        (:func:`grasspixel.measure.sweep.render_chart_patch_image`: at a patch's spp the whole
+        (:func:`grasspixel.measure.parts.render_chart_patch_image`: at a patch's spp the whole
         window can exceed Mitsuba's 2^32 samples per render)."""
-        from grasspixel.measure.sweep import render_chart_patch_image
-
         scene = self.chart_scene
         seed = self.settings.seed if seed is None else seed
         if patches_only:
@@ -406,7 +456,6 @@ class ViewpointMeasurement:
         pilot colours, measured through a correction fitted to a pilot chart.
         """
         from grasspixel.color import fit_correction
-        from grasspixel.measure.sweep import CHART_NOISE_FACTOR
         from grasspixel.render.quality import chart_spp, pilot_spp
 
         if self._spp is None:
@@ -437,7 +486,6 @@ class ViewpointMeasurement:
 
     def chart(self) -> ChartState:
         """The chart, rendered once per viewpoint (its patches' inner parts, in parts)."""
-        from grasspixel.measure.sweep import CHART_PARTS, split_seeds
         from grasspixel.render.quality import chart_spp
 
         if self._chart is None:
@@ -467,8 +515,6 @@ class ViewpointMeasurement:
     # --- measuring -----------------------------------------------------------------------------
     def window_parts(self, length_mm: float, materials: Any = None, seed: int | None = None) -> list[NDArray[np.float32]]:
         """The independent renders of a length's window at the measurement's spp (no top-up)."""
-        from grasspixel.measure.sweep import split_seeds
-
         spp, _ = self.window_spp()
         count = self.settings.part_count
         scene = self.scene(length_mm, materials)
@@ -481,7 +527,7 @@ class ViewpointMeasurement:
         """Lab of one length: render its parts, correct, average, convert; noise measured from the parts.
 
         With ``top_up`` a length whose measured noise is above 1.25 x the quality's target is
-        rendered once more (:func:`grasspixel.measure.sweep.top_up_seeds`) with the samples its
+        rendered once more (:func:`grasspixel.measure.parts.top_up_seeds`) with the samples its
         measurement says it lacks, the chart once when its share is above ``CHART_SHARE``, and a
         jackknife measurement whose remaining bias is above :data:`BIAS_SHARE` of the target once
         more with as many samples again (:meth:`_top_up`).
@@ -494,7 +540,7 @@ class ViewpointMeasurement:
         window = self.measured_window(scene)
         parts = self.window_parts(length_mm, materials)
         correction, part_corrections = self.corrections(target)
-        bright = self._bright(scene, window, spp) if settings.estimator == "adaptive" else None
+        bright = settings.estimator_object.extra_renders(self, scene, window, spp)
         window_noise, chart_noise = self._noise(parts, bright, correction, part_corrections)
         length_spp = spp
         if top_up:
@@ -514,7 +560,6 @@ class ViewpointMeasurement:
 
         Returns (parts, their spp, (correction, part corrections), (window noise, chart noise)).
         """
-        from grasspixel.measure.sweep import CHART_PARTS, CHART_SHARE, _extra_spp, _pooled, top_up_seeds
         from grasspixel.render.quality import CHART_MAX_SPP
 
         settings, quality = self.settings, self.settings.quality
@@ -525,9 +570,9 @@ class ViewpointMeasurement:
             # One chart serves every length: bring its share down once, rather than every window.
             chart = self.chart()
             each = chart.spp // CHART_PARTS
-            extra = min(_extra_spp(each, chart_noise, CHART_SHARE * goal), CHART_MAX_SPP)
+            extra = min(extra_spp(each, chart_noise, CHART_SHARE * goal), CHART_MAX_SPP)
             more = [self.render_chart_patches(extra, s) for s in top_up_seeds(settings.seed, CHART_PARTS)]
-            chart.parts = _pooled(chart.parts, each, more, extra)
+            chart.parts = pooled_parts(chart.parts, each, more, extra)
             chart.spp = CHART_PARTS * (each + extra)
             self._corrections.clear()
             correction, part_corrections = self.corrections(target)
@@ -535,86 +580,40 @@ class ViewpointMeasurement:
         length_spp = spp
         if math.hypot(window_noise, chart_noise) > 1.25 * goal and spp < quality.max_spp:
             budget = math.sqrt(max(goal ** 2 - chart_noise ** 2, (0.5 * goal) ** 2))
-            extra = min(_extra_spp(spp // count, window_noise, budget), quality.max_spp)
+            extra = min(extra_spp(spp // count, window_noise, budget), quality.max_spp)
             if extra >= 1:
                 more = [self.render(scene, window, extra, s) for s in top_up_seeds(settings.seed, count)]
-                parts = _pooled(parts, spp // count, more, extra)
+                parts = pooled_parts(parts, spp // count, more, extra)
                 length_spp = count * (spp // count + extra)
                 window_noise, chart_noise = self._noise(parts, bright, correction, part_corrections)
-        if settings.estimator == "jackknife" and length_spp < quality.max_spp:
-            from grasspixel.measure.jackknife import jackknife_bias_de00
-
-            if jackknife_bias_de00(parts, correction, settings.clip_level)["bias_de00"] > BIAS_SHARE * goal:
+        estimator = settings.estimator_object
+        if estimator.tops_up_bias and length_spp < quality.max_spp:
+            if estimator.bias(parts, bright, correction, settings.clip_level)["bias_de00"] > BIAS_SHARE * goal:
                 # as many samples again: the drift falls at least by half, and the length costs at most
                 # twice what its noise needed (issue 11's budget for removing the bias)
                 each = length_spp // count
                 more = [self.render(scene, window, each, s) for s in bias_top_up_seeds(settings.seed, count)]
-                parts, length_spp = _pooled(parts, each, more, each), 2 * length_spp
+                parts, length_spp = pooled_parts(parts, each, more, each), 2 * length_spp
                 window_noise, chart_noise = self._noise(parts, bright, correction, part_corrections)
         return parts, length_spp, (correction, part_corrections), (window_noise, chart_noise)
 
-    def _noise(self, parts: Sequence[Any], bright: Any, correction: Any,
+    def _noise(self, parts: Sequence[Any], extra: Any, correction: Any,
                part_corrections: Sequence[Any]) -> tuple[float, float]:
         """(window, chart) noise of the settings' estimator from a length's parts."""
-        from grasspixel.measure.sweep import chart_noise_de00, window_noise_de00
+        return self.settings.estimator_object.noise(parts, extra, correction, part_corrections,
+                                                    self.settings.clip_level)
 
-        estimator, clip = self.settings.estimator, self.settings.clip_level
-        if estimator == "jackknife":
-            from grasspixel.measure.jackknife import jackknife_noise_de00
-
-            return jackknife_noise_de00(parts, correction, part_corrections, clip)
-        if bright is not None:
-            from grasspixel.measure.adaptive import adaptive_noise_de00
-
-            return adaptive_noise_de00(parts, bright[0], bright[1], correction, part_corrections,
-                                       TIFF_CLIP if clip is None else clip)
-        return (window_noise_de00(parts, correction, estimator, clip),
-                chart_noise_de00(np.mean(parts, axis=0), part_corrections, estimator, clip))
-
-    def _lab(self, parts: Sequence[Any], bright: Any, correction: Any, noise: dict[str, Any]) -> NDArray[np.float64]:
+    def _lab(self, parts: Sequence[Any], extra: Any, correction: Any, noise: dict[str, Any]) -> NDArray[np.float64]:
         """The Lab of a length's parts by the settings' estimator; its bias estimates go into ``noise``."""
-        from grasspixel.measure.sweep import corrected_window_lab
-
-        estimator, clip = self.settings.estimator, self.settings.clip_level
-        if bright is not None:
-            from grasspixel.measure.adaptive import adaptive_bias_de00, adaptive_window_lab
-
-            level = TIFF_CLIP if clip is None else clip
-            noise["bright_pixels"] = int(bright[0].sum())
-            noise["bright_spp"] = int(bright[2])
-            noise.update(adaptive_bias_de00(parts, bright[0], bright[3], correction, level))
-            return adaptive_window_lab(parts, bright[0], bright[1], correction, level)
-        if estimator == "jackknife":
-            from grasspixel.measure.jackknife import jackknife_bias_de00
-
-            noise.update(jackknife_bias_de00(parts, correction, clip))
-        return corrected_window_lab(parts, correction, estimator, clip)
-
-    def _bright(self, scene: Any, window: tuple[int, int, int, int], spp: int) -> tuple[Any, Any, int, Any]:
-        """(bright mask, bright pixels' means, their spp, the two halves) of the adaptive estimator."""
-        from grasspixel.measure.adaptive import bright_pixels, bright_spp, classify_spp
-
-        clip = TIFF_CLIP if self.settings.clip_level is None else self.settings.clip_level
-        seed = self.settings.seed
-        classification = self.render(scene, window, classify_spp(spp), (seed + CLASSIFY_SEED_OFFSET) % 2**32)
-        pixels = bright_pixels(classification, window, clip)
-        mask = np.zeros(classification.shape[:2], dtype=bool)
-        mask[pixels[:, 1] - window[1], pixels[:, 0] - window[0]] = True
-        # row-major order of the mask, as adaptive_corrected_mean reads it
-        rows, columns = np.nonzero(mask)
-        ordered = np.stack([columns + window[0], rows + window[1]], axis=1)
-        count = bright_spp(spp)
-        # two halves (their difference estimates the clipped bright pixels' 1 / spp bias)
-        halves = [self.render_bright(scene, window, ordered, count // 2, (seed + BRIGHT_SEED_OFFSET + i) % 2**32)
-                  for i in (0, 1)]
-        return mask, np.mean(np.asarray(halves, dtype=np.float64), axis=0), 2 * (count // 2), halves
+        estimator, clip = self.settings.estimator_object, self.settings.clip_level
+        noise.update(estimator.bias(parts, extra, correction, clip))
+        return estimator.measure(parts, extra, correction, clip)
 
     def sweep(self, lengths_mm: Sequence[float] = DEFAULT_LENGTHS_MM, materials: Any = None,
               target_chart_rgb: ArrayLike | None = None, progress: bool = False,
               on_length: Callable[[float, NDArray[np.float32]], None] | None = None,
               chart_image_spp: int | None = None) -> Any:
         """Every length of one viewpoint (Section 4.2); see :func:`grasspixel.measure.sweep.sweep`."""
-        from grasspixel.measure.sweep import SweepResult, _progress
         from grasspixel.tables import ChartMeasurement, LabSeries
 
         started = time.perf_counter()
@@ -628,7 +627,7 @@ class ViewpointMeasurement:
         top_up = settings.top_up if settings.top_up is not None else settings.spp is None
         seconds: dict[str, Any] = {"build_scenes_and_pilot": time.perf_counter() - started, "lengths": []}
         results: list[LengthMeasurement] = []
-        with _progress(progress) as bar:
+        with sweep_progress(progress) as bar:
             task = bar.add_task(f"{self.environment.name} d={self.viewpoint.distance_m:g} m "
                                 f"theta={self.viewpoint.angle_deg:g} deg", total=len(lengths) + 1) if bar else None
             t0 = time.perf_counter()

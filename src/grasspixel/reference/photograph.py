@@ -139,7 +139,7 @@ class ReferenceView:
 def default_spectra(chart: str = "spydercheckr24", environment_name: str = "iso3664") -> SceneSpectra:
     """The booth LED, the yellow PLA and green PP albedos, the chart's reflectances, and the light of
     ``environment_name``'s HDRI (the classroom's lamps, :func:`~grasspixel.reference.spectra.hdri_light_spd`)."""
-    from grasspixel.reference import spectra
+    import grasspixel.reference.spectra as spectra
 
     return SceneSpectra(light_spd=spectra.booth_led_spd(), yellow_albedo=spectra.grass_albedo("yellow"),
                         green_albedo=spectra.grass_albedo("green"),
