@@ -14,7 +14,7 @@ when first used, so that ``import grasspixel`` stays cheap (no numpy, no Mitsuba
 - :func:`calibrate`: fit the scattering colours M_Y, M_G (Section 4.3; ``grasspixel.calibrate`` is
   the calibration package, and calling it calls its :func:`~grasspixel.calibrate.calibrate`);
 - :func:`color_scale_mapping`, :func:`compare_series`, :func:`compare_mappings`: Eq. 4, Table 3 and
-  Section 5.3.2;
+  Section 5.3.2; :func:`linear_control_lut`: the N-bit linear control table of a display (issue 26);
 - :func:`run_experiment`: the whole Section 5 for an experiment (:mod:`grasspixel.experiment`).
 
 Examples
@@ -61,6 +61,8 @@ _PUBLIC: dict[str, tuple[str, str | None]] = {
     # mapping
     "color_scale_mapping": ("grasspixel.mapping.scale", "color_scale_mapping"),
     "ColorScaleMapping": ("grasspixel.mapping.scale", "ColorScaleMapping"),
+    "linear_control_lut": ("grasspixel.mapping.lut", "linear_control_lut"),
+    "LinearControlLut": ("grasspixel.mapping.lut", "LinearControlLut"),
     "compare_series": ("grasspixel.mapping.compare", "compare_series"),
     "compare_mappings": ("grasspixel.mapping.compare", "compare_mappings"),
     "SeriesComparison": ("grasspixel.mapping.compare", "SeriesComparison"),

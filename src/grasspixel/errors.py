@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "GrassPixelError",
     "InputError",
+    "NotMonotoneError",
     "DataFileError",
     "ConfigError",
     "RenderError",
@@ -22,6 +23,11 @@ class GrassPixelError(Exception):
 
 class InputError(GrassPixelError, ValueError):
     """A function argument or command-line value is outside what is allowed."""
+
+
+class NotMonotoneError(InputError):
+    """A Lab series whose colour turns back towards its start by more than a viewer can see, so that
+    no control table can drive it monotonically (:func:`grasspixel.mapping.lut.linear_control_lut`)."""
 
 
 class DataFileError(GrassPixelError):

@@ -53,7 +53,13 @@ from scipy.optimize import brentq
 from grasspixel.color import delta_e00
 from grasspixel.errors import InputError
 
-__all__ = ["ColorScaleMapping", "color_scale_mapping", "PROFILE_SAMPLES", "MAX_LISTED_PROBLEMS"]
+__all__ = ["ColorScaleMapping", "color_scale_mapping", "check_series", "solve_references", "TOLERANCE_DE00",
+           "PROFILE_SAMPLES", "MAX_LISTED_PROBLEMS"]
+
+#: The tolerance of a level, dE00 (inclusive): 3.0, the CGATS tolerance for commercial print that the
+#: paper uses (Section 5.3.1, [Com14]). The default of every mapping of this stage (the N-level
+#: mapping, the N-bit control table of :mod:`grasspixel.mapping.lut`).
+TOLERANCE_DE00 = 3.0
 
 #: Points at which dE00 along the segment G0 -> G(N-1) is sampled to bracket the roots of Eq. 4.
 PROFILE_SAMPLES = 1025
@@ -155,9 +161,11 @@ class ColorScaleMapping:
         }
 
 
-def _check_inputs(
+def check_series(
     lengths_mm: ArrayLike, labs: ArrayLike, levels: int, tolerance: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], int, float]:
+    """The checked series, sorted by length, with ``levels`` and ``tolerance``; :class:`InputError`
+    naming the argument otherwise (the checks of :func:`color_scale_mapping`)."""
     if isinstance(levels, bool) or not isinstance(levels, numbers.Integral):
         raise InputError(f"levels: expected a whole number >= 2, got {levels!r}")
     if levels < 2:
@@ -200,10 +208,12 @@ def _check_inputs(
     return lengths, labs_array, int(levels), tolerance
 
 
-def _solve_references(
+def solve_references(
     g0: NDArray[np.float64], g_end: NDArray[np.float64], levels: int
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, bool, list[str]]:
-    """Eq. 4 on the segment: the references, their positions t, dE00(G0, G(N-1)), monotone, problems."""
+    """Eq. 4 on the segment for N levels: the references ``G0 ... G(N-1)`` (N x 3), their positions t
+    on the segment, dE00(G0, G(N-1)), whether dE00 along the segment is monotone (sampled), and one
+    sentence per reference that Eq. 4 cannot place (see the module docstring)."""
     direction = g_end - g0
     delta_e_ends = float(delta_e00(g0, g_end))
     grid = np.linspace(0.0, 1.0, PROFILE_SAMPLES)
@@ -294,7 +304,7 @@ def _overlap_problems(reference_delta_e: NDArray[np.float64], delta_e_ends: floa
 
 
 def color_scale_mapping(
-    lengths_mm: ArrayLike, labs: ArrayLike, levels: int = 5, tolerance: float = 3.0
+    lengths_mm: ArrayLike, labs: ArrayLike, levels: int = 5, tolerance: float = TOLERANCE_DE00
 ) -> ColorScaleMapping:
     """Map the green-grass lengths of a pixel onto N perceptually even colour levels.
 
@@ -351,9 +361,9 @@ def color_scale_mapping(
     >>> color_scale_mapping(lengths, labs, levels=9).problems[0]
     'level 5 has no length within dE00 3 of G5; the nearest is 11.25 mm at dE00 3.19'
     """
-    lengths, labs_array, levels, tolerance = _check_inputs(lengths_mm, labs, levels, tolerance)
+    lengths, labs_array, levels, tolerance = check_series(lengths_mm, labs, levels, tolerance)
     g0, g_end = labs_array[0], labs_array[-1]
-    references, positions, delta_e_ends, monotone, problems = _solve_references(g0, g_end, levels)
+    references, positions, delta_e_ends, monotone, problems = solve_references(g0, g_end, levels)
 
     delta_e = delta_e00(labs_array[:, None, :], references[None, :, :])  # (n, N)
     reference_delta_e = delta_e00(references[:, None, :], references[None, :, :])  # (N, N)
