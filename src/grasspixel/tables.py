@@ -37,6 +37,12 @@ One table is written from the measurement of every rendered length (``run``, ``d
   jackknife and adaptive estimators, the estimated remaining bias of the Lab (empty otherwise: the
   other estimators do not estimate theirs); read back by :func:`read_noise_table`.
 
+One table is written from the control tables of a display (``lut``, issue 26):
+
+- ``lut.csv`` (:data:`LUT_COLUMNS`), one row per viewpoint and gray level, from :class:`LutTable`;
+  read back by :func:`read_lut_table` (a display controller's input); its JSON companion
+  ``lut.json`` (:func:`lut_document`) holds each table's summary (keys in ``docs/display.md``).
+
 Their JSON companions (``mapping.json``, ``comparison.json``, ``chart_check.json``) are built here too
 (:func:`mapping_document`, :func:`comparison_document`, :func:`chart_check_document`); their keys
 are listed in ``docs/mapping.md``. This module only reads the mapping results' attributes, so it
@@ -95,6 +101,12 @@ __all__ = [
     "noise_table_text",
     "write_noise_table",
     "read_noise_table",
+    "LUT_COLUMNS",
+    "LutTable",
+    "lut_table_text",
+    "write_lut_table",
+    "read_lut_table",
+    "lut_document",
 ]
 
 #: Columns of the Lab table, in the order the writer uses.
@@ -1116,3 +1128,197 @@ def read_noise_table(path: str | os.PathLike) -> list[LengthNoise]:
                                 noise("chart_noise_de00"), noise("total_noise_de00"), noise("bias_de00", True),
                                 noise("bias_bound_de00", True)))
     return rows
+
+
+# --------------------------------------------------------------------------------------------------
+# lut.csv: the N-bit linear control table of each viewpoint (issue 26)
+
+#: Columns of ``lut.csv``: one row per viewpoint and level, in the order the writer uses.
+LUT_COLUMNS = ("environment", "distance_m", "angle_deg", "level", "length_mm", "target_L", "target_a", "target_b",
+               "predicted_L", "predicted_a", "predicted_b", "delta_e_to_target", "delta_e_from_g0")
+
+
+@dataclass(frozen=True, eq=False)
+class LutTable:
+    """The control table of one viewpoint: a block of rows of ``lut.csv``, and what
+    :func:`read_lut_table` gives back (a display controller's input).
+
+    Parameters
+    ----------
+    environment, distance_m, angle_deg
+        The viewpoint, as in :class:`LabSeries`.
+    lengths_mm
+        Green-grass length of each level ``0 .. 2**bits - 1``, shape (levels,), level = index.
+    target_labs, predicted_labs
+        The Lab each level should show and the Lab its length shows, shape (levels, 3).
+    delta_e_to_target, delta_e_from_g0
+        dE00 from the predicted to the target Lab, and from the level-0 Lab to the predicted one.
+    summary
+        The JSON summary of the table (``lut.json``'s entry without the viewpoint); None when the
+        table was read from ``lut.csv``. Not compared by ``==``.
+
+    Examples
+    --------
+    >>> t = LutTable("room", 3, 0, [0.0, 15.0], [[60, 0, 40], [40, -20, 30]], [[60, 0, 40], [40, -20, 30]],
+    ...              [0.0, 0.0], [0.0, 25.1])
+    >>> t.bits, t.length_mm(1)
+    (1, 15.0)
+    """
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    lengths_mm: NDArray[np.float64]
+    target_labs: NDArray[np.float64]
+    predicted_labs: NDArray[np.float64]
+    delta_e_to_target: NDArray[np.float64]
+    delta_e_from_g0: NDArray[np.float64]
+    summary: dict[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        environment, distance, angle = _check_viewpoint(self.environment, self.distance_m, self.angle_deg)
+        lengths = np.asarray(self.lengths_mm, dtype=np.float64)
+        levels = lengths.size
+        if lengths.ndim != 1 or levels < 2 or levels & (levels - 1):
+            raise InputError(f"lengths_mm: {levels} level(s); expected 2**bits levels (2, 4, ..., 1024)")
+        arrays = {"lengths_mm": lengths}
+        for name, shape in (("target_labs", (levels, 3)), ("predicted_labs", (levels, 3)),
+                            ("delta_e_to_target", (levels,)), ("delta_e_from_g0", (levels,))):
+            arrays[name] = np.asarray(getattr(self, name), dtype=np.float64)
+            if arrays[name].shape != shape:
+                raise InputError(f"{name}: expected shape {shape} to match lengths_mm, got {arrays[name].shape}")
+        for name, array in arrays.items():
+            if not np.all(np.isfinite(array)):
+                raise InputError(f"{name}: every value must be finite (no NaN or inf)")
+            object.__setattr__(self, name, _readonly(array))
+        object.__setattr__(self, "environment", environment)
+        object.__setattr__(self, "distance_m", distance)
+        object.__setattr__(self, "angle_deg", angle)
+
+    @classmethod
+    def from_lut(cls, environment: str, distance_m: float, angle_deg: float, lut: Any) -> "LutTable":
+        """The table of ``lut`` (a :class:`grasspixel.mapping.LinearControlLut`) at that viewpoint."""
+        return cls(environment, distance_m, angle_deg, lut.lengths_mm, lut.target_labs, lut.predicted_labs,
+                   lut.delta_e_target, lut.delta_e_from_g0, lut.to_dict())
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        """``(environment, distance_m, angle_deg)``."""
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    @property
+    def bits(self) -> int:
+        """Bits per level: ``levels = 2**bits``."""
+        return int(self.lengths_mm.size).bit_length() - 1
+
+    def length_mm(self, level: int) -> float:
+        """The green-grass length of gray level ``level`` (0 ... 2**bits - 1)."""
+        if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or not 0 <= level < self.lengths_mm.size:
+            raise InputError(f"level: {level!r} is not allowed; expected a whole number from 0 to "
+                             f"{self.lengths_mm.size - 1}")
+        return float(self.lengths_mm[level])
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, LutTable):
+            return NotImplemented
+        return self.key == other.key and all(
+            np.array_equal(getattr(self, n), getattr(other, n))
+            for n in ("lengths_mm", "target_labs", "predicted_labs", "delta_e_to_target", "delta_e_from_g0"))
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def lut_table_text(tables: Iterable[LutTable]) -> str:
+    """``lut.csv`` (:data:`LUT_COLUMNS`): one row per viewpoint and level, floats exact.
+
+    Examples
+    --------
+    >>> t = LutTable("room", 3, 0, [0.0, 15.0], [[60, 0, 40], [40, -20, 30]], [[60, 0, 40], [40, -20, 30]],
+    ...              [0.0, 0.0], [0.0, 25.1])
+    >>> print(lut_table_text([t]), end="")
+    environment,distance_m,angle_deg,level,length_mm,target_L,target_a,target_b,predicted_L,predicted_a,predicted_b,delta_e_to_target,delta_e_from_g0
+    room,3.0,0.0,0,0.0,60.0,0.0,40.0,60.0,0.0,40.0,0.0,0.0
+    room,3.0,0.0,1,15.0,40.0,-20.0,30.0,40.0,-20.0,30.0,0.0,25.1
+    """
+    rows = []
+    for t in _check_unique(tables, "lut_table_text"):
+        for level in range(t.lengths_mm.size):
+            rows.append([t.environment, _number_cell(t.distance_m), _number_cell(t.angle_deg), level,
+                         _number_cell(t.lengths_mm[level]), *(_number_cell(v) for v in t.target_labs[level]),
+                         *(_number_cell(v) for v in t.predicted_labs[level]), _number_cell(t.delta_e_to_target[level]),
+                         _number_cell(t.delta_e_from_g0[level])])
+    return _csv_text(LUT_COLUMNS, rows)
+
+
+def write_lut_table(path: str | os.PathLike, tables: Iterable[LutTable]) -> Path:
+    """Write ``lut.csv`` (:func:`lut_table_text`) atomically; returns ``path``."""
+    return write_text(path, lut_table_text(tables))
+
+
+def _lut_row(path: Path, row: _Row) -> tuple[int, list[float]]:
+    """The level of one row of ``lut.csv`` and its values in :data:`LUT_COLUMNS` order after the level."""
+    level = _number(path, row, "level", low=0.0, high=1023.0, allowed="a whole number from 0 to 1023")
+    if level != int(level):
+        raise DataFileError(f"{path}: row {row.line}, column level: {row.values['level']} is not a whole number")
+    lab_allowed = {"L": (L_RANGE[0], L_RANGE[1], f"L* within [{L_RANGE[0]:g}, {L_RANGE[1]:g}]"),
+                   "a": (-AB_LIMIT, AB_LIMIT, f"a number within [-{AB_LIMIT:g}, {AB_LIMIT:g}]")}
+    lab_allowed["b"] = lab_allowed["a"]
+    values = [_ruled(path, row, "length_mm", "length_mm")]
+    for kind in ("target", "predicted"):
+        for channel in "Lab":
+            low, high, allowed = lab_allowed[channel]
+            values.append(_number(path, row, f"{kind}_{channel}", low=low, high=high, allowed=allowed))
+    values += [_number(path, row, c, low=0.0, allowed="a number >= 0 (dE00)")
+               for c in ("delta_e_to_target", "delta_e_from_g0")]
+    return int(level), values
+
+
+def read_lut_table(path: str | os.PathLike) -> list[LutTable]:
+    """Read ``lut.csv`` into one :class:`LutTable` per viewpoint (in the order of the file, levels
+    sorted). Every cell is checked (viewpoint and length rules, Lab ranges, dE00 >= 0); each
+    viewpoint must list every level ``0 .. 2**bits - 1`` once. Errors name the file, row and column.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "lut.csv"
+    >>> t = LutTable("room", 3, 0, [0.0, 15.0], [[60, 0, 40], [40, -20, 30]], [[60, 0, 40], [40, -20, 30]],
+    ...              [0.0, 0.0], [0.0, 25.1])
+    >>> _ = write_lut_table(p, [t])
+    >>> read_lut_table(p) == [t]
+    True
+    """
+    path = Path(path)
+    groups: dict[tuple[str, float, float], dict[int, tuple[list[float], int]]] = {}
+    for row in _read_rows(path, LUT_COLUMNS):
+        key = _viewpoint(path, row)
+        level, values = _lut_row(path, row)
+        group = groups.setdefault(key, {})
+        if level in group:
+            raise DataFileError(f"{path}: row {row.line}, column level: duplicate of row {group[level][1]} "
+                                f"({_describe(key)}, level {level}); each level may appear once per viewpoint")
+        group[level] = (values, row.line)
+    tables = []
+    for key, group in groups.items():
+        count = len(group)
+        missing = [level for level in range(count) if level not in group]
+        if count < 2 or count & (count - 1) or missing:
+            first = min(line for _, line in group.values())
+            raise DataFileError(f"{path}: row {first}, column level: {_describe(key)} has {count} level(s)"
+                                + (f", without level {missing[0]}" if missing else "")
+                                + "; expected every level 0 .. 2**bits - 1 once (2, 4, ..., 1024 levels)")
+        data = np.array([group[level][0] for level in range(count)])
+        tables.append(LutTable(*key, data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7], data[:, 8]))
+    return tables
+
+
+def lut_document(tables: Sequence[LutTable], lab_table: str, version: str) -> dict[str, Any]:
+    """``lut.json``: ``grasspixel_version``, ``lab_table`` (the Lab table the tables come from) and
+    ``luts``, one entry per table: the viewpoint, then its ``summary`` (keys in ``docs/display.md``)."""
+    tables = _check_unique(tables, "lut_document")
+    missing = [t.key for t in tables if t.summary is None]
+    if missing:
+        raise InputError(f"lut_document: the table of {_describe(missing[0])} has no summary; build it with "
+                         "LutTable.from_lut")
+    return {"grasspixel_version": version, "lab_table": lab_table,
+            "luts": [{**_viewpoint_dict(*t.key), **t.summary} for t in tables]}
