@@ -112,6 +112,21 @@ def test_the_five_level_mapping_reappears_at_levels_0_64_128_192_255():
             assert closeness <= mapping.best_delta_e[n] + shift + 1e-9, (series.key, n)
 
 
+@pytest.mark.parametrize("name", [EXAMPLE_LAB, "example_lab_cg.csv"])
+def test_the_shipped_tables_give_monotone_linear_tables(name):
+    """Realistic, noisy series: the plateau's noise makes some levels' own best lengths go back
+    (the 2 m viewpoint of example_lab.csv), and the table stays monotone all the same."""
+    for series in read_lab_table(example_path(name)):
+        lut = linear_control_lut(series.lengths_mm, series.labs, bits=8)
+        assert np.all(np.diff(lut.lengths_mm) >= 0), series.key
+        assert lut.lengths_mm[0] == series.lengths_mm[0] and lut.lengths_mm[-1] == series.lengths_mm[-1]
+        assert 0 < lut.max_reversal_de00 <= 1.0  # noise of 0.25 per Lab coordinate, a few times over
+        assert lut.r_squared > 0.99 and lut.max_delta_e < lut.tolerance
+        if name == EXAMPLE_LAB and series.distance_m == 2.0:
+            assert lut.unreachable_levels and 0 < lut.max_monotone_excess_de00 < 0.1
+            assert all(lut.delta_e_target[g] > 0 for g in lut.unreachable_levels)
+
+
 def test_ends_sorting_and_the_actuators_step():
     shuffled = np.random.default_rng(3).permutation(21)
     s, _ = CURVES["convex"]
