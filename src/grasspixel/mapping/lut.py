@@ -76,8 +76,8 @@ INTERPOLANT = "pchip"
 #: Fewest candidate lengths of the dense grid (4096 intervals: 3.7 micrometres over 0 ... 15 mm) ...
 MIN_CANDIDATES = 4097
 #: ... and at least this many intervals per level, so that the grid never decides which level a
-#: length serves (at 8 bits the colour moves about 0.09 dE00 per level; one interval moves it
-#: less than 0.02 on the example series).
+#: length serves: at 8 bits on the shipped example tables a level is about 0.07 to 0.09 dE00 from
+#: the next, one interval of the grid moves the colour by 0.021 dE00 at most.
 CANDIDATES_PER_LEVEL = 16
 #: Most actuator positions ``step_mm`` may give: a finer step than range / 16384 is finer than the
 #: dense grid (leave ``step_mm`` out), and costs 4 bytes per level and position.
