@@ -274,6 +274,19 @@ def test_lut_command_writes_both_files(tmp_path, capsys):
     assert entry["distinguishable_steps"] == lut.distinguishable_steps and document["lab_table"] == str(lab)
 
 
+def test_viewpoint_options_pick_and_the_step_and_tolerance_reach_the_table(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["lut", str(example_path(EXAMPLE_LAB)), "--bits", "4", "--environment", " example-illustration ",
+            "--angle-deg", "90", "--step-mm", "0.5", "--tolerance", "1.5", "--out", str(out)]
+    assert main(argv) == 0
+    assert "example-illustration, 1 m, 90 deg: 16 levels" in capsys.readouterr().out
+    [table] = read_lut_table(out / "lut.csv")
+    assert table.key == ("example-illustration", 1.0, 90.0)
+    assert np.allclose(table.lengths_mm / 0.5, np.round(table.lengths_mm / 0.5), atol=1e-12)
+    [entry] = json.loads((out / "lut.json").read_text())["luts"]
+    assert entry["step_mm"] == 0.5 and entry["tolerance"] == 1.5 and entry["levels"] == 16
+
+
 def _bad_table(tmp_path):
     s = np.concatenate([np.linspace(0, 1, 15), np.linspace(0.7, 1, 6)])
     labs = on_segment(s)

@@ -76,7 +76,7 @@ INTERPOLANT = "pchip"
 #: Fewest candidate lengths of the dense grid (4096 intervals: 3.7 micrometres over 0 ... 15 mm) ...
 MIN_CANDIDATES = 4097
 #: ... and at least this many intervals per level, so that the grid never decides which level a
-#: length serves: at 8 bits on the shipped example tables a level is about 0.07 to 0.09 dE00 from
+#: length serves: at 8 bits on the shipped example tables a level is 0.04 to 0.09 dE00 from
 #: the next, one interval of the grid moves the colour by 0.021 dE00 at most.
 CANDIDATES_PER_LEVEL = 16
 #: Most actuator positions ``step_mm`` may give: a finer step than range / 16384 is finer than the
