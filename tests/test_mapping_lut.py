@@ -106,7 +106,7 @@ def test_the_five_level_mapping_reappears_at_levels_0_64_128_192_255():
             # the interpolation's resolution: the measured grid, 0.75 mm
             assert abs(lut.lengths_mm[level] - mapping.best_lengths[n]) <= 0.75 + 1e-12, (series.key, n)
             # the interpolant holds every measured length, so the table is at least as close as the
-            # mapping's best, up to the 0.1 % the level's target lies beyond the reference
+            # mapping's best, up to the 0.1 to 0.3 % the level's target lies beyond the reference
             shift = colour.delta_E(lut.target_labs[level], mapping.references[n], method="CIE 2000")
             closeness = colour.delta_E(lut.predicted_labs[level], mapping.references[n], method="CIE 2000")
             assert closeness <= mapping.best_delta_e[n] + shift + 1e-9, (series.key, n)

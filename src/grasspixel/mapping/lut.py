@@ -12,7 +12,7 @@ paper's five levels (Section 5.3.1, Eq. 4):
    shortest length, ``Gmax`` the Lab at the longest, and ``Gg = G0 + t_g (Gmax - G0)`` on the straight
    Lab segment with ``dE00(G0, Gg) = g / (N-1) * dE00(G0, Gmax)``. The five references of the paper's
    mapping are the targets of levels 0, 63.75, 127.5, 191.25 and 255 of an 8-bit table; levels 64,
-   128 and 192 lie 0.1 % of ``dE00(G0, Gmax)`` beyond them.
+   128 and 192 lie 0.1, 0.2 and 0.3 % of ``dE00(G0, Gmax)`` beyond them.
 2. The colour between the measured lengths is a monotone cubic (PCHIP, Fritsch and Carlson 1980) of
    length per L*, a*, b* channel (why: :data:`INTERPOLANT`), evaluated at candidate lengths: a dense
    grid of the measured range with the measured lengths on it, or the actuator's positions
