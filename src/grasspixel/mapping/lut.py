@@ -79,8 +79,9 @@ MIN_CANDIDATES = 4097
 #: length serves: at 8 bits on the shipped example tables a level is 0.04 to 0.09 dE00 from
 #: the next, one interval of the grid moves the colour by 0.021 dE00 at most.
 CANDIDATES_PER_LEVEL = 16
-#: Most actuator positions ``step_mm`` may give: a finer step than range / 16384 is finer than the
-#: dense grid (leave ``step_mm`` out), and costs 4 bytes per level and position.
+#: Most actuator positions ``step_mm`` may give: a step finer than range / 16384 (0.9 micrometres
+#: over 15 mm) is finer than the dense grid even of a 10-bit table (leave ``step_mm`` out), and
+#: costs 4 bytes per level and position.
 MAX_STEP_POSITIONS = 16385
 
 # Levels per block when dE00 to the targets is computed for many levels at once (bounds memory).
