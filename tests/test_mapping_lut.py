@@ -2,8 +2,9 @@
 mapping, its tables, its command and the worked example of docs/display.md.
 
 Independent means: the targets come from a brute-force dense search along the segment with
-colour-science's CIEDE2000 (not the mapping's root finder), and the lengths from inverting the
-synthetic curve by hand (not a search over the interpolant).
+colour-science's CIEDE2000 (not the mapping's root finder), the lengths from inverting the
+synthetic curve by hand on the segment, and off it from a brute-force search over the true curve
+(not a search over the interpolant).
 """
 
 from __future__ import annotations
@@ -94,6 +95,31 @@ def test_lengths_agree_with_an_independent_computation(name):
             chain.append(g)
     assert abs(lut.distinguishable_steps - len(chain)) <= 0 and set(lut.distinguishable_levels) ^ set(chain) <= {
         g for c in chain for g in (c - 1, c + 1)}
+
+
+def l_path(x):
+    """Off the segment: first a* and half of L* (0 ... 7.5 mm), then b* and the other half of L*.
+    Each channel is straight or constant on either side of 7.5 mm, so PCHIP is exact everywhere
+    but in the two intervals at the corner."""
+    x = np.asarray(x, dtype=float)
+    corner = np.array([0.5 * (G0[0] + G_END[0]), G_END[1], G0[2]])
+    u, v = np.clip(x / 7.5, 0, 1), np.clip((x - 7.5) / 7.5, 0, 1)
+    return G0 + u[:, None] * (corner - G0) + v[:, None] * (G_END - corner)
+
+
+def test_off_the_segment_each_level_is_as_close_as_a_brute_force_search_finds():
+    lut = linear_control_lut(LENGTHS, l_path(LENGTHS), bits=8)
+    dense = np.linspace(0.0, 15.0, 7501)
+    colours = l_path(dense)
+    nearest = np.array([colour.delta_E(colours, target, method="CIE 2000") for target in lut.target_labs])
+    dense_step = colour.delta_E(colours[1:], colours[:-1], method="CIE 2000").max()
+    best, where = nearest.min(axis=1), dense[nearest.argmin(axis=1)]
+    exact = (np.abs(where - 7.5) > 0.75) & (np.abs(lut.lengths_mm - 7.5) > 0.75)  # off the corner's intervals
+    assert exact.sum() >= 250 and lut.unreachable_levels == ()
+    # the table can neither beat the true nearest colour nor miss it by more than its grid's step
+    assert np.all(lut.delta_e_target[exact] >= best[exact] - dense_step)
+    assert np.all(lut.delta_e_target[exact] <= best[exact] + lut.resolution_de00)
+    assert lut.max_delta_e > 3.0 and lut.r_squared < 0.999  # the corner is far from the segment
 
 
 def test_the_five_level_mapping_reappears_at_levels_0_64_128_192_255():
