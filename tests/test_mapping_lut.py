@@ -93,8 +93,9 @@ def test_lengths_agree_with_an_independent_computation(name):
     for g in range(1, 256):
         if colour.delta_E(on_segment([t[g]])[0], on_segment([t[chain[-1]]])[0], method="CIE 2000") > 3.0:
             chain.append(g)
-    assert abs(lut.distinguishable_steps - len(chain)) <= 0 and set(lut.distinguishable_levels) ^ set(chain) <= {
-        g for c in chain for g in (c - 1, c + 1)}
+    # (the predicted colours are within the grid's step of the targets: a level of the chain may move by one)
+    assert lut.distinguishable_steps == len(chain)
+    assert np.abs(np.array(lut.distinguishable_levels) - chain).max() <= 1
 
 
 def l_path(x):
