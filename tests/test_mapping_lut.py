@@ -76,7 +76,7 @@ def test_lengths_agree_with_an_independent_computation(name):
     assert lut.unreachable_levels == () and np.all(np.diff(lut.lengths_mm) >= 0)
     # On the segment every target is on the curve: the grid's colour step bounds the error.
     assert lut.max_delta_e <= lut.resolution_de00
-    slack = lut.resolution_mm + 15.0 * dt * 2  # the grid, and the dense search's own step (slope <= 2 / 15)
+    slack = lut.resolution_mm + 15.0 * dt * 2  # the grid, and the dense search's step in t (dL/dt <= 15 where exact)
     for g in range(1, 255):
         if name == "linear" or (name == "plateaued" and 5.25 <= true[g] <= 11.25):
             # PCHIP is exact on straight data (and inside a straight run between two plateaus).
@@ -133,7 +133,8 @@ def test_the_five_level_mapping_reappears_at_levels_0_64_128_192_255():
             # the interpolation's resolution: the measured grid, 0.75 mm
             assert abs(lut.lengths_mm[level] - mapping.best_lengths[n]) <= 0.75 + 1e-12, (series.key, n)
             # the interpolant holds every measured length, so the table is at least as close as the
-            # mapping's best, up to the 0.1 to 0.3 % the level's target lies beyond the reference
+            # mapping's best, up to the 0.1 to 0.3 % the level's target lies beyond the reference (a
+            # triangle inequality: dE00 is not a metric, but it behaves as one over such distances)
             shift = colour.delta_E(lut.target_labs[level], mapping.references[n], method="CIE 2000")
             closeness = colour.delta_E(lut.predicted_labs[level], mapping.references[n], method="CIE 2000")
             assert closeness <= mapping.best_delta_e[n] + shift + 1e-9, (series.key, n)
