@@ -223,3 +223,20 @@ def test_no_module_imports_itself_through_others():
 
 def test_the_cycle_check_finds_a_cycle():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_lengths_are_read_in_one_place():
+    """One lengths parser (issue 23): the CLI, experiment files and photo sessions read lengths with
+    grasspixel.validation.read_lengths_mm, and only it expands a range."""
+    wrong = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name == "validation.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", "")) == "lengths_from_range":
+                wrong.append(f"{path.relative_to(PACKAGE)} calls lengths_from_range")
+            if isinstance(node, ast.FunctionDef) and "parse_lengths" in node.name:
+                wrong.append(f"{path.relative_to(PACKAGE)} defines {node.name}")
+    assert not wrong, "\n".join(wrong)
+    for use in ("commands/sweep.py", "commands/calibrate.py", "experiment/config.py", "measure/session.py"):
+        assert "read_lengths_mm(" in (PACKAGE / use).read_text(encoding="utf-8"), use

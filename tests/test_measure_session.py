@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -165,6 +166,19 @@ def test_pattern_and_range_of_lengths(tmp_path):
     session = load_session(write_session(tmp_path, block))
     assert [p.length_mm for p in session.viewpoints[0].photos] == [0.0, 0.75, 1.5]
     assert session.viewpoints[0].photos[1].path == tmp_path / "len_00.75.tif"
+
+
+@pytest.mark.parametrize("lengths, message", [
+    ("{ start = 0.0, stop = 15.0, step = 0.7 }", "step 0.7 does not divide 15 - 0 = 15 mm"),
+    ("[0.0, 99.0]", "99.0 is not allowed; expected a number >= 0 and <= 15 (mm)"),
+    ("[0.0, 7.5, 7.5]", "7.5 mm given more than once"),
+])
+def test_a_sessions_lengths_follow_the_one_lengths_rule(tmp_path, lengths, message):
+    """A photo session reads lengths as --lengths and [lengths] do (issue 23: it used to turn step 0.7
+    into 22 lengths ending at 14.7 mm and accept 99 mm)."""
+    block = f'photos = "len_{{length_mm:05.2f}}.tif"\nlengths_mm = {lengths}'
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        load_session(write_session(tmp_path, block))
 
 
 def test_real_photo_session_jpeg(tmp_path):

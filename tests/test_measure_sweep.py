@@ -6,7 +6,12 @@ import pytest
 
 from grasspixel.errors import InputError
 from grasspixel.measure.measurement import DEFAULT_LENGTHS_MM
-from grasspixel.measure.sweep import parse_lengths, parse_rgb
+from grasspixel.measure.sweep import parse_rgb
+from grasspixel.validation import read_lengths_mm
+
+
+def parse_lengths(text, max_length_mm=None):
+    return read_lengths_mm(text, "--lengths", max_length_mm=max_length_mm)
 
 
 def test_default_lengths_are_the_papers():
@@ -16,7 +21,7 @@ def test_default_lengths_are_the_papers():
     assert parse_lengths("7.5") == (7.5,)
 
 
-@pytest.mark.parametrize("text", ["0:15", "0:15:0", "15:0:1", "a,b", "0;15", "", "0:15:-1", "-1,3", "0,16"])
+@pytest.mark.parametrize("text", ["0:15", "0:15:0", "15:0:1", "a,b", "0;15", "", "0:15:-1", "-1,3", "0,16", "0,0"])
 def test_malformed_lengths(text):
     with pytest.raises(InputError, match="--lengths"):
         parse_lengths(text, max_length_mm=15.0)

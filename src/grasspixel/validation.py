@@ -15,6 +15,7 @@ raise the error class they are given (:class:`InputError` for options by default
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -29,6 +30,7 @@ __all__ = [
     "RULES",
     "check_quantity",
     "lengths_from_range",
+    "read_lengths_mm",
     "check_levels",
     "LENGTH_RANGE_TOLERANCE_MM",
 ]
@@ -176,6 +178,69 @@ def lengths_from_range(start: float, stop: float, step: float, name: str,
             + " or ".join(f"{s:g}" for s in suggestions[:2])
         )
     return tuple(round(start + i * step, 6) for i in range(int(steps) + 1))
+
+
+_NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
+
+
+def _range_lengths(value: Any, name: str, error: type[Exception]) -> tuple[float, ...] | None:
+    """The lengths of a range (``"START:STOP:STEP"`` or a ``{start, stop, step}`` table), else None."""
+    if isinstance(value, Mapping):
+        unknown = sorted(set(value) - {"start", "stop", "step"})
+        missing = [k for k in ("start", "stop", "step") if k not in value]
+        if unknown or missing:
+            raise error(f"{name}: {dict(value)!r} is not a range; expected {{ start, stop, step }} in mm")
+        bounds = []
+        for key in ("start", "stop", "step"):
+            item = value[key]
+            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
+                raise error(f"{name}.{key}: {item!r} is not allowed; expected a finite number (mm)")
+            bounds.append(float(item))
+        return lengths_from_range(*bounds, name, error)
+    if isinstance(value, str):
+        match = re.fullmatch(rf"\s*({_NUMBER})\s*:\s*({_NUMBER})\s*:\s*({_NUMBER})\s*", value)
+        if match:
+            return lengths_from_range(*(float(v) for v in match.groups()), name, error)
+    return None
+
+
+def read_lengths_mm(value: Any, name: str, error: type[Exception] = InputError,
+                    max_length_mm: float | None = None) -> tuple[float, ...]:
+    """Green-grass lengths (mm) as any input gives them: the one reader of lengths.
+
+    The command line (``--lengths 0:15:0.75`` or ``0,7.5,15``), an experiment's ranges and a photo
+    session's ``lengths_mm`` (a list or ``{ start, stop, step }``) all come here, so one rule holds
+    everywhere: a range's STEP divides STOP - START (:func:`lengths_from_range`: ``0:15:0.7`` is an
+    error, it would end at 14.7), every length obeys the ``length_mm`` rule of :data:`RULES` (at most
+    ``max_length_mm`` when the design says so), no length is given twice. Returned sorted.
+
+    Examples
+    --------
+    >>> read_lengths_mm("0:15:0.75", "--lengths")[-1], read_lengths_mm({"start": 0, "stop": 1.5, "step": 0.75}, "x")
+    (15.0, (0.0, 0.75, 1.5))
+    >>> read_lengths_mm("15, 0, 7.5", "--lengths")
+    (0.0, 7.5, 15.0)
+    >>> read_lengths_mm([0, 99], "lengths_mm")
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: lengths_mm: 99 is not allowed; expected a number >= 0 and <= 15 (mm)
+    """
+    values = _range_lengths(value, name, error)
+    if values is None:
+        if isinstance(value, str):
+            if not re.fullmatch(rf"\s*{_NUMBER}(?:\s*,\s*{_NUMBER})*\s*", value):
+                raise error(f"{name}: {value!r} is not START:STOP:STEP (for example 0:15:0.75) or a comma "
+                            "list of lengths in mm")
+            values = tuple(float(v) for v in value.split(","))
+        elif isinstance(value, (list, tuple)) and value:
+            values = tuple(value)
+        else:
+            raise error(f"{name}: {value!r} is not allowed; expected a non-empty list of lengths in mm or a range")
+    lengths = [check_quantity("length_mm", name, v, error, high=max_length_mm) for v in values]
+    twice = sorted({v for v in lengths if lengths.count(v) > 1})
+    if twice:
+        raise error(f"{name}: {', '.join(f'{v:g}' for v in twice)} mm given more than once; expected each length once")
+    return tuple(sorted(lengths))
 
 
 def check_levels(levels: Any, length_count: int, name: str = "--levels",

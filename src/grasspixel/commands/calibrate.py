@@ -22,7 +22,7 @@ from typing import Any, Callable, Sequence
 from grasspixel.errors import InputError
 from grasspixel.scene.materials import MATERIAL_MODELS
 
-__all__ = ["register", "run", "read_targets", "fit", "parse_viewpoint", "parse_lengths_list", "CHART_NAME"]
+__all__ = ["register", "run", "read_targets", "fit", "parse_viewpoint", "CHART_NAME"]
 
 #: The chart of the reference chart table (the paper's SpyderCheckr 24).
 CHART_NAME = "spydercheckr24"
@@ -80,24 +80,6 @@ def parse_viewpoint(text: str, option: str = "--viewpoint") -> tuple[float, floa
     return (check_quantity("distance_m", f"{option} distance", distance),
             check_quantity("angle_deg", f"{option} angle", angle))
 
-
-def parse_lengths_list(text: str) -> tuple[float, ...]:
-    """``"0,15"`` -> (0.0, 15.0).
-
-    Examples
-    --------
-    >>> parse_lengths_list("0, 7.5,15")
-    (0.0, 7.5, 15.0)
-    """
-    try:
-        values = tuple(float(p) for p in str(text).split(",") if p.strip())
-    except ValueError:
-        raise InputError(f"--lengths: {text!r} is not a comma list of lengths in mm, e.g. 0,15") from None
-    from grasspixel.validation import check_quantity
-
-    if not values or len(set(values)) != len(values):
-        raise InputError(f"--lengths: {text!r} must list distinct lengths")
-    return tuple(check_quantity("length_mm", "--lengths", v) for v in values)
 
 
 #: Plausible measured Lab of a grass pixel: L* of a reflective surface, chroma of real colours.
@@ -219,9 +201,9 @@ def run(args: argparse.Namespace) -> int:
 
     from grasspixel.fileio import check_writable_dir
     from grasspixel.render.cache import default_cache_dir
-    from grasspixel.validation import check_quantity
+    from grasspixel.validation import check_quantity, read_lengths_mm
 
-    lengths = parse_lengths_list(args.lengths)
+    lengths = read_lengths_mm(args.lengths, "--lengths")
     if args.spp is not None:
         check_quantity("spp", "--spp", args.spp)
     check_quantity("seed", "--seed", args.seed)

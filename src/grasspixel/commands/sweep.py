@@ -66,16 +66,17 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
-    from grasspixel.measure.sweep import parse_lengths, reference_chart_rgb
+    from grasspixel.measure.sweep import reference_chart_rgb
     from grasspixel.render.cache import RenderCache
     from grasspixel.scene import environment_from_name
     from grasspixel.tables import write_chart_table, write_lab_table
+    from grasspixel.validation import read_lengths_mm
 
     viewpoint = check_viewpoint_args(args)
     quality = check_sampling_args(args)
     materials = materials_from_args(args)
     design = GrassPixelDesign()
-    lengths = parse_lengths(args.lengths, design.max_green_length_mm)
+    lengths = read_lengths_mm(args.lengths, "--lengths", max_length_mm=design.max_green_length_mm)
     check_writable_dir(args.out, "--out")
     environment = environment_from_name(args.environment)
     target = None

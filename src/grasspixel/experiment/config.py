@@ -40,7 +40,7 @@ from typing import Any, Callable, Sequence
 from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
 from grasspixel.measure.measurement import setting_default
-from grasspixel.validation import RULES, check_levels, check_quantity, lengths_from_range
+from grasspixel.validation import RULES, check_levels, check_quantity, read_lengths_mm
 from grasspixel.scene.camera import Camera
 from grasspixel.scene.materials import MATERIAL_MODELS
 from grasspixel.validation import check_keys, fail, number, string
@@ -304,7 +304,7 @@ def _lengths(table: dict[str, Any], max_length_mm: float | None = None) -> tuple
     step = number("lengths.step_mm", table.get("step_mm", 0.75), 0.0, low_open=True)
     if stop <= start:
         raise fail("lengths.stop_mm", stop, f"a length greater than start_mm = {start}")
-    lengths = lengths_from_range(start, stop, step, "lengths.step_mm", ConfigError)
+    lengths = read_lengths_mm({"start": start, "stop": stop, "step": step}, "lengths.step_mm", ConfigError)
     if len(lengths) < 3:
         raise fail("lengths.step_mm", step, "a step giving at least 3 lengths (the mapping needs 3)")
     return lengths

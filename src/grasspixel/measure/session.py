@@ -68,7 +68,7 @@ from numpy.typing import NDArray
 from grasspixel.color import CHART_NAMES, CORRECTION_METHODS, ColorCorrection, fit_correction, get_chart
 from grasspixel.errors import ConfigError, DataFileError, InputError
 from grasspixel.fileio import read_toml
-from grasspixel.validation import check_keys, fail, number, string
+from grasspixel.validation import check_keys, fail, number, read_lengths_mm, string
 from grasspixel.measure.chart import (
     ChartPatches,
     ExposureReport,
@@ -305,21 +305,10 @@ def _crop_or_corners(key: str, table: Any, size: float, required: bool) -> tuple
 
 
 def _lengths(key: str, value: Any) -> tuple[float, ...]:
-    if isinstance(value, dict):
-        table = check_keys(key, value, {"start": "", "stop": "", "step": ""})
-        missing = [k for k in ("start", "stop", "step") if k not in table]
-        if missing:
-            raise ConfigError(f"{key}: missing {', '.join(missing)}; expected {{ start, stop, step }}")
-        start = number(f"{key}.start", table["start"], 0.0)
-        stop = number(f"{key}.stop", table["stop"], start)
-        step = number(f"{key}.step", table["step"], 0.0, low_open=True)
-        count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        if count > 10000:
-            raise fail(key, value, "at most 10000 lengths")
-        return tuple(round(start + i * step, 9) for i in range(count))
-    if not isinstance(value, list) or not value:
-        raise fail(key, value, "a non-empty list of lengths or { start, stop, step }")
-    return tuple(number(f"{key}[{i}]", v, 0.0) for i, v in enumerate(value))
+    """``lengths_mm`` of a session: a list or ``{ start, stop, step }``, by the one lengths reader
+    (:func:`grasspixel.validation.read_lengths_mm`: the step divides the range, every length within
+    the length rule), as ``--lengths`` and an experiment's ``[lengths]``."""
+    return read_lengths_mm(value, key, ConfigError)
 
 
 def _photo_file(key: str, value: Any, base: Path) -> Path:

@@ -40,7 +40,6 @@ from grasspixel.render.service import RenderService
 __all__ = [
     "DEFAULT_YELLOW",
     "DEFAULT_GREEN",
-    "parse_lengths",
     "parse_rgb",
     "reference_chart_rgb",
     "measure_noise_de00",
@@ -54,50 +53,6 @@ DEFAULT_GREEN = (0.5, 1.0, 0.5)
 
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 
-
-def parse_lengths(text: str, max_length_mm: float | None = None) -> tuple[float, ...]:
-    """Parse ``START:STOP:STEP`` (inclusive of STOP) or a comma list of lengths in mm.
-
-    STEP must divide STOP - START (:func:`grasspixel.validation.lengths_from_range`: ``0:15:0.7``
-    is an error, it would stop at 14.7), and every length must obey the length rule
-    (:data:`grasspixel.validation.RULES`, bounded above by ``max_length_mm`` when given).
-
-    Parameters
-    ----------
-    text
-        ``"0:15:0.75"`` (21 lengths) or ``"0,7.5,15"``.
-    max_length_mm
-        Largest allowed length (the design's maximum), or None for no upper check.
-
-    Returns
-    -------
-    tuple of float
-        Sorted, unique lengths.
-
-    Examples
-    --------
-    >>> len(parse_lengths("0:15:0.75")), parse_lengths("0:15:0.75")[-1]
-    (21, 15.0)
-    >>> parse_lengths("15, 0, 7.5")
-    (0.0, 7.5, 15.0)
-    """
-    from grasspixel.validation import check_quantity, lengths_from_range
-
-    raw = str(text).strip()
-    range_match = re.fullmatch(rf"\s*({_NUMBER})\s*:\s*({_NUMBER})\s*:\s*({_NUMBER})\s*", raw)
-    if range_match:
-        start, stop, step = (float(v) for v in range_match.groups())
-        values = list(lengths_from_range(start, stop, step, "--lengths"))
-    elif re.fullmatch(rf"\s*{_NUMBER}(?:\s*,\s*{_NUMBER})*\s*", raw):
-        values = [float(v) for v in raw.split(",")]
-    else:
-        raise InputError(
-            f"--lengths: {text!r} is not START:STOP:STEP (for example 0:15:0.75) or a comma list of mm"
-        )
-    lengths = tuple(sorted(set(values)))
-    for length in lengths:
-        check_quantity("length_mm", "--lengths", length, high=max_length_mm)
-    return lengths
 
 
 def parse_rgb(text: str | Sequence[float], name: str = "color", low: float = 0.0, high: float = 2.0) -> tuple[float, float, float]:
