@@ -926,15 +926,14 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
         LengthNoise,
         chart_check_document,
         comparison_document,
-        comparison_table_text,
         mapping_document,
         write_chart_check_table,
         write_chart_table,
+        write_comparison_table,
         write_lab_table,
         write_mapping_table,
         write_noise_table,
     )
-    from grasspixel.fileio import write_text
 
     config = state.config
     out = state.out_dir if directory is None else Path(directory)
@@ -953,7 +952,7 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
         lab_tables["real"] = "lab_real.csv"
         write_json(out / "comparison.json", _jsonable(comparison_document(
             mapping.comparisons, config.levels, config.tolerance, "lab.csv", "lab_real.csv", __version__)))
-        write_text(out / "comparison.csv", comparison_table_text(mapping.comparisons))
+        write_comparison_table(out / "comparison.csv", mapping.comparisons)
         write_json(out / "chart_check.json", _jsonable(chart_check_document(comparison.chart_checks)))
         write_chart_check_table(out / "chart_check.csv", comparison.chart_checks)
         write_json(out / "calibration.json", _jsonable({"calibrations": calibration.records,
