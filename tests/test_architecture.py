@@ -240,3 +240,14 @@ def test_lengths_are_read_in_one_place():
     assert not wrong, "\n".join(wrong)
     for use in ("commands/sweep.py", "commands/calibrate.py", "experiment/config.py", "measure/session.py"):
         assert "read_lengths_mm(" in (PACKAGE / use).read_text(encoding="utf-8"), use
+
+
+def test_no_module_imports_another_modules_private_names():
+    """No step touches another module's private names (issue 23): what is shared is public."""
+    wrong = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("grasspixel"):
+                wrong += [f"{path.relative_to(PACKAGE)}: {node.module}.{alias.name}" for alias in node.names
+                          if alias.name.startswith("_") and not alias.name.startswith("__")]
+    assert not wrong, "\n".join(wrong)

@@ -442,7 +442,8 @@ class MitsubaSimulator:
     def render_seconds(self) -> float:
         return float(self.measurement.render_seconds)
 
-    def _materials(self, yellow: Sequence[float], green: Sequence[float]) -> Any:
+    def materials_with(self, yellow: Sequence[float], green: Sequence[float]) -> Any:
+        """The simulator's materials with these scattering colours (a candidate of the calibration)."""
         return dataclasses.replace(self.materials, yellow_scattering_color=tuple(float(v) for v in yellow),
                                    green_scattering_color=tuple(float(v) for v in green))
 
@@ -479,13 +480,13 @@ class MitsubaSimulator:
         """The measured window image: the mean of the measurement's independent renders (float64,
         averaged as :func:`grasspixel.measure.estimators.corrected_window_lab` averages them, so that
         :meth:`Evaluator.measure` of it is :meth:`window_lab` to the last digit)."""
-        parts = self._for_seed(seed).window_parts(length_mm, self._materials(yellow, green))
+        parts = self._for_seed(seed).window_parts(length_mm, self.materials_with(yellow, green))
         return np.stack([np.asarray(p, dtype=np.float64) for p in parts]).mean(axis=0)
 
     def window_lab(self, yellow: Sequence[float], green: Sequence[float], length_mm: float,
                    target_chart_rgb: ArrayLike | None = None) -> NDArray[np.float64]:
         """Lab of a candidate, measured as ``grasspixel sweep`` measures (no top-up)."""
-        return self.measurement.measure_length(length_mm, self._materials(yellow, green), target_chart_rgb).lab
+        return self.measurement.measure_length(length_mm, self.materials_with(yellow, green), target_chart_rgb).lab
 
     def chart_correction(self, target_chart_rgb: ArrayLike, method: str | None = None) -> ColorCorrection:
         """The measurement's correction of its rendered chart to ``target_chart_rgb``."""
@@ -599,17 +600,22 @@ class Evaluator:
         self.history: list[dict] = []  # one entry per distinct render: materials, length, Lab, dE00
 
     @property
+    def reference_chart_rgb(self) -> NDArray[np.float64]:
+        """The target's (real) chart means in the patch order of the evaluator's chart."""
+        return _chart_in_order(self.target.chart, self.chart_name)
+
+    @property
     def correction(self) -> ColorCorrection | None:
         """The correction from the simulated chart to the real chart (fitted on first use)."""
         if not self._correction_ready:
             own = getattr(self.simulator, "chart_correction", None)
             if self.correction_method is not None and callable(own):
                 # the simulator measures as grasspixel sweep does: its chart, its correction
-                self._correction = own(_chart_in_order(self.target.chart, self.chart_name), self.correction_method)
+                self._correction = own(self.reference_chart_rgb, self.correction_method)
             elif self.correction_method is not None:
                 image, boxes = self.simulator.chart_image()
                 rendered = patch_means(self.develop(image), boxes, inset=self.patch_inset)
-                real = _chart_in_order(self.target.chart, self.chart_name)
+                real = self.reference_chart_rgb
                 self._correction = fit_correction(rendered, real, method=self.correction_method)
             self._correction_ready = True
         return self._correction
@@ -656,7 +662,7 @@ class Evaluator:
         own = getattr(self.simulator, "window_lab", None)
         if callable(own) and self.correction_method is not None:
             # one measurement: the simulator's, the same as grasspixel sweep's at these settings
-            real = _chart_in_order(self.target.chart, self.chart_name)
+            real = self.reference_chart_rgb
             rows = []
             for length in lengths:
                 self._count(yellow, green, length)

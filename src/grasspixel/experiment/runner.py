@@ -493,7 +493,6 @@ class ExperimentChain:
         (the default materials without a calibration), corrected to the reference chart, through the
         one measurement (:class:`grasspixel.measure.measurement.ViewpointMeasurement`, as
         ``grasspixel sweep`` runs it at these settings); then release its loaded scenes."""
-        from grasspixel.calibrate.objective import _chart_in_order
         from grasspixel.scene import GrassMaterials
         from grasspixel.tables import ChartMeasurement, LabSeries
 
@@ -502,9 +501,8 @@ class ExperimentChain:
         default = GrassMaterials()
         yellow = calibration.yellow if calibration is not None else default.yellow_scattering_color
         green = calibration.green if calibration is not None else default.green_scattering_color
-        target = _chart_in_order(evaluator.target.chart, state.config.chart)
-        result = simulator.measurement.sweep(state.lengths_mm, materials=simulator._materials(yellow, green),
-                                             target_chart_rgb=target, chart_image_spp=0,
+        result = simulator.measurement.sweep(state.lengths_mm, materials=simulator.materials_with(yellow, green),
+                                             target_chart_rgb=evaluator.reference_chart_rgb, chart_image_spp=0,
                                              on_length=lambda length, image: state.progress.advance(1))
         series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(state.lengths_mm, float),
                            result.series.labs)

@@ -145,7 +145,8 @@ class PixelGeometry:
 
 # ------------------------------------------------------------------------------- static parts
 @lru_cache(maxsize=16)
-def _yellow(design: GrassPixelDesign) -> tuple[TriangleMesh, YellowBlades]:
+def yellow_part_cached(design: GrassPixelDesign) -> tuple[TriangleMesh, YellowBlades]:
+    """The yellow part's mesh (read-only) and blades of ``design``, built once per design."""
     mesh, blades = build_yellow_part(design)
     return mesh.read_only(), blades
 
@@ -341,7 +342,7 @@ def _solve_green_cached(design: GrassPixelDesign, g: float) -> GreenGrassShape:
 
 def clear_caches() -> None:
     """Forget the cached static parts and green solutions (they are rebuilt on demand)."""
-    for cached in (_yellow, _green_static, _frame, _solve_green_cached):
+    for cached in (yellow_part_cached, _green_static, _frame, _solve_green_cached):
         cached.cache_clear()
 
 
@@ -383,7 +384,7 @@ def build_pixel(design: GrassPixelDesign, green_length_mm: float) -> PixelGeomet
     15.0
     """
     g = _check_length(design, green_length_mm)
-    yellow, yellow_blades = _yellow(design)
+    yellow, yellow_blades = yellow_part_cached(design)
     green_blades, rings, faces = _green_static(design)
     shape = _solve_green_cached(design, g)
     vertices = green_blade_vertices(design, green_blades, shape.center_offset_mm, shape.center_z_mm,

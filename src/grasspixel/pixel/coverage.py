@@ -45,9 +45,9 @@ __all__ = [
 
 def yellow_blade_sections(design: GrassPixelDesign) -> tuple[NDArray[np.float64], YellowBlades]:
     """The yellow blades' sections (n, segments + 1, m, 3) in mm, and the blade parameters."""
-    from grasspixel.pixel.build import _yellow  # cached with the mesh
+    from grasspixel.pixel.build import yellow_part_cached  # cached with the mesh
 
-    _, blades = _yellow(design)
+    _, blades = yellow_part_cached(design)
     return yellow_section_mm(design, blades), blades
 
 
@@ -68,9 +68,9 @@ def inside_yellow_blades(design: GrassPixelDesign, points_mm: NDArray[np.float64
     the mesh's side faces do, up to the split of each quad into two triangles); a section is the
     regular ``yellow_section_vertices``-gon inscribed in the blade's ellipse.
     """
-    from grasspixel.pixel.build import _yellow  # cached with the mesh
+    from grasspixel.pixel.build import yellow_part_cached  # cached with the mesh
 
-    _, blades = _yellow(design)
+    _, blades = yellow_part_cached(design)
     points = np.asarray(points_mm, dtype=float).reshape(-1, 3)
     centre, scale = _section_frames(design, blades)
     height, segments = design.yellow_height_mm, design.yellow_segments

@@ -140,9 +140,9 @@ class SceneSpectra:
 def _mean_sky_srgb(radiance_acescg: Any) -> NDArray[np.float64]:
     """Cosine-weighted mean linear sRGB of an HDRI's upper hemisphere (what lights the pixel top)."""
     from grasspixel.color.spaces import acescg_to_srgb_linear
-    from grasspixel.scene.lighting import _equirect_directions
+    from grasspixel.scene.lighting import equirect_directions
 
-    directions, solid_angle = _equirect_directions(*radiance_acescg.shape[:2])  # world, z up
+    directions, solid_angle = equirect_directions(*radiance_acescg.shape[:2])  # world, z up
     cosine = np.clip(directions[..., 2], 0.0, None)  # the pixel top faces +z; rotation keeps z
     mean_acescg = np.einsum("hwc,hw->c", np.asarray(radiance_acescg, float), cosine * solid_angle)
     return np.clip(acescg_to_srgb_linear(mean_acescg), 1e-6, None)

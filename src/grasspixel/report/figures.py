@@ -682,7 +682,8 @@ class FigureSet:
         return [*self.lab_3d, *self.mapping, *self.strips, *self.viewpoint_map, *self.shape]
 
 
-def _slug(key: tuple[str, float, float]) -> str:
+def slug(key: tuple[str, float, float]) -> str:
+    """The file-name stem of a viewpoint's figures, ``<environment>_d<distance>_t<angle>``."""
     environment, distance, angle = key
     return f"{_safe_name(environment)}_d{distance:.2f}_t{angle:.2f}"
 
@@ -900,7 +901,7 @@ def _mapping_figures(results, drawing: _Drawing,
         chosen = chosen_lengths(cg_map) if cg_map is not None else chosen_lengths(basis_map)
         fig = figure_mapping(_label(key), basis_series, basis_map, chosen, tolerance, series_label=label)
         mapping_figures.append(drawing.rendered(
-            fig, f"fig10a_{_slug(key)}", f"Colour-scale mapping, {_label(key)}",
+            fig, f"fig10a_{slug(key)}", f"Colour-scale mapping, {_label(key)}",
             f"Dots: {label} Lab per length (filled with its colour); crosses: references Gn on the segment "
             f"G0-G(N-1) (Eq. 4); blue curves: where dE00 to Gn equals {tolerance:g}, computed, in each plane "
             "(left: the a*b* plane at the L* of Gn; right: the plane of the segment and L*). Rings: the "
@@ -921,7 +922,7 @@ def _mapping_figures(results, drawing: _Drawing,
             missing_images.extend(absent)
         if images:
             strips.append(drawing.rendered(
-                figure_image_strip(_label(key), images), f"fig10bc_{_slug(key)}",
+                figure_image_strip(_label(key), images), f"fig10bc_{slug(key)}",
                 f"Rendered pixel per level, {_label(key)}",
                 "The rendered window around the pixel at the length the CG mapping chose for each level "
                 "(PNG previews of the linear ACEScg renders).",

@@ -37,7 +37,7 @@ from grasspixel.report.figures import (
     MAX_LEVELS,
     FigureSet,
     RenderedFigure,
-    _slug,
+    slug,
     build_figures,
     write_figure,
 )
@@ -355,7 +355,7 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
                           f'<td class="{dcls}">{_fmt(delta)}</td>']
             body.append(f"<tr>{''.join(cells)}</tr>")
         parts.append(f"<table>{head}{''.join(body)}</table>")
-        for name in (f"fig10a_{_slug(key)}", f"fig10bc_{_slug(key)}"):
+        for name in (f"fig10a_{slug(key)}", f"fig10bc_{slug(key)}"):
             if name in figures_by_name:
                 parts.append(_figure_html(figures_by_name[name]))
     if not any_table:

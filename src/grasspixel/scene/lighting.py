@@ -219,7 +219,7 @@ def read_equirect(path: str | os.PathLike) -> tuple[NDArray[np.float32], str]:
 
 
 @lru_cache(maxsize=8)
-def _equirect_directions(height: int, width: int) -> tuple[NDArray, NDArray]:
+def equirect_directions(height: int, width: int) -> tuple[NDArray, NDArray]:
     """World directions (before rotation) and solid angles of the texels of an H x W map
     (read-only; computed once per map size)."""
     theta = (np.arange(height) + 0.5) / height * math.pi
@@ -291,7 +291,7 @@ class HdriEnvironment(Environment):
     def illuminance_lx_at(self, point_m: ArrayLike = (0.0, 0.0, 0.0), normal: ArrayLike = (0.0, 0.0, 1.0)) -> float:
         n = np.asarray(normal, dtype=np.float64).reshape(3)
         n = n / np.linalg.norm(n)
-        directions, solid_angle = _equirect_directions(*self.radiance_acescg.shape[:2])
+        directions, solid_angle = equirect_directions(*self.radiance_acescg.shape[:2])
         directions = directions @ _rotation_z(self.rotation_deg).T
         weight = np.maximum(directions @ n, 0.0) * solid_angle
         return float(self.scale * np.einsum("hw,hw->", luminance(self.radiance_acescg), weight))
