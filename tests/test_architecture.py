@@ -251,3 +251,25 @@ def test_no_module_imports_another_modules_private_names():
                 wrong += [f"{path.relative_to(PACKAGE)}: {node.module}.{alias.name}" for alias in node.names
                           if alias.name.startswith("_") and not alias.name.startswith("__")]
     assert not wrong, "\n".join(wrong)
+
+
+DOC = PACKAGE.parents[1] / "docs" / "architecture.md"
+
+
+def test_the_architecture_page_names_what_exists():
+    """docs/architecture.md stays true: every module its "Where to change what" table names exists,
+    and it lists every engine and estimator of the registries."""
+    import re
+
+    from grasspixel.measure.estimators import ESTIMATORS
+    from grasspixel.render.service import ENGINES
+
+    text = DOC.read_text(encoding="utf-8")
+    section = text.split("## Where to change what", 1)[1].split("\n## ", 1)[0]
+    named = set(re.findall(r"`([a-z_/]+\.py)`", section))
+    assert named, "the table names no module"
+    missing = [name for name in named if not (PACKAGE / name).is_file() and not any(PACKAGE.rglob(name))]
+    assert not missing, missing
+    for name in list(ENGINES) + list(ESTIMATORS):
+        assert f"`{name}`" in text, name
+    assert (DOC.parent / "figures" / "flow.png").is_file() and (DOC.parent / "figures" / "flow.py").is_file()
