@@ -220,3 +220,22 @@ def test_describe_changes_with_inputs():
     assert iso3664_booth().describe() != iso3664_booth(1800.0).describe()
     assert classroom().describe() != classroom(rotation_deg=10.0).describe()
     assert classroom().describe() != park().describe()
+
+
+def test_rooms_are_records_in_one_registry():
+    """Rooms as records (issue 23): the scene, the experiment files and the spectral reference read
+    one registry; a user's HDRI is a record too, lit by daylight and developed as the booth's photos."""
+    from grasspixel.experiment.config import ENVIRONMENT_PRESETS
+    from grasspixel.reference.camera import BOOTH_DEVELOPMENT, CLASSROOM_DEVELOPMENT, development_for
+    from grasspixel.reference.spectra import classroom_lamp_spd, hdri_light_spd
+    from grasspixel.scene.lighting import ENVIRONMENT_NAMES, ROOMS, room_for
+
+    assert ENVIRONMENT_NAMES == tuple(ROOMS) and set(ENVIRONMENT_PRESETS) == {"iso3664", "classroom", "park"}
+    assert development_for("classroom") == CLASSROOM_DEVELOPMENT and development_for("iso3664") == BOOTH_DEVELOPMENT
+    assert np.array_equal(hdri_light_spd("classroom"), classroom_lamp_spd()) and hdri_light_spd("park") is None
+    hall = room_for("/data/maps/old_classroom_hall.exr")
+    assert (hall.name, hall.lamp, hall.development, hall.preset) == ("old_classroom_hall", None, "booth", False)
+    assert development_for("old_classroom_hall") == BOOTH_DEVELOPMENT  # a record, not a word in the name
+    for name, room in ROOMS.items():
+        if room.illuminance_lx is not None:
+            assert environment_from_name(name).reference_illuminance_lx == pytest.approx(room.illuminance_lx, rel=1e-6)

@@ -42,6 +42,7 @@ from grasspixel.fileio import read_toml
 from grasspixel.measure.measurement import setting_default
 from grasspixel.validation import RULES, check_levels, check_quantity, read_lengths_mm
 from grasspixel.scene.camera import Camera
+from grasspixel.scene.lighting import ROOMS
 from grasspixel.scene.materials import MATERIAL_MODELS
 from grasspixel.validation import check_keys, fail, number, string
 
@@ -57,7 +58,8 @@ __all__ = [
     "SCHEMA",
 ]
 
-ENVIRONMENT_PRESETS = ("iso3664", "classroom", "park")
+#: The rooms an experiment's ``[[environments]] preset`` may name (from the one registry of rooms).
+ENVIRONMENT_PRESETS = tuple(name for name, room in ROOMS.items() if room.preset)
 CALIBRATION_METHODS = ("fast", "ga")
 CALIBRATION_MODES = ("per-viewpoint", "joint")
 QUALITY_PRESETS = ("draft", "default", "final")

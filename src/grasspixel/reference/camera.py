@@ -143,9 +143,16 @@ BOOTH_DEVELOPMENT = Development(temperature_k=4611.0, tint=0.907)
 CLASSROOM_DEVELOPMENT = Development(temperature_k=3503.0, tint=0.755)
 
 
+#: The paper's developments by the name a room's record gives (:attr:`grasspixel.scene.lighting.Room.development`).
+DEVELOPMENTS = {"booth": BOOTH_DEVELOPMENT, "classroom": CLASSROOM_DEVELOPMENT}
+
+
 def development_for(environment_name: str) -> Development:
-    """The paper's development of an environment: the booth's, the classroom's (others: the booth's)."""
-    return CLASSROOM_DEVELOPMENT if "classroom" in str(environment_name) else BOOTH_DEVELOPMENT
+    """The paper's development of a room's photographs, as its record says
+    (:func:`grasspixel.scene.lighting.room_for`: the booth's, the classroom's; a user's HDRI: the booth's)."""
+    from grasspixel.scene.lighting import room_for
+
+    return DEVELOPMENTS[room_for(environment_name).development]
 
 
 def _msds(camera: str):

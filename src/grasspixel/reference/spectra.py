@@ -219,11 +219,14 @@ def classroom_lamp_spd() -> NDArray[np.float64]:
 def hdri_light_spd(environment_name: str) -> NDArray[np.float64] | None:
     """The light an HDRI environment's texels are lit by, or None for Mitsuba's CIE D65.
 
-    The classroom (any environment whose name says "classroom", as
-    :func:`grasspixel.reference.camera.development_for` reads it) has :func:`classroom_lamp_spd`;
-    other maps (the park) are daylight, which Mitsuba's D65 upsampling already is.
+    The room's record says (:attr:`grasspixel.scene.lighting.Room.lamp`): the classroom's is
+    ``"cie_f3"``, :func:`classroom_lamp_spd`; other maps (the park, a user's HDRI) are daylight,
+    which Mitsuba's D65 upsampling already is.
     """
-    return classroom_lamp_spd() if "classroom" in str(environment_name) else None
+    from grasspixel.scene.lighting import room_for
+
+    lamp = room_for(environment_name).lamp
+    return {"cie_f3": classroom_lamp_spd}[lamp]() if lamp is not None else None
 
 
 def light_check(spd: ArrayLike) -> dict[str, float]:

@@ -58,6 +58,7 @@ from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import colour
 import numpy as np
@@ -85,12 +86,13 @@ __all__ = [
     "uniform",
     "environment_from_name",
     "packaged_hdri_path",
+    "Room",
+    "ROOMS",
+    "room_for",
 ]
 
 #: Y row of Eq. (1): luminance of a linear ACEScg triplet.
 LUMINANCE_WEIGHTS = np.asarray(MATRIX_ACESCG_TO_XYZ[1], dtype=np.float64)
-#: Names accepted by :func:`environment_from_name` (besides a file path).
-ENVIRONMENT_NAMES = ("iso3664", "classroom", "park", "uniform")
 
 # Mitsuba's envmap frame (y up, image centre toward local +z) to the world (z up, centre toward +x).
 _ENVMAP_LOCAL_TO_WORLD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -599,8 +601,82 @@ def uniform(radiance_rgb: ArrayLike = (1.0, 1.0, 1.0)) -> UniformEnvironment:
     return UniformEnvironment(radiance_rgb=tuple(np.asarray(radiance_rgb, float).reshape(-1)))
 
 
+@dataclass(frozen=True)
+class Room:
+    """A lighting environment as a record: everything the stages need to know of a room.
+
+    The scene builds it (``build``), the spectral reference lights and develops its photographs
+    (``lamp``, ``development``), the experiment files name it (``preset``), the report labels it.
+    :data:`ROOMS` holds the packaged ones; :func:`room_for` makes the record of a user's HDRI.
+
+    Parameters
+    ----------
+    name
+        The name in tables, experiment files and ``--environment``.
+    build
+        ``build(pixel_top_height_m) -> Environment``.
+    description
+        One line for people.
+    illuminance_lx
+        The illuminance the room gives on the pixel top (lx); None: whatever the map gives.
+    lamp
+        The light spectrum of an HDRI's texels for the spectral reference
+        (``"cie_f3"``: the classroom's fluorescent tubes; None: daylight, Mitsuba's D65 upsampling;
+        the booth's LED is the booth's own).
+    development
+        Which of the paper's photo developments its photographs get (Section 5.1.1): ``"booth"`` or
+        ``"classroom"``.
+    preset
+        Whether an experiment's ``[[environments]] preset`` may name it.
+    aliases
+        Other names ``--environment`` accepts.
+    """
+
+    name: str
+    build: Any
+    description: str
+    illuminance_lx: float | None = None
+    lamp: str | None = None
+    development: str = "booth"
+    preset: bool = True
+    aliases: tuple[str, ...] = ()
+
+
+#: The packaged rooms by name (the only list of their names).
+ROOMS: dict[str, Room] = {
+    room.name: room for room in (
+        Room("iso3664", lambda height: iso3664_booth(pixel_top_height_m=height),
+             "the ISO 3664 viewing booth of Section 5.1 (2000 lx, D50 LEDs, gray walls)", 2000.0,
+             aliases=("iso", "iso3664_booth", "booth")),
+        Room("classroom", lambda height: classroom(),
+             "an interior lit by fluorescent ceiling lamps (stand-in HDRI for the paper's classroom)", 500.0,
+             lamp="cie_f3", development="classroom"),
+        Room("park", lambda height: park(), "a garden under trees in daylight (outdoor HDRI)", 10000.0),
+        Room("uniform", lambda height: uniform(), "a constant white sky (furnace tests)", None, preset=False),
+    )
+}
+#: Names accepted by :func:`environment_from_name` (besides a file path).
+ENVIRONMENT_NAMES = tuple(ROOMS)
+
+
+def room_for(name: str) -> Room:
+    """The record of the room called ``name``: a packaged one (or an alias), else a user's HDRI room
+    (daylight, the booth's development, the map's own illuminance).
+
+    Examples
+    --------
+    >>> room_for("booth").name, room_for("classroom").development, room_for("my_hall").lamp
+    ('iso3664', 'classroom', None)
+    """
+    key = str(name)
+    for room in ROOMS.values():
+        if key == room.name or key in room.aliases:
+            return room
+    return Room(Path(key).stem or key, lambda height: hdri(key), f"the HDRI {key}", preset=False)
+
+
 def environment_from_name(name_or_path: str | os.PathLike, pixel_top_height_m: float = 0.30) -> Environment:
-    """``"iso3664"``, ``"classroom"``, ``"park"``, ``"uniform"`` or the path of an HDRI file.
+    """A room of :data:`ROOMS` by name (or alias), or the path of an HDRI file.
 
     Examples
     --------
@@ -612,16 +688,11 @@ def environment_from_name(name_or_path: str | os.PathLike, pixel_top_height_m: f
     grasspixel.errors.InputError: environment: 'moon' is neither a known environment (iso3664, classroom, park, uniform) nor an existing HDRI file
     """
     key = str(name_or_path)
-    if key in ("iso3664", "iso", "iso3664_booth", "booth"):
-        return iso3664_booth(pixel_top_height_m=pixel_top_height_m)
-    if key == "classroom":
-        return classroom()
-    if key == "park":
-        return park()
-    if key == "uniform":
-        return uniform()
+    room = room_for(key)
+    if room.name in ROOMS:
+        return room.build(pixel_top_height_m)
     if Path(key).expanduser().is_file():
-        return hdri(key)
+        return room.build(pixel_top_height_m)
     raise InputError(
         f"environment: {key!r} is neither a known environment ({', '.join(ENVIRONMENT_NAMES)}) "
         "nor an existing HDRI file"
