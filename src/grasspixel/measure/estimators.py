@@ -105,8 +105,9 @@ class Estimator:
     def noise(self, parts: Sequence[ArrayLike], extra: Any, correction: Any, part_corrections: Sequence[Any],
               clip: float | None) -> tuple[float, float]:
         """(window, chart) noise of the Lab of ``parts``, in dE00."""
+        # the parts' mean in their own precision (float32 renders), as the chart share always was
         return (self.window_noise(parts, correction, clip),
-                self.chart_noise(_mean_image(parts), part_corrections, clip))
+                self.chart_noise(np.mean(parts, axis=0), part_corrections, clip))
 
     def bias(self, parts: Sequence[ArrayLike], extra: Any, correction: Any, clip: float | None) -> dict[str, Any]:
         """The estimator's estimate of its remaining bias (``bias_de00`` and friends; empty: none)."""
