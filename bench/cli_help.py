@@ -1,0 +1,91 @@
+"""Benchmark: wall time of ``grasspixel --help`` and of every ``grasspixel SUBCOMMAND --help``.
+
+Each figure is a fresh Python process (``python -m grasspixel ... --help``), so it includes the
+interpreter's start and every import the parser needs: what a user waits for. The target is under
+0.5 s each (issue 25); the commands import their heavy modules (colour-science, matplotlib, SciPy,
+Mitsuba, Dask) only when they run.
+
+Usage::
+
+    python bench/cli_help.py                 # 3 runs of each, the median reported
+    python bench/cli_help.py --repeat 5 --json out.json
+
+Prints one JSON document on stdout (and to ``--json``) and a readable line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+#: The issue's limit for one ``--help``, in seconds.
+TARGET_S = 0.5
+
+_LIST_COMMANDS = (
+    "import argparse; from grasspixel.cli import build_parser; p = build_parser(); "
+    "a = next(x for x in p._actions if isinstance(x, argparse._SubParsersAction)); "
+    "print('\\n'.join(sorted(a.choices)))"
+)
+
+
+def _environment() -> dict[str, str]:
+    env = dict(os.environ)
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def subcommands(env: dict[str, str]) -> list[str]:
+    """The sub-command names, from the parser itself (not timed)."""
+    out = subprocess.run([sys.executable, "-c", _LIST_COMMANDS], env=env, check=True, capture_output=True, text=True)
+    return out.stdout.split()
+
+
+def time_help(argv: list[str], env: dict[str, str], repeat: int) -> list[float]:
+    """Wall seconds of ``python -m grasspixel *argv --help``, ``repeat`` fresh processes."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "grasspixel", *argv, "--help"], env=env, check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        times.append(time.perf_counter() - start)
+    return times
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="fresh processes per command (default 3)")
+    parser.add_argument("--json", type=Path, default=None, help="also write the JSON here")
+    args = parser.parse_args()
+    env = _environment()
+    # One untimed start first, so that the byte-code caches are written before the first figure.
+    time_help([], env, 1)
+    rows = {}
+    for name in ["(none)", *subcommands(env)]:
+        argv = [] if name == "(none)" else [name]
+        times = time_help(argv, env, args.repeat)
+        rows[name] = {"median_s": round(statistics.median(times), 3), "max_s": round(max(times), 3)}
+    worst = max(rows, key=lambda k: rows[k]["median_s"])
+    document = {"bench": "cli_help", "python": sys.version.split()[0], "repeat": args.repeat,
+                "target_s": TARGET_S, "cpu_count": os.cpu_count(), "commands": rows,
+                "worst": {"command": worst, **rows[worst]},
+                "all_under_target": all(r["median_s"] < TARGET_S for r in rows.values())}
+    text = json.dumps(document, indent=2)
+    print(text)
+    if args.json is not None:
+        args.json.write_text(text + "\n")
+    top = rows["(none)"]["median_s"]
+    print(f"grasspixel --help: {top:.2f} s; slowest SUBCOMMAND --help: {worst} {rows[worst]['median_s']:.2f} s "
+          f"(median of {args.repeat}); {'all' if document['all_under_target'] else 'NOT all'} under {TARGET_S} s",
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
