@@ -14,6 +14,8 @@ import grasspixel
 PACKAGE = Path(grasspixel.__file__).parent
 
 BASE = {"errors", "fileio", "validation"}
+#: Helpers every stage may import: ``_lazy`` (a package's exports imported on first use).
+EVERYWHERE = {"_lazy"}
 #: What each stage may import, as the table of docs/architecture.md says.
 ALLOWED = {
     "errors": set(),
@@ -66,7 +68,7 @@ def test_every_stage_imports_only_upstream_stages():
             continue  # commands/, cli, __init__, __main__: the top, which may import everything
         seen.add(stage)
         for imported in _imported_stages(path) - {stage}:
-            if imported not in ALLOWED[stage]:
+            if imported not in ALLOWED[stage] | EVERYWHERE:
                 wrong.append(f"{path.relative_to(PACKAGE)} imports grasspixel.{imported}")
     assert seen == set(ALLOWED), set(ALLOWED) - seen
     assert not wrong, "\n".join(wrong)

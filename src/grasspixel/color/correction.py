@@ -29,12 +29,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
-import colour
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from grasspixel.color.difference import delta_e00
-from grasspixel.color.spaces import acescg_to_lab
 from grasspixel.errors import InputError
 
 __all__ = [
@@ -70,6 +67,8 @@ def expand_affine(rgb: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _expand_root_polynomial(degree: int) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
     def expand(rgb: NDArray[np.float64]) -> NDArray[np.float64]:
+        import colour  # here, not at the top: the CLI lists the method names without colour-science
+
         # Root terms of negative values (noise around black) are undefined: clamp them at zero.
         return np.asarray(
             colour.characterisation.polynomial_expansion_Finlayson2015(
@@ -137,6 +136,9 @@ class ColorCorrection:
     @property
     def residual_delta_e(self) -> NDArray[np.float64]:
         """Per patch, dE00 between target and corrected source, both read as linear ACEScg."""
+        from grasspixel.color.difference import delta_e00
+        from grasspixel.color.spaces import acescg_to_lab
+
         return delta_e00(acescg_to_lab(self.target_rgb), acescg_to_lab(self.corrected_source))
 
 

@@ -19,7 +19,10 @@ import math
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from grasspixel.color.correction import CORRECTION_METHODS
+from grasspixel.commands._options import add_progress_option
 from grasspixel.errors import InputError
+from grasspixel.render.quality import QUALITY_PRESETS
 from grasspixel.scene.materials import MATERIAL_MODELS
 
 __all__ = ["register", "run", "read_targets", "fit", "parse_viewpoint", "parse_lengths_list", "CHART_NAME"]
@@ -46,16 +49,18 @@ def register(subparsers) -> None:
     parser.add_argument("--lengths", default="0,15", help="calibration lengths D in mm, comma list (default 0,15)")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--spp", type=int, default=None, help="samples per pixel (default: from --quality)")
-    group.add_argument("--quality", default="default", help="draft | default | final (noise target)")
+    group.add_argument("--quality", default="default", choices=tuple(QUALITY_PRESETS),
+                       help="noise target preset (default: default)")
     parser.add_argument("--seed", type=int, default=0, help="render seed, fixed across candidates (default 0)")
     parser.add_argument("--max-depth", type=int, default=None, help="path depth (default: the materials' own)")
-    parser.add_argument("--correction", default="plantcv", help="colour correction method (default plantcv)")
+    parser.add_argument("--correction", default="plantcv", choices=tuple(CORRECTION_METHODS),
+                        help="colour correction method (default plantcv, the paper's)")
     parser.add_argument("--model", choices=MATERIAL_MODELS, default="subsurface",
                         help="grass material model: subsurface (default, Table 2), refractive or the cheaper thin one")
     parser.add_argument("--cache", default=None, help="render cache folder (default: the user cache folder)")
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the render cache")
     parser.add_argument("--out", required=True, help="output folder")
-    parser.add_argument("--no-progress", action="store_true", help="no progress display")
+    add_progress_option(parser)
     parser.set_defaults(func=run)
 
 

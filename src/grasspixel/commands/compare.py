@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,15 +28,6 @@ from grasspixel.commands.map import (
 )
 from grasspixel.errors import DataFileError
 from grasspixel.fileio import check_writable_dir
-from grasspixel.mapping import (
-    ColorScaleMapping,
-    MappingComparison,
-    SeriesComparison,
-    color_scale_mapping,
-    compare_mappings,
-    compare_series,
-)
-from grasspixel.mapping.compare import LENGTH_MATCH_MM
 from grasspixel.tables import (
     COMPARISON_COLUMNS,
     LabSeries,
@@ -44,6 +36,9 @@ from grasspixel.tables import (
     comparison_table_text,
     read_lab_table,
 )
+
+if TYPE_CHECKING:  # the mapping stage (SciPy, colour-science) is imported when a command runs
+    from grasspixel.mapping import ColorScaleMapping, MappingComparison, SeriesComparison
 
 __all__ = ["register", "run", "run_compare", "pair_series", "COMPARISON_CSV_COLUMNS"]
 
@@ -76,6 +71,8 @@ def pair_series(
     cg_path: Path, cg_list: list[LabSeries], real_path: Path, real_list: list[LabSeries]
 ) -> list[tuple[LabSeries, LabSeries]]:
     """Match CG and real series by viewpoint, in the real file's order; same viewpoints and lengths."""
+    from grasspixel.mapping.compare import LENGTH_MATCH_MM
+
     cg_by_key = {s.key: s for s in cg_list}
     real_by_key = {s.key: s for s in real_list}
     only_real = [k for k in real_by_key if k not in cg_by_key]
@@ -105,7 +102,7 @@ def pair_series(
     return pairs
 
 
-Result = tuple[LabSeries, SeriesComparison, ColorScaleMapping, ColorScaleMapping, MappingComparison]
+Result = "tuple[LabSeries, SeriesComparison, ColorScaleMapping, ColorScaleMapping, MappingComparison]"
 
 
 def _entry(result: Result) -> ViewpointComparison:
@@ -172,6 +169,8 @@ def run_compare(
     cg_table: Path, real_table: Path, levels: int, tolerance: float, out: Path, console=None
 ) -> tuple[list[Result], list[Path]]:
     """Read both tables, compare every viewpoint, write the outputs and print the tables."""
+    from grasspixel.mapping import color_scale_mapping, compare_mappings, compare_series
+
     check_levels_tolerance(levels, tolerance)
     check_writable_dir(out, "--out")
     cg_list = read_lab_table(cg_table)

@@ -21,6 +21,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from grasspixel.commands._options import add_progress_option
+
 __all__ = ["register", "run", "demo_experiment", "DEMO_CLOSEUP_WIDTH_PX", "DEMO_CLOSEUP_SPP"]
 
 #: The full demo's close-ups: a quarter of the 2470 px frame's width (618 x 409 px), 16 spp.
@@ -104,7 +106,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--reference", choices=("spectral", "rgb"), default="spectral",
                         help="synthetic reference: simulated spectral photographs (default) or the twin's own "
                         "RGB renders")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_progress_option(parser)
     from grasspixel.commands.run import add_cluster_arguments
 
     add_cluster_arguments(parser)

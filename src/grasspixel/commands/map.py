@@ -13,12 +13,11 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Sequence
 
 from grasspixel import __version__
 from grasspixel.errors import DataFileError, InputError
 from grasspixel.fileio import check_writable_dir, write_json, write_text
-from grasspixel.mapping import ColorScaleMapping, color_scale_mapping
 from grasspixel.tables import (
     MAPPING_COLUMNS,
     LabSeries,
@@ -27,6 +26,9 @@ from grasspixel.tables import (
     mapping_table_text,
     read_lab_table,
 )
+
+if TYPE_CHECKING:  # the mapping stage (SciPy, colour-science) is imported when a command runs
+    from grasspixel.mapping import ColorScaleMapping
 
 __all__ = [
     "register",
@@ -92,6 +94,8 @@ def check_levels_for_series(levels: int, series_list: Iterable[LabSeries]) -> No
 
 def map_all(series_list: Iterable[LabSeries], levels: int, tolerance: float) -> list[tuple[LabSeries, ColorScaleMapping]]:
     """The mapping of every series."""
+    from grasspixel.mapping import color_scale_mapping
+
     return [(s, color_scale_mapping(s.lengths_mm, s.labs, levels, tolerance)) for s in series_list]
 
 

@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from grasspixel.commands._options import add_progress_option
+
 __all__ = ["register", "run"]
 
 
@@ -30,6 +32,7 @@ def register(subparsers) -> None:
     parser.add_argument("--no-contact-sheet", action="store_true", help="skip the contact sheet PNG")
     parser.add_argument("--thumbnail-width", type=int, default=480,
                         help="contact-sheet thumbnail width in px (default 480)")
+    add_progress_option(parser)
     parser.set_defaults(func=run)
 
 
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     rows: dict[str, list] = {}
     sheet = not args.no_contact_sheet
 
-    with Progress(console=console, transient=True) as progress:
+    with Progress(console=console, transient=True, disable=args.no_progress) as progress:
         task = progress.add_task("measuring photos", total=session.photo_count)
 
         def on_photo(viewpoint, photo, image, measured) -> None:

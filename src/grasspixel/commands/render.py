@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from grasspixel.errors import InputError
+from grasspixel.render.quality import QUALITY_PRESETS
 # the close-up camera lives in the scene stage (a run's close-ups use it too)
 from grasspixel.scene.camera import (CLOSEUP_DISTANCE_M, CLOSEUP_ELEVATION_DEG,  # noqa: F401
                                      CLOSEUP_FOCAL_LENGTH_MM, closeup_view)
@@ -41,7 +42,8 @@ def add_sampling_arguments(parser: argparse.ArgumentParser) -> None:
     """``--spp``, ``--quality``, ``--seed``, ``--max-depth``."""
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--spp", type=int, default=None, help="samples per pixel (default: from --quality)")
-    group.add_argument("--quality", default="default", help="draft | default | final (noise target)")
+    group.add_argument("--quality", default="default", choices=tuple(QUALITY_PRESETS),
+                       help="noise target preset (default: default)")
     parser.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
     parser.add_argument("--max-depth", type=int, default=None, help="path depth (default: the materials' own, deep for sub-surface scattering)")
 

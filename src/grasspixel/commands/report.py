@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from grasspixel.commands._options import add_progress_option
+
 # The default of --max-levels, kept here so that building the parser does not import matplotlib.
 MAX_LEVELS = 12
 
@@ -18,6 +20,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("directory", metavar="DIR", help="results directory (with a manifest.json)")
     parser.add_argument("--max-levels", type=int, default=MAX_LEVELS,
                         help=f"largest number of levels the viewpoint map tries (default {MAX_LEVELS})")
+    add_progress_option(parser)
     parser.set_defaults(func=run)
 
 
@@ -36,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                  transient=True) as bar:
+                  transient=True, disable=args.no_progress) as bar:
         task = bar.add_task("reading the results", total=None)
 
         def progress(done: int, total: int, what: str) -> None:

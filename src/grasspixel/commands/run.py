@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from grasspixel.commands._options import add_progress_option
+
 __all__ = ["register", "run", "print_summary", "check_output_locations", "add_cluster_arguments",
            "cluster_settings"]
 
@@ -30,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=None, help="results directory (default: the file's output)")
     parser.add_argument("--cache", type=Path, default=None,
                         help="render cache folder (default: $XDG_CACHE_HOME/grasspixel)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_progress_option(parser)
     parser.add_argument("--closeups", action="store_true",
                         help="also render close-ups of the pixel into closeups/ ([report] closeups = true; "
                         "its closeup_* keys set lengths, size and spp)")

@@ -18,6 +18,7 @@ from pathlib import Path
 from grasspixel.measure.crop import CROPS, DEFAULT_CROP
 from grasspixel.measure.measurement import ESTIMATORS, setting_default
 
+from grasspixel.commands._options import add_progress_option
 from grasspixel.commands.render import (
     add_sampling_arguments,
     add_view_arguments,
@@ -57,7 +58,7 @@ def register(subparsers) -> None:
                         help="fraction in (0, 1] of the square's side (default 1: the largest)")
     parser.add_argument("--cache", default=None,
                         help="render cache folder (default: $XDG_CACHE_HOME/grasspixel/renders)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_option(parser)
     parser.set_defaults(func=run)
 
 

@@ -6,32 +6,37 @@ Everything radiometric is linear ACEScg: the scene stage gives Mitsuba ACEScg in
 variant, so the rendered float32 arrays are linear ACEScg.
 """
 
-from grasspixel.render.backend import active_variant, ensure_mitsuba, find_llvm_library, select_variant
-from grasspixel.render.engine import (
-    DEFAULT_MAX_DEPTH,
-    FRAME_HEIGHT_PX,
-    FRAME_WIDTH_PX,
-    Renderer,
-    RenderStats,
-    default_renderer,
-    render_frame,
-    render_window,
-)
+from typing import TYPE_CHECKING
 
-from grasspixel.render.output import (
-    read_exr,
-    read_tiff16,
-    write_exr,
-    write_png_preview,
-    write_tiff16,
-)
-from grasspixel.render.quality import (
-    QUALITY_PRESETS,
-    Quality,
-    estimate_noise_de00,
-    get_quality,
-    pilot_spp,
-)
+from grasspixel._lazy import lazy_exports
+
+if TYPE_CHECKING:  # imported on first use (grasspixel._lazy): the CLI builds its parsers cheaply
+    from grasspixel.render.backend import active_variant, ensure_mitsuba, find_llvm_library, select_variant
+    from grasspixel.render.engine import (
+        DEFAULT_MAX_DEPTH,
+        FRAME_HEIGHT_PX,
+        FRAME_WIDTH_PX,
+        Renderer,
+        RenderStats,
+        default_renderer,
+        render_frame,
+        render_window,
+    )
+
+    from grasspixel.render.output import (
+        read_exr,
+        read_tiff16,
+        write_exr,
+        write_png_preview,
+        write_tiff16,
+    )
+    from grasspixel.render.quality import (
+        QUALITY_PRESETS,
+        Quality,
+        estimate_noise_de00,
+        get_quality,
+        pilot_spp,
+    )
 
 __all__ = [
     "active_variant",
@@ -57,3 +62,5 @@ __all__ = [
     "get_quality",
     "pilot_spp",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, __file__)

@@ -15,38 +15,43 @@ Building Mitsuba dictionaries needs a Mitsuba variant set first
 (:func:`grasspixel.render.select_variant`); everything else is plain numpy.
 """
 
-from grasspixel.scene.assemble import (
-    PIXEL_SHAPE_IDS,
-    SCENE_VERSION,
-    SceneDescription,
-    build_chart_scene,
-    build_scene,
-    mesh_to_mitsuba,
-)
-from grasspixel.scene._mitsuba import SceneFrame
-from grasspixel.scene.camera import PAPER_ANGLES_DEG, PAPER_DISTANCES_M, PAPER_VIEWPOINTS, Camera, Viewpoint
-from grasspixel.scene.chart import ChartBoard, ChartPlacement, chart_board
-from grasspixel.scene.lighting import (
-    ENVIRONMENT_NAMES,
-    Environment,
-    HdriEnvironment,
-    Iso3664Booth,
-    UniformEnvironment,
-    classroom,
-    environment_from_name,
-    hdri,
-    iso3664_booth,
-    luminance,
-    park,
-    uniform,
-)
-from grasspixel.scene.materials import (
-    MATERIAL_MODELS,
-    MIN_ALPHA,
-    GrassMaterials,
-    scattering_color_to_albedo,
-    single_scattering_albedo,
-)
+from typing import TYPE_CHECKING
+
+from grasspixel._lazy import lazy_exports
+
+if TYPE_CHECKING:  # imported on first use (grasspixel._lazy): the CLI builds its parsers cheaply
+    from grasspixel.scene.assemble import (
+        PIXEL_SHAPE_IDS,
+        SCENE_VERSION,
+        SceneDescription,
+        build_chart_scene,
+        build_scene,
+        mesh_to_mitsuba,
+    )
+    from grasspixel.scene._mitsuba import SceneFrame
+    from grasspixel.scene.camera import PAPER_ANGLES_DEG, PAPER_DISTANCES_M, PAPER_VIEWPOINTS, Camera, Viewpoint
+    from grasspixel.scene.chart import ChartBoard, ChartPlacement, chart_board
+    from grasspixel.scene.lighting import (
+        ENVIRONMENT_NAMES,
+        Environment,
+        HdriEnvironment,
+        Iso3664Booth,
+        UniformEnvironment,
+        classroom,
+        environment_from_name,
+        hdri,
+        iso3664_booth,
+        luminance,
+        park,
+        uniform,
+    )
+    from grasspixel.scene.materials import (
+        MATERIAL_MODELS,
+        MIN_ALPHA,
+        GrassMaterials,
+        scattering_color_to_albedo,
+        single_scattering_albedo,
+    )
 
 __all__ = [
     "Viewpoint",
@@ -82,3 +87,5 @@ __all__ = [
     "mesh_to_mitsuba",
     "SceneFrame",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, __file__)

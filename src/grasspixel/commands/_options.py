@@ -1,0 +1,105 @@
+"""Options and help text shared by every sub-command (not a command: the name starts with ``_``).
+
+- :func:`add_logging_options`: ``-q/--quiet`` and ``-v/--verbose``, added to every command by
+  :mod:`grasspixel.cli`, which also calls :func:`configure_logging` before the command runs;
+- :func:`add_progress_option`: ``--no-progress``, for the commands that show progress bars;
+- :func:`plain_help`: help text without reStructuredText markup (the docstrings double as
+  ``--help`` descriptions, and a user should not read ``double backticks`` or ``:func:`` roles).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import re
+import sys
+
+__all__ = ["add_logging_options", "add_progress_option", "configure_logging", "log_level", "plain_help",
+           "LOG_FORMAT"]
+
+#: How a log record reads on stderr.
+LOG_FORMAT = "grasspixel: %(levelname)s: %(message)s"
+
+
+def add_logging_options(parser: argparse.ArgumentParser) -> None:
+    """``-q/--quiet`` (errors only, no progress bars) and ``-v/--verbose`` (repeat for debug)."""
+    group = parser.add_argument_group("output")
+    quiet_or_verbose = group.add_mutually_exclusive_group()
+    quiet_or_verbose.add_argument("-q", "--quiet", action="store_true",
+                                  help="print errors only: no warnings, no progress bars")
+    quiet_or_verbose.add_argument("-v", "--verbose", action="count", default=0,
+                                  help="more log messages: -v for information, -vv for debugging")
+
+
+def add_progress_option(parser: argparse.ArgumentParser) -> None:
+    """``--no-progress``: the one definition, for every command that shows progress."""
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars (-q implies it)")
+
+
+def log_level(quiet: bool, verbose: int) -> int:
+    """The level of the ``grasspixel`` logger for ``-q`` / ``-v`` counts.
+
+    Examples
+    --------
+    >>> [logging.getLevelName(log_level(q, v)) for q, v in ((True, 0), (False, 0), (False, 1), (False, 2))]
+    ['ERROR', 'WARNING', 'INFO', 'DEBUG']
+    """
+    if quiet:
+        return logging.ERROR
+    return {0: logging.WARNING, 1: logging.INFO}.get(verbose, logging.DEBUG)
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to the ``sys.stderr`` of the moment (a test's captured stream, a redirected one)."""
+
+    @property
+    def stream(self):  # type: ignore[override]
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:
+        pass
+
+
+def configure_logging(args: argparse.Namespace) -> None:
+    """Set the ``grasspixel`` logger from ``-q`` / ``-v``, with one stderr handler; ``-q`` also
+    turns off the progress bars of a command that has ``--no-progress``."""
+    quiet = bool(getattr(args, "quiet", False))
+    logger = logging.getLogger("grasspixel")
+    logger.setLevel(log_level(quiet, int(getattr(args, "verbose", 0) or 0)))
+    if not any(isinstance(h, _StderrHandler) for h in logger.handlers):
+        handler = _StderrHandler()
+        handler.setFormatter(logging.Formatter(LOG_FORMAT))
+        logger.addHandler(handler)
+    if quiet and hasattr(args, "no_progress"):
+        args.no_progress = True
+
+
+_ROLE = re.compile(r":[a-z]+(?::[a-z]+)?:`(~?)([^`<]*?)\s*(?:<([^`>]*)>)?`")
+
+
+def _role(match: re.Match) -> str:
+    short, text, target = match.groups()
+    if target is not None:
+        return text
+    return text.rsplit(".", 1)[-1] if short else text
+
+
+def plain_help(text: str | None) -> str | None:
+    """``text`` with reStructuredText markup turned into plain words.
+
+    Examples
+    --------
+    >>> plain_help("Writes ``lab.csv`` with :func:`~grasspixel.measure.sweep.sweep` (see :mod:`grasspixel.tables`).")
+    'Writes lab.csv with sweep (see grasspixel.tables).'
+    >>> plain_help("Example::")
+    'Example:'
+    >>> plain_help(":data:`the schema <grasspixel.tables.COMPARISON_COLUMNS>`, `x`")
+    'the schema, x'
+    """
+    if not text:
+        return text
+    text = _ROLE.sub(_role, text)
+    text = re.sub(r"``([^`]+)``", r"\1", text)
+    text = re.sub(r"(?<![\w`])`([^`]+)`(?![\w`])", r"\1", text)
+    return re.sub(r"::$", ":", text, flags=re.MULTILINE)

@@ -1,0 +1,119 @@
+"""The command line as a whole (issue 25): a cheap parser, shared options, choices from the
+registries, help without reStructuredText, one-line usage errors. No test here is timed: the
+``--help`` figures are in ``bench/cli_help.py``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from grasspixel.cli import build_parser, main
+
+HEAVY = ("colour", "matplotlib", "scipy", "mitsuba", "drjit", "dask", "distributed", "bpy", "SALib")
+#: The commands that show progress bars (and so take --no-progress).
+PROGRESS_COMMANDS = ("calibrate", "demo", "measure", "report", "run", "sweep")
+
+
+def _subparsers() -> dict[str, argparse.ArgumentParser]:
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)
+
+
+def _options(parser: argparse.ArgumentParser) -> dict[str, argparse.Action]:
+    return {s: a for a in parser._actions for s in a.option_strings}
+
+
+def test_building_the_parser_imports_no_heavy_module():
+    code = ("import sys; from grasspixel.cli import build_parser; build_parser(); "
+            f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": src + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"building the parser imported {out.stdout.strip()}"
+
+
+def test_the_heavy_module_check_sees_a_heavy_import():
+    # The check above can fail: the same probe after importing the colour stage's API finds colour.
+    code = "import sys; import grasspixel.color; grasspixel.color.delta_e00; print('colour' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")})
+    assert out.stdout.strip() == "True"
+
+
+def test_every_command_has_quiet_and_verbose_and_the_progress_ones_no_progress():
+    commands = _subparsers()
+    assert set(PROGRESS_COMMANDS) <= set(commands)
+    for name, parser in commands.items():
+        options = _options(parser)
+        assert {"-q", "--quiet", "-v", "--verbose"} <= set(options), name
+        assert ("--no-progress" in options) == (name in PROGRESS_COMMANDS), name
+
+
+def test_choices_come_from_the_registries():
+    from grasspixel.color.correction import CORRECTION_METHODS
+    from grasspixel.measure.measurement import ESTIMATORS
+    from grasspixel.render.quality import QUALITY_PRESETS
+
+    commands = _subparsers()
+    for name in ("calibrate", "render", "sweep"):
+        assert tuple(_options(commands[name])["--quality"].choices) == tuple(QUALITY_PRESETS), name
+    assert tuple(_options(commands["calibrate"])["--correction"].choices) == tuple(CORRECTION_METHODS)
+    assert tuple(_options(commands["sweep"])["--estimator"].choices) == tuple(ESTIMATORS)
+
+
+def test_help_text_has_no_restructuredtext(capsys):
+    for name in _subparsers():
+        with pytest.raises(SystemExit):
+            main([name, "--help"])
+        text = capsys.readouterr().out
+        assert "``" not in text and not re.search(r":[a-z]+:`", text), (name, text)
+
+
+@pytest.mark.parametrize("argv, prefix, fragment", [
+    (["sweep", "--quality", "best", "--out", "x"], "grasspixel sweep", "invalid choice: 'best'"),
+    (["calibrate", "--correction", "magic"], "grasspixel calibrate", "invalid choice: 'magic'"),
+    (["map", "lab.csv", "--no-such-option"], "grasspixel", "unrecognized arguments: --no-such-option"),
+    (["map"], "grasspixel map", "the following arguments are required: LAB.csv"),
+    (["render", "-q", "-v", "--out", "x"], "grasspixel render", "not allowed with argument"),
+])
+def test_a_usage_error_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, argv, prefix, fragment):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{prefix}: error: ") and fragment in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("flags, level, no_progress", [
+    ([], logging.WARNING, False), (["-v"], logging.INFO, False), (["-vv"], logging.DEBUG, False),
+    (["-q"], logging.ERROR, True), (["--no-progress"], logging.WARNING, True),
+])
+def test_quiet_and_verbose_set_the_log_level(monkeypatch, flags, level, no_progress):
+    from grasspixel.commands._options import configure_logging
+
+    seen = {}
+    args = build_parser().parse_args(["report", "somewhere", *flags])
+    monkeypatch.setattr(args, "func", lambda a: seen.update(no_progress=a.no_progress))
+    configure_logging(args)
+    assert logging.getLogger("grasspixel").level == level
+    assert args.no_progress is no_progress
+    logging.getLogger("grasspixel").setLevel(logging.NOTSET)
+
+
+def test_a_warning_reaches_stderr_unless_quiet(capsys):
+    from grasspixel.commands._options import configure_logging
+
+    logger = logging.getLogger("grasspixel.test")
+    for flags, shown in (([], True), (["-q"], False)):
+        configure_logging(build_parser().parse_args(["map", "x.csv", *flags]))
+        logger.warning("a test warning")
+        assert ("grasspixel: WARNING: a test warning" in capsys.readouterr().err) is shown
+    logging.getLogger("grasspixel").setLevel(logging.NOTSET)
