@@ -8,7 +8,8 @@ placement, a Nikon's sensitivities, sensor noise, the paper's raw development) a
 real photos; with ``--reference rgb`` the twin's own renders with hidden colours, gains and noise.
 Either is a *synthetic reference, not real measurements*, which every output says plainly, with
 its kind. ``--quick`` runs fewer viewpoints and
-lengths at lower quality, for a first look and for CI.
+lengths at lower quality, for a first look and for CI. ``--write-experiment FILE`` writes the
+experiment as TOML instead of running it (a start for one's own: ``grasspixel run FILE`` runs it).
 
 To fit a 2-core machine, the demo renders the grasses with the thin-translucent material model
 at 8 samples per pixel; ``docs/experiment.md`` says how to run the paper's
@@ -23,7 +24,8 @@ from typing import Any
 
 from grasspixel.commands._options import add_progress_option
 
-__all__ = ["register", "run", "demo_experiment", "DEMO_CLOSEUP_WIDTH_PX", "DEMO_CLOSEUP_SPP"]
+__all__ = ["register", "run", "demo_experiment", "experiment_toml", "write_experiment", "DEMO_CLOSEUP_WIDTH_PX",
+           "DEMO_CLOSEUP_SPP"]
 
 #: The full demo's close-ups: a quarter of the 2470 px frame's width (618 x 409 px), 16 spp.
 DEMO_CLOSEUP_WIDTH_PX = 618
@@ -93,6 +95,36 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
     return experiment
 
 
+def experiment_toml(data: dict[str, Any], title: str) -> str:
+    """``data`` (an experiment as a TOML-shaped dict) as TOML text, with a comment line on top.
+
+    Examples
+    --------
+    >>> print(experiment_toml({"experiment": {"name": "x"}}, "an example"))
+    # an example
+    <BLANKLINE>
+    [experiment]
+    name = "x"
+    <BLANKLINE>
+    """
+    import tomli_w
+
+    return f"# {title}\n\n" + tomli_w.dumps(data)
+
+
+def write_experiment(path: Path, quick: bool, reference: str) -> Path:
+    """Write the demo's experiment to ``path`` as TOML (checked first: it parses as an experiment)."""
+    from grasspixel.experiment import parse_experiment
+    from grasspixel.fileio import check_writable_file, write_text
+
+    check_writable_file(path, "--write-experiment")
+    data = demo_experiment(quick=quick, reference=reference)
+    parse_experiment(data, Path(path).resolve().parent, default_name=data["experiment"]["name"])
+    flags = (" --quick" if quick else "") + (f" --reference {reference}" if reference != "spectral" else "")
+    return write_text(path, experiment_toml(data, f"The experiment of `grasspixel demo{flags}`; run it with "
+                                                  f"`grasspixel run {Path(path).name}` (docs/experiment.md)."))
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "demo",
@@ -106,6 +138,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--reference", choices=("spectral", "rgb"), default="spectral",
                         help="synthetic reference: simulated spectral photographs (default) or the twin's own "
                         "RGB renders")
+    parser.add_argument("--write-experiment", type=Path, default=None, metavar="FILE",
+                        help="write the demo's experiment (with --quick, --reference) to FILE as TOML and "
+                        "exit, without running it")
     add_progress_option(parser)
     from grasspixel.commands.run import add_cluster_arguments
 
@@ -120,6 +155,9 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.experiment import parse_experiment
     from grasspixel.experiment.runner import SYNTHETIC_NOTICE, run_experiment
 
+    if args.write_experiment is not None:
+        print(f"wrote {write_experiment(args.write_experiment, args.quick, args.reference)}")
+        return 0
     cluster = cluster_settings(args)
     data = demo_experiment(quick=args.quick, reference=args.reference)
     config = parse_experiment(data, Path.cwd(), default_name=data["experiment"]["name"])
