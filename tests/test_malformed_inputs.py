@@ -81,7 +81,7 @@ CASES = [
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart_bad.csv", "--environment", "iso3664",
       "--out", "out"], "row 2, patch A1", 3),
     # point 5: runaway inputs and file encodings
-    (["render", "--spp", "20000000", "--out", "out"], "--spp: 20000000 is not allowed; expected an integer >= 1 and <= 1.67772e+07", ONE_LINE),
+    (["render", "--spp", "20000000", "--out", "out"], "--spp: 20000000 is not allowed; expected an integer >= 1 and <= 16777216", ONE_LINE),
     (["map", "lab.csv", "--levels", "10000", "--out", "out"], "--levels: 10000 is not allowed; expected a whole number from 2 to 11", ONE_LINE),
     (["run", "latin1.toml"], "is not UTF-8 (byte 0xe9", ONE_LINE),
     (["run", "utf16.toml"], "is UTF-16 or UTF-32 encoded", ONE_LINE),
@@ -115,3 +115,202 @@ def test_malformed_input_is_one_line_exit_2_and_writes_nothing(folder, capsys, a
     assert fragment in captured.err, captured.err
     assert "Traceback" not in captured.err + captured.out
     assert _tree(folder) == before
+
+
+# --------------------------------------------------------------------------- issue 25: the last unsafe inputs
+
+
+def _cores_plus_one() -> str:
+    from grasspixel.experiment.distributed import available_cores
+
+    return str(available_cores() + 1)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:  # a port nothing listens on once this closes
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+CROP_TOML = ('[[environments]]\npreset = "iso3664"\n[viewpoints]\ndistances_m = [3.0]\nangles_deg = [0]\n'
+             '[lengths]\nstart_mm = 0.0\nstop_mm = 15.0\nstep_mm = 7.5\n[mapping]\nlevels = 3\n'
+             '[measurement]\ncrop_size = 1e-9\n')
+
+ISSUE_25_CASES = [
+    (["sweep", "--lengths", "0", "--cache", "afile", "--out", "out"], "--cache 'afile': is a file"),
+    (["run", "good.toml", "--workers", _cores_plus_one()], f"--workers: {_cores_plus_one()} is more than this machine's"),
+    (["demo", "--quick", "--workers", _cores_plus_one()], f"--workers: {_cores_plus_one()} is more than this machine's"),
+    (["sweep", "--lengths", "0", "--spp", str(2**24 + 1), "--out", "out"], "expected an integer >= 1 and <= 16777216"),
+    (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
+      "--spp", str(2**24 + 1), "--out", "out"], "expected an integer >= 1 and <= 16777216"),
+    (["run", "crop.toml"], "measurement.crop_size: 1e-09 is not allowed; expected a number >= 0.1 and <= 1"),
+    (["sweep", "--lengths", "0", "--crop-size", "1e-9", "--out", "out"], "--crop-size: 1e-09 must be a fraction in [0.1, 1]"),
+    (["demo", "--scheduler", "tcp://127.0.0.1"], "scheduler"),  # replaced by a free port below
+]
+
+
+@pytest.mark.parametrize("argv, fragment", ISSUE_25_CASES, ids=[" ".join(c[0])[:60] for c in ISSUE_25_CASES])
+def test_issue_25_unsafe_input_is_one_line_exit_2_and_writes_nothing(folder, capsys, argv, fragment):
+    (folder / "crop.toml").write_text(CROP_TOML)
+    if "--scheduler" in argv:
+        port = _free_port()
+        argv = [*argv[:-1], f"tcp://127.0.0.1:{port}"]
+        fragment = f"--scheduler: no Dask scheduler answered at tcp://127.0.0.1:{port}"
+    before = _tree(folder)
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    err = captured.err.rstrip("\n").splitlines()
+    assert len(err) == 1 and err[0].startswith(f"grasspixel {argv[0]}: error: "), captured.err
+    assert fragment in captured.err, captured.err
+    assert _tree(folder) == before
+
+
+def test_the_spp_limit_is_the_render_stages_max_spp():
+    from grasspixel.render.engine import MAX_SPP
+    from grasspixel.validation import RULES
+
+    assert RULES["spp"].high == MAX_SPP
+
+
+def test_report_refuses_a_link_out_of_its_folder_before_reading(tmp_path, capsys):
+    results, elsewhere = tmp_path / "results", tmp_path / "elsewhere"
+    results.mkdir()
+    elsewhere.mkdir()
+    (results / "figures").symlink_to(elsewhere, target_is_directory=True)
+    assert main(["report", str(results)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("grasspixel report: error: DIR ") and "figures is a symbolic link" in err[0]
+    assert list(elsewhere.iterdir()) == []
+
+
+def test_no_writer_follows_a_link_out_of_a_confined_folder(tmp_path):
+    from grasspixel.errors import InputError
+    from grasspixel.fileio import confined_to, write_json, write_text
+
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    (out / "a").mkdir(parents=True)
+    elsewhere.mkdir()
+    (out / "a" / "b").symlink_to(elsewhere, target_is_directory=True)
+    (out / "inside").symlink_to(out / "a", target_is_directory=True)  # a link that stays inside is fine
+    (elsewhere / "x.json").write_text("{}")
+    (out / "file.json").symlink_to(elsewhere / "x.json")
+    with confined_to(out, "DIR"):
+        for path in (out / "a" / "b" / "fig.png", out / "a" / "b" / "new" / "deeper.txt"):
+            with pytest.raises(InputError, match="would be written through a symbolic link"):
+                write_text(path, "x")
+        write_json(out / "file.json", {"a": 1})  # replaces the link itself: nothing outside changes
+        write_text(out / "inside" / "ok.txt", "fine")
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["x.json"] and (elsewhere / "x.json").read_text() == "{}"
+    assert (out / "a" / "ok.txt").read_text() == "fine" and not (out / "file.json").is_symlink()
+    write_text(out / "a" / "b" / "free.txt", "outside a confined block, links are the user's business")
+    assert (elsewhere / "free.txt").is_file()
+
+
+class _Planted:
+    """Unpickling this creates the file ``path`` (what an attacker's job file could do)."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def test_the_spectral_reference_child_never_unpickles_a_file(tmp_path):
+    import os
+    import pickle
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    marker = tmp_path / "owned"
+    job = tmp_path / "job.pickle"
+    job.write_bytes(pickle.dumps(_Planted(str(marker))))
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    result = subprocess.run([sys.executable, "-m", "grasspixel.reference.photograph", str(job)], input=b"",
+                            capture_output=True, env={**os.environ, "PYTHONPATH": src}, timeout=120)
+    assert result.returncode == 2 and b"the job on stdin" in result.stderr
+    assert not marker.exists()
+
+
+def test_the_spectral_reference_sends_its_job_on_stdin_and_writes_no_job_file(tmp_path, monkeypatch):
+    import pickle
+    import subprocess
+
+    from grasspixel.reference import photograph
+
+    seen = {}
+
+    class FakeChild:
+        def __init__(self, argv, **kwargs):
+            import io
+
+            seen["argv"] = argv
+            self.stdin = io.TextIOWrapper(io.BytesIO())
+            self.stdin.close = lambda: seen.setdefault("job", pickle.loads(self.stdin.buffer.getvalue()))
+            self.stdout, self.stderr = iter(["done\n"]), io.StringIO("")
+            self.returncode = 0
+
+        def wait(self):
+            return 0
+
+    monkeypatch.setattr(subprocess, "Popen", FakeChild)
+    job = {"out_dir": str(tmp_path), "anything": [1, 2]}
+    photograph._photograph_in_child(job, None)
+    assert seen["argv"][-2:] == ["grasspixel.reference.photograph", "-"] and seen["job"] == job
+    assert list(tmp_path.iterdir()) == []
+
+
+SESSION_HEAD = """[session]
+chart = "colorchecker-classic"
+[[viewpoint]]
+environment = "daylight"
+distance_m = 0.6
+angle_deg = 0
+crop = [560, 620, 700, 700]
+chart_corners = [[237.5, 281.0], [531.0, 281.5], [536.5, 465.5], [237.0, 475.0]]
+"""
+
+
+@pytest.mark.parametrize("pattern", ["len_{length_mm.__class__}.jpg", "len_{length_mm[0]}.jpg", "len_{0}.jpg",
+                                     "len_{length_mm!r}.jpg", "len_{length_mm:{width}}.jpg", "len_{}.jpg",
+                                     "len_{length_mm.real:05.2f}.jpg"])
+def test_the_photo_name_pattern_takes_only_the_plain_field(tmp_path, capsys, pattern):
+    (tmp_path / "s.toml").write_text(SESSION_HEAD + f'photos = "{pattern}"\nlengths_mm = [0, 15]\n')
+    assert main(["measure", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "viewpoint[0].photos" in err[0] and "only field is {length_mm}" in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_photo_name_pattern_accepts_format_specs(tmp_path):
+    from grasspixel.fileio import read_toml
+    from grasspixel.measure.session import parse_session
+
+    (tmp_path / "s.toml").write_text(SESSION_HEAD + 'photos = "d/{length_mm:05.2f}_{{raw}}_{length_mm:g}.jpg"\n'
+                                                    "lengths_mm = [0, 7.5]\n")
+    session = parse_session(read_toml(tmp_path / "s.toml", "photo session file"), tmp_path, check_files=False)
+    assert [p.path.name for p in session.viewpoints[0].photos] == ["00.00_{raw}_0.jpg", "07.50_{raw}_7.5.jpg"]
+
+
+def test_photos_of_different_sizes_are_an_error_and_nothing_is_written(tmp_path, capsys):
+    import shutil
+    from pathlib import Path
+
+    import imageio.v3 as iio
+
+    photo = Path(__file__).parent / "data" / "colorchecker-classic-daylight.jpg"
+    shutil.copy(photo, tmp_path / "a.jpg")
+    image = iio.imread(photo)
+    iio.imwrite(tmp_path / "b.png", np.pad(image, ((0, 8), (0, 16), (0, 0)), mode="edge"))  # 16 px wider, 8 taller
+    (tmp_path / "s.toml").write_text(SESSION_HEAD + '[[viewpoint.photo]]\nlength_mm = 0\nfile = "a.jpg"\n'
+                                                    '[[viewpoint.photo]]\nlength_mm = 15\nfile = "b.png"\n')
+    out = tmp_path / "out"
+    assert main(["measure", str(tmp_path / "s.toml"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    height, width = image.shape[:2]
+    assert len(err) == 1 and f"b.png is {width + 16} x {height + 8} px, but" in err[0], err
+    assert f"a.jpg is {width} x {height} px; every photo of a session must have the same size" in err[0]
+    assert not out.exists()

@@ -2,12 +2,15 @@
 
 Every writer in grasspixel goes through :func:`atomic_path`, which hands out a temporary name in
 the destination folder and renames it onto the final name only when the block succeeds, so that a
-crash, ``kill -9`` or a user's mistake never leaves a partial file behind.
+crash, ``kill -9`` or a user's mistake never leaves a partial file behind. Inside
+:func:`confined_to`, it also refuses a destination that a symbolic link leads out of the output
+folder (a ``figures`` link to another place would otherwise be written through, issue 25).
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import json
 import os
 import sys
@@ -17,6 +20,8 @@ from typing import Any, Iterator
 
 __all__ = [
     "atomic_path",
+    "confined_to",
+    "check_no_link_out",
     "write_text",
     "write_json",
     "read_toml",
@@ -24,6 +29,74 @@ __all__ = [
     "check_writable_file",
     "remove_stale_temporaries",
 ]
+
+
+#: The output folder writes are confined to (:func:`confined_to`) and the option that named it.
+_CONFINED: contextvars.ContextVar[tuple[Path, str] | None] = contextvars.ContextVar("grasspixel_confined",
+                                                                                    default=None)
+
+
+def _inside(path: Path, root: Path) -> bool:
+    return path == root or root in path.parents
+
+
+@contextlib.contextmanager
+def confined_to(root: str | os.PathLike, option: str = "--out") -> Iterator[Path]:
+    """Within the block, :func:`atomic_path` writes only below ``root`` once links are followed.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> (d / "out").mkdir(); (d / "out" / "figures").symlink_to(d)
+    >>> with confined_to(d / "out", "DIR"):
+    ...     write_text(d / "out" / "figures" / "a.txt", "x")
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: DIR: figures/a.txt would be written through a symbolic link to ..., outside DIR ...
+    """
+    token = _CONFINED.set((Path(root).resolve(), option))
+    try:
+        yield Path(root)
+    finally:
+        _CONFINED.reset(token)
+
+
+def _check_confined(final: Path) -> None:
+    confined = _CONFINED.get()
+    if confined is None:
+        return
+    root, option = confined
+    # The folder is what a link can lead elsewhere: a link at the file itself is replaced by the
+    # rename (os.replace), not written through.
+    target = final.parent.resolve() / final.name
+    if not _inside(target, root):
+        from grasspixel.errors import InputError
+
+        try:
+            shown = final.absolute().relative_to(root)
+        except ValueError:
+            shown = final
+        raise InputError(f"{option}: {shown} would be written through a symbolic link to {target.parent}, outside "
+                         f"{option} ({root}); remove the link or write elsewhere")
+
+
+def check_no_link_out(root: str | os.PathLike, option: str = "--out") -> None:
+    """Before any work: no symbolic link inside the folder ``root`` leads out of it.
+
+    The writers check every destination too (:func:`confined_to`); this check makes the refusal
+    come before the work, in one line.
+    """
+    from grasspixel.errors import InputError
+
+    base = Path(root).resolve()
+    for folder, dirs, files in os.walk(base):
+        for name in dirs + files:
+            entry = Path(folder) / name
+            if entry.is_symlink() and not _inside(entry.resolve(), base):
+                raise InputError(f"{option} {str(root)!r}: {entry.relative_to(base)} is a symbolic link to "
+                                 f"{entry.resolve()}, outside it; outputs are not written through links out of "
+                                 f"{option} (remove the link)")
 
 
 @contextlib.contextmanager
@@ -48,6 +121,7 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     'hello'
     """
     final = Path(path)
+    _check_confined(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(
         prefix=f".{final.name}.", suffix=final.suffix if suffix is None else suffix, dir=final.parent

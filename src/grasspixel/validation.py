@@ -65,13 +65,19 @@ class Rule:
         --------
         >>> RULES["angle_deg"].allowed()
         'a number >= -360 and <= 360 (deg)'
+        >>> RULES["spp"].allowed()  # integers written out, not as 1.67772e+07
+        'an integer >= 1 and <= 16777216 (samples)'
         """
         kind = "an integer" if self.integer else "a number"
+
+        def shown(bound: float) -> str:
+            return str(int(bound)) if self.integer else f"{bound:g}"
+
         bounds = []
         if self.low is not None:
-            bounds.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+            bounds.append(f"{'>' if self.low_open else '>='} {shown(self.low)}")
         if self.high is not None:
-            bounds.append(f"<= {self.high:g}")
+            bounds.append(f"<= {shown(self.high)}")
         return f"{kind} {' and '.join(bounds)} ({self.unit})" if bounds else f"{kind} ({self.unit})"
 
     def check(self, name: str, value: Any, error: type[Exception] = InputError) -> float:

@@ -32,10 +32,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--max-levels: {args.max_levels} is too few; allowed: a whole number >= 2")
     from pathlib import Path
 
-    from grasspixel.fileio import check_writable_dir
+    from grasspixel.fileio import check_no_link_out, check_writable_dir, confined_to
 
     if Path(args.directory).is_dir():  # a missing directory is the reader's one-line error
         check_writable_dir(args.directory, "DIR")
+        check_no_link_out(args.directory, "DIR")
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
@@ -45,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
         def progress(done: int, total: int, what: str) -> None:
             bar.update(task, completed=done, total=total, description=what)
 
-        path = build_report(args.directory, max_levels=args.max_levels, progress=progress)
+        with confined_to(args.directory, "DIR"):
+            path = build_report(args.directory, max_levels=args.max_levels, progress=progress)
     print(f"report: {path}")
     return 0

@@ -50,12 +50,22 @@ def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def cluster_settings(args: argparse.Namespace):
-    """The :class:`~grasspixel.experiment.distributed.ClusterSettings` the flags ask for (None: none)."""
+    """The :class:`~grasspixel.experiment.distributed.ClusterSettings` the flags ask for (None: none),
+    checked before any work: at most one local worker per core, and a scheduler that answers."""
     if args.workers is None and args.scheduler is None:
         return None
-    from grasspixel.experiment.distributed import ClusterSettings
+    from grasspixel.errors import InputError
+    from grasspixel.experiment.distributed import ClusterSettings, available_cores, check_scheduler_answers
 
-    return ClusterSettings(workers=args.workers, scheduler=args.scheduler)
+    settings = ClusterSettings(workers=args.workers, scheduler=args.scheduler)
+    cores = available_cores()
+    if settings.workers is not None and settings.workers > cores:
+        # More local processes than cores only share the cores (and multiply the memory); a larger
+        # cluster is a running scheduler with workers on other machines (--scheduler).
+        raise InputError(f"--workers: {settings.workers} is more than this machine's {cores} cores; allowed: "
+                         f"1 to {cores} (for more, start a Dask cluster and give --scheduler)")
+    check_scheduler_answers(settings)
+    return settings
 
 
 def print_summary(summary, console) -> None:

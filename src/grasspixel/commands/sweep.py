@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from grasspixel.measure.crop import CROPS, DEFAULT_CROP
+from grasspixel.measure.crop import CROPS, DEFAULT_CROP, check_crop_size
 from grasspixel.measure.measurement import ESTIMATORS, setting_default
 
 from grasspixel.commands._options import add_progress_option
@@ -55,7 +55,7 @@ def register(subparsers) -> None:
                         "the same inside the projected foundation top (top), or the bounding box of the "
                         "top (bbox) or of the pixel as seen (seen); docs/rendering.md")
     parser.add_argument("--crop-size", type=float, default=1.0,
-                        help="fraction in (0, 1] of the square's side (default 1: the largest)")
+                        help="fraction in [0.1, 1] of the square's side (default 1: the largest)")
     parser.add_argument("--cache", default=None,
                         help="render cache folder (default: $XDG_CACHE_HOME/grasspixel/renders)")
     add_progress_option(parser)
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
     from grasspixel.measure.sweep import parse_lengths, reference_chart_rgb
-    from grasspixel.render.cache import RenderCache
+    from grasspixel.render.cache import RenderCache, default_cache_dir
     from grasspixel.scene import environment_from_name
     from grasspixel.tables import write_chart_table, write_lab_table
 
@@ -78,7 +78,9 @@ def run(args: argparse.Namespace) -> int:
     materials = materials_from_args(args)
     design = GrassPixelDesign()
     lengths = parse_lengths(args.lengths, design.max_green_length_mm)
+    check_crop_size(args.crop_size, "--crop-size")
     check_writable_dir(args.out, "--out")
+    check_writable_dir(args.cache if args.cache is not None else default_cache_dir(), "--cache")
     ensure_mitsuba()
     environment = environment_from_name(args.environment)
     target = None

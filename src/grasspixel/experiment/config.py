@@ -162,7 +162,7 @@ SCHEMA: dict[str, dict[str, str]] = {
                 "square inside the pixel as it is seen with its grass, the paper's square about its centre), top "
                 "(the same inside the projected foundation top), bbox or seen (the bounding boxes of the top and "
                 "of the pixel as seen); default: MeasurementSettings's (grasspixel.measure.crop.CROP_METHODS)",
-        "crop_size": "fraction in (0, 1] of the square's side (default 1: the largest square)",
+        "crop_size": "fraction in [0.1, 1] of the square's side (default 1: the largest square)",
     },
     "measurements": {
         "lab": "Lab table CSV of the reference measurements (relative path)",
@@ -308,7 +308,7 @@ def _lengths(table: dict[str, Any], max_length_mm: float | None = None) -> tuple
 def _measurement(table: Any) -> dict[str, Any]:
     """``[measurement]``: the estimator, crop and crop size of every measurement of the run, checked
     against :data:`grasspixel.measure.measurement.ESTIMATORS` and :data:`grasspixel.measure.crop.CROPS`."""
-    from grasspixel.measure.crop import CROPS
+    from grasspixel.measure.crop import CROPS, MIN_CROP_SIZE
     from grasspixel.measure.measurement import ESTIMATORS
 
     table = check_keys("measurement", table, SCHEMA["measurement"])
@@ -317,7 +317,7 @@ def _measurement(table: Any) -> dict[str, Any]:
                             ESTIMATORS),
         "crop": string("measurement.crop", table.get("crop", setting_default("crop")), CROPS),
         "crop_size": number("measurement.crop_size", table.get("crop_size", setting_default("crop_size")),
-                            0.0, 1.0, low_open=True),
+                            MIN_CROP_SIZE, 1.0),
     }
 
 

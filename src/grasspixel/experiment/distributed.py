@@ -51,6 +51,8 @@ __all__ = [
     "TaskCost",
     "ALLOWED_WORKER_DEATHS",
     "drjit_threads_per_worker",
+    "available_cores",
+    "check_scheduler_answers",
     "peak_rss_mib",
     "map_tasks",
 ]
@@ -131,6 +133,50 @@ class TaskCost:
         return {"worker": self.worker, "wall_s": round(self.wall_s, 3),
                 "peak_rss_mib": round(self.peak_rss_mib, 1), "drjit_threads": self.drjit_threads,
                 "variant": self.variant}
+
+
+#: The port of a scheduler address that names none (Dask's own default).
+DEFAULT_SCHEDULER_PORT = 8786
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _no_scheduler(settings: ClusterSettings, error: BaseException) -> ClusterError:
+    return ClusterError(f"--scheduler: no Dask scheduler answered at {settings.scheduler} within "
+                        f"{settings.connect_timeout_s:g} s ({type(error).__name__}); start one with "
+                        "`dask scheduler` and workers with `dask worker ADDRESS`")
+
+
+def check_scheduler_answers(settings: ClusterSettings) -> None:
+    """Something listens at ``settings.scheduler`` (a TCP connection, before any work).
+
+    The client connects only when the viewpoints' tasks start, after the reference is made in this
+    process (minutes for a spectral one); a wrong address should cost no work. Only ``tcp://`` and
+    ``tls://`` addresses are probed; the others are left to the client.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    if settings.scheduler is None or not str(settings.scheduler).startswith(("tcp://", "tls://")):
+        return
+    try:
+        parts = urlsplit(str(settings.scheduler))
+        host, port = parts.hostname, parts.port
+    except ValueError as error:
+        raise InputError(f"--scheduler: {settings.scheduler!r} is not a scheduler address ({error}); give e.g. "
+                         "tcp://HOST:8786") from None
+    if not host:
+        raise InputError(f"--scheduler: {settings.scheduler!r} names no host; give e.g. tcp://HOST:8786")
+    try:
+        socket.create_connection((host, port or DEFAULT_SCHEDULER_PORT), timeout=settings.connect_timeout_s).close()
+    except OSError as error:
+        raise _no_scheduler(settings, error) from None
 
 
 def drjit_threads_per_worker(workers: int, cores: int | None = None) -> int:
@@ -266,9 +312,7 @@ def _client(settings: ClusterSettings, console: Any) -> Iterator[Any]:
             try:
                 client = stack.enter_context(Client(settings.scheduler, timeout=settings.connect_timeout_s))
             except (OSError, TimeoutError) as error:
-                raise ClusterError(f"--scheduler: no Dask scheduler answered at {settings.scheduler} within "
-                                   f"{settings.connect_timeout_s:g} s ({type(error).__name__}); start one with "
-                                   "`dask scheduler` and workers with `dask worker ADDRESS`") from None
+                raise _no_scheduler(settings, error) from None
             address = f"the Dask scheduler at {settings.scheduler}"
         client.register_plugin(_drjit_threads_plugin(threads), name="grasspixel-drjit-threads")
         if console is not None:

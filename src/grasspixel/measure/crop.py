@@ -39,16 +39,35 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
 
-__all__ = ["CROPS", "CROP_METHODS", "DEFAULT_CROP", "check_crop_size", "points_in_polygon",
+__all__ = ["CROPS", "CROP_METHODS", "DEFAULT_CROP", "MIN_CROP_SIZE", "check_crop_size", "points_in_polygon",
            "centred_square", "convex_outline", "foundation_top_quad_px", "pixel_outline_px",
            "seen_pixel_window_px", "pixel_crop", "trace_window"]
 
 
+#: Smallest crop size, a fraction of the largest centred square's side. The paper's square is
+#: 25 x 25 px at its farthest, most oblique view (booth, 3 m, 60 deg), so a tenth of it is 2 x 2 px,
+#: the least a window mean and its noise estimate work with (1e-9 made 1 x 1 px windows that failed
+#: after the first renders, issue 25); below it the window sees a few blades, not the pixel's mixed
+#: colour. Range of sensible values: 0.1 to 1.
+MIN_CROP_SIZE = 0.1
+
+
 def check_crop_size(size: float, name: str = "crop_size") -> float:
-    """A crop size: a fraction in (0, 1] of the largest inscribed square's side."""
+    """A crop size: a fraction in [MIN_CROP_SIZE, 1] of the largest inscribed square's side.
+
+    Examples
+    --------
+    >>> check_crop_size(0.5)
+    0.5
+    >>> check_crop_size(1e-9)
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: crop_size: 1e-09 must be a fraction in [0.1, 1] of the largest centred square
+    """
     value = float(size)
-    if not (math.isfinite(value) and 0.0 < value <= 1.0):
-        raise InputError(f"{name}: {size!r} must be a fraction in (0, 1] of the largest centred square")
+    if not (math.isfinite(value) and MIN_CROP_SIZE <= value <= 1.0):
+        raise InputError(f"{name}: {size!r} must be a fraction in [{MIN_CROP_SIZE:g}, 1] of the largest centred "
+                         "square")
     return value
 
 

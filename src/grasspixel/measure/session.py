@@ -76,6 +76,7 @@ from grasspixel.measure.chart import (
     exposure_check,
     gray_card_exposure,
 )
+from grasspixel.measure.crop import MIN_CROP_SIZE
 from grasspixel.measure.images import IMAGE_SUFFIXES, image_full_scale, load_image
 from grasspixel.measure.window import check_window, image_to_lab, window_mean
 from grasspixel.tables import ChartMeasurement, LabSeries
@@ -128,7 +129,7 @@ VIEWPOINT_KEYS = {
     "square wholly inside it (the renders' default crop, 'pixel')",
     "pixel_corners": "the foundation top's four corners [[x, y], ...] in order around it: the crop is "
     "the largest centred square wholly inside them (the renders' crop 'top')",
-    "crop_size": "with pixel_outline or pixel_corners: fraction in (0, 1] of that square's side (default 1)",
+    "crop_size": "with pixel_outline or pixel_corners: fraction in [0.1, 1] of that square's side (default 1)",
     "photos": "file-name pattern with {length_mm}, e.g. 'd1/len_{length_mm:05.2f}.tif' "
     "(with lengths_mm; or list [[viewpoint.photo]] tables)",
     "lengths_mm": "lengths for the photos pattern: a list or { start, stop, step }",
@@ -438,7 +439,7 @@ def _parse_viewpoint(
     for required in ("environment", "distance_m", "angle_deg", "chart_corners"):
         if required not in table:
             raise ConfigError(f"{key}.{required}: missing; expected {VIEWPOINT_KEYS[required]}")
-    size = number(f"{key}.crop_size", table.get("crop_size", 1.0), 0.0, 1.0, low_open=True)
+    size = number(f"{key}.crop_size", table.get("crop_size", 1.0), MIN_CROP_SIZE, 1.0)
     environment = string(f"{key}.environment", table["environment"])
     distance = number(f"{key}.distance_m", table["distance_m"], 0.0, low_open=True)
     angle = number(f"{key}.angle_deg", table["angle_deg"])
@@ -465,13 +466,43 @@ def _parse_viewpoint(
     return spec
 
 
+def _check_pattern(key: str, pattern: str) -> str:
+    """A photo-name pattern whose fields are all the plain ``{length_mm}`` (with a format spec).
+
+    ``str.format`` evaluates attribute access and indexing in its fields
+    (``{length_mm.__class__}``); a session file is data, so a field is a name and nothing more.
+
+    Examples
+    --------
+    >>> _check_pattern("viewpoint[0].photos", "d1/len_{length_mm:05.2f}.tif")
+    'd1/len_{length_mm:05.2f}.tif'
+    >>> _check_pattern("viewpoint[0].photos", "{length_mm.__class__}.tif")
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.ConfigError: viewpoint[0].photos: '{length_mm.__class__}.tif' is not allowed; expected a pattern whose only field is {length_mm}, with an optional format spec (e.g. 'len_{length_mm:05.2f}.tif'), not '{length_mm.__class__}'
+    """
+    import string as strings
+
+    try:
+        fields = [(name, conversion, spec) for _, name, spec, conversion in strings.Formatter().parse(pattern)
+                  if name is not None]
+    except ValueError as error:
+        raise fail(key, pattern, f"a str.format pattern with only {{length_mm}} ({error})") from None
+    if not fields:
+        raise fail(key, pattern, "a pattern containing {length_mm} (e.g. 'len_{length_mm:05.2f}.tif')")
+    for name, conversion, spec in fields:
+        if name != "length_mm" or conversion is not None or "{" in (spec or ""):
+            shown = "{" + name + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}"
+            raise fail(key, pattern, "a pattern whose only field is {length_mm}, with an optional format spec "
+                                     f"(e.g. 'len_{{length_mm:05.2f}}.tif'), not {shown!r}")
+    return pattern
+
+
 def _pattern_photos(key: str, table: Mapping[str, Any], base: Path) -> list[PhotoSpec]:
     """The photos of ``photos = 'pattern'`` with ``lengths_mm``."""
     if "lengths_mm" not in table:
         raise ConfigError(f"{key}.lengths_mm: missing; the photos pattern needs the lengths")
-    pattern = string(f"{key}.photos", table["photos"])
-    if "{length_mm" not in pattern:
-        raise fail(f"{key}.photos", pattern, "a pattern containing {length_mm} (e.g. 'len_{length_mm:05.2f}.tif')")
+    pattern = _check_pattern(f"{key}.photos", string(f"{key}.photos", table["photos"]))
     photos = []
     for length in _lengths(f"{key}.lengths_mm", table["lengths_mm"]):
         try:
@@ -881,9 +912,28 @@ def measure_session(
     """
     viewpoints = []
     warnings: list[str] = []
+    first: list[tuple[PhotoSpec, tuple[int, ...]]] = []
+
+    def same_size(spec: ViewpointSpec, photo: PhotoSpec, image: NDArray[np.float32]) -> None:
+        # Crops and chart corners are photo pixels, and one camera shoots a session: a photo of
+        # another size is another camera, crop or resize, and its windows would be misplaced.
+        size = tuple(image.shape[:2])
+        if not first:
+            first.append((photo, size))
+        elif size != first[0][1]:
+            other, expected = first[0]
+            prefix = f"{session.path}: " if session.path is not None else ""
+            raise InputError(f"{prefix}{photo.key} ({spec.describe()}, {photo.length_mm:g} mm): {photo.path} is "
+                             f"{size[1]} x {size[0]} px, but {other.path} is {expected[1]} x {expected[0]} px; "
+                             "every photo of a session must have the same size")
+
+    def callback(spec: ViewpointSpec, photo: PhotoSpec, image: NDArray[np.float32], measured: PhotoMeasurement):
+        same_size(spec, photo, image)
+        if on_photo is not None:
+            on_photo(spec, photo, image, measured)
+
     for spec in session.viewpoints:
-        callback = None if on_photo is None else (lambda p, img, m, s=spec: on_photo(s, p, img, m))
-        measured, notes = measure_viewpoint(session, spec, callback)
+        measured, notes = measure_viewpoint(session, spec, lambda p, img, m, s=spec: callback(s, p, img, m))
         viewpoints.append(measured)
         warnings.extend(notes)
     return SessionMeasurement(session=session, viewpoints=tuple(viewpoints), warnings=tuple(warnings))

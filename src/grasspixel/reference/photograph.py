@@ -235,7 +235,7 @@ def _direct_lab(images: list[NDArray], boxes: NDArray, crop: Sequence[int], inse
 
 @dataclass(frozen=True)
 class PhotoJob:
-    """What :func:`photograph_views` photographs, and how (the child process's pickled job).
+    """What :func:`photograph_views` photographs, and how (the child process's job, sent on its stdin).
 
     Parameters
     ----------
@@ -365,13 +365,21 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
              "spectra": spectra.describe()})
 
 
-def _child_main(job_path: str) -> int:
-    """Entry of the photographing process: ``python -m grasspixel.reference.photograph JOB.pickle``."""
+def _child_main(argv: Sequence[str]) -> int:
+    """Entry of the photographing process: ``python -m grasspixel.reference.photograph -``.
+
+    The job comes on stdin, written there by the parent (:func:`_photograph_in_child`), never from
+    a file: a job file in the cache folder was unpickled, so whoever could write there ran code in
+    the next run (issue 25). A pipe only the parent holds cannot be planted.
+    """
     import pickle
     import sys
 
-    with open(job_path, "rb") as handle:
-        job = pickle.load(handle)
+    if list(argv) != ["-"]:
+        print("usage: python -m grasspixel.reference.photograph -  (the job on stdin, from the parent process)",
+              file=sys.stderr)
+        return 2
+    job = pickle.load(sys.stdin.buffer)
 
     def tick(count: int) -> None:
         print(f"progress {count}", flush=True)
@@ -389,11 +397,11 @@ def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) 
     import subprocess
     import sys
 
-    job_file = Path(job.out_dir) / "job.pickle"
-    with open(job_file, "wb") as handle:
-        pickle.dump(job, handle)
-    process = subprocess.Popen([sys.executable, "-m", "grasspixel.reference.photograph", str(job_file)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen([sys.executable, "-m", "grasspixel.reference.photograph", "-"],
+                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The child reads the whole job before it prints anything, so writing it all first cannot block.
+    process.stdin.buffer.write(pickle.dumps(job))
+    process.stdin.close()
     done = False
     for line in process.stdout:
         if line.startswith("progress ") and progress is not None:
@@ -404,7 +412,6 @@ def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) 
         tail = " | ".join(line for line in stderr.strip().splitlines()[-3:])
         raise RenderError(f"spectral reference: the photographing process failed (exit {process.returncode}): "
                           f"{tail}")
-    job_file.unlink()
 
 
 def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
@@ -507,4 +514,4 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
 if __name__ == "__main__":
     import sys
 
-    sys.exit(_child_main(sys.argv[1]))
+    sys.exit(_child_main(sys.argv[1:]))
