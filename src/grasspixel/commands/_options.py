@@ -26,7 +26,7 @@ def add_logging_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("output")
     quiet_or_verbose = group.add_mutually_exclusive_group()
     quiet_or_verbose.add_argument("-q", "--quiet", action="store_true",
-                                  help="print errors only: no warnings, no progress bars")
+                                  help="no warnings or information, no progress bars (errors and results only)")
     quiet_or_verbose.add_argument("-v", "--verbose", action="count", default=0,
                                   help="more log messages: -v for information, -vv for debugging")
 

@@ -44,7 +44,7 @@ def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
     """``--workers N`` and ``--scheduler ADDRESS`` (docs/cluster.md), shared by ``run`` and ``demo``."""
     group = parser.add_argument_group("cluster (docs/cluster.md)")
     group.add_argument("--workers", type=int, default=None, metavar="N",
-                       help="run the viewpoints on a local Dask cluster of N worker processes")
+                       help="run the viewpoints on a local Dask cluster of N worker processes (at most the cores)")
     group.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="run the viewpoints on a running Dask cluster, e.g. tcp://HOST:8786")
 
@@ -54,10 +54,15 @@ def cluster_settings(args: argparse.Namespace):
     checked before any work: at most one local worker per core, and a scheduler that answers."""
     if args.workers is None and args.scheduler is None:
         return None
+    import importlib.util
+
     from grasspixel.errors import InputError
     from grasspixel.experiment.distributed import ClusterSettings, available_cores, check_scheduler_answers
 
     settings = ClusterSettings(workers=args.workers, scheduler=args.scheduler)
+    if importlib.util.find_spec("distributed") is None:
+        raise InputError("--workers/--scheduler: need Dask's distributed scheduler, which is not installed; "
+                         "install it with pip install 'grasspixel[cluster]'")
     cores = available_cores()
     if settings.workers is not None and settings.workers > cores:
         # More local processes than cores only share the cores (and multiply the memory); a larger

@@ -289,8 +289,9 @@ def _client(settings: ClusterSettings, console: Any) -> Iterator[Any]:
     try:
         import dask
         from distributed import Client, LocalCluster
-    except ImportError as error:  # pragma: no cover - dask is a dependency
-        raise ClusterError(f"--workers/--scheduler need dask.distributed, which cannot be imported: {error}") from None
+    except ImportError as error:  # pragma: no cover - dask is the `cluster` extra
+        raise ClusterError(f"--workers/--scheduler need dask.distributed, which cannot be imported ({error}); "
+                           "install it with pip install 'grasspixel[cluster]'") from None
 
     with contextlib.ExitStack() as stack:
         # Dask logs every failed reconnection with its traceback; the run says what happened in

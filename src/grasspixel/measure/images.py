@@ -205,7 +205,11 @@ def develop_raw(
     numpy.ndarray
         float32 (h, w, 3) linear ACEScg.
     """
-    import rawpy
+    try:
+        import rawpy
+    except ImportError:  # the `photos` extra: not every user has raw photos
+        raise DataFileError(f"{path}: camera raw photos need rawpy, which is not installed; "
+                            "install it with pip install 'grasspixel[photos]'") from None
 
     source = Path(path)
     options: dict = {
