@@ -295,7 +295,7 @@ def test_the_photo_name_pattern_accepts_format_specs(tmp_path):
     assert [p.path.name for p in session.viewpoints[0].photos] == ["00.00_{raw}_0.jpg", "07.50_{raw}_7.5.jpg"]
 
 
-def test_photos_of_different_sizes_are_an_error_and_nothing_is_written(tmp_path, capsys):
+def test_photos_of_one_viewpoint_in_different_sizes_are_an_error_and_nothing_is_written(tmp_path, capsys):
     import shutil
     from pathlib import Path
 
@@ -312,5 +312,23 @@ def test_photos_of_different_sizes_are_an_error_and_nothing_is_written(tmp_path,
     err = capsys.readouterr().err.strip().splitlines()
     height, width = image.shape[:2]
     assert len(err) == 1 and f"b.png is {width + 16} x {height + 8} px, but" in err[0], err
-    assert f"a.jpg is {width} x {height} px; every photo of a session must have the same size" in err[0]
+    assert f"a.jpg is {width} x {height} px; every photo of a viewpoint must have the same size" in err[0]
     assert not out.exists()
+
+
+def test_viewpoints_may_have_photos_of_different_sizes(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    import imageio.v3 as iio
+
+    from grasspixel.measure.session import load_session, measure_session
+
+    photo = Path(__file__).parent / "data" / "colorchecker-classic-daylight.jpg"
+    shutil.copy(photo, tmp_path / "a.jpg")
+    iio.imwrite(tmp_path / "b.png", np.pad(iio.imread(photo), ((0, 8), (0, 16), (0, 0)), mode="edge"))
+    second = SESSION_HEAD.replace("[session]\nchart = \"colorchecker-classic\"\n", "").replace("0.6", "1.2")
+    (tmp_path / "s.toml").write_text(SESSION_HEAD + '[[viewpoint.photo]]\nlength_mm = 0\nfile = "a.jpg"\n'
+                                     + second + '[[viewpoint.photo]]\nlength_mm = 0\nfile = "b.png"\n')
+    measurement = measure_session(load_session(tmp_path / "s.toml"))
+    assert [v.spec.distance_m for v in measurement.viewpoints] == [0.6, 1.2]

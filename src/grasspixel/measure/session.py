@@ -912,20 +912,19 @@ def measure_session(
     """
     viewpoints = []
     warnings: list[str] = []
-    first: list[tuple[PhotoSpec, tuple[int, ...]]] = []
+    first: dict[int, tuple[PhotoSpec, tuple[int, ...]]] = {}  # by viewpoint
 
     def same_size(spec: ViewpointSpec, photo: PhotoSpec, image: NDArray[np.float32]) -> None:
-        # Crops and chart corners are photo pixels, and one camera shoots a session: a photo of
+        # A viewpoint's crop and chart corners are photo pixels shared by its photos: a photo of
         # another size is another camera, crop or resize, and its windows would be misplaced.
+        # (Viewpoints may differ: each has its own crop and corners.)
         size = tuple(image.shape[:2])
-        if not first:
-            first.append((photo, size))
-        elif size != first[0][1]:
-            other, expected = first[0]
+        other, expected = first.setdefault(id(spec), (photo, size))
+        if size != expected:
             prefix = f"{session.path}: " if session.path is not None else ""
             raise InputError(f"{prefix}{photo.key} ({spec.describe()}, {photo.length_mm:g} mm): {photo.path} is "
                              f"{size[1]} x {size[0]} px, but {other.path} is {expected[1]} x {expected[0]} px; "
-                             "every photo of a session must have the same size")
+                             "every photo of a viewpoint must have the same size")
 
     def callback(spec: ViewpointSpec, photo: PhotoSpec, image: NDArray[np.float32], measured: PhotoMeasurement):
         same_size(spec, photo, image)
