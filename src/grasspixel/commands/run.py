@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from grasspixel.commands._options import add_progress_option
+
 __all__ = ["register", "run", "print_summary", "check_output_locations", "add_cluster_arguments",
            "cluster_settings"]
 
@@ -30,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=None, help="results directory (default: the file's output)")
     parser.add_argument("--cache", type=Path, default=None,
                         help="render cache folder (default: $XDG_CACHE_HOME/grasspixel)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_progress_option(parser)
     from grasspixel.commands.render import add_engine_argument
 
     add_engine_argument(parser, default=None)
@@ -45,18 +47,33 @@ def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
     """``--workers N`` and ``--scheduler ADDRESS`` (docs/cluster.md), shared by ``run`` and ``demo``."""
     group = parser.add_argument_group("cluster (docs/cluster.md)")
     group.add_argument("--workers", type=int, default=None, metavar="N",
-                       help="run the viewpoints on a local Dask cluster of N worker processes")
+                       help="run the viewpoints on a local Dask cluster of N worker processes (at most the cores)")
     group.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="run the viewpoints on a running Dask cluster, e.g. tcp://HOST:8786")
 
 
 def cluster_settings(args: argparse.Namespace):
-    """The :class:`~grasspixel.experiment.distributed.ClusterSettings` the flags ask for (None: none)."""
+    """The :class:`~grasspixel.experiment.distributed.ClusterSettings` the flags ask for (None: none),
+    checked before any work: at most one local worker per core, and a scheduler that answers."""
     if args.workers is None and args.scheduler is None:
         return None
-    from grasspixel.experiment.distributed import ClusterSettings
+    import importlib.util
 
-    return ClusterSettings(workers=args.workers, scheduler=args.scheduler)
+    from grasspixel.errors import InputError
+    from grasspixel.experiment.distributed import ClusterSettings, available_cores, check_scheduler_answers
+
+    settings = ClusterSettings(workers=args.workers, scheduler=args.scheduler)
+    if importlib.util.find_spec("distributed") is None:
+        raise InputError("--workers/--scheduler: need Dask's distributed scheduler, which is not installed; "
+                         "install it with pip install 'grasspixel[cluster]'")
+    cores = available_cores()
+    if settings.workers is not None and settings.workers > cores:
+        # More local processes than cores only share the cores (and multiply the memory); a larger
+        # cluster is a running scheduler with workers on other machines (--scheduler).
+        raise InputError(f"--workers: {settings.workers} is more than this machine's {cores} cores; allowed: "
+                         f"1 to {cores} (for more, start a Dask cluster and give --scheduler)")
+    check_scheduler_answers(settings)
+    return settings
 
 
 def print_summary(summary, console) -> None:
