@@ -26,7 +26,8 @@ from pathlib import Path
 def main(argv: list[str] | None = None) -> int:
     from grasspixel.commands.demo import DEMO_CLOSEUP_SPP, DEMO_CLOSEUP_WIDTH_PX, demo_experiment
     from grasspixel.experiment import parse_experiment
-    from grasspixel.experiment.runner import Calibration, ExperimentChain
+    from grasspixel.experiment.records import Calibration
+    from grasspixel.experiment.runner import ExperimentChain
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--width-px", type=int, default=DEMO_CLOSEUP_WIDTH_PX)

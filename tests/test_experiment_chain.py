@@ -23,14 +23,9 @@ from grasspixel.calibrate.twin import make_twin_target
 from grasspixel.color import delta_e00
 from grasspixel.errors import ConfigError
 from grasspixel.experiment import parse_experiment
-from grasspixel.experiment.runner import (
-    REFERENCE_METHODS,
-    Calibration,
-    ExperimentChain,
-    Reference,
-    SweepOutcome,
-    prediction_target,
-)
+from grasspixel.experiment.records import Calibration, Reference, SweepOutcome
+from grasspixel.experiment.references import REFERENCE_METHODS, prediction_target
+from grasspixel.experiment.runner import ExperimentChain
 from grasspixel.tables import COMPARISON_COLUMNS, MAPPING_COLUMNS, read_lab_table
 
 HIDDEN_YELLOW, HIDDEN_GREEN = (1.2, 0.8, 0.3), (0.3, 1.3, 0.2)

@@ -106,7 +106,8 @@ def test_another_crop_or_pixel_height_gives_other_numbers(runs, name):
 
 
 def test_the_pixel_height_moves_the_scene_and_the_booth_lamps(runs):
-    from grasspixel.experiment.runner import ExperimentChain, Reference
+    from grasspixel.experiment.records import Reference
+    from grasspixel.experiment.runner import ExperimentChain
 
     config = runs["table"][0]
     state = ExperimentChain(config).prepare(runs["base"] / "unused", runs["cache"], None)
@@ -118,7 +119,9 @@ def test_the_pixel_height_moves_the_scene_and_the_booth_lamps(runs):
 
 
 def test_a_viewpoint_task_pickled_as_dask_sends_it_gives_the_serial_numbers(runs):
-    from grasspixel.experiment.runner import ExperimentChain, View, ViewTask, run_view_task
+    from grasspixel.experiment.records import View
+    from grasspixel.experiment.runner import ExperimentChain
+    from grasspixel.experiment.tasks import ViewTask, run_view_task
 
     config = dataclasses.replace(runs["table"][0], crop=_other_crop())
     serial, _, _ = _run(config, runs["base"] / "serial-both", runs["cache"])

@@ -69,7 +69,7 @@ _PUBLIC: dict[str, tuple[str, str | None]] = {
     "MappingComparison": ("grasspixel.mapping.compare", "MappingComparison"),
     # experiment
     "run_experiment": ("grasspixel.experiment.runner", "run_experiment"),
-    "RunSummary": ("grasspixel.experiment.runner", "RunSummary"),
+    "RunSummary": ("grasspixel.experiment.records", "RunSummary"),
     "ExperimentConfig": ("grasspixel.experiment.config", "ExperimentConfig"),
     "load_experiment": ("grasspixel.experiment.config", "load_experiment"),
     "parse_experiment": ("grasspixel.experiment.config", "parse_experiment"),

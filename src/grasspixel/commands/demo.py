@@ -155,7 +155,8 @@ def run(args: argparse.Namespace) -> int:
 
     from grasspixel.commands.run import check_output_locations, cluster_settings, print_summary
     from grasspixel.experiment import parse_experiment
-    from grasspixel.experiment.runner import SYNTHETIC_NOTICE, run_experiment
+    from grasspixel.experiment.records import SYNTHETIC_NOTICE
+    from grasspixel.experiment.runner import run_experiment
 
     if args.write_experiment is not None:
         print(f"wrote {write_experiment(args.write_experiment, args.quick, args.reference)}")

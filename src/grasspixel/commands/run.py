@@ -81,7 +81,7 @@ def print_summary(summary, console) -> None:
     from rich.table import Table
 
     if summary.synthetic_reference:
-        from grasspixel.experiment.runner import SYNTHETIC_NOTICE
+        from grasspixel.experiment.records import SYNTHETIC_NOTICE
 
         kind = f" ({summary.reference_kind})" if getattr(summary, "reference_kind", None) else ""
         console.print(f"[bold yellow]Note:[/] {SYNTHETIC_NOTICE}{kind}.")

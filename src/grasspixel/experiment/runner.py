@@ -1,11 +1,11 @@
 """The runner: the paper's whole Section 5 for every environment and viewpoint of an experiment.
 
 :class:`ExperimentChain` chains named steps, as pvlib's ``ModelChain`` does; each is a method with
-typed inputs and outputs (the dataclasses below) and each can be replaced by a callable of the same
+typed inputs and outputs (the records of :mod:`grasspixel.experiment.records`) and each can be replaced by a callable of the same
 signature (``ExperimentChain(config, reference=my_reference)``):
 
 1. ``reference`` (:class:`RunState` -> :class:`Reference`): the measurements to compare with, made by
-   the method of :data:`REFERENCE_METHODS` that the experiment asks for: read from the Lab and chart
+   the method of :data:`grasspixel.experiment.references.REFERENCE_METHODS` that the experiment asks for: read from the Lab and chart
    tables (``"measurements"``), or made by the simulator from hidden materials with camera
    perturbations (``"rgb"``, a *synthetic* reference as the demo uses; every output then says so);
    none in prediction mode;
@@ -32,377 +32,29 @@ stopped at any moment (Ctrl-C, ``kill -9``) and started again redoes no finished
 
 from __future__ import annotations
 
-import contextlib
 import datetime as dt
-import platform
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from grasspixel import __version__
 from grasspixel.errors import ConfigError
 from grasspixel.experiment.config import ExperimentConfig
 from grasspixel.experiment.plan import make_plan, record_run
+from grasspixel.experiment.progress import RunProgress, interrupt_message
+from grasspixel.experiment.records import (CALIBRATION_PROGRESS_UNITS, CHART_CHECK_LIMIT_DELTA_E, REFERENCE_CHART_PATCHES,
+                                           Calibration,
+                                           Comparison, Key, Mapping, Reference, RunState, RunSummary,
+                                           SimulatorSettings, SweepOutcome, View)
+from grasspixel.experiment.references import (CLIENT_REFERENCE_METHODS, REFERENCE_METHODS, prediction_target,
+                                              reference_labs_at, reference_method)
+from grasspixel.experiment.results import manifest, write_results
 from grasspixel.experiment.store import clean_up_interrupted, new_run_id, staged_results
+from grasspixel.experiment.tasks import ViewResult, ViewTask, run_view_task
 from grasspixel.fileio import write_json
 
-__all__ = [
-    "RunSummary",
-    "run_experiment",
-    "SYNTHETIC_NOTICE",
-    "image_stem",
-    "ExperimentChain",
-    "View",
-    "SimulatorSettings",
-    "RunState",
-    "Reference",
-    "Calibration",
-    "SweepOutcome",
-    "Comparison",
-    "Mapping",
-    "REFERENCE_METHODS",
-    "reference_method",
-    "reference_from_measurements",
-    "reference_from_twin",
-    "camera_perturbation",
-    "prediction_target",
-    "reference_labs_at",
-    "write_results",
-    "manifest",
-]
-
-#: Said plainly in the manifest, the console and the report whenever the reference is simulated.
-SYNTHETIC_NOTICE = "synthetic reference, not real measurements"
-
-#: Progress units of one calibration (its verification renders, as the bar counts them).
-CALIBRATION_PROGRESS_UNITS = 12
-#: Patches of the chart a synthetic reference measures per viewpoint (progress units).
-REFERENCE_CHART_PATCHES = 24
-#: The chart check passes when the mean dE00 of the patches is below this (Section 5.1.2).
-CHART_CHECK_LIMIT_DELTA_E = 3.0
-
-Key = tuple[str, float, float]
-
-
-def image_stem(environment: str, distance_m: float, angle_deg: float, length_mm: float) -> str:
-    """File stem of a window image in ``images/`` (the results-directory contract).
-
-    Examples
-    --------
-    >>> image_stem("iso3664", 1, 0, 7.5)
-    'iso3664_d1.00_t0.00_L7.50'
-    """
-    return f"{environment}_d{distance_m:.2f}_t{angle_deg:.2f}_L{length_mm:.2f}"
-
-
-# --------------------------------------------------------------------------------------------------
-# The data the steps pass on
-
-
-@dataclass(frozen=True)
-class View:
-    """One environment and camera position of a run.
-
-    Examples
-    --------
-    >>> View("iso3664", 1.0, 0.0).key, View("iso3664", 1.0, 0.0).label
-    (('iso3664', 1.0, 0.0), 'iso3664 d=1 theta=0')
-    """
-
-    environment: str
-    distance_m: float
-    angle_deg: float
-
-    @property
-    def key(self) -> Key:
-        """``(environment, distance_m, angle_deg)``, as :attr:`grasspixel.tables.LabSeries.key`."""
-        return (self.environment, self.distance_m, self.angle_deg)
-
-    @property
-    def label(self) -> str:
-        """Short text for the progress bar."""
-        return f"{self.environment} d={self.distance_m:g} theta={self.angle_deg:g}"
-
-
-@dataclass(frozen=True)
-class SimulatorSettings:
-    """How every viewpoint of a run is rendered: the sampling (a
-    :class:`grasspixel.measure.measurement.MeasurementSettings`: spp or quality, seed, chart), the
-    scene parts and the cache, in one place for the evaluators and the synthetic reference."""
-
-    sampling: Any
-    design: Any
-    materials: Any
-    height_m: float
-    cache: Any
-    pixel_top_height_m: float = 0.30
-
-    @classmethod
-    def from_config(cls, config: ExperimentConfig, design: Any, cache: Any) -> "SimulatorSettings":
-        """The settings an experiment asks for (its ``[measurement]`` and pixel height included)."""
-        from grasspixel.measure.measurement import MeasurementSettings
-        from grasspixel.scene import GrassMaterials
-
-        return cls(sampling=MeasurementSettings(quality=config.quality_preset, spp=config.spp, seed=config.seed,
-                                                chart=config.chart, estimator=config.estimator, crop=config.crop,
-                                                crop_size=config.crop_size, engine=config.engine),
-                   design=design,
-                   materials=GrassMaterials(model=config.material_model,
-                                            scattering_radius_mm=config.scattering_radius_mm),
-                   height_m=config.camera_height_m, cache=cache, pixel_top_height_m=config.pixel_top_height_m)
-
-    def evaluator_options(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`grasspixel.calibrate.make_evaluator_factory`."""
-        return dict(settings=self.sampling, design=self.design, materials=self.materials, height_m=self.height_m,
-                    cache=self.cache, pixel_top_height_m=self.pixel_top_height_m)
-
-    def twin_options(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`grasspixel.calibrate.twin.make_twin_reference`: the sampling
-        and crop (the twin's photos are measured in the same window as the renders), not its seed (the
-        twin renders at its own) nor the height (it comes with the viewpoint). A photo has no
-        estimator: it is one image at the sampling's spp, the mean of the ``tiff`` estimator's two
-        renders, whatever the run's estimator."""
-        import dataclasses
-
-        photo = dataclasses.replace(self.sampling, estimator="tiff")
-        return dict(settings=photo, design=self.design, materials=self.materials,
-                    cache=self.cache, pixel_top_height_m=self.pixel_top_height_m)
-
-
-@dataclass
-class RunState:
-    """What every step of a run sees: the experiment, the scene parts and the progress display."""
-
-    config: ExperimentConfig
-    out_dir: Path
-    cache: Any
-    design: Any
-    environments: dict[str, Any]
-    views: list[View]
-    simulator: SimulatorSettings
-    progress: Any
-    cluster: dict[str, Any] | None = None  # manifest record of a run on a Dask cluster
-
-    @property
-    def lengths_mm(self) -> list[float]:
-        """The green lengths of every series."""
-        return list(self.config.lengths_mm)
-
-
-@dataclass
-class Reference:
-    """The reference measurements by viewpoint (empty in prediction mode).
-
-    ``settings`` is what the manifest records about a synthetic reference (None for measured data).
-    """
-
-    series: dict[Key, Any] = field(default_factory=dict)
-    charts: dict[Key, Any] = field(default_factory=dict)
-    settings: dict[str, Any] | None = None
-    files: Path | None = None  # a folder the results directory gets as reference/ (the photographs)
-
-    def __bool__(self) -> bool:
-        return bool(self.series)
-
-    def subset(self, keys: Sequence[Key]) -> "Reference":
-        """The reference of some viewpoints only (what one viewpoint's task needs)."""
-        return Reference({k: self.series[k] for k in keys if k in self.series},
-                         {k: self.charts[k] for k in keys if k in self.charts}, self.settings)
-
-
-@dataclass
-class Calibration:
-    """Fitted materials by viewpoint, and the records of ``calibration.json``."""
-
-    results: dict[Key, Any] = field(default_factory=dict)
-    records: list[dict[str, Any]] = field(default_factory=list)
-    holdouts: list[dict[str, Any]] = field(default_factory=list)
-
-    def extend(self, other: "Calibration") -> None:
-        """Add another step's fits (per-viewpoint mode calibrates one viewpoint at a time)."""
-        self.results.update(other.results)
-        self.records.extend(other.records)
-        self.holdouts.extend(other.holdouts)
-
-
-@dataclass
-class SweepOutcome:
-    """One viewpoint measured over the lengths.
-
-    Attributes
-    ----------
-    view
-        The viewpoint.
-    series
-        :class:`grasspixel.tables.LabSeries` of the CG Lab per length.
-    chart
-        :class:`grasspixel.tables.ChartMeasurement`: the rendered chart's patch means before correction.
-    chart_residual_delta_e
-        dE00 of each chart patch after the correction to the reference chart (the chart check).
-    windows
-        The rendered window image of each length (linear ACEScg).
-    noise_de00
-        Per length, the noise the measurement measured (``grasspixel.measure.measurement``).
-    """
-
-    view: View
-    series: Any
-    chart: Any
-    chart_residual_delta_e: np.ndarray
-    windows: dict[float, np.ndarray]
-    noise_de00: list[dict[str, float]] = field(default_factory=list)
-
-
-@dataclass
-class Comparison:
-    """CG against the reference: Table 3 and the chart check, by viewpoint."""
-
-    series: dict[Key, Any] = field(default_factory=dict)  # grasspixel.mapping.SeriesComparison
-    chart_checks: list[Any] = field(default_factory=list)  # grasspixel.tables.ChartCheck
-
-    def table3(self) -> list[dict[str, Any]]:
-        """Table 3 rows: the viewpoint and :meth:`SeriesComparison.to_dict`."""
-        return [{"environment": key[0], "distance_m": key[1], "angle_deg": key[2], **s.to_dict()}
-                for key, s in self.series.items()]
-
-
-@dataclass
-class Mapping:
-    """The colour-scale mappings (``mapping.csv``) and their comparison (``comparison.csv``)."""
-
-    mappings: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointMapping
-    comparisons: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointComparison
-
-
-@dataclass
-class RunSummary:
-    """What a run produced."""
-
-    out_dir: Path
-    report: Path | None
-    renders: int
-    cache_hits: int
-    wall_s: float
-    synthetic_reference: bool
-    table3: list[dict[str, Any]] = field(default_factory=list)
-    cache_corrupt: int = 0
-    reference_kind: str | None = None  # "spectral" | "rgb" for a synthetic reference
-
-
-# --------------------------------------------------------------------------------------------------
-# Reference methods
-
-
-def camera_perturbation(spec: Any) -> Any:
-    """The :class:`grasspixel.calibrate.twin.CameraPerturbation` of a synthetic reference's settings;
-    the noise floor is a twentieth of the relative noise (a dark-signal level well below it)."""
-    from grasspixel.calibrate.twin import CameraPerturbation
-
-    return CameraPerturbation(exposure_gain=spec.exposure, white_balance_gains=spec.white_balance,
-                              noise_relative=spec.noise, noise_floor=spec.noise / 20.0)
-
-
-def reference_from_measurements(state: RunState) -> Reference:
-    """The Lab and chart tables of ``[measurements]``, checked to hold every viewpoint and length."""
-    from grasspixel.tables import read_chart_table, read_lab_table
-
-    config = state.config
-    series = {s.key: s for s in read_lab_table(config.measurements_lab)}
-    charts = {c.key: c for c in read_chart_table(config.measurements_chart)}
-    reference = Reference()
-    for view in state.views:
-        for name, table, path in (("Lab", series, config.measurements_lab),
-                                  ("chart", charts, config.measurements_chart)):
-            if view.key not in table:
-                raise ConfigError(
-                    f"measurements: the {name} table {str(path)!r} has no rows for environment "
-                    f"{view.environment!r} at d={view.distance_m:g} m, theta={view.angle_deg:g} deg; "
-                    f"it has: " + ", ".join(f"{k[0]} d={k[1]:g} theta={k[2]:g}" for k in sorted(table))
-                )
-        measured = series[view.key]
-        missing = [v for v in config.lengths_mm if not np.any(np.isclose(measured.lengths_mm, v, atol=1e-6))]
-        if missing:
-            raise ConfigError(
-                f"measurements.lab: {view.environment} d={view.distance_m:g} m theta={view.angle_deg:g} deg "
-                f"lacks the lengths {', '.join(f'{v:g}' for v in missing)} mm of [lengths]"
-            )
-        reference.series[view.key] = measured
-        reference.charts[view.key] = charts[view.key]
-    return reference
-
-
-def reference_from_twin(state: RunState) -> Reference:
-    """Synthetic measurements: the simulator renders each viewpoint with the hidden materials of
-    ``[synthetic_reference]`` and perturbs the images as a camera would."""
-    from grasspixel.calibrate.twin import describe_perturbation, make_twin_reference
-    from grasspixel.scene import Viewpoint
-
-    spec = state.config.synthetic_reference
-    perturbation = camera_perturbation(spec)
-    reference = Reference(settings={
-        "kind": "rgb",
-        "hidden_yellow": list(spec.yellow),
-        "hidden_green": list(spec.green),
-        "perturbation": describe_perturbation(perturbation),
-        "seed": spec.seed,
-    })
-    for view in state.views:
-        state.progress.describe(f"reference  {view.label}")
-        series, charts = make_twin_reference(
-            state.environments[view.environment],
-            [Viewpoint(view.distance_m, view.angle_deg, height_m=state.simulator.height_m)], spec.yellow, spec.green,
-            state.lengths_mm, perturbation, seed=spec.seed, environment_name=view.environment,
-            **state.simulator.twin_options())
-        reference.series[view.key], reference.charts[view.key] = series[0], charts[0]
-        state.progress.advance(len(state.lengths_mm) + REFERENCE_CHART_PATCHES)
-    return reference
-
-
-def reference_from_spectral_photographs(state: RunState) -> Reference:
-    """Synthetic measurements that differ from the twin as real photographs do: spectral transport,
-    LED and chart spectra, a camera's sensitivities, noise and raw development
-    (:mod:`grasspixel.reference`), measured like real photos. The photographs and their session
-    file go to the results directory's ``reference/``."""
-    import tempfile
-
-    from grasspixel.reference.photograph import experiment_reference
-
-    state.progress.describe(f"reference  spectral photographs of {len(state.views)} viewpoints")
-    # Written beside the run, copied into its staged results directory with the other files.
-    scratch = Path(tempfile.mkdtemp(prefix="grasspixel-reference-"))
-    series, charts, info = experiment_reference(state.config, state.views, state.environments, state.design,
-                                                state.cache, scratch, state.progress.advance)
-    return Reference({v.key: series[v.key] for v in state.views}, {v.key: charts[v.key] for v in state.views},
-                     settings=info, files=scratch / "reference")
-
-
-#: Reference methods a run on a cluster runs in the client, before the viewpoints' tasks: reading
-#: tables costs nothing, and the spectral photographs are one cached set with one session file.
-CLIENT_REFERENCE_METHODS = ("measurements", "spectral")
-
-#: Reference methods by name (colour-science style: one function per method, one dispatcher,
-#: :meth:`ExperimentChain.reference`).
-REFERENCE_METHODS: dict[str, Callable[[RunState], Reference]] = {
-    "measurements": reference_from_measurements,
-    "rgb": reference_from_twin,
-    "spectral": reference_from_spectral_photographs,
-}
-
-
-def reference_method(config: ExperimentConfig) -> str | None:
-    """The name in :data:`REFERENCE_METHODS` an experiment asks for; None in prediction mode."""
-    if config.measurements_lab is not None:
-        return "measurements"
-    if config.synthetic_reference is not None:
-        return getattr(config.synthetic_reference, "kind", "rgb")
-    return None
-
-
-# --------------------------------------------------------------------------------------------------
-# The chain
+__all__ = ["ExperimentChain", "run_experiment"]
 
 
 Step = Callable[..., Any]
@@ -697,51 +349,74 @@ class ExperimentChain:
             cluster: Any = None) -> RunSummary:
         """Run every step and write the results directory (see ``docs/experiment.md``); with a
         ``cluster`` (:class:`grasspixel.experiment.distributed.ClusterSettings`) steps 1-3 run on
-        Dask workers (:meth:`run_on_cluster`)."""
-        from rich.console import Console
-
-        from grasspixel.experiment.distributed import apply_drjit_threads
-
-        config = self.config
-        console = console or Console(stderr=True)
-        apply_drjit_threads()  # GRASSPIXEL_DRJIT_THREADS, when the user set it (workers get it from a plugin)
-        started_wall = time.perf_counter()
-        started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-        display = _Progress(0, console, progress)
-        state = self.prepare(out_dir, cache_dir, display)
-        for line in clean_up_interrupted(state.out_dir):  # a killed run's staging folders
-            console.print(f"[yellow]{line}[/]")
-        plan = make_plan(config, state.cache)
-        console.print(plan.describe(), soft_wrap=True)
-        lengths = len(state.lengths_mm)
-        per_view = (lengths + (lengths + REFERENCE_CHART_PATCHES if config.synthetic_reference is not None else 0)
-                    + (CALIBRATION_PROGRESS_UNITS if config.has_reference else 0))
-        display.total = len(state.views) * per_view + (len(config.closeup_lengths_mm) if config.closeups else 0)
-        if cluster is not None and cluster.distributed:  # one unit per viewpoint task (and a joint fit here)
-            joint = config.has_reference and config.calibration_mode == "joint"
-            display.total = len(state.views) * (1 + (lengths + CALIBRATION_PROGRESS_UNITS if joint else 0))
-            if reference_method(config) == "spectral":  # photographed in the client
-                display.total += len(state.views) * (lengths + REFERENCE_CHART_PATCHES)
-            display.total += len(config.closeup_lengths_mm) if config.closeups else 0
-        with _interrupt_message(console, command_hint), display:
+        Dask workers (:meth:`run_on_cluster`). The run is the list of its steps."""
+        state, console = self.start(out_dir, cache_dir, console, progress, cluster)
+        with interrupt_message(console, command_hint), state.progress:
             if cluster is not None and cluster.distributed:
                 reference, calibration, sweeps = self.run_on_cluster(state, cluster, console)
             else:
                 reference = self.reference(state)
                 calibration, sweeps = self.calibrate_and_sweep(state, reference)
-            closeups = self.closeups(state, calibration) if config.closeups else {}
+            closeups = self.closeups(state, calibration) if self.config.closeups else {}
         comparison = self.compare(state, reference, sweeps)
         mapping = self.map(state, reference, sweeps, comparison)
+        self.write(state, console, reference, calibration, sweeps, comparison, mapping, closeups)
+        report_path = self.report(state) if report else None
+        return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,
+                          cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - state.started_wall_s,
+                          synthetic_reference=self.config.synthetic_reference is not None,
+                          table3=comparison.table3(), cache_corrupt=state.cache.stats.corrupt,
+                          reference_kind=getattr(self.config.synthetic_reference, "kind", None))
+
+    def start(self, out_dir: str | Path | None, cache_dir: str | Path | None, console: Any, progress: bool,
+              cluster: Any) -> tuple[RunState, Any]:
+        """Before step 1: the run's state, a killed run's staging folders cleaned, the plan printed
+        and the progress display sized to the run."""
+        from rich.console import Console
+
+        from grasspixel.experiment.distributed import apply_drjit_threads
+
+        console = console or Console(stderr=True)
+        apply_drjit_threads()  # GRASSPIXEL_DRJIT_THREADS, when the user set it (workers get it from a plugin)
+        started_wall = time.perf_counter()
+        state = self.prepare(out_dir, cache_dir, RunProgress(0, console, progress))
+        state.started_wall_s = started_wall
+        state.started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+        for line in clean_up_interrupted(state.out_dir):  # a killed run's staging folders
+            console.print(f"[yellow]{line}[/]")
+        state.plan = make_plan(self.config, state.cache)
+        console.print(state.plan.describe(), soft_wrap=True)
+        state.progress.total = self.progress_units(state, cluster)
+        return state, console
+
+    def progress_units(self, state: RunState, cluster: Any) -> int:
+        """The progress display's total: what the steps will count, serial or on a cluster."""
+        config = self.config
+        lengths = len(state.lengths_mm)
+        closeups = len(config.closeup_lengths_mm) if config.closeups else 0
+        if cluster is not None and cluster.distributed:  # one unit per viewpoint task (and a joint fit here)
+            joint = config.has_reference and config.calibration_mode == "joint"
+            total = len(state.views) * (1 + (lengths + CALIBRATION_PROGRESS_UNITS if joint else 0))
+            if reference_method(config) == "spectral":  # photographed in the client
+                total += len(state.views) * (lengths + REFERENCE_CHART_PATCHES)
+            return total + closeups
+        per_view = (lengths + (lengths + REFERENCE_CHART_PATCHES if config.synthetic_reference is not None else 0)
+                    + (CALIBRATION_PROGRESS_UNITS if config.has_reference else 0))
+        return len(state.views) * per_view + closeups
+
+    def write(self, state: RunState, console: Any, reference: Reference, calibration: Calibration,
+              sweeps: Sequence[SweepOutcome], comparison: Comparison, mapping: Mapping,
+              closeups: dict[float, np.ndarray]) -> None:
+        """After step 5: every file of the run, written into a staging folder swapped in whole
+        (:mod:`grasspixel.experiment.store`), so a results directory always holds exactly one run."""
         corrupt = state.cache.stats.corrupt
         if corrupt:
             console.print(f"[yellow]{corrupt} corrupt render cache entr{'y was' if corrupt == 1 else 'ies were'} "
                           "found and rendered again.[/]")
         run_id = new_run_id()
         finished = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-        record = manifest(state, reference, started, finished, time.perf_counter() - started_wall)
-        record.update(run_id=run_id, cache_corrupt=corrupt, plan=plan.as_dict())
-        # every file of the run is written into a staging folder swapped in whole (store.py), so a
-        # results directory always holds exactly one run
+        record = manifest(state, reference, state.started, finished, time.perf_counter() - state.started_wall_s)
+        record.update(run_id=run_id, cache_corrupt=corrupt, plan=state.plan.as_dict())
         with staged_results(state.out_dir, run_id) as stage:
             write_results(state, reference, calibration, sweeps, comparison, mapping, directory=stage,
                           closeups=closeups)
@@ -750,13 +425,7 @@ class ExperimentChain:
             import shutil
 
             shutil.rmtree(Path(reference.files).parent, ignore_errors=True)  # copied into the results
-        record_run(config, state.cache, time.perf_counter() - started_wall)
-        report_path = self.report(state) if report else None
-        return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,
-                          cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - started_wall,
-                          synthetic_reference=config.synthetic_reference is not None,
-                          table3=comparison.table3(), cache_corrupt=corrupt,
-                          reference_kind=getattr(config.synthetic_reference, "kind", None))
+        record_run(self.config, state.cache, time.perf_counter() - state.started_wall_s)
 
 
 def run_experiment(
@@ -802,99 +471,6 @@ def run_experiment(
                                        report=report, command_hint=command_hint, cluster=cluster)
 
 
-# --------------------------------------------------------------------------------------------------
-# One viewpoint as a task of its own (a Dask worker runs it: grasspixel.experiment.distributed)
-
-
-@dataclass(frozen=True)
-class ViewTask:
-    """One viewpoint's steps 1-3 (or step 1 only), as a worker runs them.
-
-    ``chain`` is the experiment's chain (its replaced steps travel with it: Dask pickles them);
-    ``cache_dir`` the render cache, which the worker writes as each render finishes.
-    """
-
-    chain: "ExperimentChain"
-    view: View
-    out_dir: str
-    cache_dir: str
-    reference_only: bool = False
-    reference: "Reference | None" = None  # made by the client (CLIENT_REFERENCE_METHODS)
-
-
-@dataclass
-class ViewResult:
-    """What a :class:`ViewTask` returns to the client."""
-
-    reference: Reference
-    calibration: Calibration
-    sweeps: list[SweepOutcome]
-    cache_stats: dict[str, int]
-
-
-class _Silent:
-    """The progress display of a worker: it has no console; the client shows one bar of tasks."""
-
-    total = 0
-
-    def describe(self, text: str) -> None:
-        pass
-
-    def advance(self, steps: float = 1.0) -> None:
-        pass
-
-
-def run_view_task(task: ViewTask) -> ViewResult:
-    """Run one viewpoint's reference, calibration and sweep (or only its reference) in this
-    process, with the same steps and seeds as a serial run, so its results are the same."""
-    chain = task.chain
-    state = chain.prepare(task.out_dir, task.cache_dir, _Silent())
-    state.views = [task.view]
-    reference = task.reference if task.reference is not None else chain.reference(state)
-    calibration, sweeps = Calibration(), []
-    if not task.reference_only:
-        calibration, sweeps = chain.calibrate_and_sweep(state, reference)
-    stats = state.cache.stats
-    return ViewResult(reference, calibration, sweeps, {"hits": stats.hits, "misses": stats.misses,
-                                                       "corrupt": stats.corrupt, "writes": stats.writes})
-
-
-# --------------------------------------------------------------------------------------------------
-# Helpers of the steps
-
-
-def prediction_target(view: View, lengths: Sequence[float], chart_name: str) -> Any:
-    """A prediction target: the datasheet chart as the correction target, no measured Lab.
-
-    The evaluator only uses the target's chart in prediction mode; the Lab rows are a neutral
-    placeholder never compared with anything.
-    """
-    from grasspixel.calibrate import CalibrationTarget
-    from grasspixel.color import get_chart
-    from grasspixel.tables import ChartMeasurement, LabSeries
-
-    chart = get_chart(chart_name)
-    series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(lengths, float),
-                       np.tile([50.0, 0.0, 0.0], (len(lengths), 1)))
-    measurement = ChartMeasurement(view.environment, view.distance_m, view.angle_deg, tuple(chart.patch_ids),
-                                   np.asarray(chart.reflectance_acescg, float))
-    return CalibrationTarget(series, measurement, (float(lengths[0]),))
-
-
-def reference_labs_at(series: Any, lengths: Sequence[float]) -> np.ndarray:
-    """The reference Lab at each of ``lengths`` (the nearest measured length; the reference step has
-    checked that every length of the run is measured).
-
-    Examples
-    --------
-    >>> from grasspixel.tables import LabSeries
-    >>> s = LabSeries("room", 3.0, 0.0, [0.0, 7.5, 15.0], [[60, 0, 45], [52, -8, 40], [40, -20, 30]])
-    >>> reference_labs_at(s, [15.0, 0.0])[:, 0].tolist()
-    [40.0, 60.0]
-    """
-    return np.array([series.labs[int(np.argmin(np.abs(series.lengths_mm - length)))] for length in lengths])
-
-
 def _environment(spec: Any, pixel_top_height_m: float) -> Any:
     from grasspixel.scene import environment_from_name, hdri
 
@@ -910,172 +486,3 @@ def _design(config: ExperimentConfig) -> Any:
         return GrassPixelDesign(**config.design_overrides)
     except TypeError as error:
         raise ConfigError(f"design: {error}") from None
-
-
-def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
-                  comparison: Comparison, mapping: Mapping, directory: Path | None = None,
-                  closeups: dict[float, np.ndarray] | None = None) -> None:
-    """The results directory's tables and images (``docs/experiment.md``), each through its one
-    writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into
-    ``directory`` (default the run's results directory); ``closeups`` (length -> image) go to
-    ``closeups/closeup_<L>mm.exr`` and ``.png``, which the report shows."""
-    from grasspixel.render.output import write_exr, write_png_preview
-    from grasspixel.tables import (
-        LengthNoise,
-        chart_check_document,
-        comparison_document,
-        mapping_document,
-        write_chart_check_table,
-        write_chart_table,
-        write_comparison_table,
-        write_lab_table,
-        write_mapping_table,
-        write_noise_table,
-    )
-
-    config = state.config
-    out = state.out_dir if directory is None else Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
-    write_lab_table(out / "lab.csv", [s.series for s in sweeps])
-    write_chart_table(out / "chart.csv", [s.chart for s in sweeps])
-    estimator = state.simulator.sampling.estimator
-    noise = [LengthNoise.from_measurement(s.view.key, estimator, n) for s in sweeps for n in s.noise_de00]
-    if noise:  # a replaced sweep step may measure no noise
-        write_noise_table(out / "noise.csv", noise)
-    lab_tables = {"cg": "lab.csv"}
-    if reference:
-        keys = [s.view.key for s in sweeps if s.view.key in reference.series]
-        write_lab_table(out / "lab_real.csv", [reference.series[k] for k in keys])
-        write_chart_table(out / "chart_real.csv", [reference.charts[k] for k in keys])
-        lab_tables["real"] = "lab_real.csv"
-        write_json(out / "comparison.json", _jsonable(comparison_document(
-            mapping.comparisons, config.levels, config.tolerance, "lab.csv", "lab_real.csv", __version__)))
-        write_comparison_table(out / "comparison.csv", mapping.comparisons)
-        write_json(out / "chart_check.json", _jsonable(chart_check_document(comparison.chart_checks)))
-        write_chart_check_table(out / "chart_check.csv", comparison.chart_checks)
-        write_json(out / "calibration.json", _jsonable({"calibrations": calibration.records,
-                                                         "holdouts": calibration.holdouts}))
-    write_json(out / "mapping.json", _jsonable(mapping_document(mapping.mappings, config.levels, config.tolerance,
-                                                                lab_tables, __version__)))
-    write_mapping_table(out / "mapping.csv", mapping.mappings)
-    if reference.files is not None and Path(reference.files).is_dir():  # the reference's photographs
-        import shutil
-
-        shutil.copytree(reference.files, out / "reference", dirs_exist_ok=True)
-    images = out / "images"
-    for sweep in sweeps:
-        for length, image in sweep.windows.items():
-            stem = image_stem(*sweep.view.key, length)
-            write_exr(images / f"{stem}.exr", image)
-            write_png_preview(images / f"{stem}.png", np.clip(image, 0.0, None))
-    for length, image in (closeups or {}).items():
-        # the windows' exposure (the scene's: a white diffuser on the pixel top = 1), the same for
-        # every length, so the pictures compare as the window images do
-        write_exr(out / "closeups" / f"closeup_{length:g}mm.exr", image)
-        write_png_preview(out / "closeups" / f"closeup_{length:g}mm.png", np.clip(image, 0.0, None))
-
-
-def manifest(state: RunState, reference: Reference, started: str, finished: str, wall_s: float) -> dict[str, Any]:
-    """``manifest.json``: the experiment as read, versions, seeds, times and render counts."""
-    config = state.config
-    synthetic = config.synthetic_reference is not None
-    return {
-        "experiment": _jsonable(config.source),
-        "name": config.name,
-        "mode": config.mode,
-        "synthetic_reference": synthetic,
-        "notice": f"{SYNTHETIC_NOTICE} ({config.synthetic_reference.kind})" if synthetic else None,
-        "synthetic_reference_settings": reference.settings if synthetic else None,
-        "versions": _versions(state.cluster),
-        "seeds": {"render": config.seed, "reference": config.synthetic_reference.seed if synthetic else None},
-        "quality": {"preset": config.quality_preset, "spp": config.spp, "material_model": config.material_model},
-        "measurement": _jsonable(state.simulator.sampling.as_dict()),
-        "geometry": {"camera_height_m": config.camera_height_m, "pixel_top_height_m": config.pixel_top_height_m},
-        "started": started,
-        "finished": finished,
-        "wall_s": round(wall_s, 3),
-        "renders": state.cache.stats.misses,
-        "cache_hits": state.cache.stats.hits,
-        "cache_dir": str(state.cache.directory),
-        "viewpoints": [{"environment": v.environment, "distance_m": v.distance_m, "angle_deg": v.angle_deg}
-                       for v in state.views],
-        "lengths_mm": state.lengths_mm,
-        "levels": config.levels,
-        "tolerance": config.tolerance,
-        "cluster": state.cluster,
-    }
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    return value
-
-
-def _versions(cluster: dict[str, Any] | None = None) -> dict[str, str]:
-    versions = {"grasspixel": __version__, "python": platform.python_version()}
-    for name in ("mitsuba", "drjit", "numpy", "colour"):
-        with contextlib.suppress(Exception):
-            versions[name] = __import__(name).__version__
-    with contextlib.suppress(Exception):
-        from grasspixel.render import active_variant
-
-        versions["variant"] = active_variant() or ""
-    if cluster is not None:  # the client renders nothing: the workers' variants
-        versions["variant"] = ",".join(sorted({str(t.get("variant")) for t in cluster["tasks"]}))
-    return versions
-
-
-class _Progress:
-    """A rich progress display over the named steps (a no-op when disabled)."""
-
-    def __init__(self, total: int, console: Any, enabled: bool) -> None:
-        self.total = total
-        self.console = console
-        self.enabled = enabled
-        self._progress = None
-        self._task = None
-
-    def __enter__(self) -> "_Progress":
-        if self.enabled:
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                                       TimeElapsedColumn, TimeRemainingColumn)
-
-            self._progress = Progress(TextColumn("{task.description:<48}"), BarColumn(), MofNCompleteColumn(),
-                                      TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                                      console=self.console, transient=False)
-            self._progress.__enter__()
-            self._task = self._progress.add_task("starting", total=self.total)
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        if self._progress is not None:
-            self._progress.__exit__(*exc)
-
-    def describe(self, text: str) -> None:
-        """Show what the run is doing now."""
-        if self._progress is not None:
-            self._progress.update(self._task, description=text)
-
-    def advance(self, steps: float = 1.0) -> None:
-        """Count finished work."""
-        if self._progress is not None:
-            self._progress.advance(self._task, steps)
-
-
-@contextlib.contextmanager
-def _interrupt_message(console: Any, command_hint: str) -> Iterator[None]:
-    try:
-        yield
-    except KeyboardInterrupt:
-        console.print(f"[yellow]interrupted.[/] Finished renders are cached; run `{command_hint}` again to "
-                      "resume where it stopped.")
-        raise

@@ -1,0 +1,68 @@
+"""The progress display of a run and its message after Ctrl-C."""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any, Iterator
+
+__all__ = ["RunProgress", "SilentProgress", "interrupt_message"]
+
+
+class SilentProgress:
+    """The progress display of a worker: it has no console; the client shows one bar of tasks."""
+
+    total = 0
+
+    def describe(self, text: str) -> None:
+        pass
+
+    def advance(self, steps: float = 1.0) -> None:
+        pass
+
+
+class RunProgress:
+    """A rich progress display over the named steps (a no-op when disabled)."""
+
+    def __init__(self, total: int, console: Any, enabled: bool) -> None:
+        self.total = total
+        self.console = console
+        self.enabled = enabled
+        self._progress = None
+        self._task = None
+
+    def __enter__(self) -> "RunProgress":
+        if self.enabled:
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                       TimeElapsedColumn, TimeRemainingColumn)
+
+            self._progress = Progress(TextColumn("{task.description:<48}"), BarColumn(), MofNCompleteColumn(),
+                                      TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                      console=self.console, transient=False)
+            self._progress.__enter__()
+            self._task = self._progress.add_task("starting", total=self.total)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._progress is not None:
+            self._progress.__exit__(*exc)
+
+    def describe(self, text: str) -> None:
+        """Show what the run is doing now."""
+        if self._progress is not None:
+            self._progress.update(self._task, description=text)
+
+    def advance(self, steps: float = 1.0) -> None:
+        """Count finished work."""
+        if self._progress is not None:
+            self._progress.advance(self._task, steps)
+
+
+@contextlib.contextmanager
+def interrupt_message(console: Any, command_hint: str) -> Iterator[None]:
+    """Say, after Ctrl-C, that finished renders are cached and how to resume."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        console.print(f"[yellow]interrupted.[/] Finished renders are cached; run `{command_hint}` again to "
+                      "resume where it stopped.")
+        raise

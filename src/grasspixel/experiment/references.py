@@ -1,0 +1,168 @@
+"""The reference methods: where the measurements a run compares with come from (step 1).
+
+:data:`REFERENCE_METHODS` is the only list of them: ``"measurements"`` (the Lab and chart tables of
+real photographs), ``"rgb"`` (the twin's own renders with hidden materials and camera
+perturbations, a *synthetic* reference) and ``"spectral"`` (simulated spectral photographs,
+:mod:`grasspixel.reference`). :func:`prediction_target` is the target of a run without a reference.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from grasspixel.errors import ConfigError
+from grasspixel.experiment.config import ExperimentConfig
+from grasspixel.experiment.records import REFERENCE_CHART_PATCHES, Reference, RunState, View
+
+__all__ = [
+    "CLIENT_REFERENCE_METHODS",
+    "REFERENCE_METHODS",
+    "reference_method",
+    "reference_from_measurements",
+    "reference_from_twin",
+    "reference_from_spectral_photographs",
+    "camera_perturbation",
+    "prediction_target",
+    "reference_labs_at",
+]
+
+
+def camera_perturbation(spec: Any) -> Any:
+    """The :class:`grasspixel.calibrate.twin.CameraPerturbation` of a synthetic reference's settings;
+    the noise floor is a twentieth of the relative noise (a dark-signal level well below it)."""
+    from grasspixel.calibrate.twin import CameraPerturbation
+
+    return CameraPerturbation(exposure_gain=spec.exposure, white_balance_gains=spec.white_balance,
+                              noise_relative=spec.noise, noise_floor=spec.noise / 20.0)
+
+
+def reference_from_measurements(state: RunState) -> Reference:
+    """The Lab and chart tables of ``[measurements]``, checked to hold every viewpoint and length."""
+    from grasspixel.tables import read_chart_table, read_lab_table
+
+    config = state.config
+    series = {s.key: s for s in read_lab_table(config.measurements_lab)}
+    charts = {c.key: c for c in read_chart_table(config.measurements_chart)}
+    reference = Reference()
+    for view in state.views:
+        for name, table, path in (("Lab", series, config.measurements_lab),
+                                  ("chart", charts, config.measurements_chart)):
+            if view.key not in table:
+                raise ConfigError(
+                    f"measurements: the {name} table {str(path)!r} has no rows for environment "
+                    f"{view.environment!r} at d={view.distance_m:g} m, theta={view.angle_deg:g} deg; "
+                    f"it has: " + ", ".join(f"{k[0]} d={k[1]:g} theta={k[2]:g}" for k in sorted(table))
+                )
+        measured = series[view.key]
+        missing = [v for v in config.lengths_mm if not np.any(np.isclose(measured.lengths_mm, v, atol=1e-6))]
+        if missing:
+            raise ConfigError(
+                f"measurements.lab: {view.environment} d={view.distance_m:g} m theta={view.angle_deg:g} deg "
+                f"lacks the lengths {', '.join(f'{v:g}' for v in missing)} mm of [lengths]"
+            )
+        reference.series[view.key] = measured
+        reference.charts[view.key] = charts[view.key]
+    return reference
+
+
+def reference_from_twin(state: RunState) -> Reference:
+    """Synthetic measurements: the simulator renders each viewpoint with the hidden materials of
+    ``[synthetic_reference]`` and perturbs the images as a camera would."""
+    from grasspixel.calibrate.twin import describe_perturbation, make_twin_reference
+    from grasspixel.scene import Viewpoint
+
+    spec = state.config.synthetic_reference
+    perturbation = camera_perturbation(spec)
+    reference = Reference(settings={
+        "kind": "rgb",
+        "hidden_yellow": list(spec.yellow),
+        "hidden_green": list(spec.green),
+        "perturbation": describe_perturbation(perturbation),
+        "seed": spec.seed,
+    })
+    for view in state.views:
+        state.progress.describe(f"reference  {view.label}")
+        series, charts = make_twin_reference(
+            state.environments[view.environment],
+            [Viewpoint(view.distance_m, view.angle_deg, height_m=state.simulator.height_m)], spec.yellow, spec.green,
+            state.lengths_mm, perturbation, seed=spec.seed, environment_name=view.environment,
+            **state.simulator.twin_options())
+        reference.series[view.key], reference.charts[view.key] = series[0], charts[0]
+        state.progress.advance(len(state.lengths_mm) + REFERENCE_CHART_PATCHES)
+    return reference
+
+
+def reference_from_spectral_photographs(state: RunState) -> Reference:
+    """Synthetic measurements that differ from the twin as real photographs do: spectral transport,
+    LED and chart spectra, a camera's sensitivities, noise and raw development
+    (:mod:`grasspixel.reference`), measured like real photos. The photographs and their session
+    file go to the results directory's ``reference/``."""
+    import tempfile
+
+    from grasspixel.reference.photograph import experiment_reference
+
+    state.progress.describe(f"reference  spectral photographs of {len(state.views)} viewpoints")
+    # Written beside the run, copied into its staged results directory with the other files.
+    scratch = Path(tempfile.mkdtemp(prefix="grasspixel-reference-"))
+    series, charts, info = experiment_reference(state.config, state.views, state.environments, state.design,
+                                                state.cache, scratch, state.progress.advance)
+    return Reference({v.key: series[v.key] for v in state.views}, {v.key: charts[v.key] for v in state.views},
+                     settings=info, files=scratch / "reference")
+
+
+#: Reference methods a run on a cluster runs in the client, before the viewpoints' tasks: reading
+#: tables costs nothing, and the spectral photographs are one cached set with one session file.
+CLIENT_REFERENCE_METHODS = ("measurements", "spectral")
+
+#: Reference methods by name (colour-science style: one function per method, one dispatcher,
+#: :meth:`ExperimentChain.reference`).
+REFERENCE_METHODS: dict[str, Callable[[RunState], Reference]] = {
+    "measurements": reference_from_measurements,
+    "rgb": reference_from_twin,
+    "spectral": reference_from_spectral_photographs,
+}
+
+
+def reference_method(config: ExperimentConfig) -> str | None:
+    """The name in :data:`REFERENCE_METHODS` an experiment asks for; None in prediction mode."""
+    if config.measurements_lab is not None:
+        return "measurements"
+    if config.synthetic_reference is not None:
+        return getattr(config.synthetic_reference, "kind", "rgb")
+    return None
+
+
+
+def prediction_target(view: View, lengths: Sequence[float], chart_name: str) -> Any:
+    """A prediction target: the datasheet chart as the correction target, no measured Lab.
+
+    The evaluator only uses the target's chart in prediction mode; the Lab rows are a neutral
+    placeholder never compared with anything.
+    """
+    from grasspixel.calibrate import CalibrationTarget
+    from grasspixel.color import get_chart
+    from grasspixel.tables import ChartMeasurement, LabSeries
+
+    chart = get_chart(chart_name)
+    series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(lengths, float),
+                       np.tile([50.0, 0.0, 0.0], (len(lengths), 1)))
+    measurement = ChartMeasurement(view.environment, view.distance_m, view.angle_deg, tuple(chart.patch_ids),
+                                   np.asarray(chart.reflectance_acescg, float))
+    return CalibrationTarget(series, measurement, (float(lengths[0]),))
+
+
+def reference_labs_at(series: Any, lengths: Sequence[float]) -> np.ndarray:
+    """The reference Lab at each of ``lengths`` (the nearest measured length; the reference step has
+    checked that every length of the run is measured).
+
+    Examples
+    --------
+    >>> from grasspixel.tables import LabSeries
+    >>> s = LabSeries("room", 3.0, 0.0, [0.0, 7.5, 15.0], [[60, 0, 45], [52, -8, 40], [40, -20, 30]])
+    >>> reference_labs_at(s, [15.0, 0.0])[:, 0].tolist()
+    [40.0, 60.0]
+    """
+    return np.array([series.labs[int(np.argmin(np.abs(series.lengths_mm - length)))] for length in lengths])
