@@ -27,11 +27,12 @@ ALLOWED = {
     "scene": {"color", "pixel"} | BASE,
     "render": {"color", "pixel", "scene"} | BASE,
     "measure": {"color", "pixel", "scene", "render", "tables"} | BASE,
+    "photos": {"color", "tables", "measure"} | BASE,
     "mapping": {"color"} | BASE,
     "calibrate": {"color", "pixel", "scene", "render", "measure", "tables", "mapping"} | BASE,
     "report": {"color", "tables", "mapping"} | BASE,
-    "reference": {"color", "scene", "render", "measure"} | BASE,
-    "experiment": {"color", "pixel", "scene", "render", "measure", "tables", "mapping", "calibrate",
+    "reference": {"color", "scene", "render", "measure", "photos"} | BASE,
+    "experiment": {"color", "pixel", "scene", "render", "measure", "photos", "tables", "mapping", "calibrate",
                    "reference", "report"} | BASE,
 }
 
@@ -240,7 +241,7 @@ def test_lengths_are_read_in_one_place():
             if isinstance(node, ast.FunctionDef) and "parse_lengths" in node.name:
                 wrong.append(f"{path.relative_to(PACKAGE)} defines {node.name}")
     assert not wrong, "\n".join(wrong)
-    for use in ("commands/sweep.py", "commands/calibrate.py", "experiment/config.py", "measure/session.py"):
+    for use in ("commands/sweep.py", "commands/calibrate.py", "experiment/config.py", "photos/session.py"):
         assert "read_lengths_mm(" in (PACKAGE / use).read_text(encoding="utf-8"), use
 
 

@@ -41,7 +41,7 @@ def test_the_demo_example_is_the_demo_experiment():
 
 
 def test_the_photo_session_template_loads_and_validates():
-    from grasspixel.measure.session import parse_session
+    from grasspixel.photos.session import parse_session
 
     session = parse_session(read_toml(EXAMPLES / "photo_session.toml", "photo session file"), EXAMPLES,
                             check_files=False)

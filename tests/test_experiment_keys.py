@@ -251,7 +251,7 @@ def test_the_spectral_session_crop_is_the_twins_window_at_the_runs_crop_and_heig
     """Photographed for real (a spectral child process): the session file's crop, in canvas pixels,
     is the window the twin measures with the same crop, size and pixel height."""
     from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
-    from grasspixel.measure.session import load_session
+    from grasspixel.photos.session import load_session
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.reference import ReferenceSettings, ReferenceView, spectral_reference
     from grasspixel.reference.camera import SensorSettings

@@ -287,7 +287,7 @@ def test_the_photo_name_pattern_takes_only_the_plain_field(tmp_path, capsys, pat
 
 def test_the_photo_name_pattern_accepts_format_specs(tmp_path):
     from grasspixel.fileio import read_toml
-    from grasspixel.measure.session import parse_session
+    from grasspixel.photos.session import parse_session
 
     (tmp_path / "s.toml").write_text(SESSION_HEAD + 'photos = "d/{length_mm:05.2f}_{{raw}}_{length_mm:g}.jpg"\n'
                                                     "lengths_mm = [0, 7.5]\n")
@@ -322,7 +322,7 @@ def test_viewpoints_may_have_photos_of_different_sizes(tmp_path):
 
     import imageio.v3 as iio
 
-    from grasspixel.measure.session import load_session, measure_session
+    from grasspixel.photos.session import load_session, measure_session
 
     photo = Path(__file__).parent / "data" / "colorchecker-classic-daylight.jpg"
     shutil.copy(photo, tmp_path / "a.jpg")

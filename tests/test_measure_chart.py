@@ -9,7 +9,7 @@ import pytest
 
 from grasspixel.color import CORRECTION_METHODS, acescg_to_lab, delta_e00, fit_correction, get_chart
 from grasspixel.errors import InputError
-from grasspixel.measure.chart import (
+from grasspixel.photos.chart import (
     apply_homography,
     chart_homography,
     chart_patches,
@@ -20,7 +20,7 @@ from grasspixel.measure.chart import (
     homography_from_points,
     middle_gray_index,
 )
-from grasspixel.measure.images import load_image
+from grasspixel.photos.images import load_image
 
 PHOTO = Path(__file__).parent / "data" / "colorchecker-classic-daylight.jpg"
 # Outer corners of the four corner patches in the 1024 x 768 photo, annotated by hand from zoomed

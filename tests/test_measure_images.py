@@ -14,7 +14,7 @@ import tifffile
 
 from grasspixel.color import srgb_linear_to_acescg
 from grasspixel.errors import DataFileError, InputError
-from grasspixel.measure.images import (
+from grasspixel.photos.images import (
     MATRIX_AP0_TO_AP1,
     develop_raw,
     image_color_space,
@@ -227,7 +227,7 @@ def test_raw_develops_linearly_without_brightening(tmp_path):
 
 def test_grasspixel_tiff_scale_honoured(tmp_path):
     """TIFFs from grasspixel's render writer record a scale (code 65535 = scale) for renders above 1."""
-    from grasspixel.measure.images import GRASSPIXEL_TIFF_PREFIX, image_full_scale
+    from grasspixel.photos.images import GRASSPIXEL_TIFF_PREFIX, image_full_scale
 
     codes = np.array([[[0, 32768, 65535]]], dtype=np.uint16)
     path = tmp_path / "bright.tif"

@@ -13,9 +13,9 @@ import tifffile
 from grasspixel.cli import main
 from grasspixel.color import acescg_to_lab, delta_e00, get_chart
 from grasspixel.errors import ConfigError, DataFileError
-from grasspixel.measure.chart import apply_homography, chart_homography, chart_patches
-from grasspixel.measure.images import load_image
-from grasspixel.measure.session import load_session, measure_photo, measure_session, parse_session
+from grasspixel.photos.chart import apply_homography, chart_homography, chart_patches
+from grasspixel.photos.images import load_image
+from grasspixel.photos.session import load_session, measure_photo, measure_session, parse_session
 from grasspixel.measure.window import image_to_lab
 from grasspixel.tables import read_chart_table, read_lab_table
 

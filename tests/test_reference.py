@@ -335,7 +335,7 @@ def test_photos_through_measure_give_the_lab_the_simulator_computed(photographed
 def test_photos_are_16_bit_acescg_tiffs_with_their_session(photographed):
     import tifffile
 
-    from grasspixel.measure.session import load_session
+    from grasspixel.photos.session import load_session
 
     (_, _, info), _, _ = photographed
     from pathlib import Path

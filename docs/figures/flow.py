@@ -18,7 +18,7 @@ from matplotlib.patches import FancyBboxPatch  # noqa: E402
 BOXES = [
     ("design", "design\npixel/ (Section 3.2)", 1.4, 6.2, "#e8f0d8"),
     ("room", "room, viewpoint, materials\nscene/ (Table 2)", 5.4, 6.2, "#e8f0d8"),
-    ("photo", "real photos\nmeasure/session.py", 8.9, 6.2, "#f6e7c8"),
+    ("photo", "real photos\nphotos/session.py", 8.9, 6.2, "#f6e7c8"),
     ("scene", "SceneDescription\nscene/assemble.py", 2.6, 5.0, "#e8f0d8"),
     ("service", "RenderService\nrender/service.py\ncache key, depth, frame", 2.6, 3.75, "#d8e4f0"),
     ("mitsuba", "mitsuba\nrender/engine.py", 1.3, 2.3, "#d8e4f0"),

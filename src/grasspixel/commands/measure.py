@@ -42,8 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     from grasspixel.errors import InputError
     from grasspixel.fileio import check_writable_dir
-    from grasspixel.measure.contact_sheet import sheet_entry, write_contact_sheet
-    from grasspixel.measure.session import load_session, measure_session
+    from grasspixel.photos.contact_sheet import sheet_entry, write_contact_sheet
+    from grasspixel.photos.session import load_session, measure_session
     from grasspixel.tables import write_chart_table, write_lab_table
 
     if args.thumbnail_width < 32:

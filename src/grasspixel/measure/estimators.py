@@ -15,7 +15,7 @@ estimator is an object with
 
 The paper's measurement (Section 4.2: the renders are 16-bit TIFFs, every pixel is colour corrected,
 then the window is averaged and converted, Eq. 1 and Eq. 2) is ``tiff``; a photograph is measured
-the same way (:func:`grasspixel.measure.window.image_to_lab`, :mod:`grasspixel.measure.session`).
+the same way (:func:`grasspixel.measure.window.image_to_lab`, :mod:`grasspixel.photos.session`).
 
 Examples
 --------
@@ -35,7 +35,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
-from grasspixel.measure import adaptive, jackknife
+import grasspixel.measure.adaptive as adaptive
+import grasspixel.measure.jackknife as jackknife
 
 __all__ = [
     "TIFF_CLIP",

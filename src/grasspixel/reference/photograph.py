@@ -22,7 +22,7 @@
 
 Mitsuba's variant is process-wide and the twin renders in RGB, so the photographs are made in a
 child process (``multiprocessing`` spawn) whose variant is spectral; the parent only measures the
-written photos with :func:`grasspixel.measure.session.measure_session`, exactly as real ones. The
+written photos with :func:`grasspixel.photos.session.measure_session`, exactly as real ones. The
 whole reference is keyed by a hash of its inputs: a complete one is found and not rendered again.
 """
 
@@ -446,7 +446,7 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
         whether it was cached, the camera).
     """
     from grasspixel.fileio import write_json
-    from grasspixel.measure.session import load_session, measure_session
+    from grasspixel.photos.session import load_session, measure_session
     from grasspixel.render.cache import RenderCache
 
     cache = RenderCache(cache_dir)

@@ -2,7 +2,7 @@
 
 A photo session file lists, for each environment and viewpoint, the photograph of the grass pixel
 at each green-grass length, where the colour checker is (four corners, see
-:func:`~grasspixel.measure.chart.chart_patches`) and where the pixel is (its crop window). Every key
+:func:`~grasspixel.photos.chart.chart_patches`) and where the pixel is (its crop window). Every key
 is validated before any photo is read: an unknown key is an error naming it, a bad value names the
 key, the value and what is allowed, a missing photo names the viewpoint, the length and the path.
 
@@ -47,9 +47,9 @@ The measurement (:func:`measure_session`) follows Section 3.3 step by step for e
 3. the corrected photo is cropped to the pixel's window, averaged and converted to L*a*b* by
    :func:`grasspixel.measure.window.image_to_lab`, the very function the renders go through.
 
-The exposure check (:func:`~grasspixel.measure.chart.exposure_check`) runs on every photo's chart,
+The exposure check (:func:`~grasspixel.photos.chart.exposure_check`) runs on every photo's chart,
 and on the viewpoint's gray-card photo when one is given (``gray_card``,
-:func:`~grasspixel.measure.chart.gray_card_exposure`); its warnings, and those for flagged
+:func:`~grasspixel.photos.chart.gray_card_exposure`); its warnings, and those for flagged
 reference patches, are collected in :attr:`SessionMeasurement.warnings`.
 """
 
@@ -69,7 +69,7 @@ from grasspixel.color import CHART_NAMES, CORRECTION_METHODS, ColorCorrection, f
 from grasspixel.errors import ConfigError, DataFileError, InputError
 from grasspixel.fileio import read_toml
 from grasspixel.validation import check_keys, fail, number, read_lengths_mm, string
-from grasspixel.measure.chart import (
+from grasspixel.photos.chart import (
     ChartPatches,
     ExposureReport,
     chart_patches,
@@ -77,7 +77,7 @@ from grasspixel.measure.chart import (
     gray_card_exposure,
 )
 from grasspixel.measure.crop import MIN_CROP_SIZE
-from grasspixel.measure.images import IMAGE_SUFFIXES, image_full_scale, load_image
+from grasspixel.photos.images import IMAGE_SUFFIXES, image_full_scale, load_image
 from grasspixel.measure.window import check_window, image_to_lab, window_mean
 from grasspixel.tables import ChartMeasurement, LabSeries
 
@@ -674,7 +674,7 @@ def measure_photo(
     image
         (h, w, 3) linear ACEScg.
     corners
-        Chart corners in this photo (see :func:`~grasspixel.measure.chart.chart_patches`).
+        Chart corners in this photo (see :func:`~grasspixel.photos.chart.chart_patches`).
     crop
         The pixel's window ``(x0, y0, x1, y1)``.
     chart
@@ -687,7 +687,7 @@ def measure_photo(
     length_mm, path
         Recorded in the result and used in messages.
     full_scale
-        The linear value of the image encoding's top code (:func:`~grasspixel.measure.images.image_full_scale`);
+        The linear value of the image encoding's top code (:func:`~grasspixel.photos.images.image_full_scale`);
         patches are flagged clipped at 0.98 of it (never for ``inf``, float images).
 
     Returns

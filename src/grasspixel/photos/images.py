@@ -310,7 +310,7 @@ def image_full_scale(path: str | os.PathLike) -> float:
 
     1.0 for 16-bit TIFF, JPEG/PNG and raw; the recorded scale for TIFFs from grasspixel's own
     writer; infinity for float TIFF and OpenEXR, which have no ceiling. A measurement flags chart
-    patches as clipped relative to this (see :func:`grasspixel.measure.chart.chart_patches`).
+    patches as clipped relative to this (see :func:`grasspixel.photos.chart.chart_patches`).
 
     Examples
     --------
