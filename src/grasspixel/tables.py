@@ -30,6 +30,17 @@ command writes them (``map``, ``compare``, ``run``, ``demo``; ``docs/architectur
 - ``chart_check.csv`` (:data:`CHART_CHECK_COLUMNS`), one row per viewpoint, from
   :class:`ChartCheck` (Section 5.1.2).
 
+Two tables are written by the sensitivity study (``sensitivity``; :mod:`grasspixel.uncertainty`), long
+form, one value per cell:
+
+- ``sensitivity.csv`` (:data:`SENSITIVITY_COLUMNS`), one row per viewpoint, parameter, output and
+  statistic, from :class:`SensitivityRow`: the parameter's range (``low``, ``high``; ``levels``
+  joined by ``;`` for a discrete one), the Morris effect (``mu_star``, ``sigma``, ``mu_star_conf``:
+  in the output's unit per whole range, mm for a level length) and the Sobol indices (``S1``,
+  ``ST`` and their confidence half-widths); read back by :func:`read_sensitivity_table`;
+- ``bands.csv`` (:data:`BAND_COLUMNS`), one row per viewpoint and output, from :class:`BandRow`: the
+  nominal value and its band (the percentiles ``low`` to ``high`` over the study's simulations).
+
 One table is written from the measurement of every rendered length (``run``, ``demo``):
 
 - ``noise.csv`` (:data:`NOISE_COLUMNS`), one row per viewpoint and length, from
@@ -95,6 +106,17 @@ __all__ = [
     "noise_table_text",
     "write_noise_table",
     "read_noise_table",
+    "SENSITIVITY_COLUMNS",
+    "SENSITIVITY_STATISTICS",
+    "SensitivityRow",
+    "sensitivity_table_text",
+    "write_sensitivity_table",
+    "read_sensitivity_table",
+    "BAND_COLUMNS",
+    "BandRow",
+    "band_table_text",
+    "write_band_table",
+    "read_band_table",
 ]
 
 #: Columns of the Lab table, in the order the writer uses.
@@ -1115,4 +1137,154 @@ def read_noise_table(path: str | os.PathLike) -> list[LengthNoise]:
                                 _text(path, row, "estimator"), int(spp), noise("window_noise_de00"),
                                 noise("chart_noise_de00"), noise("total_noise_de00"), noise("bias_de00", True),
                                 noise("bias_bound_de00", True)))
+    return rows
+
+
+SENSITIVITY_COLUMNS = ("environment", "distance_m", "angle_deg", "parameter", "low", "high", "levels", "output",
+                       "method", "statistic", "value")
+#: The statistics of each method in ``sensitivity.csv``.
+SENSITIVITY_STATISTICS = {"morris": ("mu_star", "sigma", "mu_star_conf"), "sobol": ("S1", "S1_conf", "ST", "ST_conf")}
+
+
+@dataclass(frozen=True)
+class SensitivityRow:
+    """One value of the sensitivity study: a statistic of one parameter for one output at one viewpoint.
+
+    ``low`` and ``high`` bound a continuous parameter's range (None for a discrete one), ``levels``
+    are a discrete one's levels as text (empty for a continuous one); ``output`` is ``level_<n>_mm``
+    or ``delta_e_ends``; ``method`` and ``statistic`` are one of :data:`SENSITIVITY_STATISTICS`.
+    """
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    parameter: str
+    low: float | None
+    high: float | None
+    levels: tuple[str, ...]
+    output: str
+    method: str
+    statistic: str
+    value: float
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        return (self.environment, self.distance_m, self.angle_deg)
+
+
+def sensitivity_table_text(rows: Iterable[SensitivityRow]) -> str:
+    """``sensitivity.csv`` (:data:`SENSITIVITY_COLUMNS`).
+
+    Examples
+    --------
+    >>> row = SensitivityRow("iso3664", 1.0, 0.0, "crop", None, None, ("pixel", "top"), "level_1_mm",
+    ...                      "morris", "mu_star", 0.75)
+    >>> print(sensitivity_table_text([row]), end="")
+    environment,distance_m,angle_deg,parameter,low,high,levels,output,method,statistic,value
+    iso3664,1.0,0.0,crop,,,pixel;top,level_1_mm,morris,mu_star,0.75
+    """
+    table = [[r.environment, _number_cell(r.distance_m), _number_cell(r.angle_deg), r.parameter,
+              _number_cell(r.low), _number_cell(r.high), ";".join(r.levels), r.output, r.method, r.statistic,
+              _number_cell(r.value)] for r in rows]
+    return _csv_text(SENSITIVITY_COLUMNS, table)
+
+
+def write_sensitivity_table(path: str | os.PathLike, rows: Iterable[SensitivityRow]) -> Path:
+    """Write ``sensitivity.csv`` (:func:`sensitivity_table_text`) atomically; returns ``path``."""
+    return write_text(path, sensitivity_table_text(rows))
+
+
+def _optional_number(path: Path, row: _Row, column: str) -> float | None:
+    return None if not row.values[column] else _number(path, row, column)
+
+
+def read_sensitivity_table(path: str | os.PathLike) -> list[SensitivityRow]:
+    """Read ``sensitivity.csv``: the viewpoint's rules, a method and statistic of
+    :data:`SENSITIVITY_STATISTICS`, a finite value, a range given as low and high or as levels."""
+    path = Path(path)
+    rows = []
+    for row in _read_rows(path, SENSITIVITY_COLUMNS):
+        environment, distance, angle = _viewpoint(path, row)
+        method, statistic = _text(path, row, "method"), _text(path, row, "statistic")
+        if statistic not in SENSITIVITY_STATISTICS.get(method, ()):
+            allowed = "; ".join(f"{m}: {', '.join(s)}" for m, s in SENSITIVITY_STATISTICS.items())
+            raise DataFileError(f"{path}: row {row.line}, columns method/statistic: {method!r}/{statistic!r}; "
+                                f"allowed: {allowed}")
+        low, high = _optional_number(path, row, "low"), _optional_number(path, row, "high")
+        levels = tuple(row.values["levels"].split(";")) if row.values["levels"] else ()
+        if (low is None or high is None) == (not levels) or (low is not None and low > high):
+            raise DataFileError(f"{path}: row {row.line}, columns low/high/levels: a range is low <= high or "
+                                "levels, not both nor neither")
+        rows.append(SensitivityRow(environment, distance, angle, _text(path, row, "parameter"), low, high, levels,
+                                   _text(path, row, "output"), method, statistic, _number(path, row, "value")))
+    return rows
+
+
+BAND_COLUMNS = ("environment", "distance_m", "angle_deg", "output", "nominal", "low", "high", "percentile_low",
+                "percentile_high", "samples", "source")
+
+
+@dataclass(frozen=True)
+class BandRow:
+    """The band of one output at one viewpoint: its nominal value and its ``percentile_low`` to
+    ``percentile_high`` range (``low`` .. ``high``) over ``samples`` simulations of the study's
+    ``source`` stage (``sobol``, ``morris`` or ``nominal``)."""
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    output: str
+    nominal: float
+    low: float
+    high: float
+    percentile_low: float
+    percentile_high: float
+    samples: int
+    source: str
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        return (self.environment, self.distance_m, self.angle_deg)
+
+    @property
+    def width(self) -> float:
+        return self.high - self.low
+
+
+def band_table_text(rows: Iterable[BandRow]) -> str:
+    """``bands.csv`` (:data:`BAND_COLUMNS`).
+
+    Examples
+    --------
+    >>> print(band_table_text([BandRow("iso3664", 1.0, 0.0, "level_1_mm", 9.75, 9.0, 10.5, 5.0, 95.0, 320, "sobol")]), end="")
+    environment,distance_m,angle_deg,output,nominal,low,high,percentile_low,percentile_high,samples,source
+    iso3664,1.0,0.0,level_1_mm,9.75,9.0,10.5,5.0,95.0,320,sobol
+    """
+    table = [[r.environment, _number_cell(r.distance_m), _number_cell(r.angle_deg), r.output, _number_cell(r.nominal),
+              _number_cell(r.low), _number_cell(r.high), _number_cell(r.percentile_low),
+              _number_cell(r.percentile_high), int(r.samples), r.source] for r in rows]
+    return _csv_text(BAND_COLUMNS, table)
+
+
+def write_band_table(path: str | os.PathLike, rows: Iterable[BandRow]) -> Path:
+    """Write ``bands.csv`` (:func:`band_table_text`) atomically; returns ``path``."""
+    return write_text(path, band_table_text(rows))
+
+
+def read_band_table(path: str | os.PathLike) -> list[BandRow]:
+    """Read ``bands.csv``: low <= high, percentiles in [0, 100], at least one sample."""
+    path = Path(path)
+    rows = []
+    for row in _read_rows(path, BAND_COLUMNS):
+        environment, distance, angle = _viewpoint(path, row)
+        low, high = _number(path, row, "low"), _number(path, row, "high")
+        if low > high:
+            raise DataFileError(f"{path}: row {row.line}, columns low/high: {low!r} > {high!r}; expected low <= high")
+        samples = _number(path, row, "samples", low=1.0, allowed="a whole number >= 1")
+        if samples != int(samples):
+            raise DataFileError(f"{path}: row {row.line}, column samples: {row.values['samples']} is not a whole number")
+        percentiles = [_number(path, row, c, 0.0, 100.0, allowed="a percentile from 0 to 100")
+                       for c in ("percentile_low", "percentile_high")]
+        rows.append(BandRow(environment, distance, angle, _text(path, row, "output"), _number(path, row, "nominal"),
+                            low, high, percentiles[0], percentiles[1], int(samples), _text(path, row, "source")))
     return rows
