@@ -49,6 +49,7 @@ from grasspixel.validation import check_keys, fail, number, string
 __all__ = [
     "EnvironmentSpec",
     "SyntheticReferenceSpec",
+    "UncertaintySpec",
     "ExperimentConfig",
     "DEFAULT_PIXEL_TOP_HEIGHT_M",
     "load_experiment",
@@ -190,6 +191,19 @@ SCHEMA: dict[str, dict[str, str]] = {
         "levels": "number of color-scale levels N, from 2 to the number of lengths (default 5)",
         "tolerance": "dE00 tolerance (default 3.0, CGATS)",
     },
+    "uncertainty": {
+        "parameters": "names of grasspixel.uncertainty.PARAMETERS to vary (default: every one of the twin that "
+                      "applies at a viewpoint; docs/uncertainty.md)",
+        "ranges": "a table: parameter = [low, high] (continuous) or [level, ...] (discrete), overriding the "
+                  "registry's plausible range; low = high (or one level) holds it there",
+        "morris_trajectories": "Morris trajectories r, >= 2 (default 10; the screening costs r (k + 1) sweeps)",
+        "morris_levels": "Morris grid levels, even, >= 2 (default 4)",
+        "sobol_base_samples": "Saltelli base sample N, a power of 2 >= 4 (default 64; Sobol costs N (k + 2) sweeps)",
+        "sobol_parameters": "at most this many parameters go on to Sobol (default 4; 0: screening only)",
+        "screening_share": "a parameter goes on to Sobol when its mu* reaches this share of an output's largest "
+                           "(default 0.1)",
+        "seed": "seed of the samples (default 0)",
+    },
     "report": {
         "closeups": "render close oblique pictures of the pixel into closeups/, shown in the report (default false; "
                     "grasspixel run --closeups turns it on)",
@@ -241,6 +255,21 @@ class SyntheticReferenceSpec:
 
 
 @dataclass(frozen=True)
+class UncertaintySpec:
+    """``[uncertainty]``: what the sensitivity study varies and how it samples.
+
+    ``parameters`` is None for every parameter of the twin that applies at a viewpoint; ``ranges``
+    holds the validated overrides (:class:`grasspixel.uncertainty.parameters.ParameterRange`);
+    ``settings`` the :class:`grasspixel.uncertainty.study.StudySettings` (with ``[mapping]``'s levels
+    and tolerance).
+    """
+
+    parameters: tuple[str, ...] | None
+    ranges: dict[str, Any]
+    settings: Any
+
+
+@dataclass(frozen=True)
 class ExperimentConfig:
     """A validated experiment. Paths are absolute."""
 
@@ -276,6 +305,7 @@ class ExperimentConfig:
     closeup_lengths_mm: tuple[float, ...] = CLOSEUP_LENGTHS_MM
     closeup_width_px: int = field(default_factory=lambda: FULL_FRAME_WIDTH_PX)
     closeup_spp: int = 16
+    uncertainty: "UncertaintySpec | None" = None
 
     @property
     def viewpoints(self) -> tuple[tuple[float, float], ...]:
@@ -450,6 +480,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         material_model=material_model, scattering_radius_mm=radius, **calibration,
         pixel_top_height_m=pixel_top_height, **_measurement(data.get("measurement", {})),
         **_report(data.get("report", {}), max_length),
+        uncertainty=_uncertainty(data["uncertainty"], levels, tolerance) if "uncertainty" in data else None,
     )
 
 
@@ -579,3 +610,49 @@ def load_experiment(path: str | Path) -> ExperimentConfig:
         return parse_experiment(data, file.resolve().parent, default_name=file.stem)
     except ConfigError as error:
         raise ConfigError(f"{file}: {error}") from None
+
+
+def _uncertainty(table: Any, levels: int, tolerance: float) -> UncertaintySpec:
+    """``[uncertainty]``: the parameters (registry names), their ranges (each checked against its
+    parameter's rule by :func:`grasspixel.uncertainty.parameters.parameter_range`) and the sampling."""
+    from grasspixel.errors import InputError
+    from grasspixel.uncertainty.parameters import PARAMETERS, parameter_range
+    from grasspixel.uncertainty.study import StudySettings
+
+    table = check_keys("uncertainty", table, SCHEMA["uncertainty"])
+    names = None
+    if "parameters" in table:
+        raw = table["parameters"]
+        if not isinstance(raw, list) or not raw or not all(isinstance(n, str) for n in raw) or len(set(raw)) != len(raw):
+            raise fail("uncertainty.parameters", raw, "a non-empty list of distinct parameter names")
+        for name in raw:
+            if name not in PARAMETERS:
+                raise fail("uncertainty.parameters", name, "a name of grasspixel.uncertainty.PARAMETERS: "
+                           + ", ".join(PARAMETERS))
+        names = tuple(raw)
+    ranges = {}
+    for name, value in check_keys("uncertainty.ranges", table.get("ranges", {}), list(PARAMETERS)).items():
+        if names is not None and name not in names:
+            raise fail(f"uncertainty.ranges.{name}", value, "a range of a parameter listed in uncertainty.parameters")
+        if not isinstance(value, list) or not value:
+            raise fail(f"uncertainty.ranges.{name}", value, "[low, high] or a list of levels")
+        try:
+            if PARAMETERS[name].discrete:
+                ranges[name] = parameter_range(name, levels=value)
+            elif len(value) != 2:
+                raise fail(f"uncertainty.ranges.{name}", value, "[low, high] (a continuous parameter)")
+            else:
+                ranges[name] = parameter_range(name, value[0], value[1])
+        except InputError as error:
+            raise ConfigError(f"uncertainty.ranges.{error}") from None
+    sampling = {key: table[key] for key in ("morris_trajectories", "morris_levels", "sobol_base_samples",
+                                              "sobol_parameters", "screening_share", "seed") if key in table}
+    for key, value in sampling.items():
+        kind = (int, float) if key == "screening_share" else int
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise fail(f"uncertainty.{key}", value, "a number" if key == "screening_share" else "an integer")
+    try:
+        settings = StudySettings(levels=levels, tolerance=tolerance, **sampling)
+    except InputError as error:
+        raise ConfigError(str(error)) from None
+    return UncertaintySpec(names, ranges, settings)
