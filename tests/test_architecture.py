@@ -29,8 +29,10 @@ ALLOWED = {
     "calibrate": {"color", "pixel", "scene", "render", "measure", "tables", "mapping"} | BASE,
     "report": {"color", "tables", "mapping"} | BASE,
     "reference": {"color", "scene", "render", "measure"} | BASE,
+    "uncertainty": {"color", "pixel", "scene", "render", "measure", "tables", "mapping", "calibrate",
+                    "reference"} | BASE,
     "experiment": {"color", "pixel", "scene", "render", "measure", "tables", "mapping", "calibrate",
-                   "reference", "report"} | BASE,
+                   "reference", "report", "uncertainty"} | BASE,
 }
 
 

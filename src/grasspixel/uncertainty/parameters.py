@@ -350,10 +350,10 @@ def _design(name: str, quantity: str, low: float, high: float, rule: Rule, reaso
     return _continuous(name, quantity, _DESIGN + name, _replace_part("design", name), low, high, rule, reason)
 
 
-def _registry() -> dict[str, Parameter]:
-    """The parameters, in the order they are applied (the HDRI stand-in after the HDRI's rotation)."""
+def _design_parameters() -> list[Parameter]:
+    """The parameters of the pixel (its blade grid, leans, taper; the green turf; the placement)."""
     mm = "mm"
-    parameters = [
+    return [
         _design("yellow_lean_mm", "lean of the yellow grid's columns along the slits", 1.5, 3.5,
                 _number("yellow lean", mm, 0.0, None),
                 "A choice that keeps neighbouring blades from meeting; the paper shows the printed part only in a "
@@ -397,6 +397,12 @@ def _registry() -> dict[str, Parameter]:
                   _DESIGN + "seed", _replace_part("design", "seed"), (0, 1, 2, 3), _integers(0, 2**30 - 1),
                   "Another pixel of the same design places its blades otherwise: the seed-to-seed spread is what "
                   "no measurement of the design can narrow."),
+    ]
+
+def _material_parameters() -> list[Parameter]:
+    """The parameters of the materials (the model, the scattering radius and colour readings)."""
+    mm = "mm"
+    return [
         _discrete("material_model", "rendering model of the grasses (Section 4.1's sub-surface reading)",
                   _MATERIALS + "model", _replace_part("materials", "model"), ("subsurface", "thin"),
                   _levels_of("grasspixel.scene.materials:MATERIAL_MODELS"),
@@ -420,6 +426,11 @@ def _registry() -> dict[str, Parameter]:
                     _MATERIALS + "thin_green_transmission", _replace_part("materials", "thin_green_transmission"),
                     0.3, 0.7, _number("transmission", "1", 0.0, 1.0),
                     "A choice for the 0.1 mm blades, one mean free path thick.", applies_to=_is_thin),
+    ]
+
+def _measurement_parameters() -> list[Parameter]:
+    """The parameters of the measurement (crop, clip) and the pixel's height."""
+    return [
         _discrete("crop", "the measured window (two readings of the paper's \"square region about the center\")",
                   _SETTINGS + "crop", _replace_part("settings", "crop"), ("pixel", "top"),
                   _levels_of("grasspixel.measure.crop:CROPS"),
@@ -437,6 +448,11 @@ def _registry() -> dict[str, Parameter]:
                     _pixel_height, 0.30, 0.90, _number("pixel top height", "m", 0.0, 2.0),
                     "The 300 mm frame on the floor (Section 3.2) or on a table; the set-up's figure is not "
                     "available."),
+    ]
+
+def _room_parameters() -> list[Parameter]:
+    """The parameters of the rooms (the booth's lamps and walls, the classroom's map)."""
+    return [
         _continuous("lamp_size_m", "side of each square booth lamp", _BOOTH + "lamp_size_m", _booth_field("lamp_size_m"),
                     0.05, 0.20, _number("lamp size", "m", 0.0, None, low_open=True),
                     "ISO 3664 fixes the illuminance, not the luminaires; a 5 - 20 cm panel.", applies_to=_is_booth),
@@ -466,6 +482,11 @@ def _registry() -> dict[str, Parameter]:
                   lambda: ("as-given", "uniform"),
                   "The paper's own environment map is not available; a uniform sky brackets a room lit from "
                   "everywhere.", applies_to=_is_hdri, nominal_value=lambda: "as-given"),
+    ]
+
+def _reference_parameters() -> list[Parameter]:
+    """The parameters of the spectral reference photographs."""
+    return [
         _discrete("reference_camera", "camera sensitivities of the spectral reference photographs",
                   _REFERENCE + "camera", _reference_field("camera"),
                   ("Nikon 5100 (NPL)", "CIE 1931 2 Degree Standard Observer"),
@@ -477,7 +498,12 @@ def _registry() -> dict[str, Parameter]:
                   _levels_of("grasspixel.reference.photograph:WHITE_BALANCES"),
                   "The paper names its white balance, not how it was set (docs/reference.md).", stage="reference"),
     ]
-    return {p.name: p for p in parameters}
+
+def _registry() -> dict[str, Parameter]:
+    """The parameters, in the order they are applied (the HDRI stand-in after the HDRI's rotation)."""
+    groups = (_design_parameters, _material_parameters, _measurement_parameters, _room_parameters,
+              _reference_parameters)
+    return {p.name: p for group in groups for p in group()}
 
 
 #: Every parameter by name: the only list of names.
