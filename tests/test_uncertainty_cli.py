@@ -39,7 +39,7 @@ def _experiment(tmp_path, uncertainty: str = "") -> str:
 
 
 @pytest.mark.parametrize("uncertainty, message", [
-    ('ranges = { crop_size = [0.5, 1.5] }', "uncertainty.ranges.crop_size: high: 1.5 is not allowed; expected a number > 0"),
+    ('ranges = { crop_size = [0.5, 1.5] }', "uncertainty.ranges.crop_size (high): 1.5 is not allowed; expected a number > 0"),
     ('ranges = { yellow_tip_scale = [0.9, 0.8] }', "low 0.9 is above high 0.8"),
     ('ranges = { crop = ["pixel", "middle"] }', "level 'middle' is not allowed; allowed: 'pixel', 'top'"),
     ('parameters = ["crop"]\nranges = { crop_size = [0.5, 0.9] }', "a range of a parameter listed in uncertainty.parameters"),

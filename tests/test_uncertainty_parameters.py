@@ -145,7 +145,7 @@ def test_a_continuous_range_is_accepted_exactly_when_both_ends_obey_the_rule(nam
         assert (r.low, r.high) == (low, high) and r.held == (low == high)
         assert r.value_at(0.0) == low and r.value_at(1.0) == pytest.approx(high)
     else:
-        with pytest.raises(InputError, match=f"^{name}: "):
+        with pytest.raises(InputError, match=f"^{name}[ :]"):
             parameter_range(name, low, high)
 
 

@@ -367,7 +367,7 @@ def _design_parameters() -> list[Parameter]:
                 f"Fitted to Table 4 at one viewpoint; the search's points spanned 1.7 - 2.5 mm at J within 0.5 of "
                 f"the best ({_FIT})."),
         _design("yellow_tip_scale", "tip size of a yellow blade over its base size", 0.77, 0.89,
-                _number("taper", "1", 0.0, 1.0, low_open=True),
+                _number("taper", "ratio", 0.0, 1.0, low_open=True),
                 f"Fitted to Table 4 at one viewpoint; the search's points spanned 0.77 - 0.89 ({_FIT})."),
         _discrete("yellow_rows_per_band", "yellow blade columns per solid band (the blade grid)",
                   _DESIGN + "yellow_rows_per_band", _replace_part("design", "yellow_rows_per_band"), (3, 4),
@@ -414,17 +414,17 @@ def _material_parameters() -> list[Parameter]:
                     "Table 2 gives 0.1 without a unit; read in centimetres (Redshift's scene unit) it is 1 mm."),
         _continuous("reference_albedo", "multiple-scattering albedo of scattering colour 1", _MATERIALS + "reference_albedo",
                     _replace_part("materials", "reference_albedo"), 0.6, 0.95,
-                    _number("albedo of colour 1", "1", 0.0, 1.0, low_open=True),
+                    _number("albedo of colour 1", "ratio", 0.0, 1.0, low_open=True),
                     "Redshift does not document how its scattering colour maps to the medium (docs/scene.md); "
                     "the mapping's anchor is a choice."),
         _continuous("thin_yellow_transmission", "thin model: diffuse transmission of a yellow blade",
                     _MATERIALS + "thin_yellow_transmission", _replace_part("materials", "thin_yellow_transmission"),
-                    0.1, 0.5, _number("transmission", "1", 0.0, 1.0),
+                    0.1, 0.5, _number("transmission", "ratio", 0.0, 1.0),
                     "0.25 matches a 1 mm slab of the refractive yellow to dE00 1.4 (docs/scene.md); a factor 2 "
                     "either way.", applies_to=_is_thin),
         _continuous("thin_green_transmission", "thin model: diffuse transmission of a green blade",
                     _MATERIALS + "thin_green_transmission", _replace_part("materials", "thin_green_transmission"),
-                    0.3, 0.7, _number("transmission", "1", 0.0, 1.0),
+                    0.3, 0.7, _number("transmission", "ratio", 0.0, 1.0),
                     "A choice for the 0.1 mm blades, one mean free path thick.", applies_to=_is_thin),
     ]
 
@@ -437,11 +437,11 @@ def _measurement_parameters() -> list[Parameter]:
                   "The two readings move the levels by 0.6 - 2.7 mm (issue 24; docs/rendering.md, \"The paper's "
                   "crop\")."),
         _continuous("crop_size", "side of the measured square over the largest one", _SETTINGS + "crop_size",
-                    _replace_part("settings", "crop_size"), 0.6, 1.0, _number("crop size", "1", 0.0, 1.0, low_open=True),
+                    _replace_part("settings", "crop_size"), 0.6, 1.0, _number("crop size", "ratio", 0.0, 1.0, low_open=True),
                     "The paper does not say how large its square was (Section 3.3)."),
         _continuous("clip_level", "the sensor's clip level at the scene's exposure", _SETTINGS + "clip_level",
                     _replace_part("settings", "clip_level"), 0.5, 2.0,
-                    _number("clip level", "1", 0.0, None, low_open=True),
+                    _number("clip level", "ratio", 0.0, None, low_open=True),
                     "The paper's 16-bit TIFFs clip where its camera's exposure put white; one stop either way of a "
                     "white diffuser at 1."),
         _continuous("pixel_top_height_m", "height of the pixel's foundation top above the floor", _PIXEL_HEIGHT,
@@ -469,7 +469,7 @@ def _room_parameters() -> list[Parameter]:
                     _number("lamp turn", "deg", -180.0, 180.0), "A choice; the paper gives no lamp position.",
                     applies_to=_is_booth, nominal_value=lambda: 0.0),
         _continuous("wall_reflectance", "reflectance of the booth room's walls", _BOOTH + "wall_reflectance",
-                    _booth_field("wall_reflectance"), 0.05, 0.5, _number("wall reflectance", "1", 0.0, 0.99),
+                    _booth_field("wall_reflectance"), 0.05, 0.5, _number("wall reflectance", "ratio", 0.0, 0.99),
                     "ISO 3664 asks for a neutral matt surround of at most 60 % reflectance; dark to mid grey.",
                     applies_to=_is_booth),
         _continuous("hdri_rotation_deg", "turn of the classroom's environment map about the vertical",
@@ -561,7 +561,7 @@ def parameter_range(name: str, low: Any = None, high: Any = None, levels: Sequen
     >>> parameter_range("crop_size", 0.5, 1.5)
     Traceback (most recent call last):
     ...
-    grasspixel.errors.InputError: crop_size: high 1.5 is not allowed; expected a number > 0 and <= 1 (1)
+    grasspixel.errors.InputError: crop_size (high): 1.5 is not allowed; expected a number > 0 and <= 1 (ratio)
     """
     parameter = get_parameter(name)
     if parameter.discrete:
@@ -580,8 +580,8 @@ def parameter_range(name: str, low: Any = None, high: Any = None, levels: Sequen
         raise InputError(f"{name}: a continuous parameter takes low and high, not levels")
     low = parameter.low if low is None else low
     high = parameter.high if high is None else high
-    lo = parameter.rule.check(f"{name}: low", low)
-    hi = parameter.rule.check(f"{name}: high", high)
+    lo = parameter.rule.check(f"{name} (low)", low)
+    hi = parameter.rule.check(f"{name} (high)", high)
     if lo > hi:
         raise InputError(f"{name}: low {low!r} is above high {high!r}; expected low <= high")
     return ParameterRange(name, low=float(lo), high=float(hi))
