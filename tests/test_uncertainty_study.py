@@ -144,7 +144,7 @@ _FINITE = st.floats(allow_nan=False, allow_infinity=False, width=64)
 
 
 @hypothesis_settings(max_examples=50, deadline=None)
-@given(environment=_NAMES, parameter=_NAMES, value=_FINITE, low=_FINITE, span=st.floats(0, 1e6),
+@given(environment=_NAMES, parameter=_NAMES, value=st.one_of(st.none(), _FINITE), low=_FINITE, span=st.floats(0, 1e6),
        levels=st.lists(_NAMES, min_size=1, max_size=4), discrete=st.booleans(),
        method=st.sampled_from(sorted(SENSITIVITY_STATISTICS)), pick=st.integers(0, 3))
 def test_any_sensitivity_row_reads_back_exactly(tmp_path_factory, environment, parameter, value, low, span, levels,

@@ -1152,7 +1152,9 @@ class SensitivityRow:
 
     ``low`` and ``high`` bound a continuous parameter's range (None for a discrete one), ``levels``
     are a discrete one's levels as text (empty for a continuous one); ``output`` is ``level_<n>_mm``
-    or ``delta_e_ends``; ``method`` and ``statistic`` are one of :data:`SENSITIVITY_STATISTICS`.
+    or ``delta_e_ends``; ``method`` and ``statistic`` are one of :data:`SENSITIVITY_STATISTICS`;
+    ``value`` is None (an empty cell) where the statistic could not be estimated (a bootstrap of a
+    few Sobol samples whose resamples have no variance).
     """
 
     environment: str
@@ -1165,7 +1167,7 @@ class SensitivityRow:
     output: str
     method: str
     statistic: str
-    value: float
+    value: float | None
 
     @property
     def key(self) -> tuple[str, float, float]:
@@ -1200,7 +1202,8 @@ def _optional_number(path: Path, row: _Row, column: str) -> float | None:
 
 def read_sensitivity_table(path: str | os.PathLike) -> list[SensitivityRow]:
     """Read ``sensitivity.csv``: the viewpoint's rules, a method and statistic of
-    :data:`SENSITIVITY_STATISTICS`, a finite value, a range given as low and high or as levels."""
+    :data:`SENSITIVITY_STATISTICS`, a finite value or an empty cell (not estimated), a range given
+    as low and high or as levels."""
     path = Path(path)
     rows = []
     for row in _read_rows(path, SENSITIVITY_COLUMNS):
@@ -1216,7 +1219,8 @@ def read_sensitivity_table(path: str | os.PathLike) -> list[SensitivityRow]:
             raise DataFileError(f"{path}: row {row.line}, columns low/high/levels: a range is low <= high or "
                                 "levels, not both nor neither")
         rows.append(SensitivityRow(environment, distance, angle, _text(path, row, "parameter"), low, high, levels,
-                                   _text(path, row, "output"), method, statistic, _number(path, row, "value")))
+                                   _text(path, row, "output"), method, statistic,
+                                   _optional_number(path, row, "value")))
     return rows
 
 

@@ -32,7 +32,8 @@ def _level_outputs(names: Sequence[str]) -> list[str]:
 
 def figure_tornado(key: tuple[str, float, float], rows: Sequence[SensitivityRow]) -> RenderedFigure:
     """The tornado chart of one viewpoint from its ``sensitivity.csv`` rows."""
-    mine = [r for r in rows if r.key == key and r.method == "morris" and r.statistic == "mu_star"]
+    mine = [r for r in rows if r.key == key and r.method == "morris" and r.statistic == "mu_star"
+            and r.value is not None]
     outputs = _level_outputs([r.output for r in mine])
     parameters = list(dict.fromkeys(r.parameter for r in mine))
     effect = np.zeros((len(parameters), len(outputs)))
@@ -40,7 +41,7 @@ def figure_tornado(key: tuple[str, float, float], rows: Sequence[SensitivityRow]
         if r.output in outputs:
             effect[parameters.index(r.parameter), outputs.index(r.output)] = r.value
     order = np.argsort(-effect.max(axis=1, initial=0.0), kind="stable")[:TORNADO_MAX_PARAMETERS][::-1]
-    fig = _new_figure(6.2, 0.9 + 0.28 * max(len(order), 1))
+    fig = _new_figure(6.2, 1.3 + 0.28 * max(len(order), 1))
     ax = fig.add_subplot()
     height = 0.8 / max(len(outputs), 1)
     for j, output in enumerate(outputs):
@@ -48,10 +49,10 @@ def figure_tornado(key: tuple[str, float, float], rows: Sequence[SensitivityRow]
         ax.barh(np.arange(len(order)) + (j - (len(outputs) - 1) / 2) * height, effect[order, j], height=height,
                 color=_level_color(level, len(outputs) + 2), label=f"level {level}")
     ax.set_yticks(np.arange(len(order)), [parameters[i] for i in order])
-    ax.set_xlabel("Morris mu* (mm of the level's length over the parameter's range)")
-    ax.set_title(f"What moves the level lengths: {_label(key)}")
+    ax.set_xlabel("Morris mu* (mm over the parameter's range)")
+    ax.set_title(f"What moves the level lengths\n{_label(key)}")
     if outputs:
-        ax.legend(loc="lower right")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     png, svg = render_figure(fig)
     return RenderedFigure(f"tornado_{_slug(key)}", f"Tornado, {_label(key)}",
                           "Mean absolute change of each level's chosen length when a parameter moves across its "
@@ -64,17 +65,17 @@ def figure_bands(key: tuple[str, float, float], rows: Sequence[BandRow],
     real lengths, e.g. Table 4's) are drawn beside the bands when given."""
     mine = {r.output: r for r in rows if r.key == key}
     outputs = _level_outputs(mine)
-    fig = _new_figure(6.2, 1.2 + 0.45 * max(len(outputs), 1))
+    fig = _new_figure(6.2, 1.5 + 0.55 * max(len(outputs), 1))
     ax = fig.add_subplot()
     for j, output in enumerate(outputs):
         r, level = mine[output], int(output.split("_")[1])
         color = _level_color(level, len(outputs) + 2)
         ax.plot([r.low, r.high], [j, j], color=color, linewidth=6, solid_capstyle="butt", alpha=0.6)
         ax.plot([r.nominal], [j], "o", color="black", markersize=4)
-        ax.annotate(f"{r.nominal:g} mm, {r.low:g} - {r.high:g}", (r.high, j), xytext=(6, -3),
-                    textcoords="offset points")
+        ax.annotate(f"{r.nominal:g} mm, {r.low:g} - {r.high:g}", (0.5 * (r.low + r.high), j), xytext=(0, 7),
+                    textcoords="offset points", ha="center")
         if real_lists_mm and level in real_lists_mm:
-            ax.plot(real_lists_mm[level], [j + 0.25] * len(real_lists_mm[level]), "|", color="#1f4fbf",
+            ax.plot(real_lists_mm[level], [j - 0.22] * len(real_lists_mm[level]), "|", color="#1f4fbf",
                     markersize=8, label="real lists" if j == 0 else None)
     ax.set_yticks(np.arange(len(outputs)), [f"level {o.split('_')[1]}" for o in outputs])
     ax.set_xlim(0.0, 15.0)
@@ -85,7 +86,7 @@ def figure_bands(key: tuple[str, float, float], rows: Sequence[BandRow],
     extra = f"; dE00(0, 15 mm) {delta.nominal:.1f} ({delta.low:.1f} - {delta.high:.1f})" if delta else ""
     percent = next(iter(mine.values()), None)
     span = f"{percent.percentile_low:g} - {percent.percentile_high:g} %" if percent else ""
-    ax.set_title(f"Level lengths and their {span} bands: {_label(key)}{extra}")
+    ax.set_title(f"Level lengths and their {span} bands\n{_label(key)}{extra}")
     if real_lists_mm:
         ax.legend(loc="lower left")
     png, svg = render_figure(fig)

@@ -403,7 +403,8 @@ def run_study(simulator: Simulator, keys: Sequence[ViewKey], ranges: Mapping[str
 def sensitivity_rows(study: ViewpointStudy) -> list:
     """The rows of ``sensitivity.csv`` (:class:`grasspixel.tables.SensitivityRow`) of one study: every
     parameter of the study (held ones with Morris statistics 0: holding it has no effect), the
-    Morris statistics of each output, and the Sobol indices of the selected parameters."""
+    Morris statistics of each output, and the Sobol indices of the selected parameters (None where
+    SALib's bootstrap gave no number)."""
     from grasspixel.tables import SENSITIVITY_STATISTICS, SensitivityRow
 
     environment, distance, angle = study.key
@@ -415,9 +416,9 @@ def sensitivity_rows(study: ViewpointStudy) -> list:
         for output in study.outputs:
             for method in methods:
                 for statistic in SENSITIVITY_STATISTICS[method]:
+                    value = study.statistic(method, statistic, name, output)
                     rows.append(SensitivityRow(str(environment), float(distance), float(angle), name, low, high, levels,
-                                               output, method, statistic,
-                                               study.statistic(method, statistic, name, output)))
+                                               output, method, statistic, value if math.isfinite(value) else None))
     return rows
 
 
