@@ -52,7 +52,7 @@ def test_the_committed_docs_are_what_the_registry_writes_now():
 
 def test_every_parameter_is_complete_and_its_nominal_obeys_its_rule():
     for name, p in PARAMETERS.items():
-        assert p.reason.strip() and p.quantity.strip() and p.stage in STAGES, name
+        assert p.reason.strip() and p.quantity.strip() and p.narrowed_by.strip() and p.stage in STAGES, name
         nominal = p.nominal
         if p.discrete:
             allowed = p.allowed_levels()

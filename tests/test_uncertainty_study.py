@@ -119,6 +119,17 @@ def test_the_bands_hold_the_nominal_and_widen_with_the_coefficients(standin_stud
     assert widths[0] > widths[2]
 
 
+def test_the_dominant_parameters_are_those_with_the_largest_effect(standin_study):
+    from grasspixel.uncertainty.study import dominant_parameters
+
+    _, study = standin_study
+    ranked = dominant_parameters([study])
+    assert ranked[0][0] == "yellow_slit_overhang_mm"  # analytic mu* 1.2 mm on level 1; the next 0.9
+    assert "clip_level" not in dict(ranked) and len(ranked) == 4  # held: no effect, not listed
+    assert ranked[0][1] == max(study.statistic("morris", "mu_star", "yellow_slit_overhang_mm", o)
+                               for o in study.outputs[:-1])
+
+
 def test_the_plan_counts_the_simulations(standin_study):
     _, study = standin_study
     plan = study_plan([study.ranges], SETTINGS)

@@ -137,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"plan: the first sweep took {seconds:.1f} s: about {plan.minutes(seconds):.1f} min in all")
     studies = _run(simulator, ranges, settings)
     _write(out, studies, plan, simulator)
+    _print_next(studies)
     print(f"sensitivity: {out / 'sensitivity.csv'}, {out / 'bands.csv'}, figures in {out / 'figures'}")
     return 0
 
@@ -154,13 +155,24 @@ def _run(simulator: Any, ranges: dict, settings: Any) -> list:
     return studies
 
 
+def _print_next(studies: list) -> None:
+    """What to photograph or measure next: the parameters that move the levels most."""
+    from grasspixel.uncertainty.parameters import get_parameter
+    from grasspixel.uncertainty.study import dominant_parameters
+
+    for name, effect in dominant_parameters(studies):
+        print(f"to narrow the bands: {name} (moves a level by up to {effect:.2f} mm): "
+              f"{get_parameter(name).narrowed_by}")
+
+
 def _write(out: Any, studies: list, plan: Any, simulator: Any) -> None:
     from grasspixel.fileio import write_json
     from grasspixel.mapping.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW
     from grasspixel.report.figures import write_figure
     from grasspixel.report.uncertainty import figure_bands, figure_tornado
     from grasspixel.tables import write_band_table, write_sensitivity_table
-    from grasspixel.uncertainty.study import band_rows, sensitivity_rows
+    from grasspixel.uncertainty.parameters import get_parameter
+    from grasspixel.uncertainty.study import band_rows, dominant_parameters, sensitivity_rows
 
     rows = [r for s in studies for r in sensitivity_rows(s)]
     bands = [r for s in studies for r in band_rows(s)]
@@ -177,6 +189,9 @@ def _write(out: Any, studies: list, plan: Any, simulator: Any) -> None:
         "viewpoints": [{"environment": s.key[0], "distance_m": s.key[1], "angle_deg": s.key[2],
                         "screened": list(s.screened), "selected": list(s.selected), "sweeps": s.simulations,
                         "seconds": s.seconds, "band_source": s.band_source} for s in studies],
+        "next_measurements": [{"parameter": name, "largest_mu_star_mm": effect,
+                               "narrowed_by": get_parameter(name).narrowed_by}
+                              for name, effect in dominant_parameters(studies)],
         "renders": simulator.renders, "cache_hits": simulator.cache_hits, "sweeps": simulator.sweeps,
         "sweep_seconds": simulator.seconds,
     })

@@ -157,6 +157,8 @@ class Parameter:
     nominal_value
         A callable giving the nominal where it is not the value at ``where`` itself (an offset from
         it, a level's name); None: :func:`read_nominal` of ``where``.
+    narrowed_by
+        The photograph or measurement of a real pixel (or set-up) that would narrow the range.
     """
 
     name: str
@@ -172,6 +174,7 @@ class Parameter:
     applies_to: Callable[[Configuration], bool] | None = None
     stage: str = "twin"
     nominal_value: Callable[[], Any] | None = None
+    narrowed_by: str = ""
 
     @property
     def discrete(self) -> bool:
@@ -346,8 +349,8 @@ def _discrete(name: str, quantity: str, where: str, apply_value: Callable, level
                      levels=tuple(levels), allowed_levels=allowed_levels, **extra)
 
 
-def _design(name: str, quantity: str, low: float, high: float, rule: Rule, reason: str) -> Parameter:
-    return _continuous(name, quantity, _DESIGN + name, _replace_part("design", name), low, high, rule, reason)
+def _design(name: str, quantity: str, low: float, high: float, rule: Rule, reason: str, **extra: Any) -> Parameter:
+    return _continuous(name, quantity, _DESIGN + name, _replace_part("design", name), low, high, rule, reason, **extra)
 
 
 def _design_parameters() -> list[Parameter]:
@@ -357,46 +360,57 @@ def _design_parameters() -> list[Parameter]:
         _design("yellow_lean_mm", "lean of the yellow grid's columns along the slits", 1.5, 3.5,
                 _number("yellow lean", mm, 0.0, None),
                 "A choice that keeps neighbouring blades from meeting; the paper shows the printed part only in a "
-                "photograph, so a millimetre either way is as likely (docs/pixel.md)."),
+                "photograph, so a millimetre either way is as likely (docs/pixel.md).",
+                narrowed_by="a photograph along the slits of the printed part, or its print file"),
         _design("yellow_slit_overhang_mm", "how far the slit-edge yellow blades lean over a slit", 0.3, 1.3,
                 _number("slit overhang", mm, 0.0, None),
                 f"Fitted to Table 4 at one viewpoint; the objective is flat (J 1.1 - 2.0) from 0.5 to 1.66 mm "
-                f"({_FIT})."),
+                f"({_FIT}).",
+                narrowed_by="a close-up photograph across the slits (the blade tips over a slit), or the print file"),
         _design("yellow_outer_lean_mm", "outward lean of the two outer bands' blades", 1.7, 2.5,
                 _number("outer lean", mm, 0.0, None),
                 f"Fitted to Table 4 at one viewpoint; the search's points spanned 1.7 - 2.5 mm at J within 0.5 of "
-                f"the best ({_FIT})."),
+                f"the best ({_FIT}).",
+                narrowed_by="a close-up photograph of the outer bands from the side, or the print file"),
         _design("yellow_tip_scale", "tip size of a yellow blade over its base size", 0.77, 0.89,
                 _number("taper", "ratio", 0.0, 1.0, low_open=True),
-                f"Fitted to Table 4 at one viewpoint; the search's points spanned 0.77 - 0.89 ({_FIT})."),
+                f"Fitted to Table 4 at one viewpoint; the search's points spanned 0.77 - 0.89 ({_FIT}).",
+                narrowed_by="calipers on a few printed blades at the base and the tip"),
         _discrete("yellow_rows_per_band", "yellow blade columns per solid band (the blade grid)",
                   _DESIGN + "yellow_rows_per_band", _replace_part("design", "yellow_rows_per_band"), (3, 4),
                   _integers(1, 8),
                   "The paper gives no blade count; 4 is as dense as 0.9 mm blades fit a 4.1 mm band, 3 the next "
-                  "sparser grid (docs/pixel.md)."),
+                  "sparser grid (docs/pixel.md).",
+                narrowed_by="counting the blades of one band on the printed part"),
         _discrete("yellow_cells_along_slit", "yellow cells along a slit (the blade grid)",
                   _DESIGN + "yellow_cells_along_slit", _replace_part("design", "yellow_cells_along_slit"), (20, 24),
                   _integers(1, 48),
                   "The paper gives no blade count; 24 puts the blades on a 1.0 mm pitch (the densest), 20 on "
-                  "1.2 mm."),
+                  "1.2 mm.",
+                narrowed_by="counting the blades along one slit on the printed part"),
         _design("green_lean_max_deg", "largest random lean of a green blade at its clamp", 5.0, 30.0,
                 _number("green lean", "deg", 0.0, 80.0),
                 "A choice; the paper's turf is bent by self-weight only (Section 4.1); hand-tuned leans up to "
-                "70 deg moved no level by more than 0.2 mm (docs/pixel.md)."),
+                "70 deg moved no level by more than 0.2 mm (docs/pixel.md).",
+                narrowed_by="a side photograph of the green turf standing free above the yellow tips"),
         _design("green_curvature_max_per_mm", "largest natural curl of a green blade", 0.0, 0.05,
                 _number("natural curvature", "1/mm", 0.0, None),
                 "A choice for turf off the roll; a curl of 0.1 /mm moved no level by more than 0.2 mm "
-                "(docs/pixel.md)."),
+                "(docs/pixel.md).",
+                narrowed_by="a side photograph of a few loose green blades"),
         _design("green_youngs_modulus_pa", "Young's modulus of the polypropylene turf", 1.0e9, 2.0e9,
                 _number("Young's modulus", "Pa", 0.0, None, low_open=True),
-                "Handbook polypropylene, 1.0 - 2.0 GPa by grade (the paper gives the material only, Section 3.2)."),
+                "Handbook polypropylene, 1.0 - 2.0 GPa by grade (the paper gives the material only, Section 3.2).",
+                narrowed_by="the turf's datasheet, or a cantilever sag test of one blade"),
         _design("green_confined_height_mm", "height up to which the yellow blades hold the green upright",
                 8.0, 10.0, _number("clamp height", mm, 0.0, None),
-                "The yellow tips (10 mm) by default; a clamp at 8 or 9 mm was tried (docs/pixel.md)."),
+                "The yellow tips (10 mm) by default; a clamp at 8 or 9 mm was tried (docs/pixel.md).",
+                narrowed_by="a side photograph of the green at 12 - 15 mm where it leaves the yellow"),
         _discrete("design_seed", "blade placement (random orientations, leans) of one printed pixel",
                   _DESIGN + "seed", _replace_part("design", "seed"), (0, 1, 2, 3), _integers(0, 2**30 - 1),
                   "Another pixel of the same design places its blades otherwise: the seed-to-seed spread is what "
-                  "no measurement of the design can narrow."),
+                  "no measurement of the design can narrow.",
+                narrowed_by="photographs of a second and third pixel of the same design (the spread no design measurement narrows)"),
     ]
 
 def _material_parameters() -> list[Parameter]:
@@ -407,25 +421,30 @@ def _material_parameters() -> list[Parameter]:
                   _MATERIALS + "model", _replace_part("materials", "model"), ("subsurface", "thin"),
                   _levels_of("grasspixel.scene.materials:MATERIAL_MODELS"),
                   "Table 2 names sub-surface scattering; the thin surface model moves level 1 by about 0.7 mm "
-                  "(issue 24; docs/scene.md)."),
+                  "(issue 24; docs/scene.md).",
+                narrowed_by="a photograph of one yellow blade against a lamp (how much light crosses it unscattered)"),
         _continuous("scattering_radius_mm", "mean free path inside both grasses", _MATERIALS + "scattering_radius_mm",
                     _replace_part("materials", "scattering_radius_mm"), 0.05, 1.0,
                     _number("scattering radius", mm, 0.0, None, low_open=True),
-                    "Table 2 gives 0.1 without a unit; read in centimetres (Redshift's scene unit) it is 1 mm."),
+                    "Table 2 gives 0.1 without a unit; read in centimetres (Redshift's scene unit) it is 1 mm.",
+                narrowed_by="the paper's scene unit (Redshift's), or a laser spot on a blade (the glow's radius)"),
         _continuous("reference_albedo", "multiple-scattering albedo of scattering colour 1", _MATERIALS + "reference_albedo",
                     _replace_part("materials", "reference_albedo"), 0.6, 0.95,
                     _number("albedo of colour 1", "ratio", 0.0, 1.0, low_open=True),
                     "Redshift does not document how its scattering colour maps to the medium (docs/scene.md); "
-                    "the mapping's anchor is a choice."),
+                    "the mapping's anchor is a choice.",
+                narrowed_by="a spectrophotometer reading of a thick printed PLA slab"),
         _continuous("thin_yellow_transmission", "thin model: diffuse transmission of a yellow blade",
                     _MATERIALS + "thin_yellow_transmission", _replace_part("materials", "thin_yellow_transmission"),
                     0.1, 0.5, _number("transmission", "ratio", 0.0, 1.0),
                     "0.25 matches a 1 mm slab of the refractive yellow to dE00 1.4 (docs/scene.md); a factor 2 "
-                    "either way.", applies_to=_is_thin),
+                    "either way.", applies_to=_is_thin,
+                narrowed_by="a transmission reading of one printed yellow blade"),
         _continuous("thin_green_transmission", "thin model: diffuse transmission of a green blade",
                     _MATERIALS + "thin_green_transmission", _replace_part("materials", "thin_green_transmission"),
                     0.3, 0.7, _number("transmission", "ratio", 0.0, 1.0),
-                    "A choice for the 0.1 mm blades, one mean free path thick.", applies_to=_is_thin),
+                    "A choice for the 0.1 mm blades, one mean free path thick.", applies_to=_is_thin,
+                narrowed_by="a transmission reading of one green blade"),
     ]
 
 def _measurement_parameters() -> list[Parameter]:
@@ -435,19 +454,23 @@ def _measurement_parameters() -> list[Parameter]:
                   _SETTINGS + "crop", _replace_part("settings", "crop"), ("pixel", "top"),
                   _levels_of("grasspixel.measure.crop:CROPS"),
                   "The two readings move the levels by 0.6 - 2.7 mm (issue 24; docs/rendering.md, \"The paper's "
-                  "crop\")."),
+                  "crop\").",
+                narrowed_by="the paper's authors' crop, or the pixel coordinates of their square in one photograph"),
         _continuous("crop_size", "side of the measured square over the largest one", _SETTINGS + "crop_size",
                     _replace_part("settings", "crop_size"), 0.6, 1.0, _number("crop size", "ratio", 0.0, 1.0, low_open=True),
-                    "The paper does not say how large its square was (Section 3.3)."),
+                    "The paper does not say how large its square was (Section 3.3).",
+                narrowed_by="the same: the side of the paper's square in pixels"),
         _continuous("clip_level", "the sensor's clip level at the scene's exposure", _SETTINGS + "clip_level",
                     _replace_part("settings", "clip_level"), 0.5, 2.0,
                     _number("clip level", "ratio", 0.0, None, low_open=True),
                     "The paper's 16-bit TIFFs clip where its camera's exposure put white; one stop either way of a "
-                    "white diffuser at 1."),
+                    "white diffuser at 1.",
+                narrowed_by="the exposure of the paper's photographs (a grey card's value in one TIFF)"),
         _continuous("pixel_top_height_m", "height of the pixel's foundation top above the floor", _PIXEL_HEIGHT,
                     _pixel_height, 0.30, 0.90, _number("pixel top height", "m", 0.0, 2.0),
                     "The 300 mm frame on the floor (Section 3.2) or on a table; the set-up's figure is not "
-                    "available."),
+                    "available.",
+                narrowed_by="a photograph or a tape measure of the set-up (the frame on the floor or on a table)"),
     ]
 
 def _room_parameters() -> list[Parameter]:
@@ -455,33 +478,40 @@ def _room_parameters() -> list[Parameter]:
     return [
         _continuous("lamp_size_m", "side of each square booth lamp", _BOOTH + "lamp_size_m", _booth_field("lamp_size_m"),
                     0.05, 0.20, _number("lamp size", "m", 0.0, None, low_open=True),
-                    "ISO 3664 fixes the illuminance, not the luminaires; a 5 - 20 cm panel.", applies_to=_is_booth),
+                    "ISO 3664 fixes the illuminance, not the luminaires; a 5 - 20 cm panel.", applies_to=_is_booth,
+                narrowed_by="a photograph of the booth's lamps"),
         _continuous("lamp_distance_m", "horizontal distance of the booth lamps from the pixel",
                     _BOOTH + "lamp_distance_m", _booth_field("lamp_distance_m"), 0.15, 0.50,
                     _number("lamp distance", "m", 0.0, None), "A choice; the paper gives no lamp position.",
-                    applies_to=_is_booth),
+                    applies_to=_is_booth,
+                narrowed_by="a photograph of the booth from above, or a tape measure"),
         _continuous("lamp_height_above_top_m", "height of the booth lamps above the pixel top",
                     _BOOTH + "lamp_height_above_top_m", _booth_field("lamp_height_above_top_m"), 0.30, 0.80,
                     _number("lamp height", "m", 0.0, None, low_open=True), "A choice; the paper gives no lamp position.",
-                    applies_to=_is_booth),
+                    applies_to=_is_booth,
+                narrowed_by="a photograph of the booth from the side, or a tape measure"),
         _continuous("lamp_azimuth_offset_deg", "turn of both booth lamps about the pixel from their azimuths",
                     _BOOTH + "lamp_azimuths_deg", _lamp_azimuth_offset, -45.0, 45.0,
                     _number("lamp turn", "deg", -180.0, 180.0), "A choice; the paper gives no lamp position.",
-                    applies_to=_is_booth, nominal_value=lambda: 0.0),
+                    applies_to=_is_booth, nominal_value=lambda: 0.0,
+                narrowed_by="a photograph of the booth from above"),
         _continuous("wall_reflectance", "reflectance of the booth room's walls", _BOOTH + "wall_reflectance",
                     _booth_field("wall_reflectance"), 0.05, 0.5, _number("wall reflectance", "ratio", 0.0, 0.99),
                     "ISO 3664 asks for a neutral matt surround of at most 60 % reflectance; dark to mid grey.",
-                    applies_to=_is_booth),
+                    applies_to=_is_booth,
+                narrowed_by="a grey card reading of the booth's walls"),
         _continuous("hdri_rotation_deg", "turn of the classroom's environment map about the vertical",
                     "grasspixel.scene.lighting:classroom(rotation_deg)", _hdri_rotation, -180.0, 180.0,
                     _number("map rotation", "deg", -360.0, 360.0),
                     "The packaged interior map stands in for the paper's classroom; where its windows were is "
-                    "unknown.", applies_to=_is_hdri),
+                    "unknown.", applies_to=_is_hdri,
+                narrowed_by="an environment map (a mirror ball photograph) of the classroom at the pixel"),
         _discrete("hdri_stand_in", "what lights the classroom: the packaged map, or a uniform sky",
                   "grasspixel.scene.lighting:classroom", _hdri_stand_in, ("as-given", "uniform"),
                   lambda: ("as-given", "uniform"),
                   "The paper's own environment map is not available; a uniform sky brackets a room lit from "
-                  "everywhere.", applies_to=_is_hdri, nominal_value=lambda: "as-given"),
+                  "everywhere.", applies_to=_is_hdri, nominal_value=lambda: "as-given",
+                narrowed_by="an environment map (a mirror ball photograph) of the classroom at the pixel"),
     ]
 
 def _reference_parameters() -> list[Parameter]:
@@ -492,11 +522,13 @@ def _reference_parameters() -> list[Parameter]:
                   ("Nikon 5100 (NPL)", "CIE 1931 2 Degree Standard Observer"),
                   lambda: tuple(read_nominal("grasspixel.reference.camera:CAMERAS")),
                   "The paper's Nikon D7000 sensitivities are not published; a Nikon 5100 stands in "
-                  "(docs/reference.md).", stage="reference"),
+                  "(docs/reference.md).", stage="reference",
+                narrowed_by="the D7000's spectral sensitivities (a monochromator sweep of the camera)"),
         _discrete("reference_white_balance", "white balance of the spectral reference's raw development",
                   _REFERENCE + "white_balance", _reference_field("white_balance"), ("paper", "spot"),
                   _levels_of("grasspixel.reference.photograph:WHITE_BALANCES"),
-                  "The paper names its white balance, not how it was set (docs/reference.md).", stage="reference"),
+                  "The paper names its white balance, not how it was set (docs/reference.md).", stage="reference",
+                narrowed_by="the raw files' white-balance tags"),
     ]
 
 def _registry() -> dict[str, Parameter]:
@@ -676,8 +708,8 @@ def uncertainty_markdown() -> str:
         "Stage `reference`: it changes the spectral reference photographs only (`grasspixel.reference`),",
         "which the render simulator does not make; it is listed so that the table is complete.",
         "",
-        "| parameter | what | nominal | plausible range or levels | rule | stage | where | why |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| parameter | what | nominal | plausible range or levels | rule | stage | where | why | what would narrow it |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, p in PARAMETERS.items():
         span = "; ".join(str(v) for v in p.levels) if p.discrete else f"{p.low:g} .. {p.high:g}"
@@ -689,7 +721,7 @@ def uncertainty_markdown() -> str:
             rule = p.rule.allowed()
         where = p.where.replace(":", ".")
         lines.append(f"| `{name}` | {_cell(p.quantity)} | {_cell(_nominal_text(p))} | {_cell(span)} | {_cell(rule)} "
-                     f"| {p.stage} | `{where}` | {_cell(p.reason)} |")
+                     f"| {p.stage} | `{where}` | {_cell(p.reason)} | {_cell(p.narrowed_by)} |")
     return "\n".join(lines) + "\n"
 
 

@@ -53,6 +53,7 @@ __all__ = [
     "run_study",
     "sensitivity_rows",
     "band_rows",
+    "dominant_parameters",
 ]
 
 #: Name of the output dE00(G0, G(N-1)) (the mapping's ``delta_e_ends``).
@@ -432,3 +433,17 @@ def band_rows(study: ViewpointStudy) -> list:
                     float(study.band_low[i]), float(study.band_high[i]), float(low), float(high),
                     int(study.band_samples), study.band_source)
             for i, output in enumerate(study.outputs)]
+
+
+def dominant_parameters(studies: Sequence[ViewpointStudy], count: int = 5) -> list[tuple[str, float]]:
+    """The parameters that move the level lengths most: ``(name, mu*)`` with each one's largest
+    Morris ``mu*`` (mm) over the middle levels and the viewpoints, largest first, at most ``count``
+    (none of zero effect): what to photograph or measure next (:attr:`Parameter.narrowed_by`)."""
+    largest: dict[str, float] = {}
+    for study in studies:
+        levels = [i for i, o in enumerate(study.outputs) if o != DELTA_E_OUTPUT]
+        for k, name in enumerate(study.screened):
+            effect = float(np.max(study.morris["mu_star"][k, levels])) if levels else 0.0
+            largest[name] = max(largest.get(name, 0.0), effect)
+    ranked = sorted((item for item in largest.items() if item[1] > 0), key=lambda item: -item[1])
+    return ranked[:count]
