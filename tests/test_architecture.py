@@ -32,8 +32,10 @@ ALLOWED = {
     "calibrate": {"color", "pixel", "scene", "render", "measure", "tables", "mapping"} | BASE,
     "report": {"color", "tables", "mapping"} | BASE,
     "reference": {"color", "scene", "render", "measure", "photos"} | BASE,
+    "uncertainty": {"color", "pixel", "scene", "render", "measure", "tables", "mapping", "calibrate",
+                    "reference"} | BASE,
     "experiment": {"color", "pixel", "scene", "render", "measure", "photos", "tables", "mapping", "calibrate",
-                   "reference", "report"} | BASE,
+                   "reference", "report", "uncertainty"} | BASE,
 }
 
 
