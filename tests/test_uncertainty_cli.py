@@ -62,7 +62,7 @@ def test_the_dry_run_prints_the_plan_and_renders_nothing(tmp_path, capsys):
                                        'sobol_base_samples = 4\nsobol_parameters = 2')
     assert main(["sensitivity", experiment, "--out", str(out), "--dry-run", "--seconds-per-sweep", "30"]) == 0
     from grasspixel.measure.measurement import MeasurementSettings
-    from grasspixel.measure.sweep import CHART_PARTS
+    from grasspixel.measure.parts import CHART_PARTS
 
     text = capsys.readouterr().out
     # 1 nominal + 2 (3 + 1) Morris + 4 (2 + 2) Sobol sweeps; per sweep, 3 lengths in the default

@@ -371,7 +371,7 @@ def write_figure(figure: RenderedFigure, folder: str | os.PathLike) -> tuple[Pat
     return paths[0], paths[1]
 
 
-def _new_figure(width_in: float, height_in: float, layout: str | None = "constrained") -> Figure:
+def new_figure(width_in: float, height_in: float, layout: str | None = "constrained") -> Figure:
     """A figure; ``layout=None`` for figures laid out by hand (constrained layout is the main cost
     of rendering the many small per-viewpoint figures)."""
     with matplotlib.rc_context(_RC):
@@ -406,7 +406,7 @@ def figure_lab_3d(
     keys = [k for k in [*cg, *real] if k[0] == environment]
     distances, angles = _grid(keys)
     with matplotlib.rc_context(_RC):
-        fig = _new_figure(3.0 * len(distances) + 0.4, 2.9 * len(angles) + 0.3)
+        fig = new_figure(3.0 * len(distances) + 0.4, 2.9 * len(angles) + 0.3)
         for row, angle in enumerate(angles):
             for col, distance in enumerate(distances):
                 key = (environment, distance, angle)
@@ -443,7 +443,8 @@ def figure_lab_3d(
 # Fig. 10a
 
 
-def _level_color(level: int, levels: int) -> tuple[float, float, float, float]:
+def level_color(level: int, levels: int) -> tuple[float, float, float, float]:
+    """The colour of level ``level`` of ``levels`` in every figure (viridis)."""
     return matplotlib.colormaps["viridis"](level / max(levels - 1, 1))
 
 
@@ -502,7 +503,7 @@ def figure_mapping(
          ("a* - a*(G0)", "L* - L*(G0)")),
     )
     with matplotlib.rc_context(_RC):
-        fig = _new_figure(9.0, 4.2, layout=None)
+        fig = new_figure(9.0, 4.2, layout=None)
         fig.subplots_adjust(left=0.065, right=0.985, bottom=0.11, top=0.87, wspace=0.2)
         for index, (plane_title, basis, origin, (xlabel, ylabel)) in enumerate(planes):
             ax = fig.add_subplot(1, 2, index + 1)
@@ -534,7 +535,7 @@ def _draw_levels(ax, project, details: Sequence[Mapping], references: NDArray[np
     """Each level's tolerance section, its reference Gn and its candidates (ringed in its colour)."""
     levels = len(details)
     for n, detail in enumerate(details):
-        color = _level_color(n, levels)
+        color = level_color(n, levels)
         curve = project(tolerance_section(references[n], tolerance, basis, n_angles=n_angles))
         closed = np.vstack([curve, curve[:1]])
         ax.plot(closed[:, 0], closed[:, 1], "-", color=REAL_COLOR, linewidth=0.9, zorder=2,
@@ -578,7 +579,7 @@ def figure_image_strip(title: str, images: Sequence[tuple[int, float, NDArray]])
         ``(level, length_mm, image)`` per level, images as arrays (h, w, 3 or 4) in display values.
     """
     with matplotlib.rc_context(_RC):
-        fig = _new_figure(1.7 * max(len(images), 1) + 0.3, 2.2, layout=None)
+        fig = new_figure(1.7 * max(len(images), 1) + 0.3, 2.2, layout=None)
         fig.subplots_adjust(left=0.02, right=0.98, bottom=0.04, top=0.7, wspace=0.08)
         for i, (level, length, image) in enumerate(images):
             ax = fig.add_subplot(1, len(images), i + 1)
@@ -619,7 +620,7 @@ def figure_viewpoint_map(environment: str, rows_by_source: Mapping[str, Sequence
         "levels_achievable": (1, max(max(counts, default=2), 2)),
     }
     with matplotlib.rc_context(_RC):
-        fig = _new_figure(8.0, 2.6 * max(len(sources), 1) + 0.4)
+        fig = new_figure(8.0, 2.6 * max(len(sources), 1) + 0.4)
         for s, (label, rows) in enumerate(sources):
             distances = sorted({r["distance_m"] for r in rows})
             angles = sorted({r["angle_deg"] for r in rows})
@@ -688,7 +689,8 @@ def slug(key: tuple[str, float, float]) -> str:
     return f"{_safe_name(environment)}_d{distance:.2f}_t{angle:.2f}"
 
 
-def _label(key: tuple[str, float, float]) -> str:
+def figure_label(key: tuple[str, float, float]) -> str:
+    """A viewpoint's title in the figures."""
     return f"{key[0]}, d = {key[1]:g} m, theta = {key[2]:g} deg"
 
 
@@ -749,7 +751,7 @@ def figure_share_curves(environment: str, series_by_source: Mapping[str, Mapping
     keys = sorted({k for series in series_by_source.values() for k in series if k[0] == environment})
     distances, angles = _grid(keys)
     with matplotlib.rc_context(_RC):
-        fig = _new_figure(1.9 * max(len(distances), 1) + 0.6, 1.55 * max(len(angles), 1) + 0.6)
+        fig = new_figure(1.9 * max(len(distances), 1) + 0.6, 1.55 * max(len(angles), 1) + 0.6)
         axes = fig.subplots(max(len(angles), 1), max(len(distances), 1), squeeze=False, sharex=True, sharey=True)
         for r, angle in enumerate(angles):
             for c, distance in enumerate(distances):
@@ -808,7 +810,7 @@ def read_closeups(folder: str | os.PathLike) -> list[tuple[float, NDArray]]:
 def figure_closeups(title: str, images: Sequence[tuple[float, NDArray]]) -> Figure:
     """Close oblique pictures of the pixel (``grasspixel render --closeup``) side by side, by length."""
     with matplotlib.rc_context(_RC):
-        fig = _new_figure(3.2 * max(len(images), 1) + 0.2, 2.6, layout=None)
+        fig = new_figure(3.2 * max(len(images), 1) + 0.2, 2.6, layout=None)
         fig.subplots_adjust(left=0.01, right=0.99, bottom=0.02, top=0.8, wspace=0.04)
         for i, (length, image) in enumerate(images):
             ax = fig.add_subplot(1, len(images), i + 1)
@@ -889,7 +891,7 @@ def _mapping_figures(results, drawing: _Drawing,
     mapping_figures, strips = [], []
     missing_images: list[str] = []
     for key in results.keys:
-        drawing.step(f"mapping, {_label(key)}")
+        drawing.step(f"mapping, {figure_label(key)}")
         cg_map = results.mappings["cg"].get(key)
         real_map = results.mappings["real"].get(key)
         if real_map is not None and key in results.real:
@@ -899,9 +901,9 @@ def _mapping_figures(results, drawing: _Drawing,
         else:
             continue
         chosen = chosen_lengths(cg_map) if cg_map is not None else chosen_lengths(basis_map)
-        fig = figure_mapping(_label(key), basis_series, basis_map, chosen, tolerance, series_label=label)
+        fig = figure_mapping(figure_label(key), basis_series, basis_map, chosen, tolerance, series_label=label)
         mapping_figures.append(drawing.rendered(
-            fig, f"fig10a_{slug(key)}", f"Colour-scale mapping, {_label(key)}",
+            fig, f"fig10a_{slug(key)}", f"Colour-scale mapping, {figure_label(key)}",
             f"Dots: {label} Lab per length (filled with its colour); crosses: references Gn on the segment "
             f"G0-G(N-1) (Eq. 4); blue curves: where dE00 to Gn equals {tolerance:g}, computed, in each plane "
             "(left: the a*b* plane at the L* of Gn; right: the plane of the segment and L*). Rings: the "
@@ -922,8 +924,8 @@ def _mapping_figures(results, drawing: _Drawing,
             missing_images.extend(absent)
         if images:
             strips.append(drawing.rendered(
-                figure_image_strip(_label(key), images), f"fig10bc_{slug(key)}",
-                f"Rendered pixel per level, {_label(key)}",
+                figure_image_strip(figure_label(key), images), f"fig10bc_{slug(key)}",
+                f"Rendered pixel per level, {figure_label(key)}",
                 "The rendered window around the pixel at the length the CG mapping chose for each level "
                 "(PNG previews of the linear ACEScg renders).",
             ))

@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from grasspixel.report.figures import RenderedFigure, _label, _level_color, _new_figure, _slug, render_figure
+from grasspixel.report.figures import RenderedFigure, figure_label, level_color, new_figure, slug, render_figure
 from grasspixel.tables import BandRow, SensitivityRow
 
 __all__ = ["figure_tornado", "figure_bands", "TORNADO_MAX_PARAMETERS"]
@@ -41,20 +41,20 @@ def figure_tornado(key: tuple[str, float, float], rows: Sequence[SensitivityRow]
         if r.output in outputs:
             effect[parameters.index(r.parameter), outputs.index(r.output)] = r.value
     order = np.argsort(-effect.max(axis=1, initial=0.0), kind="stable")[:TORNADO_MAX_PARAMETERS][::-1]
-    fig = _new_figure(6.2, 1.3 + 0.28 * max(len(order), 1))
+    fig = new_figure(6.2, 1.3 + 0.28 * max(len(order), 1))
     ax = fig.add_subplot()
     height = 0.8 / max(len(outputs), 1)
     for j, output in enumerate(outputs):
         level = int(output.split("_")[1])
         ax.barh(np.arange(len(order)) + (j - (len(outputs) - 1) / 2) * height, effect[order, j], height=height,
-                color=_level_color(level, len(outputs) + 2), label=f"level {level}")
+                color=level_color(level, len(outputs) + 2), label=f"level {level}")
     ax.set_yticks(np.arange(len(order)), [parameters[i] for i in order])
     ax.set_xlabel("Morris mu* (mm over the parameter's range)")
-    ax.set_title(f"What moves the level lengths\n{_label(key)}")
+    ax.set_title(f"What moves the level lengths\n{figure_label(key)}")
     if outputs:
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     png, svg = render_figure(fig)
-    return RenderedFigure(f"tornado_{_slug(key)}", f"Tornado, {_label(key)}",
+    return RenderedFigure(f"tornado_{slug(key)}", f"Tornado, {figure_label(key)}",
                           "Mean absolute change of each level's chosen length when a parameter moves across its "
                           "plausible range (Morris mu*).", png, svg)
 
@@ -65,11 +65,11 @@ def figure_bands(key: tuple[str, float, float], rows: Sequence[BandRow],
     real lengths, e.g. Table 4's) are drawn beside the bands when given."""
     mine = {r.output: r for r in rows if r.key == key}
     outputs = _level_outputs(mine)
-    fig = _new_figure(6.2, 1.5 + 0.55 * max(len(outputs), 1))
+    fig = new_figure(6.2, 1.5 + 0.55 * max(len(outputs), 1))
     ax = fig.add_subplot()
     for j, output in enumerate(outputs):
         r, level = mine[output], int(output.split("_")[1])
-        color = _level_color(level, len(outputs) + 2)
+        color = level_color(level, len(outputs) + 2)
         ax.plot([r.low, r.high], [j, j], color=color, linewidth=6, solid_capstyle="butt", alpha=0.6)
         ax.plot([r.nominal], [j], "o", color="black", markersize=4)
         ax.annotate(f"{r.nominal:g} mm, {r.low:g} - {r.high:g}", (0.5 * (r.low + r.high), j), xytext=(0, 7),
@@ -86,10 +86,10 @@ def figure_bands(key: tuple[str, float, float], rows: Sequence[BandRow],
     extra = f"; dE00(0, 15 mm) {delta.nominal:.1f} ({delta.low:.1f} - {delta.high:.1f})" if delta else ""
     percent = next(iter(mine.values()), None)
     span = f"{percent.percentile_low:g} - {percent.percentile_high:g} %" if percent else ""
-    ax.set_title(f"Level lengths and their {span} bands\n{_label(key)}{extra}")
+    ax.set_title(f"Level lengths and their {span} bands\n{figure_label(key)}{extra}")
     if real_lists_mm:
         ax.legend(loc="lower left")
     png, svg = render_figure(fig)
-    return RenderedFigure(f"bands_{_slug(key)}", f"Bands, {_label(key)}",
+    return RenderedFigure(f"bands_{slug(key)}", f"Bands, {figure_label(key)}",
                           "Each level's chosen length at the nominal values (dot) and its band over the plausible "
                           "designs and rooms.", png, svg)

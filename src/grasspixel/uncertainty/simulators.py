@@ -38,7 +38,8 @@ class SweepSimulator:
     cache
         A :class:`grasspixel.render.cache.RenderCache` (default: memory only).
     renderer
-        A :class:`grasspixel.render.Renderer` shared by the sweeps (default: a new one).
+        An engine instance shared by the sweeps (default: a new one of the settings' engine, from the
+        render service's registry).
     """
 
     def __init__(self, baselines: Mapping[tuple, tuple[Configuration, Any]], lengths_mm: Sequence[float],
@@ -70,14 +71,14 @@ class SweepSimulator:
     def lab_series(self, values: Mapping[str, Any], key: tuple) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         from grasspixel.measure.sweep import sweep
         from grasspixel.render.cache import RenderCache
-        from grasspixel.render.engine import Renderer
+        from grasspixel.render.service import RenderService
 
         self.check(list(values))
         if self.cache is None:
             self.cache = RenderCache(enabled=False)
-        if self.renderer is None:
-            self.renderer = Renderer(max_scenes=4)
         configuration = self.configuration(values, key)
+        if self.renderer is None:  # one engine whose loaded scenes every sweep of the study shares
+            self.renderer = RenderService(configuration.settings.engine, max_scenes=4).engine
         start = time.perf_counter()
         result = sweep(configuration.environment, self.baselines[key][1], self.lengths_mm,
                        materials=configuration.materials, design=configuration.design,
@@ -92,7 +93,7 @@ class SweepSimulator:
     def renders_per_simulation(self, key: tuple) -> int:
         """Renders one sweep makes with an empty cache: every length's window parts and the chart's
         patches in their parts (pilot renders for the spp and top-ups not counted)."""
-        from grasspixel.measure.sweep import CHART_PARTS
+        from grasspixel.measure.parts import CHART_PARTS
 
         configuration = self.baselines[key][0]
         settings = configuration.settings
