@@ -278,3 +278,17 @@ def test_the_architecture_page_names_what_exists():
     for name in list(ENGINES) + list(ESTIMATORS):
         assert f"`{name}`" in text, name
     assert (DOC.parent / "figures" / "flow.png").is_file() and (DOC.parent / "figures" / "flow.py").is_file()
+
+
+def test_no_two_classes_share_a_name():
+    """One name, one thing (issue 23: two classes were called ViewpointMeasurement)."""
+    seen: dict[str, str] = {}
+    twice = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.parse(path.read_text(encoding="utf-8")).body:
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                where = str(path.relative_to(PACKAGE))
+                if node.name in seen:
+                    twice.append(f"{node.name}: {seen[node.name]} and {where}")
+                seen.setdefault(node.name, where)
+    assert not twice, "\n".join(twice)

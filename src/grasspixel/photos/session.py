@@ -92,7 +92,7 @@ __all__ = [
     "PhotoSession",
     "DriftSettings",
     "PhotoMeasurement",
-    "ViewpointMeasurement",
+    "PhotoViewpoint",
     "SessionMeasurement",
     "load_session",
     "parse_session",
@@ -756,7 +756,7 @@ def _drift_correction(patches: ChartPatches, reference: ChartPatches | None, dri
 
 
 @dataclass(frozen=True, eq=False)
-class ViewpointMeasurement:
+class PhotoViewpoint:
     """The measured photos of one viewpoint and the two table entries they give."""
 
     spec: ViewpointSpec
@@ -787,7 +787,7 @@ class SessionMeasurement:
     """Every viewpoint of a session, with the warnings the measurement raised."""
 
     session: PhotoSession
-    viewpoints: tuple[ViewpointMeasurement, ...]
+    viewpoints: tuple[PhotoViewpoint, ...]
     warnings: tuple[str, ...] = field(default=())
 
     def lab_series(self) -> list[LabSeries]:
@@ -808,7 +808,7 @@ def measure_viewpoint(
     session: PhotoSession,
     spec: ViewpointSpec,
     on_photo: Callable[[PhotoSpec, NDArray[np.float32], PhotoMeasurement], None] | None = None,
-) -> tuple[ViewpointMeasurement, list[str]]:
+) -> tuple[PhotoViewpoint, list[str]]:
     """Measure one viewpoint (Section 3.3): reference chart first, then every photo corrected to it.
 
     Parameters
@@ -823,7 +823,7 @@ def measure_viewpoint(
     Returns
     -------
     tuple
-        The :class:`ViewpointMeasurement` and a list of warning lines.
+        The :class:`PhotoViewpoint` and a list of warning lines.
     """
     warnings: list[str] = []
     prefix = f"{session.path}: " if session.path is not None else ""
@@ -878,7 +878,7 @@ def measure_viewpoint(
     results = []
     for photo in spec.photos:
         results.append(reference if photo is reference_spec else run(photo, reference.patches))
-    measured = ViewpointMeasurement(spec=spec, photos=tuple(results), reference=reference, gray_card=gray_card)
+    measured = PhotoViewpoint(spec=spec, photos=tuple(results), reference=reference, gray_card=gray_card)
     return measured, warnings
 
 

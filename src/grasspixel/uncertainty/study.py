@@ -42,7 +42,7 @@ from grasspixel.uncertainty.parameters import ParameterRange
 
 __all__ = [
     "DELTA_E_OUTPUT",
-    "Simulator",
+    "StudySimulator",
     "StudySettings",
     "StudyPlan",
     "ViewpointStudy",
@@ -62,7 +62,7 @@ DELTA_E_OUTPUT = "delta_e_ends"
 ViewKey = tuple  # (environment, distance_m, angle_deg)
 
 
-class Simulator(Protocol):
+class StudySimulator(Protocol):
     """What the study needs of a simulator: the Lab series of a viewpoint at given parameter values."""
 
     def lab_series(self, values: Mapping[str, Any], key: ViewKey) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -276,7 +276,7 @@ class ViewpointStudy:
 class _Evaluator:
     """The outputs of one viewpoint at points of the unit cube, each distinct point simulated once."""
 
-    def __init__(self, simulator: Simulator, key: ViewKey, ranges: Mapping[str, ParameterRange],
+    def __init__(self, simulator: StudySimulator, key: ViewKey, ranges: Mapping[str, ParameterRange],
                  settings: StudySettings) -> None:
         self.simulator, self.key, self.ranges, self.settings = simulator, key, dict(ranges), settings
         self.memo: dict[tuple, NDArray[np.float64]] = {}
@@ -360,7 +360,7 @@ def _sobol(evaluate: _Evaluator, names: Sequence[str], outputs: int,
     return stats
 
 
-def study_viewpoint(simulator: Simulator, key: ViewKey, ranges: Mapping[str, ParameterRange],
+def study_viewpoint(simulator: StudySimulator, key: ViewKey, ranges: Mapping[str, ParameterRange],
                     settings: StudySettings | None = None) -> ViewpointStudy:
     """Morris screening, Sobol indices on the few that matter and the bands, at one viewpoint."""
     settings = StudySettings() if settings is None else settings
@@ -387,7 +387,7 @@ def study_viewpoint(simulator: Simulator, key: ViewKey, ranges: Mapping[str, Par
     return study
 
 
-def run_study(simulator: Simulator, keys: Sequence[ViewKey], ranges: Mapping[str, ParameterRange],
+def run_study(simulator: StudySimulator, keys: Sequence[ViewKey], ranges: Mapping[str, ParameterRange],
               settings: StudySettings | None = None,
               progress: Callable[[ViewKey, int, int], None] | None = None) -> list[ViewpointStudy]:
     """:func:`study_viewpoint` at every viewpoint of ``keys``, each with the ranges of the parameters
