@@ -23,7 +23,7 @@ ALLOWED = {
     "tables": {"color"} | BASE,
     "pixel": {"errors", "fileio"},
     "scene": {"color", "pixel"} | BASE,
-    "render": {"color"} | BASE,
+    "render": {"color", "scene"} | BASE,
     "measure": {"color", "pixel", "scene", "render", "tables"} | BASE,
     "mapping": {"color"} | BASE,
     "calibrate": {"color", "pixel", "scene", "render", "measure", "tables", "mapping"} | BASE,

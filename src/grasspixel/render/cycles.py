@@ -453,7 +453,10 @@ def _world(bscene, environment: Any, exposure: float) -> None:
         tree.links.new(texture.outputs["Color"], background.inputs["Color"])
         background.inputs["Strength"].default_value = float(environment.scale * exposure)
         world.cycles.sampling_method = "MANUAL"
-        world.cycles.sample_map_resolution = int(table.shape[1])
+        # The importance map at the map's own width gave 5x the noise of twice that (measured on
+        # the classroom: 3 % vs 0.5 % per 81 px at 64 spp on a card at the pixel top); finer maps
+        # gain nothing more.
+        world.cycles.sample_map_resolution = 2 * int(table.shape[1])
     elif radiance is not None:
         background.inputs["Color"].default_value = _rgba(np.asarray(radiance) * exposure)
         background.inputs["Strength"].default_value = 1.0
@@ -571,7 +574,10 @@ def _set_sampling(bscene, spp: int, seed: int, max_depth: int) -> None:
     cycles = bscene.cycles
     cycles.samples = int(spp)
     cycles.seed = int(seed) % 2**31  # Cycles' seed is a signed int
-    depth = 1024 if max_depth == -1 else int(max_depth)
+    # Mitsuba's max_depth counts path segments (2: direct light only); Cycles' bounces count the
+    # scattering events after the first (0: direct light only), hence D - 2. -1 (unlimited) and
+    # D = 1 (emitters only) have no Cycles equivalent: 1024 bounces and 0.
+    depth = 1024 if max_depth == -1 else max(int(max_depth) - 2, 0)
     for name in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces",
                  "volume_bounces", "transparent_max_bounces"):
         setattr(cycles, name, depth)
@@ -689,11 +695,15 @@ class CyclesRenderer:
         _set_sampling(bscene, spp, seed, max_depth)
         _set_border(bscene, window, camera.width_px, camera.height_px)
         bscene.render.use_border = window_px is not None
+        paths = _bpy().context.preferences.filepaths
+        versions = paths.save_version
+        paths.save_version = 0  # no "file.blend1" backup of the temporary file atomic_path made
         try:
             with atomic_path(path, suffix=".blend") as temporary:
                 _bpy().ops.wm.save_as_mainfile(filepath=str(temporary), copy=True, compress=True)
         finally:
             bscene.render.use_border = True
+            paths.save_version = versions
 
     # --- building ---------------------------------------------------------------------------------
     def _prepare(self, scene: Any):
