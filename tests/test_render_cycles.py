@@ -222,7 +222,9 @@ def test_thin_model_agrees_between_engines_at_7_5_mm_in_the_booth(cycles, mitsub
 @pytest.mark.parametrize("length_mm", [0.0, 7.5, 15.0])
 def test_thin_model_agrees_between_engines(cycles, mitsuba_renderer, room, length_mm):
     scene = _thin_scene(room, length_mm)
-    difference = float(delta_e00(_window_lab(cycles, scene, 64), _window_lab(mitsuba_renderer, scene, 64)))
+    a, b = _window_lab(cycles, scene, 64), _window_lab(mitsuba_renderer, scene, 64)
+    difference = float(delta_e00(a, b))
+    print(f"thin {room} {length_mm} mm: Cycles {a.round(2)} Mitsuba {b.round(2)} dE00 {difference:.3f}")
     assert difference < 1.0
 
 
