@@ -219,9 +219,11 @@ def test_thin_model_agrees_between_engines_at_7_5_mm_in_the_booth(cycles, mitsub
 
 _CLEAR_FRACTION_GAP = pytest.mark.xfail(strict=True, reason=(
     "measured 1.48 dE00 (Cycles 1.5 L* brighter; 6 seeds: median L* 59.6 vs 58.1); with "
-    "thin_green_clear_fraction=0 the engines agree to 0.2 L*: the gap is the green's clear (null) "
-    "fraction, which Cycles' shadow rays cross (transparent shadows) and, most likely, Mitsuba's "
-    "path integrator's shadow rays do not"))
+    "thin_green_clear_fraction=0 the engines agree to 0.2 L*. Two flat cards (a black one of clear "
+    "fraction 0.5 over a diffuse one, 256 spp) agree under a uniform sky (0.2289 / 0.2288) but not "
+    "under the classroom's map (0.223 / 0.157, about 0.2 expected): Mitsuba's blendbsdf with a null "
+    "component under an importance-sampled map, most likely (its MIS with a null lobe is a known "
+    "Mitsuba bias, fixed upstream in mitsuba3 PR 1681); not resolved here"))
 
 
 @pytest.mark.slow
