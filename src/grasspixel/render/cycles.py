@@ -238,7 +238,8 @@ def _bpy():
 def _new_material(name: str):
     bpy = _bpy()
     material = bpy.data.materials.new(name)
-    material.use_nodes = True
+    if material.node_tree is None:  # Blender < 5 (5.0 gives every new material its nodes)
+        material.use_nodes = True
     tree = material.node_tree
     for node in list(tree.nodes):
         if node.bl_idname != "ShaderNodeOutputMaterial":
@@ -433,7 +434,8 @@ def _world(bscene, environment: Any, exposure: float) -> None:
     bpy = _bpy()
     world = bpy.data.worlds.new("grasspixel_world")
     bscene.world = world
-    world.use_nodes = True
+    if world.node_tree is None:  # Blender < 5
+        world.use_nodes = True
     tree = world.node_tree
     background = tree.nodes["Background"]
     radiance = getattr(environment, "radiance_rgb", None)
