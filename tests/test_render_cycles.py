@@ -123,8 +123,10 @@ def test_furnace_the_chart_under_a_uniform_sky_renders_its_reflectance(cycles):
 def test_a_projected_point_lands_on_the_same_pixel_in_both_engines(cycles, mitsuba_renderer):
     """A black card under a white sky: the card's coverage of each pixel is ``1 - value``; the
     coverage's area and centroid must be those of the card's four 3-D corners projected by
-    ``Camera.project`` (a plane's image is the polygon of its projected corners). 16 spp leave a
-    centroid noise of about 0.005 px (measured); a half-pixel or one-pixel shift would be 100x that."""
+    ``Camera.project`` (a plane's image is the polygon of its projected corners). Measured at 16 spp:
+    centroid off by 0.002 px (Cycles) and 0.0002 px (Mitsuba), area by 4e-6 and 2e-5 relative; a
+    quarter-pixel shift (the border's rounding gone wrong) would be 8 times the 0.03 px
+    tolerance, a whole pixel 30 times."""
     scene = _card_scene(uniform(), (0.0, 0.0, 0.0), 0.0)
     corners = scene.camera.project(scene.chart.card_corners_m(), scene.viewpoint, scene.target_m)
     x, y = corners[:, 0], corners[:, 1]
@@ -138,8 +140,9 @@ def test_a_projected_point_lands_on_the_same_pixel_in_both_engines(cycles, mitsu
         ys, xs = np.mgrid[window[1]:window[3], window[0]:window[2]] + 0.5
         total = coverage.sum()
         assert abs(total - abs(area)) < 2e-4 * abs(area), (renderer, total, area)
-        assert abs((coverage * xs).sum() / total - cx) < 0.03, renderer
-        assert abs((coverage * ys).sum() / total - cy) < 0.03, renderer
+        error = ((coverage * xs).sum() / total - cx, (coverage * ys).sum() / total - cy)
+        print(type(renderer).__name__, "area", total / abs(area) - 1.0, "centroid error px", error)
+        assert max(abs(e) for e in error) < 0.03, (renderer, error)
 
 
 def _top_card(environment, spp, renderer, seed=0):
@@ -171,6 +174,15 @@ def test_booth_with_its_walls_both_engines_agree_on_the_pixel_top(cycles, mitsub
     b = _top_card(booth, 64, mitsuba_renderer)
     assert 1.0 < b < 1.2
     assert abs(a - b) < 0.01 * b
+
+
+def test_hdri_white_card_on_the_pixel_top_renders_one(cycles, mitsuba_renderer):
+    """The environment map's absolute scale: the classroom is scaled to its horizontal illuminance at
+    the pixel top, so a white card lying there renders luminance 1 in both engines. Seed-to-seed
+    standard deviation at 64 spp (6 seeds): 0.005 (Cycles), about 0.008 (Mitsuba); tolerance 0.03."""
+    for renderer in (cycles, mitsuba_renderer):
+        value = np.mean([_top_card(classroom(), 64, renderer, seed=seed) for seed in (0, 1)])
+        assert abs(value - 1.0) < 0.03, (renderer, value)
 
 
 @pytest.mark.parametrize("room", ["iso3664", "classroom"])
