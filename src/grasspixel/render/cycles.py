@@ -46,9 +46,11 @@ scenes at every switch: use one per process.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -595,6 +597,26 @@ def _set_border(bscene, window: tuple[int, int, int, int], width: int, height: i
     render.border_max_y = min(1.0, (height - y0 + _BORDER_INSET_PX) / height)
 
 
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence Blender's per-render progress lines ("Fra:1 Mem: ...", "Saved: ...") on file
+    descriptor 1 (they come from C, so ``sys.stdout`` cannot catch them); errors go to stderr."""
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no file descriptor 1 (embedded interpreters): leave it alone
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def _geometry_key(description: dict) -> str:
     """``describe()`` without the materials (what a rebuild of the scene depends on)."""
     return json.dumps({k: v for k, v in description.items() if k != "materials"}, sort_keys=True, default=repr)
@@ -672,7 +694,8 @@ class CyclesRenderer:
         _set_border(bscene, window, camera.width_px, camera.height_px)
         output = Path(bscene.render.filepath)
         start = time.perf_counter()
-        _bpy().ops.render.render(write_still=True)
+        with _quiet_stdout():
+            _bpy().ops.render.render(write_still=True)
         self.render_seconds += time.perf_counter() - start
         self.renders += 1
         image = read_exr(output)[..., :3].astype(np.float32)
