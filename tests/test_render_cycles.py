@@ -168,11 +168,13 @@ def test_booth_white_card_on_the_pixel_top_renders_one(cycles, mitsuba_renderer)
 
 
 def test_booth_with_its_walls_both_engines_agree_on_the_pixel_top(cycles, mitsuba_renderer):
-    """With the gray walls the card gets interreflections too; both engines see the same."""
+    """With the gray walls the card gets interreflections too (0.1 %: 1.0011 with Mitsuba at 256 spp,
+    1.0007 with Cycles); both engines see the same. Their depth steps agree as well (Mitsuba's
+    depth 2 / 3 / 4 / 16: 0.9998 / 1.0002 / 1.0011 / 1.0011; Cycles: 0.9993 / 0.9996 / 1.0006 / 1.0007)."""
     booth = iso3664_booth()
     a = _top_card(booth, 64, cycles)
     b = _top_card(booth, 64, mitsuba_renderer)
-    assert 1.0 < b < 1.2
+    assert 0.99 < b < 1.02
     assert abs(a - b) < 0.01 * b
 
 
