@@ -62,7 +62,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasspixel.errors import InputError, RenderError
-from grasspixel.render.engine import _check_sampling, validate_window
+from grasspixel.render.engine import check_sampling, validate_window
 from grasspixel.render.output import read_exr
 
 __all__ = [
@@ -472,14 +472,14 @@ def _world(bscene, environment: Any, exposure: float) -> None:
 
 def _booth(environment: Any, exposure: float, frame: Any) -> None:
     """The ISO 3664 booth's walls and lamps (the rectangles of ``Iso3664Booth.to_mitsuba``)."""
-    from grasspixel.scene.lighting import _rectangle_frame
+    from grasspixel.scene.lighting import rectangle_frame
 
     gray = _diffuse_material("booth_wall", [environment.wall_reflectance] * 3)
-    for key, matrix in environment._room_rectangles().items():
+    for key, matrix in environment.room_rectangles().items():
         _rectangle(key, frame.matrix(matrix), gray)
     lamp = _lamp_material("booth_lamp", np.asarray(environment.lamp_radiance_acescg) * exposure)
-    for i, (center, u, v) in enumerate(environment._lamp_frames()):
-        _rectangle(f"booth_lamp_{i}", frame.matrix(_rectangle_frame(center, u, v)), lamp)
+    for i, (center, u, v) in enumerate(environment.lamp_frames()):
+        _rectangle(f"booth_lamp_{i}", frame.matrix(rectangle_frame(center, u, v)), lamp)
 
 
 def _chart(board: Any, frame: Any) -> None:
@@ -686,7 +686,7 @@ class CyclesRenderer:
     def render_window(self, scene: Any, window_px: Sequence[int] | None, spp: int, seed: int = 0,
                       max_depth: int = 64) -> NDArray[np.float32]:
         """Render one window ``(x0, y0, x1, y1)`` of the full frame: (y1-y0, x1-x0, 3) linear ACEScg."""
-        _check_sampling(spp, seed, max_depth)
+        check_sampling(spp, seed, max_depth)
         camera = scene.camera
         window = validate_window(window_px, camera.width_px, camera.height_px)
         bscene = self._prepare(scene)
@@ -713,7 +713,7 @@ class CyclesRenderer:
         """
         from grasspixel.fileio import atomic_path
 
-        _check_sampling(spp, seed, max_depth)
+        check_sampling(spp, seed, max_depth)
         camera = scene.camera
         window = validate_window(window_px, camera.width_px, camera.height_px)
         bscene = self._prepare(scene)

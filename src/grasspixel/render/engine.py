@@ -154,7 +154,8 @@ def validate_window(
     return (x0, y0, x1, y1)
 
 
-def _check_sampling(spp: int, seed: int, max_depth: int) -> None:
+def check_sampling(spp: int, seed: int, max_depth: int) -> None:
+    """Refuse a sampling no engine can render: spp >= 1, a 32-bit seed, depth >= 1 or -1 (every engine's rule)."""
     if int(spp) != spp or spp < 1:
         raise InputError(f"spp: samples per pixel must be an integer >= 1, got {spp!r}")
     if int(seed) != seed or not 0 <= seed < 2**32:
@@ -419,7 +420,7 @@ class Renderer:
                 max_depth: int) -> tuple[Any, Any, tuple[int, int, int, int]]:
         """Load or update the Mitsuba scene for ``scene``; return (mi scene, sensor, window)."""
         ensure_mitsuba(self.variant)
-        _check_sampling(spp, seed, max_depth)
+        check_sampling(spp, seed, max_depth)
         fast = self._prepare_fast(scene, window_px, spp, seed, max_depth)
         if fast is not None:
             return fast
@@ -567,7 +568,7 @@ class Renderer:
 
         mi = ensure_mitsuba(self.variant)
         pixels = np.asarray(pixels_xy, dtype=np.int64).reshape(-1, 2)
-        _check_sampling(spp, seed, max_depth)
+        check_sampling(spp, seed, max_depth)
         mi_scene, sensor, (x0, y0, x1, y1) = self.prepare(scene, window_px, spp, seed, max_depth)
         if len(pixels) and not (np.all((pixels[:, 0] >= x0) & (pixels[:, 0] < x1))
                                 and np.all((pixels[:, 1] >= y0) & (pixels[:, 1] < y1))):

@@ -356,7 +356,7 @@ class UniformEnvironment(Environment):
         return {"type": "uniform", "name": self.name, "radiance_rgb": list(self.radiance_rgb)}
 
 
-def _rectangle_frame(center, u_half, v_half) -> NDArray[np.float64]:
+def rectangle_frame(center, u_half, v_half) -> NDArray[np.float64]:
     """4 x 4 to_world of Mitsuba's ``rectangle`` ([-1, 1]^2, normal +z) spanning the given axes."""
     normal = np.cross(u_half, v_half)
     matrix = np.eye(4)
@@ -421,7 +421,8 @@ class Iso3664Booth(Environment):
         z = np.full_like(a, self.pixel_top_height_m + self.lamp_height_above_top_m)
         return np.stack([self.lamp_distance_m * np.cos(a), self.lamp_distance_m * np.sin(a), z], 1)
 
-    def _lamp_frames(self) -> list[tuple[NDArray, NDArray, NDArray]]:
+    def lamp_frames(self) -> list[tuple[NDArray, NDArray, NDArray]]:
+        """(centre, u half-axis, v half-axis) of each lamp's emitting face (m), facing the pixel top."""
         frames = []
         for center in self.lamp_centers_m():
             normal = self.pixel_top_m - center
@@ -438,7 +439,7 @@ class Iso3664Booth(Environment):
     def lamp_polygons_m(self) -> list[NDArray[np.float64]]:
         """Each lamp's four corners (counter-clockwise seen from its emitting side)."""
         return [
-            np.array([c - u - v, c + u - v, c + u + v, c - u + v]) for c, u, v in self._lamp_frames()
+            np.array([c - u - v, c + u - v, c + u + v, c - u + v]) for c, u, v in self.lamp_frames()
         ]
 
     def _illuminance_per_luminance(self, point_m, normal) -> float:
@@ -472,18 +473,19 @@ class Iso3664Booth(Environment):
         p = np.asarray(point_m, dtype=np.float64).reshape(3)
         return bool(np.all(p > np.asarray(self.room_min_m)) and np.all(p < np.asarray(self.room_max_m)))
 
-    def _room_rectangles(self) -> dict[str, NDArray[np.float64]]:
+    def room_rectangles(self) -> dict[str, NDArray[np.float64]]:
+        """The room's six walls as rectangle to_world matrices (m), each normal pointing into the room."""
         lo, hi = np.asarray(self.room_min_m, float), np.asarray(self.room_max_m, float)
         c, h = (lo + hi) / 2.0, (hi - lo) / 2.0
         ex, ey, ez = np.eye(3)
         # Each face's normal points into the room (u x v = inward normal).
         return {
-            "booth_floor": _rectangle_frame([c[0], c[1], lo[2]], ex * h[0], ey * h[1]),
-            "booth_ceiling": _rectangle_frame([c[0], c[1], hi[2]], ey * h[1], ex * h[0]),
-            "booth_wall_xmin": _rectangle_frame([lo[0], c[1], c[2]], ey * h[1], ez * h[2]),
-            "booth_wall_xmax": _rectangle_frame([hi[0], c[1], c[2]], ez * h[2], ey * h[1]),
-            "booth_wall_ymin": _rectangle_frame([c[0], lo[1], c[2]], ez * h[2], ex * h[0]),
-            "booth_wall_ymax": _rectangle_frame([c[0], hi[1], c[2]], ex * h[0], ez * h[2]),
+            "booth_floor": rectangle_frame([c[0], c[1], lo[2]], ex * h[0], ey * h[1]),
+            "booth_ceiling": rectangle_frame([c[0], c[1], hi[2]], ey * h[1], ex * h[0]),
+            "booth_wall_xmin": rectangle_frame([lo[0], c[1], c[2]], ey * h[1], ez * h[2]),
+            "booth_wall_xmax": rectangle_frame([hi[0], c[1], c[2]], ez * h[2], ey * h[1]),
+            "booth_wall_ymin": rectangle_frame([c[0], lo[1], c[2]], ez * h[2], ex * h[0]),
+            "booth_wall_ymax": rectangle_frame([c[0], hi[1], c[2]], ex * h[0], ez * h[2]),
         }
 
     def to_mitsuba(self, scale: float = 1.0, frame: SceneFrame | None = None) -> dict[str, dict]:
@@ -491,13 +493,13 @@ class Iso3664Booth(Environment):
         frame = frame or IDENTITY_FRAME
         gray = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [self.wall_reflectance] * 3}}
         entries: dict[str, dict] = {}
-        for key, matrix in self._room_rectangles().items():
+        for key, matrix in self.room_rectangles().items():
             entries[key] = {"type": "rectangle", "to_world": transform(frame.matrix(matrix)), "bsdf": gray}
         radiance = (self.lamp_radiance_acescg * float(scale)).tolist()
-        for i, (center, u, v) in enumerate(self._lamp_frames()):
+        for i, (center, u, v) in enumerate(self.lamp_frames()):
             entries[f"booth_lamp_{i}"] = {
                 "type": "rectangle",
-                "to_world": transform(frame.matrix(_rectangle_frame(center, u, v))),
+                "to_world": transform(frame.matrix(rectangle_frame(center, u, v))),
                 "emitter": {"type": "area", "radiance": {"type": "rgb", "value": radiance}},
                 # The housing seen from behind: black.
                 "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.02] * 3}},
