@@ -683,15 +683,21 @@ class CyclesRenderer:
             return False
         return _bpy().context.scene.get(_BUILD_PROPERTY) == self._token
 
-    def render_window(self, scene: Any, window_px: Sequence[int] | None, spp: int, seed: int = 0,
-                      max_depth: int = 64) -> NDArray[np.float32]:
-        """Render one window ``(x0, y0, x1, y1)`` of the full frame: (y1-y0, x1-x0, 3) linear ACEScg."""
+    def _set_up(self, scene: Any, window_px: Sequence[int] | None, spp: int, seed: int,
+                max_depth: int) -> tuple[Any, tuple[int, int, int, int]]:
+        """The Blender scene of ``scene`` with its sampling and border set for one window."""
         check_sampling(spp, seed, max_depth)
         camera = scene.camera
         window = validate_window(window_px, camera.width_px, camera.height_px)
         bscene = self._prepare(scene)
         _set_sampling(bscene, spp, seed, max_depth)
         _set_border(bscene, window, camera.width_px, camera.height_px)
+        return bscene, window
+
+    def render_window(self, scene: Any, window_px: Sequence[int] | None, spp: int, seed: int = 0,
+                      max_depth: int = 64) -> NDArray[np.float32]:
+        """Render one window ``(x0, y0, x1, y1)`` of the full frame: (y1-y0, x1-x0, 3) linear ACEScg."""
+        bscene, window = self._set_up(scene, window_px, spp, seed, max_depth)
         output = Path(bscene.render.filepath)
         start = time.perf_counter()
         with _quiet_stdout():
@@ -713,12 +719,7 @@ class CyclesRenderer:
         """
         from grasspixel.fileio import atomic_path
 
-        check_sampling(spp, seed, max_depth)
-        camera = scene.camera
-        window = validate_window(window_px, camera.width_px, camera.height_px)
-        bscene = self._prepare(scene)
-        _set_sampling(bscene, spp, seed, max_depth)
-        _set_border(bscene, window, camera.width_px, camera.height_px)
+        bscene, _ = self._set_up(scene, window_px, spp, seed, max_depth)
         bscene.render.use_border = window_px is not None
         paths = _bpy().context.preferences.filepaths
         versions = paths.save_version
