@@ -143,9 +143,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "exit, without running it")
     add_progress_option(parser)
     from grasspixel.commands.render import add_engine_argument
-    from grasspixel.commands.run import add_cluster_arguments
+    from grasspixel.commands.run import add_cluster_arguments, add_plan_only_option
 
     add_engine_argument(parser, default=None)
+    add_plan_only_option(parser)
     add_cluster_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -153,7 +154,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from grasspixel.commands.run import check_output_locations, cluster_settings, print_summary
+    from grasspixel.commands.run import check_output_locations, cluster_settings, print_plan, print_summary
     from grasspixel.experiment import parse_experiment
     from grasspixel.experiment.records import SYNTHETIC_NOTICE
     from grasspixel.experiment.runner import run_experiment
@@ -166,6 +167,9 @@ def run(args: argparse.Namespace) -> int:
     if args.engine is not None:
         data.setdefault("render", {})["engine"] = args.engine
     config = parse_experiment(data, Path.cwd(), default_name=data["experiment"]["name"])
+    if args.plan_only:
+        print_plan(config, args.cache)
+        return 0
     check_output_locations(args.out if args.out is not None else config.output, args.cache)
     console = Console(stderr=True)
     console.print(f"grasspixel demo{' --quick' if args.quick else ''}: the paper's experiment on its digital twin "

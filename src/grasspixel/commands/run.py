@@ -8,7 +8,7 @@ from pathlib import Path
 from grasspixel.commands._options import add_progress_option
 
 __all__ = ["register", "run", "print_summary", "check_output_locations", "add_cluster_arguments",
-           "cluster_settings"]
+           "cluster_settings", "add_plan_only_option", "print_plan"]
 
 
 def check_output_locations(out: Path, cache: Path | None, out_option: str = "--out") -> None:
@@ -18,6 +18,20 @@ def check_output_locations(out: Path, cache: Path | None, out_option: str = "--o
 
     check_writable_dir(out, out_option)
     check_writable_dir(cache if cache is not None else default_cache_dir(), "--cache")
+
+
+def add_plan_only_option(parser: argparse.ArgumentParser) -> None:
+    """``--plan-only``: print the plan (renders, how many are cached, the time) and exit."""
+    parser.add_argument("--plan-only", action="store_true",
+                        help="print the plan (renders, how many are in the render cache, the time) and exit")
+
+
+def print_plan(config, cache: Path | None) -> None:
+    """The plan a run of ``config`` would print first, counted against the render cache ``cache``."""
+    from grasspixel.experiment.plan import make_plan
+    from grasspixel.render.cache import RenderCache
+
+    print(make_plan(config, RenderCache(cache)).describe())
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,6 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     from grasspixel.commands.render import add_engine_argument
 
     add_engine_argument(parser, default=None)
+    add_plan_only_option(parser)
     parser.add_argument("--closeups", action="store_true",
                         help="also render close-ups of the pixel into closeups/ ([report] closeups = true; "
                         "its closeup_* keys set lengths, size and spp)")
@@ -115,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, closeups=True)
     if args.engine is not None:
         config = dataclasses.replace(config, engine=args.engine)
+    if args.plan_only:
+        print_plan(config, args.cache)
+        return 0
     check_output_locations(args.out if args.out is not None else config.output, args.cache,
                            "--out" if args.out is not None else "experiment.output")
     console = Console(stderr=True)

@@ -60,6 +60,7 @@ class RunPlan:
     cached: int
     estimate_s: float
     from_journal: bool
+    stopped: bool = False  # counted from a run stopped before its end (its renders so far) and estimated
 
     @property
     def to_render(self) -> int:
@@ -73,7 +74,9 @@ class RunPlan:
         >>> RunPlan(2, 11, 120, 30, 95.0, True).describe()
         'plan: 2 viewpoint(s) x 11 lengths: 120 renders, 30 of them in the render cache, 90 to do, about 1.6 min (from the last run of this experiment)'
         """
-        source = "from the last run of this experiment" if self.from_journal else "first run: counts and time estimated"
+        source = ("from the last run of this experiment" if self.from_journal else
+                  "counted from a stopped run, the rest estimated" if self.stopped else
+                  "first run: counts and time estimated")
         approx = "" if self.from_journal else "about "
         return (f"plan: {self.viewpoints} viewpoint(s) x {self.lengths} lengths: {approx}{self.renders} renders, "
                 f"{self.cached} of them in the render cache, {self.to_render} to do, about "
@@ -82,7 +85,7 @@ class RunPlan:
     def as_dict(self) -> dict[str, Any]:
         return {"viewpoints": self.viewpoints, "lengths": self.lengths, "renders": self.renders,
                 "cached": self.cached, "to_render": self.to_render, "estimate_s": round(self.estimate_s, 1),
-                "from_journal": self.from_journal}
+                "from_journal": self.from_journal, "stopped": self.stopped}
 
 
 def _duration(seconds: float) -> str:
@@ -132,17 +135,20 @@ def make_plan(config: Any, cache: Any) -> RunPlan:
     """The plan of running ``config`` with ``cache`` (see the module docstring)."""
     views = len(config.environments) * len(config.viewpoints)
     journal = _read_journal(_journal_path(cache, config))
-    if journal is not None:
-        keys = journal["keys"]
-        cached = sum(1 for key in set(keys) if cache.has(key))
-        unique = len(set(keys))
-        per_render = journal["render_s"] / max(1, journal["renders"]) if journal["renders"] else 0.0
-        estimate = (unique - cached) * per_render
-        return RunPlan(views, len(config.lengths_mm), unique, cached, estimate, True)
     renders, samples = _estimated_renders(config)
     cores = max(1, os.cpu_count() or 1)
     estimate = samples * SECONDS_PER_SAMPLE.get(config.material_model, max(SECONDS_PER_SAMPLE.values())) / cores
-    return RunPlan(views, len(config.lengths_mm), renders, 0, estimate, False)
+    if journal is None:
+        return RunPlan(views, len(config.lengths_mm), renders, 0, estimate, False)
+    keys = set(journal["keys"])
+    cached = sum(1 for key in keys if cache.has(key))
+    per_render = journal["render_s"] / max(1, journal["renders"]) if journal["renders"] else 0.0
+    if journal["finished"]:
+        return RunPlan(views, len(config.lengths_mm), len(keys), cached, (len(keys) - cached) * per_render, True)
+    # a stopped run: what it asked for is counted (and what of it is cached), the rest estimated
+    total = max(renders, len(keys))
+    seconds = (total - cached) * per_render if per_render else estimate * (total - cached) / max(1, total)
+    return RunPlan(views, len(config.lengths_mm), total, cached, seconds, False, stopped=True)
 
 
 def _read_journal(path: Path) -> dict[str, Any] | None:
@@ -155,11 +161,13 @@ def _read_journal(path: Path) -> dict[str, Any] | None:
         return None
     data.setdefault("renders", 0)
     data.setdefault("render_s", 0.0)
+    data.setdefault("finished", True)  # journals before the key existed were written at a run's end
     return data
 
 
-def record_run(config: Any, cache: Any, wall_s: float) -> Path | None:
-    """Write the journal of a finished run (the keys it asked for, its renders and wall time).
+def record_run(config: Any, cache: Any, wall_s: float, finished: bool = True) -> Path | None:
+    """Write the journal of a run (the keys it asked for, its renders and wall time); ``finished``
+    False for a run stopped before its end (Ctrl-C), whose keys are only those it got to.
 
     A journal that cannot be written (a read-only cache folder) is skipped: it only improves the
     next plan.
@@ -175,6 +183,6 @@ def record_run(config: Any, cache: Any, wall_s: float) -> Path | None:
     try:
         return write_json(path, {"experiment": config.name, "keys": keys, "renders": renders,
                                  "render_s": render_s if renders else 0.0,
-                                 "cache_hits": int(cache.stats.hits)})
+                                 "cache_hits": int(cache.stats.hits), "finished": bool(finished)})
     except OSError:
         return None

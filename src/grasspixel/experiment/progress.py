@@ -58,11 +58,14 @@ class RunProgress:
 
 
 @contextlib.contextmanager
-def interrupt_message(console: Any, command_hint: str) -> Iterator[None]:
-    """Say, after Ctrl-C, that finished renders are cached and how to resume."""
+def interrupt_message(console: Any, command_hint: str, on_interrupt: Any = None) -> Iterator[None]:
+    """Say, after Ctrl-C, that finished renders are cached and how to resume; ``on_interrupt()`` first
+    (the runner records what the stopped run asked for, so that the next plan counts its renders)."""
     try:
         yield
     except KeyboardInterrupt:
+        if on_interrupt is not None:
+            on_interrupt()
         console.print(f"[yellow]interrupted.[/] Finished renders are cached; run `{command_hint}` again to "
                       "resume where it stopped.")
         raise

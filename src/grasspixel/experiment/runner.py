@@ -351,7 +351,9 @@ class ExperimentChain:
         ``cluster`` (:class:`grasspixel.experiment.distributed.ClusterSettings`) steps 1-3 run on
         Dask workers (:meth:`run_on_cluster`). The run is the list of its steps."""
         state, console = self.start(out_dir, cache_dir, console, progress, cluster)
-        with interrupt_message(console, command_hint), state.progress:
+        stopped = lambda: record_run(self.config, state.cache, time.perf_counter() - state.started_wall_s,  # noqa: E731
+                                     finished=False)
+        with interrupt_message(console, command_hint, stopped), state.progress:
             if cluster is not None and cluster.distributed:
                 reference, calibration, sweeps = self.run_on_cluster(state, cluster, console)
             else:
