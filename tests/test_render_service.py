@@ -104,3 +104,20 @@ def test_the_measurement_renders_with_the_settings_engine():
     x0, y0, x1, y1 = measurement.window_px()
     assert len(parts) == 2 and parts[0].shape == (y1 - y0, x1 - x0, 3) and np.all(np.isfinite(parts[0]))
     assert 0.02 < float(np.mean(parts)) < 1.0  # a lit pixel at the booth's exposure, not black, not blown
+
+
+def test_cycles_renders_the_media_models_at_its_own_depth():
+    """The depth rule knows the engine: Cycles' random walk needs no media depth of 1024 (an explicit
+    depth and the quality's still win)."""
+    from grasspixel.measure.measurement import MeasurementSettings
+    from grasspixel.pixel import GrassPixelDesign
+    from grasspixel.scene import GrassMaterials, Viewpoint, build_scene, environment_from_name
+
+    scene = build_scene(GrassPixelDesign(), 0.0, Viewpoint(3.0, 0.0), environment_from_name("iso3664"),
+                        GrassMaterials(model="subsurface"))
+    assert MeasurementSettings().depth_for(scene) == 1024
+    assert MeasurementSettings(engine="cycles").depth_for(scene) == 64
+    assert MeasurementSettings(engine="cycles", max_depth=200).depth_for(scene) == 200
+    thin = scene.with_materials(GrassMaterials(model="thin"))
+    assert MeasurementSettings(engine="cycles").depth_for(thin) == MeasurementSettings().depth_for(thin)
+    assert MeasurementSettings(engine="cycles").depth_for(scene.chart_scene()) == 32

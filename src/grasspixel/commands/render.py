@@ -201,7 +201,7 @@ def _render_and_write(args: argparse.Namespace, scene, quality, jobs, exposure, 
     from grasspixel.render.service import RenderService, path_depth
 
     service = RenderService(args.engine)
-    depth = path_depth(scene, args.max_depth, quality.max_depth)
+    depth = path_depth(scene, args.max_depth, quality.max_depth, args.engine)
     images, record = {}, []
     for name, window in jobs:
         size = window or service.frame_window(scene)

@@ -158,7 +158,7 @@ class MeasurementSettings:
     def depth_for(self, scene: Any) -> int:
         """The path depth of ``scene``: explicit, else the quality's, else the scene's own
         (:func:`grasspixel.render.service.path_depth`, the one rule)."""
-        return path_depth(scene, self.max_depth, self.quality.max_depth)
+        return path_depth(scene, self.max_depth, self.quality.max_depth, self.engine)
 
     @property
     def estimator_object(self) -> Any:

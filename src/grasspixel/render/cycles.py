@@ -726,7 +726,8 @@ class CyclesRenderer:
         paths.save_version = 0  # no "file.blend1" backup of the temporary file atomic_path made
         try:
             with atomic_path(path, suffix=".blend") as temporary:
-                _bpy().ops.wm.save_as_mainfile(filepath=str(temporary), copy=True, compress=True)
+                with _quiet_stdout():  # Blender's "Info: Saved copy as ..." line
+                    _bpy().ops.wm.save_as_mainfile(filepath=str(temporary), copy=True, compress=True)
         finally:
             bscene.render.use_border = True
             paths.save_version = versions

@@ -39,6 +39,7 @@ __all__ = [
     "validate_engine",
     "engine_class",
     "path_depth",
+    "ENGINE_MODEL_DEPTHS",
     "RenderService",
 ]
 
@@ -53,6 +54,13 @@ DEFAULT_ENGINE = "mitsuba"
 
 #: Path depth of a scene that states none (what :data:`grasspixel.render.engine.DEFAULT_MAX_DEPTH` is).
 _FALLBACK_DEPTH = 64
+#: Path depth of a material model on an engine that needs another than the model's own
+#: (:data:`grasspixel.scene.materials.MODEL_PATH_DEPTHS`, Mitsuba's media: 1024). Cycles walks a
+#: blade's sub-surface scattering as one random walk per bounce, so it does not need the media's
+#: hundreds of scattering events as path segments: 62 bounces gave the same window Lab as 1022
+#: within noise, 1.7 x faster (docs/cycles.md, ``bench/render_cycles.py --max-depth 64``; booth,
+#: 1 m, 0 deg). Plausible range 32 - 1024; below about 16 the grass darkens.
+ENGINE_MODEL_DEPTHS: dict[str, dict[str, int]] = {"cycles": {"subsurface": 64, "refractive": 64}}
 
 
 def validate_engine(name: Any, key: str = "engine") -> str:
@@ -86,11 +94,13 @@ def engine_class(name: str) -> type:
     return getattr(module, class_name)
 
 
-def path_depth(scene: Any, max_depth: int | None = None, quality_max_depth: int | None = None) -> int:
+def path_depth(scene: Any, max_depth: int | None = None, quality_max_depth: int | None = None,
+               engine: str = DEFAULT_ENGINE) -> int:
     """The path depth a render of ``scene`` uses: the one rule of the package.
 
     An explicit ``max_depth`` wins; else the quality preset's depth (``quality_max_depth``); else the
-    scene's own ``default_max_depth`` (the depth its materials converge at,
+    engine's depth for the scene's material model (:data:`ENGINE_MODEL_DEPTHS`); else the scene's own
+    ``default_max_depth`` (the depth its materials converge at,
     :data:`grasspixel.scene.materials.MODEL_PATH_DEPTHS`); else 64.
 
     Examples
@@ -99,11 +109,20 @@ def path_depth(scene: Any, max_depth: int | None = None, quality_max_depth: int 
     ...     default_max_depth = 32
     >>> path_depth(Scene()), path_depth(Scene(), quality_max_depth=8), path_depth(Scene(), 4, 8)
     (32, 8, 4)
+    >>> from grasspixel.pixel import GrassPixelDesign
+    >>> from grasspixel.scene import Viewpoint, build_scene, environment_from_name
+    >>> pixel = build_scene(GrassPixelDesign(), 0.0, Viewpoint(3.0, 0.0), environment_from_name("iso3664"))
+    >>> path_depth(pixel), path_depth(pixel, engine="cycles")
+    (1024, 64)
     """
     if max_depth is not None:
         return int(max_depth)
     if quality_max_depth is not None:
         return int(quality_max_depth)
+    materials = getattr(scene, "materials", None) if getattr(scene, "has_pixel", False) else None
+    model = getattr(materials, "model", None)
+    if model in ENGINE_MODEL_DEPTHS.get(engine, {}):
+        return ENGINE_MODEL_DEPTHS[engine][model]
     return int(getattr(scene, "default_max_depth", _FALLBACK_DEPTH))
 
 
@@ -204,7 +223,7 @@ class RenderService:
         the cache. ``max_depth`` None: the scene's own depth (:func:`path_depth`).
         """
         window = self.frame_window(scene) if window_px is None else tuple(int(v) for v in window_px)
-        depth = path_depth(scene, max_depth)
+        depth = path_depth(scene, max_depth, engine=self.engine_name)
         key = self.key(scene.describe(), None if window_px is None else window, spp, seed, depth)
 
         def render() -> NDArray[np.float32]:
@@ -231,7 +250,7 @@ class RenderService:
         if len(pixels) == 0:
             return np.zeros((0, 3), dtype=np.float32)
         window = tuple(int(v) for v in window_px)
-        depth = path_depth(scene, max_depth)
+        depth = path_depth(scene, max_depth, engine=self.engine_name)
         listed = {"scene": scene.describe(), "pixels_sha256": hashlib.sha256(pixels.tobytes()).hexdigest(),
                   "render": "render_pixels"}
         key = self.key(listed, window, spp, seed, depth)
