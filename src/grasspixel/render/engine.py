@@ -301,6 +301,9 @@ class Renderer:
         of loading a new sensor (avoids a kernel compilation per window position; see ``_sensor``).
     """
 
+    #: The name in :data:`grasspixel.render.service.ENGINES`.
+    name = "mitsuba"
+
     def __init__(self, max_scenes: int = 4, variant: str | None = None,
                  rr_depth: int | str = "max_depth", reuse_sensors: bool = True) -> None:
         if not (rr_depth in ("max_depth", "scene") or (isinstance(rr_depth, int) and rr_depth >= 1)):
@@ -312,6 +315,14 @@ class Renderer:
         self.stats = RenderStats()
         self._cache: OrderedDict[str, _Entry] = OrderedDict()
         self._sensors: OrderedDict[str, tuple[Any, Any, int, int]] = OrderedDict()
+
+    def version_tag(self) -> str:
+        """What of this engine determines its noise, for the cache key: the Mitsuba variant (the
+        keys of every render cache written before the render service had engines)."""
+        from grasspixel.render.backend import active_variant
+
+        ensure_mitsuba(self.variant)
+        return str(active_variant())
 
     def clear(self) -> None:
         """Forget every loaded scene and sensor."""

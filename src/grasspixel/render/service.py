@@ -180,13 +180,8 @@ class RenderService:
         return self.engine.stats
 
     def engine_tag(self) -> str:
-        """What of the engine determines its noise, for the cache key (the Mitsuba variant, or the
-        other engine's version and device)."""
-        if self.engine_name == "mitsuba":
-            from grasspixel.render.backend import active_variant, ensure_mitsuba
-
-            ensure_mitsuba(self.variant)
-            return str(active_variant())
+        """What of the engine determines its noise, for the cache key (the Mitsuba variant; Cycles'
+        version, device and sub-surface reading)."""
         return str(self.engine.version_tag())
 
     def clear(self) -> None:
