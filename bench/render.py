@@ -50,6 +50,18 @@ def _parse_viewpoints(text: str):
     return pairs
 
 
+def render_chart_patches(chart_scene, spp: int, seed: int, depth: int, renderer) -> np.ndarray:
+    """Patch means (n, 3) of the chart from renders of the patches' sampled inner parts only (the
+    measurement's crops, :func:`grasspixel.measure.parts.chart_patch_crops`), with this engine."""
+    from grasspixel.measure.parts import chart_patch_crops
+
+    means = []
+    for crop, (x0, y0, x1, y1) in chart_patch_crops(chart_scene):
+        image = renderer.render_window(chart_scene, crop, spp, seed, depth)
+        means.append(image[y0 - crop[1]:y1 - crop[1], x0 - crop[0]:x1 - crop[0]].reshape(-1, 3).mean(axis=0))
+    return np.array(means, dtype=np.float64)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="3 viewpoints, ISO room, no sweep")
@@ -71,8 +83,11 @@ def main(argv=None) -> int:
     from grasspixel.render import active_variant, ensure_mitsuba
     from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX, Renderer
     from grasspixel.render.quality import chart_spp, estimate_noise_de00, get_quality, noise_constant, window_pixels
-    from grasspixel.measure.sweep import (DEFAULT_LENGTHS_MM, TIFF_CLIP, corrected_window_lab, parse_lengths,
-                                         patch_windows, render_chart_patches, sweep)
+    from grasspixel.measure.estimators import TIFF_CLIP, corrected_window_lab
+    from grasspixel.measure.measurement import DEFAULT_LENGTHS_MM
+    from grasspixel.measure.parts import patch_windows
+    from grasspixel.measure.sweep import sweep
+    from grasspixel.validation import read_lengths_mm
     from grasspixel.scene import PAPER_VIEWPOINTS, GrassMaterials, Viewpoint, build_chart_scene, build_scene, environment_from_name
 
     ensure_mitsuba()
@@ -216,7 +231,7 @@ def main(argv=None) -> int:
     if do_sweep:
         viewpoint = viewpoints[0]
         t0 = time.perf_counter()
-        sweep_lengths = parse_lengths(args.sweep_lengths, design.max_green_length_mm)
+        sweep_lengths = read_lengths_mm(args.sweep_lengths, "--sweep-lengths", max_length_mm=design.max_green_length_mm)
         res = sweep(rooms[0], viewpoint, sweep_lengths, materials=materials, quality=quality,
                     spp=args.sweep_spp, seed=1, chart_image_spp=0, renderer=Renderer())
         result["sweep"] = {"room": rooms[0], "distance_m": viewpoint.distance_m, "angle_deg": viewpoint.angle_deg,
