@@ -306,7 +306,7 @@ def run_setting(room: str, model: str, viewpoint, length_mm: float, args, render
     cache = RenderCache(enabled=False, memory_entries=256)
 
     def measurement_for(quality="default", estimator="tiff", spp=None):
-        settings = MeasurementSettings(quality=quality, estimator=estimator, spp=spp)
+        settings = MeasurementSettings(quality=quality, estimator=estimator, spp=spp, engine=args.engine)
         return ViewpointMeasurement(room, view, settings, materials=materials, renderer=renderer, cache=cache)
 
     chart = measurement_for(spp=args.chart_spp)
@@ -444,6 +444,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="thin model, booth, (3 m, 60 deg), 0 mm, 8448 spp pool")
     parser.add_argument("--rooms", default="iso3664,classroom")
+    parser.add_argument("--engine", default="mitsuba", choices=("mitsuba", "cycles"),
+                        help="the render engine (cycles: without the adaptive estimator, which needs Mitsuba)")
+    parser.add_argument("--threads", type=int, default=1, help="Cycles' threads (Mitsuba: GRASSPIXEL_DRJIT_THREADS)")
     parser.add_argument("--models", default="subsurface,thin")
     parser.add_argument("--viewpoints", default="1:0,2:30,3:60", help="d:theta,...")
     parser.add_argument("--lengths", default="0", help="comma list of mm")
@@ -476,11 +479,20 @@ def main(argv=None) -> int:
         args.rooms, args.models, args.viewpoints = "iso3664", "thin", "3:60"
         args.total_spp = 8448
 
-    from grasspixel.render.backend import active_variant, ensure_mitsuba
-    from grasspixel.render.engine import Renderer
+    if args.engine == "cycles":
+        from grasspixel.render.cycles import CyclesRenderer
 
-    ensure_mitsuba()
-    renderer = Renderer(max_scenes=2)
+        renderer = CyclesRenderer(threads=args.threads)
+        engine_tag = renderer.version_tag()
+        # the adaptive estimator renders a list of bright pixels, which only Mitsuba can
+        args.estimators = ",".join(e for e in args.estimators.split(",") if e != "adaptive")
+    else:
+        from grasspixel.render.backend import active_variant, ensure_mitsuba
+        from grasspixel.render.engine import Renderer
+
+        ensure_mitsuba()
+        renderer = Renderer(max_scenes=2)
+        engine_tag = active_variant()
     records = []
     for room, model, viewpoint, length in itertools.product(
             args.rooms.split(","), args.models.split(","),
@@ -490,7 +502,7 @@ def main(argv=None) -> int:
         records.append(record)
         print(summary(record), file=sys.stderr, flush=True)
         renderer.clear()
-    result = {"variant": active_variant(), "command": " ".join(["python", "bench/measurement.py", *(argv or sys.argv[1:])]),
+    result = {"variant": engine_tag, "engine": args.engine, "command": " ".join(["python", "bench/measurement.py", *(argv or sys.argv[1:])]),
               "settings": records}
     text = json.dumps(result, indent=1)
     print(text)
