@@ -56,7 +56,8 @@ from grasspixel.color import delta_e00
 from grasspixel.errors import InputError, NotMonotoneError
 from grasspixel.mapping.scale import TOLERANCE_DE00, check_series, solve_references
 
-__all__ = ["LinearControlLut", "linear_control_lut", "check_bits", "BITS_RANGE", "INTERPOLANT",
+__all__ = ["LinearControlLut", "linear_control_lut", "check_bits", "check_step", "candidate_lengths",
+           "candidate_colours", "monotone_choice", "linearity_r_squared", "BITS_RANGE", "INTERPOLANT",
            "MIN_CANDIDATES", "CANDIDATES_PER_LEVEL", "MAX_STEP_POSITIONS"]
 
 #: Allowed bits per level: 1 (two levels, the ends) to 10 (1024 levels, a 10-bit display). Above
@@ -209,7 +210,16 @@ def check_bits(bits: Any, name: str = "bits") -> int:
     return int(bits)
 
 
-def _check_step(step_mm: Any, span_mm: float) -> float | None:
+def check_step(step_mm: Any, span_mm: float) -> float | None:
+    """The actuator's step (mm) over a measured range of ``span_mm``, or None (the dense grid);
+    :class:`InputError` naming ``step_mm`` for a step <= 0, longer than the range or finer than
+    :data:`MAX_STEP_POSITIONS` allows.
+
+    Examples
+    --------
+    >>> check_step(0.1, 15.0), check_step(None, 15.0)
+    (0.1, None)
+    """
     if step_mm is None:
         return None
     try:
@@ -246,8 +256,17 @@ def _check_monotone(lengths: NDArray[np.float64], labs: NDArray[np.float64], tol
     return float(fall[j])
 
 
-def _candidates(lengths: NDArray[np.float64], levels: int, step_mm: float | None) -> NDArray[np.float64]:
-    """The lengths a level may take: the dense grid with the measured lengths, or the actuator's steps."""
+def candidate_lengths(lengths: NDArray[np.float64], levels: int, step_mm: float | None) -> NDArray[np.float64]:
+    """The lengths a level may take (sorted ``lengths`` in, ascending out): the dense grid of the
+    measured range with the measured lengths on it, or the actuator's positions ``shortest + k * step_mm``.
+
+    Examples
+    --------
+    >>> candidate_lengths(np.array([0.0, 1.0, 2.0]), 4, 0.5).tolist()
+    [0.0, 0.5, 1.0, 1.5, 2.0]
+    >>> candidate_lengths(np.array([0.0, 7.5, 15.0]), 256, None).size
+    4097
+    """
     low, high = float(lengths[0]), float(lengths[-1])
     if step_mm is None:
         count = max(MIN_CANDIDATES, CANDIDATES_PER_LEVEL * (levels - 1) + 1)
@@ -259,22 +278,50 @@ def _candidates(lengths: NDArray[np.float64], levels: int, step_mm: float | None
     return np.round(positions, 12)  # 0.30000000000000004 is 0.3
 
 
-def _monotone_choice(colours: NDArray[np.float64], targets: NDArray[np.float64]
-                     ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
-    """The non-decreasing candidate indices (level 0 at the first, the last level at the last)
-    with the least sum of squared dE00 to the targets, and each level's own smallest dE00.
+def candidate_colours(lengths: NDArray[np.float64], labs: NDArray[np.float64],
+                      candidates: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Lab at each candidate length: the :data:`INTERPOLANT` of the sorted series, and at a
+    measured length its measured Lab to the last bit (so the mapping's choices keep their colours).
 
-    Dynamic programming: ``cost_g(k) = dE00(colour_k, target_g)**2 + min_{j <= k} cost_{g-1}(j)``;
+    Examples
+    --------
+    >>> candidate_colours(np.array([0.0, 2.0, 4.0]), np.array([[60.0, 0, 40], [50, -10, 35], [40, -20, 30]]),
+    ...                   np.array([2.0, 3.0]))[:, 0].tolist()
+    [50.0, 45.0]
+    """
+    from scipy.interpolate import PchipInterpolator
+
+    colours = PchipInterpolator(lengths, labs, axis=0)(candidates)
+    on_grid = np.isin(candidates, lengths)
+    colours[on_grid] = labs[np.searchsorted(lengths, candidates[on_grid])]
+    return colours
+
+
+def monotone_choice(colours: NDArray[np.float64], targets: NDArray[np.float64]
+                    ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """The non-decreasing candidate indices (level 0 at the first, the last level at the last)
+    with the least sum of squared level errors, and each level's own smallest error.
+
+    ``colours`` (count, 3) and ``targets`` (levels, 3) for one viewpoint; or stacked, (seats,
+    count, 3) and (seats, levels, 3), for several that share one table: a level's error at a
+    candidate is then the largest over the seats of the dE00 of the seat's colour there to the
+    seat's target (a minimax per level, :mod:`grasspixel.mapping.audience`). One seat stacked gives
+    the unstacked result exactly.
+
+    Dynamic programming: ``cost_g(k) = error_g(k)**2 + min_{j <= k} cost_{g-1}(j)``;
     the running minimum keeps its first index, so ties go to the shorter length.
     """
-    levels, count = len(targets), len(colours)
+    colours = colours if colours.ndim == 3 else colours[None]
+    targets = targets if targets.ndim == 3 else targets[None]
+    levels, count = targets.shape[1], colours.shape[1]
+    block_levels = max(1, _BLOCK_LEVELS // colours.shape[0])  # memory of one block stays that of one seat
     back = np.zeros((levels, count), dtype=np.int32)
     own_best = np.zeros(levels)
     cost = np.full(count, np.inf)
     cost[0] = 0.0
     index = np.arange(count)
-    for start in range(1, levels, _BLOCK_LEVELS):
-        block = delta_e00(colours[None, :, :], targets[start:start + _BLOCK_LEVELS, None, :])
+    for start in range(1, levels, block_levels):
+        block = delta_e00(colours[:, None, :, :], targets[:, start:start + block_levels, None, :]).max(axis=0)
         for offset, distance in enumerate(block):
             running = np.minimum.accumulate(cost)
             fresh = np.concatenate(([True], running[1:] < running[:-1]))
@@ -288,8 +335,15 @@ def _monotone_choice(colours: NDArray[np.float64], targets: NDArray[np.float64]
     return chosen, own_best
 
 
-def _r_squared(values: NDArray[np.float64]) -> float:
-    """R^2 of the least-squares line of ``values`` against their index."""
+def linearity_r_squared(values: NDArray[np.float64]) -> float:
+    """R^2 of the least-squares line of ``values`` against their index (1.0 below three values or
+    for constant values).
+
+    Examples
+    --------
+    >>> linearity_r_squared(np.array([0.0, 1.0, 2.0, 3.0]))
+    1.0
+    """
     if values.size < 3:
         return 1.0
     x = np.arange(values.size, dtype=np.float64)
@@ -352,19 +406,15 @@ def linear_control_lut(lengths_mm: ArrayLike, labs: ArrayLike, bits: int = 8, st
     >>> round(lut.r_squared, 6), lut.max_delta_e < 0.01, lut.distinguishable_steps, lut.unreachable_levels
     (1.0, True, 8, ())
     """
-    from scipy.interpolate import PchipInterpolator
-
     bits = check_bits(bits)
     lengths, measured, levels, tolerance = check_series(lengths_mm, labs, 2 ** bits, tolerance)
-    step = _check_step(step_mm, float(lengths[-1] - lengths[0]))
+    step = check_step(step_mm, float(lengths[-1] - lengths[0]))
     reversal = _check_monotone(lengths, measured, tolerance)
     targets, _, delta_e_ends, segment_monotone, problems = solve_references(measured[0], measured[-1], levels)
 
-    candidates = _candidates(lengths, levels, step)
-    colours = PchipInterpolator(lengths, measured, axis=0)(candidates)
-    on_grid = np.isin(candidates, lengths)  # a measured length shows its measured Lab, to the last bit
-    colours[on_grid] = measured[np.searchsorted(lengths, candidates[on_grid])]
-    chosen, own_best = _monotone_choice(colours, targets)
+    candidates = candidate_lengths(lengths, levels, step)
+    colours = candidate_colours(lengths, measured, candidates)
+    chosen, own_best = monotone_choice(colours, targets)
     predicted = colours[chosen]
     error = delta_e00(predicted, targets)
     excess = error - own_best
@@ -375,7 +425,7 @@ def linear_control_lut(lengths_mm: ArrayLike, labs: ArrayLike, bits: int = 8, st
         bits=bits, levels=levels, tolerance=tolerance, step_mm=step, measured_lengths_mm=_readonly(lengths),
         measured_labs=_readonly(measured), lengths_mm=_readonly(candidates[chosen]), target_labs=_readonly(targets),
         predicted_labs=_readonly(predicted), delta_e_target=_readonly(error), delta_e_from_g0=_readonly(from_g0),
-        delta_e_ends=delta_e_ends, r_squared=_r_squared(from_g0), max_delta_e=float(error[worst]),
+        delta_e_ends=delta_e_ends, r_squared=linearity_r_squared(from_g0), max_delta_e=float(error[worst]),
         max_delta_e_level=worst, distinguishable_levels=_distinguishable(predicted, tolerance),
         unreachable_levels=tuple(int(g) for g in unreachable),
         max_monotone_excess_de00=float(excess[unreachable].max()) if unreachable.size else 0.0,
