@@ -117,6 +117,9 @@ RULES: dict[str, Rule] = {
                                why="the foundation top above the floor: 0.30 m with the 300 mm frame standing on "
                                    "the floor, about 1 m on a table; 2 m is above any table or stand of the "
                                    "paper's rooms"),
+    "eye_height_m": Rule("eye height", "m", 0.5, 3.0,
+                         why="a viewer's eyes above the floor: about 0.5 m sitting on the floor, 1.2 m on a chair, "
+                             "1.7 m standing, up to 3 m standing on the top tier of a raked seating area"),
     "spp": Rule("samples per pixel", "samples", 1, 2**24, integer=True,
                 why="at least one sample; 2**24 is the render stage's MAX_SPP"),
     "seed": Rule("sampler seed", "integer", 0, 2**32 - 1, integer=True,

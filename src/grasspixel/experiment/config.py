@@ -49,6 +49,8 @@ from grasspixel.validation import check_keys, fail, number, string
 
 __all__ = [
     "EnvironmentSpec",
+    "Seat",
+    "DisplaySpec",
     "SyntheticReferenceSpec",
     "UncertaintySpec",
     "ExperimentConfig",
@@ -210,6 +212,18 @@ SCHEMA: dict[str, dict[str, str]] = {
                            "(default 0.1)",
         "seed": "seed of the samples (default 0)",
     },
+    "display": {
+        "distances_m": "seat distances from the pixel's axis (m, > 0 and <= 100); with angles_deg and eye_heights_m a "
+                       "grid of seats, every combination (instead of seats)",
+        "angles_deg": "seat azimuths theta (deg, -360 to 360, as [viewpoints] angles_deg); with distances_m",
+        "eye_heights_m": "the seats' eye heights above the floor (m, 0.5 to 3 and above the pixel's foundation top: "
+                         "the viewer looks down on it; default [camera_height_m])",
+        "seats": "instead of the grid: an explicit list of seats [[distance_m, angle_deg, eye_height_m], ...]",
+        "environments": "names of [[environments]] the audience sits in (default: every one)",
+        "bits": "bits per level of the control tables, 1 to 10 (default 8: 256 levels)",
+        "tolerance": "dE00 a viewer tells apart, for the tables' steps (default: [mapping] tolerance)",
+        "step_mm": "the actuator's resolution of the tables (mm, > 0; default: the dense grid, docs/display.md)",
+    },
     "report": {
         "closeups": "render close oblique pictures of the pixel into closeups/, shown in the report (default false; "
                     "grasspixel run --closeups turns it on)",
@@ -276,6 +290,31 @@ class UncertaintySpec:
 
 
 @dataclass(frozen=True)
+class Seat:
+    """One seat of an audience: where a viewer's eyes are (the camera of its viewpoint)."""
+
+    distance_m: float
+    angle_deg: float
+    eye_height_m: float
+
+
+@dataclass(frozen=True)
+class DisplaySpec:
+    """``[display]``: the seating area of an audience and the settings of its control tables.
+
+    ``seats`` in the order of the file (a grid: distance-major, then angle, then eye height);
+    ``environments`` the names of the run's environments the audience sits in; ``bits``,
+    ``tolerance`` and ``step_mm`` as in :func:`grasspixel.mapping.linear_control_lut`.
+    """
+
+    seats: tuple[Seat, ...]
+    environments: tuple[str, ...]
+    bits: int = 8
+    tolerance: float = 3.0
+    step_mm: float | None = None
+
+
+@dataclass(frozen=True)
 class ExperimentConfig:
     """A validated experiment. Paths are absolute."""
 
@@ -313,6 +352,7 @@ class ExperimentConfig:
     closeup_width_px: int = field(default_factory=lambda: FULL_FRAME_WIDTH_PX)
     closeup_spp: int = 16
     uncertainty: "UncertaintySpec | None" = None
+    display: "DisplaySpec | None" = None
 
     @property
     def viewpoints(self) -> tuple[tuple[float, float], ...]:
@@ -497,6 +537,8 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         **_render(data.get("render", {})),
         **_report(data.get("report", {}), max_length),
         uncertainty=_uncertainty(data["uncertainty"], levels, tolerance) if "uncertainty" in data else None,
+        display=(_display(data["display"], environments, height, pixel_top_height, lengths, tolerance)
+                 if "display" in data else None),
     )
 
 
@@ -672,3 +714,72 @@ def _uncertainty(table: Any, levels: int, tolerance: float) -> UncertaintySpec:
     except InputError as error:
         raise ConfigError(str(error)) from None
     return UncertaintySpec(names, ranges, settings)
+
+
+def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:
+    """``[display]``'s seats: the grid of distances, angles and eye heights, or the explicit list."""
+    grid = [key for key in ("distances_m", "angles_deg", "eye_heights_m") if key in table]
+    if "seats" in table:
+        if grid:
+            raise ConfigError(f"display.{grid[0]}: not allowed together with display.seats; give the grid "
+                              "(distances_m, angles_deg, eye_heights_m) or the list of seats")
+        raw = table["seats"]
+        if not isinstance(raw, list) or not raw:
+            raise fail("display.seats", raw, "a non-empty list of [distance_m, angle_deg, eye_height_m]")
+        seats = []
+        for i, seat in enumerate(raw):
+            key = f"display.seats[{i}]"
+            if not isinstance(seat, list) or len(seat) != 3:
+                raise fail(key, seat, "[distance_m, angle_deg, eye_height_m]")
+            seats.append(Seat(*(check_quantity(quantity, f"{key}[{j}]", value, ConfigError) for j, (quantity, value)
+                                in enumerate(zip(("distance_m", "angle_deg", "eye_height_m"), seat)))))
+        twice = [seat for i, seat in enumerate(seats) if seat in seats[:i]]
+        if twice:
+            raise fail("display.seats", [twice[0].distance_m, twice[0].angle_deg, twice[0].eye_height_m],
+                       "each seat once")
+        return tuple(seats)
+    for key in ("distances_m", "angles_deg"):
+        if key not in table:
+            raise ConfigError(f"display.{key}: missing; give the seats' {key.split('_')[0]} (a grid) or display.seats")
+    distances = _quantity_list("distance_m", "display.distances_m", table["distances_m"])
+    angles = _quantity_list("angle_deg", "display.angles_deg", table["angles_deg"])
+    if "eye_heights_m" not in table and not RULES["eye_height_m"].low <= camera_height_m <= RULES["eye_height_m"].high:
+        raise ConfigError(f"display.eye_heights_m: missing, and its default, viewpoints.camera_height_m = "
+                          f"{camera_height_m:g}, is not allowed; expected {RULES['eye_height_m'].allowed()}")
+    heights = (_quantity_list("eye_height_m", "display.eye_heights_m", table["eye_heights_m"])
+               if "eye_heights_m" in table else (camera_height_m,))
+    return tuple(Seat(d, a, h) for d in distances for a in angles for h in heights)
+
+
+def _display(table: Any, environments: Sequence[EnvironmentSpec], camera_height_m: float,
+             pixel_top_height_m: float, lengths: Sequence[float], tolerance: float) -> DisplaySpec:
+    """``[display]``: the seats (each eye within the ``eye_height_m`` rule and above the pixel's
+    foundation top, which the camera of every viewpoint must look down on), the environments
+    (names of ``[[environments]]``) and the control tables' bits, tolerance and actuator step
+    (the rules of :mod:`grasspixel.mapping.lut`)."""
+    from grasspixel.errors import InputError
+    from grasspixel.mapping.lut import check_bits, check_step
+
+    table = check_keys("display", table, SCHEMA["display"])
+    seats = _seats(table, camera_height_m)
+    for i, seat in enumerate(seats):
+        if seat.eye_height_m <= pixel_top_height_m:
+            key = f"display.seats[{i}][2]" if "seats" in table else "display.eye_heights_m"
+            raise fail(key, seat.eye_height_m, f"an eye height above the pixel's foundation top at "
+                       f"{pixel_top_height_m:g} m ([viewpoints] pixel_top_height_m): the viewer looks down on it")
+    names = [e.name for e in environments]
+    chosen = table.get("environments", names)
+    if not isinstance(chosen, list) or not chosen or len(set(map(str, chosen))) != len(chosen):
+        raise fail("display.environments", chosen, "a non-empty list of distinct names of [[environments]]")
+    for name in chosen:
+        if name not in names:
+            raise fail("display.environments", name, "a name of [[environments]]: " + ", ".join(names))
+    try:
+        bits = check_bits(table.get("bits", 8), "display.bits")
+        step = check_step(table.get("step_mm"), float(lengths[-1] - lengths[0]))
+    except InputError as error:
+        message = str(error)
+        raise ConfigError(message if message.startswith("display.") else f"display.{message}") from None
+    return DisplaySpec(seats=seats, environments=tuple(chosen), bits=bits,
+                       tolerance=number("display.tolerance", table.get("tolerance", tolerance), 0.0, low_open=True),
+                       step_mm=step)
