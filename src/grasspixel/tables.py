@@ -54,6 +54,15 @@ One table is written from the control tables of a display (``lut``, issue 26):
   read back by :func:`read_lut_table` (a display controller's input); its JSON companion
   ``lut.json`` (:func:`lut_document`) holds each table's summary (keys in ``docs/display.md``).
 
+One table is written for an audience (``run`` with ``[display]``, issue 26):
+
+- ``audience.csv`` (:data:`AUDIENCE_COLUMNS`), one row per environment and seat, from
+  :class:`AudienceRow`: the seat's own control table's linearity R^2 and largest error, and the
+  same for the table shared by the whole audience; read back by :func:`read_audience_table`. The
+  shared table itself is ``shared_lut.csv`` in the format of ``lut.csv``: a :class:`LutTable` whose
+  ``distance_m`` and ``angle_deg`` are NaN (``nan`` in the file) stands for every seat of its
+  environment (:attr:`LutTable.shared`).
+
 Their JSON companions (``mapping.json``, ``comparison.json``, ``chart_check.json``) are built here too
 (:func:`mapping_document`, :func:`comparison_document`, :func:`chart_check_document`); their keys
 are listed in ``docs/mapping.md``. This module only reads the mapping results' attributes, so it
@@ -118,6 +127,11 @@ __all__ = [
     "write_lut_table",
     "read_lut_table",
     "lut_document",
+    "AUDIENCE_COLUMNS",
+    "AudienceRow",
+    "audience_table_text",
+    "write_audience_table",
+    "read_audience_table",
     "SENSITIVITY_COLUMNS",
     "SENSITIVITY_STATISTICS",
     "SensitivityRow",
@@ -1198,7 +1212,11 @@ class LutTable:
     summary: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
-        environment, distance, angle = _check_viewpoint(self.environment, self.distance_m, self.angle_deg)
+        if _both_nan(self.distance_m, self.angle_deg):  # a table shared by every seat of the environment
+            environment, _, _ = _check_viewpoint(self.environment, 1.0, 0.0)
+            distance = angle = math.nan  # one NaN object: keys of shared tables compare and hash equal
+        else:
+            environment, distance, angle = _check_viewpoint(self.environment, self.distance_m, self.angle_deg)
         lengths = np.asarray(self.lengths_mm, dtype=np.float64)
         levels = lengths.size
         if lengths.ndim != 1 or levels < 2 or levels & (levels - 1):
@@ -1227,6 +1245,12 @@ class LutTable:
     def key(self) -> tuple[str, float, float]:
         """``(environment, distance_m, angle_deg)``."""
         return (self.environment, self.distance_m, self.angle_deg)
+
+    @property
+    def shared(self) -> bool:
+        """Whether this is the table an audience shares (``distance_m`` and ``angle_deg`` NaN: every
+        seat of its environment; ``shared_lut.csv``)."""
+        return math.isnan(self.distance_m)
 
     @property
     def bits(self) -> int:
@@ -1313,7 +1337,8 @@ def read_lut_table(path: str | os.PathLike) -> list[LutTable]:
     path = Path(path)
     groups: dict[tuple[str, float, float], dict[int, tuple[list[float], int]]] = {}
     for row in _read_rows(path, LUT_COLUMNS):
-        key = _viewpoint(path, row)
+        shared = all(row.values[c].lower() == "nan" for c in ("distance_m", "angle_deg"))
+        key = (_text(path, row, "environment"), math.nan, math.nan) if shared else _viewpoint(path, row)
         level, values = _lut_row(path, row)
         group = groups.setdefault(key, {})
         if level in group:
@@ -1334,6 +1359,13 @@ def read_lut_table(path: str | os.PathLike) -> list[LutTable]:
     return tables
 
 
+def _both_nan(*values: Any) -> bool:
+    try:
+        return all(math.isnan(float(v)) for v in values)
+    except (TypeError, ValueError):
+        return False
+
+
 def lut_document(tables: Sequence[LutTable], lab_table: str, version: str) -> dict[str, Any]:
     """``lut.json``: ``grasspixel_version``, ``lab_table`` (the Lab table the tables come from) and
     ``luts``, one entry per table: the viewpoint, then its ``summary`` (keys in ``docs/display.md``)."""
@@ -1344,6 +1376,105 @@ def lut_document(tables: Sequence[LutTable], lab_table: str, version: str) -> di
                          "LutTable.from_lut")
     return {"grasspixel_version": version, "lab_table": lab_table,
             "luts": [{**_viewpoint_dict(*t.key), **t.summary} for t in tables]}
+
+
+# --------------------------------------------------------------------------------------------------
+# audience.csv: every seat of an audience, its own control table and the shared one (issue 26)
+
+#: Columns of ``audience.csv``: one row per environment and seat, in the order the writer uses.
+AUDIENCE_COLUMNS = ("environment", "distance_m", "angle_deg", "eye_height_m", "own_r_squared", "own_max_delta_e",
+                    "shared_r_squared", "shared_max_delta_e")
+
+
+@dataclass(frozen=True)
+class AudienceRow:
+    """One seat of an audience: where it is, and how its own and the shared control table serve it.
+
+    ``own_r_squared`` and ``own_max_delta_e`` are the linearity R^2 and the largest dE00 to target of
+    the seat's own table; ``shared_r_squared`` and ``shared_max_delta_e`` the same when the table
+    shared by every seat of the environment drives the display (:mod:`grasspixel.mapping.audience`).
+
+    Examples
+    --------
+    >>> AudienceRow("classroom", 3, 30, 1.2, 0.999, 0.7, 0.98, 1.4).key
+    ('classroom', 3.0, 30.0, 1.2)
+    """
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    eye_height_m: float
+    own_r_squared: float
+    own_max_delta_e: float
+    shared_r_squared: float
+    shared_max_delta_e: float
+
+    def __post_init__(self) -> None:
+        from grasspixel.validation import check_quantity
+
+        environment, distance, angle = _check_viewpoint(self.environment, self.distance_m, self.angle_deg)
+        height = check_quantity("eye_height_m", "eye_height_m", self.eye_height_m)
+        values = {"own_r_squared": self.own_r_squared, "shared_r_squared": self.shared_r_squared,
+                  "own_max_delta_e": self.own_max_delta_e, "shared_max_delta_e": self.shared_max_delta_e}
+        for name, value in values.items():
+            number = float(value)
+            if not math.isfinite(number) or (name.endswith("r_squared") and number > 1.0) or (
+                    name.endswith("delta_e") and number < 0.0):
+                allowed = "a number <= 1" if name.endswith("r_squared") else "a number >= 0 (dE00)"
+                raise InputError(f"{name}: {value!r} is not allowed; expected {allowed}")
+            object.__setattr__(self, name, number)
+        for name, value in (("environment", environment), ("distance_m", distance), ("angle_deg", angle),
+                            ("eye_height_m", height)):
+            object.__setattr__(self, name, value)
+
+    @property
+    def key(self) -> tuple[str, float, float, float]:
+        """``(environment, distance_m, angle_deg, eye_height_m)``: one seat."""
+        return (self.environment, self.distance_m, self.angle_deg, self.eye_height_m)
+
+
+def audience_table_text(rows: Iterable[AudienceRow]) -> str:
+    """``audience.csv`` (:data:`AUDIENCE_COLUMNS`), floats exact; each seat once.
+
+    Examples
+    --------
+    >>> print(audience_table_text([AudienceRow("classroom", 3, 30, 1.2, 0.999, 0.7, 0.98, 1.4)]), end="")
+    environment,distance_m,angle_deg,eye_height_m,own_r_squared,own_max_delta_e,shared_r_squared,shared_max_delta_e
+    classroom,3.0,30.0,1.2,0.999,0.7,0.98,1.4
+    """
+    rows = list(rows)
+    keys = [r.key for r in rows]
+    twice = next((k for i, k in enumerate(keys) if k in keys[:i]), None)
+    if twice is not None:
+        raise InputError(f"audience_table_text: two rows for the seat {twice}; each seat once")
+    if not rows:
+        raise InputError("audience_table_text: nothing to write")
+    return _csv_text(AUDIENCE_COLUMNS, [[r.environment, *(_number_cell(getattr(r, c)) for c in AUDIENCE_COLUMNS[1:])]
+                                        for r in rows])
+
+
+def write_audience_table(path: str | os.PathLike, rows: Iterable[AudienceRow]) -> Path:
+    """Write ``audience.csv`` (:func:`audience_table_text`) atomically; returns ``path``."""
+    return write_text(path, audience_table_text(rows))
+
+
+def read_audience_table(path: str | os.PathLike) -> list[AudienceRow]:
+    """Read ``audience.csv`` into :class:`AudienceRow` (in the order of the file); every cell is
+    checked, errors name the file, row and column."""
+    path = Path(path)
+    rows, seen = [], {}
+    for row in _read_rows(path, AUDIENCE_COLUMNS):
+        environment, distance, angle = _viewpoint(path, row)
+        height = _ruled(path, row, "eye_height_m", "eye_height_m")
+        fits = [_number(path, row, c, high=1.0, allowed="a number <= 1") if c.endswith("r_squared") else
+                _number(path, row, c, low=0.0, allowed="a number >= 0 (dE00)") for c in AUDIENCE_COLUMNS[4:]]
+        seat = AudienceRow(environment, distance, angle, height, *fits)
+        if seat.key in seen:
+            raise DataFileError(f"{path}: row {row.line}, column eye_height_m: duplicate of row {seen[seat.key]} "
+                                f"(the seat {seat.key}); each seat may appear once")
+        seen[seat.key] = row.line
+        rows.append(seat)
+    return rows
 
 
 # --------------------------------------------------------------------------------------------------

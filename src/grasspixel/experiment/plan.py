@@ -124,11 +124,23 @@ def _estimated_renders(config: Any) -> tuple[int, float]:
         # a chart's patches together take about the samples of one window render (chart_spp's rule)
         windows = per_view - CHART_RENDERS * (1 + (config.synthetic_reference is not None)) + 2
         samples += windows * spp * pixels * len(config.environments)
+    seats = _new_seat_distances(config)  # the audience's seats that are no viewpoint: a sweep each
+    for distance in seats:
+        samples += (lengths + 2) * spp * WINDOW_PIXELS_AT_1M / max(distance, 0.25) ** 2
     closeups = len(config.closeup_lengths_mm) if getattr(config, "closeups", False) else 0
     if closeups:  # whole (close) frames at the frame's aspect ratio
         width = config.closeup_width_px
         samples += closeups * config.closeup_spp * width * round(width * FRAME_ASPECT)
-    return views * per_view + closeups, samples
+    return views * per_view + len(seats) * (lengths + CHART_RENDERS) + closeups, samples
+
+
+def _new_seat_distances(config: Any) -> list[float]:
+    """The distance of each seat of ``[display]`` that needs a sweep of its own."""
+    if getattr(config, "display", None) is None:
+        return []
+    from grasspixel.experiment.audience import new_seats
+
+    return [planned.seat.distance_m for planned in new_seats(config)]
 
 
 def make_plan(config: Any, cache: Any) -> RunPlan:

@@ -76,6 +76,7 @@ class View:
     environment: str
     distance_m: float
     angle_deg: float
+    height_m: float | None = None  # the camera's height; None: the run's (``[viewpoints] camera_height_m``)
 
     @property
     def key(self) -> Key:
@@ -84,8 +85,9 @@ class View:
 
     @property
     def label(self) -> str:
-        """Short text for the progress bar."""
-        return f"{self.environment} d={self.distance_m:g} theta={self.angle_deg:g}"
+        """Short text for the progress bar (a seat of ``[display]`` with its eye height)."""
+        height = "" if self.height_m is None else f" h={self.height_m:g}"
+        return f"{self.environment} d={self.distance_m:g} theta={self.angle_deg:g}{height}"
 
 
 @dataclass(frozen=True)

@@ -136,21 +136,26 @@ def reference_method(config: ExperimentConfig) -> str | None:
 
 
 
-def prediction_target(view: View, lengths: Sequence[float], chart_name: str) -> Any:
+def prediction_target(view: View, lengths: Sequence[float], chart_name: str, reference_chart: Any = None) -> Any:
     """A prediction target: the datasheet chart as the correction target, no measured Lab.
 
     The evaluator only uses the target's chart in prediction mode; the Lab rows are a neutral
-    placeholder never compared with anything.
+    placeholder never compared with anything. ``reference_chart`` (a
+    :class:`grasspixel.tables.ChartMeasurement`) replaces the datasheet chart: a seat of
+    ``[display]`` is corrected to the reference chart of its nearest viewpoint.
     """
     from grasspixel.calibrate import CalibrationTarget
     from grasspixel.color import get_chart
     from grasspixel.tables import ChartMeasurement, LabSeries
 
-    chart = get_chart(chart_name)
     series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(lengths, float),
                        np.tile([50.0, 0.0, 0.0], (len(lengths), 1)))
-    measurement = ChartMeasurement(view.environment, view.distance_m, view.angle_deg, tuple(chart.patch_ids),
-                                   np.asarray(chart.reflectance_acescg, float))
+    if reference_chart is None:
+        chart = get_chart(chart_name)
+        patch_ids, rgb = tuple(chart.patch_ids), np.asarray(chart.reflectance_acescg, float)
+    else:
+        patch_ids, rgb = tuple(reference_chart.patch_ids), np.asarray(reference_chart.rgb, float)
+    measurement = ChartMeasurement(view.environment, view.distance_m, view.angle_deg, patch_ids, rgb)
     return CalibrationTarget(series, measurement, (float(lengths[0]),))
 
 

@@ -19,11 +19,13 @@ __all__ = ["write_results", "manifest", "jsonable"]
 
 def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
                   comparison: Comparison, mapping: Mapping, directory: Path | None = None,
-                  closeups: dict[float, np.ndarray] | None = None) -> None:
+                  closeups: dict[float, np.ndarray] | None = None, audience: Any = None) -> None:
     """The results directory's tables and images (``docs/experiment.md``), each through its one
     writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into
     ``directory`` (default the run's results directory); ``closeups`` (length -> image) go to
-    ``closeups/closeup_<L>mm.exr`` and ``.png``, which the report shows."""
+    ``closeups/closeup_<L>mm.exr`` and ``.png``, which the report shows; an ``audience``
+    (:class:`grasspixel.experiment.audience.Audience`, ``[display]``) to ``audience.csv``,
+    ``shared_lut.csv`` and ``audience.json``."""
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.tables import (
         LengthNoise,
@@ -73,11 +75,24 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
             stem = image_stem(*sweep.view.key, length)
             write_exr(images / f"{stem}.exr", image)
             write_png_preview(images / f"{stem}.png", np.clip(image, 0.0, None))
+    if audience is not None:
+        _write_audience(out, audience)
     for length, image in (closeups or {}).items():
         # the windows' exposure (the scene's: a white diffuser on the pixel top = 1), the same for
         # every length, so the pictures compare as the window images do
         write_exr(out / "closeups" / f"closeup_{length:g}mm.exr", image)
         write_png_preview(out / "closeups" / f"closeup_{length:g}mm.png", np.clip(image, 0.0, None))
+
+
+def _write_audience(out: Path, audience: Any) -> None:
+    """``audience.json`` always; ``audience.csv`` and ``shared_lut.csv`` when an environment got tables."""
+    from grasspixel.tables import write_audience_table, write_lut_table
+
+    rows, shared = audience.rows(), audience.shared_tables()
+    if rows:
+        write_audience_table(out / "audience.csv", rows)
+        write_lut_table(out / "shared_lut.csv", shared)
+    write_json(out / "audience.json", jsonable(audience.document(__version__)))
 
 
 def manifest(state: RunState, reference: Reference, started: str, finished: str, wall_s: float) -> dict[str, Any]:

@@ -21,6 +21,9 @@ signature (``ExperimentChain(config, reference=my_reference)``):
 5. ``map`` (-> :class:`Mapping`): the colour-scale mappings of CG and reference (Section 5.3.1) and
    their comparison (Section 5.3.2);
    ``closeups`` (optional, ``[report] closeups``): close oblique pictures of the pixel at a few lengths;
+   ``audience`` (optional, ``[display]``): one sweep per seat of the seating area through step 3
+   (a seat that is a viewpoint reuses its sweep), each seat's own control table and the one
+   table the audience shares (:mod:`grasspixel.experiment.audience`);
 6. ``report``: figures and ``report.html`` from the results directory (:mod:`grasspixel.report`).
 
 Per viewpoint, each viewpoint is calibrated, swept and its loaded scenes released before the next,
@@ -40,6 +43,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from grasspixel.errors import ConfigError
+from grasspixel.experiment.audience import new_seats
 from grasspixel.experiment.config import ExperimentConfig
 from grasspixel.experiment.plan import make_plan, record_run
 from grasspixel.experiment.progress import RunProgress, interrupt_message
@@ -67,7 +71,7 @@ class ExperimentChain:
     ----------
     config
         A validated experiment (:func:`grasspixel.experiment.load_experiment`).
-    reference, calibrate, sweep, compare, map, closeups, report
+    reference, calibrate, sweep, compare, map, closeups, audience, report
         Replacements of the steps of the same name: callables with the signature of the method
         (without ``self``). None keeps the method.
 
@@ -80,14 +84,14 @@ class ExperimentChain:
         summary = chain.run(out_dir="results/mine")
     """
 
-    STEPS = ("reference", "calibrate", "sweep", "compare", "map", "closeups", "report")
+    STEPS = ("reference", "calibrate", "sweep", "compare", "map", "closeups", "audience", "report")
 
     def __init__(self, config: ExperimentConfig, *, reference: Step | None = None, calibrate: Step | None = None,
                  sweep: Step | None = None, compare: Step | None = None, map: Step | None = None,
-                 closeups: Step | None = None, report: Step | None = None) -> None:
+                 closeups: Step | None = None, audience: Step | None = None, report: Step | None = None) -> None:
         self.config = config
         replacements = dict(reference=reference, calibrate=calibrate, sweep=sweep, compare=compare, map=map,
-                            closeups=closeups, report=report)
+                            closeups=closeups, audience=audience, report=report)
         for name, step in replacements.items():
             if step is not None:
                 if not callable(step):
@@ -241,6 +245,25 @@ class ExperimentChain:
         service.clear()
         return images
 
+    def audience(self, state: RunState, reference: Reference, calibration: Calibration,
+                 sweeps: Sequence[SweepOutcome]) -> Any:
+        """Optional step (``[display]``): every seat of the seating area swept once through the
+        sweep step (:meth:`sweep`, the camera at the seat's eye height) or, where the seat is a
+        viewpoint of the run, that viewpoint's sweep; then each environment's control tables
+        (:func:`grasspixel.experiment.audience.audience_result`). Returns an
+        :class:`~grasspixel.experiment.audience.Audience`."""
+        from grasspixel.experiment.audience import SeatSweep, audience_result, seat_plan
+
+        done = {sweep.view.key: sweep.series for sweep in sweeps}
+        seats = []
+        for planned in seat_plan(state.config):
+            series = done.get(planned.same_as) if planned.same_as is not None else None
+            if series is None:
+                evaluator = self.evaluator(state, planned.view, reference, chart_of=planned.nearest)
+                series = self.sweep(state, planned.view, evaluator, calibration.results.get(planned.nearest)).series
+            seats.append(SeatSweep(planned, series))
+        return audience_result(state.config.display, seats)
+
     def report(self, state: RunState) -> Path | None:
         """Step 6: figures and ``report.html`` from the results directory."""
         from grasspixel.report import build_report
@@ -249,19 +272,23 @@ class ExperimentChain:
 
     # ------------------------------------------------------------------------------------ the chain
 
-    def evaluator(self, state: RunState, view: View, reference: Reference) -> Any:
+    def evaluator(self, state: RunState, view: View, reference: Reference, chart_of: Key | None = None) -> Any:
         """The evaluator of one viewpoint: its simulator measured against its reference, or, in
-        prediction mode, against the datasheet chart (:func:`prediction_target`)."""
+        prediction mode, against the datasheet chart (:func:`prediction_target`). A view with its
+        own ``height_m`` (a seat of ``[display]``) puts the camera there, and is measured against
+        the reference chart of the viewpoint ``chart_of`` when the run has one."""
         from grasspixel.calibrate import make_evaluator_factory
         from grasspixel.calibrate.objective import CalibrationTarget
 
-        factory = make_evaluator_factory(environment=state.environments[view.environment],
-                                         **state.simulator.evaluator_options())
-        if view.key in reference.series:
+        options = state.simulator.evaluator_options()
+        if view.height_m is not None:
+            options["height_m"] = view.height_m
+        factory = make_evaluator_factory(environment=state.environments[view.environment], **options)
+        if view.key in reference.series and view.height_m is None:
             target = CalibrationTarget(reference.series[view.key], reference.charts[view.key],
                                        state.config.calibration_lengths_mm)
         else:
-            target = prediction_target(view, state.lengths_mm, state.config.chart)
+            target = prediction_target(view, state.lengths_mm, state.config.chart, reference.charts.get(chart_of))
         return factory(target)
 
     def calibrate_and_sweep(self, state: RunState, reference: Reference) -> tuple[Calibration, list[SweepOutcome]]:
@@ -360,9 +387,11 @@ class ExperimentChain:
                 reference = self.reference(state)
                 calibration, sweeps = self.calibrate_and_sweep(state, reference)
             closeups = self.closeups(state, calibration) if self.config.closeups else {}
+            audience = (self.audience(state, reference, calibration, sweeps)
+                        if self.config.display is not None else None)
         comparison = self.compare(state, reference, sweeps)
         mapping = self.map(state, reference, sweeps, comparison)
-        self.write(state, console, reference, calibration, sweeps, comparison, mapping, closeups)
+        self.write(state, console, reference, calibration, sweeps, comparison, mapping, closeups, audience)
         report_path = self.report(state) if report else None
         return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,
                           cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - state.started_wall_s,
@@ -396,6 +425,7 @@ class ExperimentChain:
         config = self.config
         lengths = len(state.lengths_mm)
         closeups = len(config.closeup_lengths_mm) if config.closeups else 0
+        closeups += lengths * len(new_seats(config))  # and the audience's own sweeps, in this process
         if cluster is not None and cluster.distributed:  # one unit per viewpoint task (and a joint fit here)
             joint = config.has_reference and config.calibration_mode == "joint"
             total = len(state.views) * (1 + (lengths + CALIBRATION_PROGRESS_UNITS if joint else 0))
@@ -408,7 +438,7 @@ class ExperimentChain:
 
     def write(self, state: RunState, console: Any, reference: Reference, calibration: Calibration,
               sweeps: Sequence[SweepOutcome], comparison: Comparison, mapping: Mapping,
-              closeups: dict[float, np.ndarray]) -> None:
+              closeups: dict[float, np.ndarray], audience: Any = None) -> None:
         """After step 5: every file of the run, written into a staging folder swapped in whole
         (:mod:`grasspixel.experiment.store`), so a results directory always holds exactly one run."""
         corrupt = state.cache.stats.corrupt
@@ -421,7 +451,7 @@ class ExperimentChain:
         record.update(run_id=run_id, cache_corrupt=corrupt, plan=state.plan.as_dict())
         with staged_results(state.out_dir, run_id) as stage:
             write_results(state, reference, calibration, sweeps, comparison, mapping, directory=stage,
-                          closeups=closeups)
+                          closeups=closeups, audience=audience)
             write_json(stage / "manifest.json", record)
         if reference.files is not None and Path(reference.files).parent.name.startswith("grasspixel-reference-"):
             import shutil

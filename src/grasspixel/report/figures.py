@@ -37,7 +37,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import matplotlib
 import numpy as np
@@ -651,6 +651,57 @@ def figure_viewpoint_map(environment: str, rows_by_source: Mapping[str, Sequence
     return fig
 
 
+def figure_seat_map(environment: str, rows: Sequence[Any], shared_max_delta_e: float | None = None) -> Figure:
+    """Seat map of one environment's audience: a plan view, the pixel (display) at the origin.
+
+    Parameters
+    ----------
+    environment
+        The environment (the title).
+    rows
+        Its seats, :class:`grasspixel.tables.AudienceRow` (``distance_m``, ``angle_deg``,
+        ``eye_height_m``, ``shared_max_delta_e``).
+    shared_max_delta_e
+        The shared table's worst error over all seats, for the title (None: left out).
+
+    Each seat is a marker at ``(d cos theta, d sin theta)`` (theta 0 on +x, across the slits; 90 on
+    +y, along them, as the camera), coloured by the largest dE00 of the shared table there; seats
+    that differ only in eye height share a place and are drawn as concentric markers, the lowest
+    eyes largest, each labelled with its eye height.
+    """
+    with matplotlib.rc_context(_RC):
+        fig = new_figure(6.4, 5.4)
+        ax = fig.add_subplot(1, 1, 1)
+        errors = [r.shared_max_delta_e for r in rows]
+        low, high = min(errors, default=0.0), max(errors, default=1.0)
+        heights = sorted({r.eye_height_m for r in rows})
+        order = sorted(rows, key=lambda r: r.eye_height_m)  # the lowest eyes first, so the largest below
+        x = [r.distance_m * math.cos(math.radians(r.angle_deg)) for r in order]
+        y = [r.distance_m * math.sin(math.radians(r.angle_deg)) for r in order]
+        sizes = [60 + 160 * (len(heights) - 1 - heights.index(r.eye_height_m)) / max(1, len(heights) - 1) for r in order]
+        points = ax.scatter(x, y, c=[r.shared_max_delta_e for r in order], s=sizes, cmap="magma_r", vmin=low,
+                            vmax=max(high, low + 1e-9), edgecolors="black", linewidths=0.6, zorder=3)
+        if len(heights) > 1:
+            for xi, yi, r in zip(x, y, order):
+                ax.annotate(f"{r.eye_height_m:g} m", (xi, yi), textcoords="offset points",
+                            xytext=(7, 4 + 9 * heights.index(r.eye_height_m)), fontsize=7)
+        ax.scatter([0.0], [0.0], marker="s", s=80, color="#2ca02c", edgecolors="black", zorder=4)
+        ax.annotate("display", (0.0, 0.0), textcoords="offset points", xytext=(6, -12), fontsize=8)
+        reach = max([abs(v) for v in x + y] + [1.0]) * 1.15
+        ax.set_xlim(-0.1 * reach if min(x + [0.0]) >= 0 else -reach, reach)
+        ax.set_ylim(-0.1 * reach if min(y + [0.0]) >= 0 else -reach, reach)
+        ax.set_aspect("equal")
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("x [m] (theta = 0: across the slits)")
+        ax.set_ylabel("y [m] (theta = 90: along the slits)")
+        fig.colorbar(points, ax=ax, shrink=0.85, label="largest dE00 with the shared table")
+        title = f"Seat map, {environment}"
+        if shared_max_delta_e is not None:
+            title += f" (worst seat {shared_max_delta_e:.2f})"
+        ax.set_title(title)
+    return fig
+
+
 # --------------------------------------------------------------------------------------------------
 # All figures of a results directory
 
@@ -677,10 +728,11 @@ class FigureSet:
     viewpoint_rows: dict[str, list[dict]]
     notes: dict[str, list[str]]
     shape: list[RenderedFigure] = field(default_factory=list)
+    audience: list[RenderedFigure] = field(default_factory=list)
 
     def all(self) -> list[RenderedFigure]:
         """Every figure, in report order."""
-        return [*self.lab_3d, *self.mapping, *self.strips, *self.viewpoint_map, *self.shape]
+        return [*self.lab_3d, *self.mapping, *self.strips, *self.viewpoint_map, *self.audience, *self.shape]
 
 
 def slug(key: tuple[str, float, float]) -> str:
@@ -839,13 +891,32 @@ def build_figures(results, max_levels: int = MAX_LEVELS, dpi: int = 110,
     progress
         Called as ``progress(done, total, what)`` after each step (figure or viewpoint-map count).
     """
-    drawing = _Drawing(dpi, progress, total=3 * len(results.environments) + len(results.keys) + 2)
+    seated = sorted({r.environment for r in getattr(results, "audience", [])})
+    drawing = _Drawing(dpi, progress, total=3 * len(results.environments) + len(results.keys) + 2 + len(seated))
     notes: dict[str, list[str]] = {}
     lab_3d = _lab_figures(results, drawing)
     mapping_figures, strips = _mapping_figures(results, drawing, notes)
     viewpoint_rows, viewpoint_figures = _viewpoint_figures(results, drawing, max_levels)
     shape = _shape_figures(results, drawing)
-    return FigureSet(lab_3d, mapping_figures, strips, viewpoint_figures, viewpoint_rows, notes, shape)
+    return FigureSet(lab_3d, mapping_figures, strips, viewpoint_figures, viewpoint_rows, notes, shape,
+                     _audience_figures(results, drawing))
+
+
+def _audience_figures(results, drawing: "_Drawing") -> list[RenderedFigure]:
+    """The seat map of each environment with an audience (``audience.csv``)."""
+    rows = list(getattr(results, "audience", []))
+    figures = []
+    for environment in dict.fromkeys(r.environment for r in rows):
+        seats = [r for r in rows if r.environment == environment]
+        figures.append(drawing.rendered(
+            figure_seat_map(environment, seats, max(r.shared_max_delta_e for r in seats)),
+            f"seat_map_{_safe_name(environment)}", f"Seat map, {environment}",
+            "Plan view of the seating area ([display]), the display at the origin: each seat coloured by the "
+            "largest dE00 to its own targets when the one shared control table drives the display "
+            "(shared_lut.csv); concentric markers are seats at one place with different eye heights.",
+        ))
+        drawing.step(f"seat map, {environment}")
+    return figures
 
 
 class _Drawing:

@@ -165,10 +165,12 @@ def _section_header(results: Results) -> str:
     return "\n".join(parts)
 
 
-def _nav() -> str:
+def _nav(audience: bool = False) -> str:
     items = [("table3", "Table 3: CG vs reference"), ("fig8", "Fig. 8: L*a*b* series"),
              ("mapping", "Colour-scale mapping (Table 4, Fig. 10)"), ("viewpoints", "Viewpoint map"),
              ("shape", "Colour change over length"), ("calibration", "Calibration"), ("chart", "Chart check"), ("noise", "Noise and bias"), ("settings", "Settings")]
+    if audience:  # only a run with [display] has the section
+        items.insert(4, ("audience", "One setting for an audience"))
     return "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
 
 
@@ -575,6 +577,39 @@ def _section_settings(results: Results) -> str:
     return "\n".join(parts)
 
 
+def _section_audience(results: Results, figures: FigureSet) -> str:
+    """``[display]``: per seat its own control table and the shared one (``audience.csv``), the seat map."""
+    summary = results.audience_summary
+    if summary is None:
+        return ""
+    levels, tolerance = summary.get("levels"), summary.get("tolerance")
+    parts = ['<h2 id="audience">One setting for an audience</h2>',
+             f'<p class="explain">Every seat of the seating area ([display]) gets its own {_e(levels)}-level linear '
+             "control table (Eq. 4 per gray level, from its own G0 to its own Gmax), and the audience shares one: "
+             "per level the length whose worst seat is closest to its own target, in non-decreasing order "
+             "(shared_lut.csv; docs/display.md). R^2 is the linearity of dE00(G0, level) against the level; "
+             f"largest error the largest dE00 of a level to the seat's target (a viewer tells {_e(tolerance)} "
+             "apart).</p>"]
+    parts.append(_notes(results, figures, "audience"))
+    for entry in summary.get("environments", []):
+        shared = entry.get("shared") if isinstance(entry, dict) else None
+        if shared:
+            parts.append(f'<p>{_e(entry.get("environment"))}: {_e(shared.get("seats"))} seats; with the shared table '
+                         f'the worst seat is {_fmt(shared.get("max_delta_e"))} dE00 from its target (level '
+                         f'{_e(shared.get("max_delta_e_level"))}).</p>')
+    body = "".join(
+        f'<tr><td class="text">{_e(r.environment)}</td><td>{_e(f"{r.distance_m:g}")}</td>'
+        f'<td>{_e(f"{r.angle_deg:g}")}</td><td>{_e(f"{r.eye_height_m:g}")}</td><td>{_fmt(r.own_r_squared, 4)}</td>'
+        f"<td>{_fmt(r.own_max_delta_e)}</td><td>{_fmt(r.shared_r_squared, 4)}</td>"
+        f"<td>{_fmt(r.shared_max_delta_e)}</td></tr>" for r in results.audience)
+    if body:
+        parts.append('<table><tr><th class="text">environment</th><th>d [m]</th><th>theta [deg]</th>'
+                     "<th>eye height [m]</th><th>own R^2</th><th>own largest dE00</th><th>shared R^2</th>"
+                     f"<th>shared largest dE00</th></tr>{body}</table>")
+    parts += [_figure_html(f) for f in figures.audience]
+    return "\n".join(parts)
+
+
 def _section_shape(figures: FigureSet) -> str:
     """The colour curve over length at every viewpoint, against Table 4, and the close-ups."""
     shape = getattr(figures, "shape", [])
@@ -592,9 +627,11 @@ def _section_shape(figures: FigureSet) -> str:
 def render_html(results: Results, figures: FigureSet) -> str:
     """Compose ``report.html`` (a string) from the results and their rendered figures."""
     title = "grasspixel report" + (f" ({SYNTHETIC_NOTICE})" if results.synthetic_reference else "")
+    audience = _section_audience(results, figures)
     body = "\n".join([
-        _section_header(results), _nav(), _section_table3(results), _section_fig8(results, figures),
-        _section_mapping(results, figures), _section_viewpoints(results, figures), _section_shape(figures),
+        _section_header(results), _nav(bool(audience)), _section_table3(results), _section_fig8(results, figures),
+        _section_mapping(results, figures), _section_viewpoints(results, figures),
+        *([audience] if audience else []), _section_shape(figures),
         _section_calibration(results),
         _section_chart(results), _section_noise(results), _section_settings(results),
     ])

@@ -41,7 +41,8 @@ from typing import Any, Iterable
 import numpy as np
 
 from grasspixel.errors import DataFileError
-from grasspixel.tables import LabSeries, LengthNoise, read_lab_table, read_noise_table
+from grasspixel.tables import (AudienceRow, LabSeries, LengthNoise, read_audience_table, read_lab_table,
+                               read_noise_table)
 
 __all__ = [
     "Results",
@@ -146,6 +147,10 @@ class Results:
     noise
         The noise and bias of each measured length (:class:`grasspixel.tables.LengthNoise`) by
         viewpoint key, in the order of ``noise.csv``.
+    audience
+        The seats of ``audience.csv`` (:class:`grasspixel.tables.AudienceRow`; ``[display]``).
+    audience_summary
+        ``audience.json`` (None when the run had no ``[display]``).
     notes
         Sentences about what was missing or recomputed, keyed by report section.
     """
@@ -160,6 +165,8 @@ class Results:
     chart_check: dict[Key, ChartCheckRow] = field(default_factory=dict)
     noise: dict[Key, list[LengthNoise]] = field(default_factory=dict)
     notes: dict[str, list[str]] = field(default_factory=dict)
+    audience: list[AudienceRow] = field(default_factory=list)
+    audience_summary: dict | None = None
 
     @property
     def mode(self) -> str:
@@ -438,6 +445,23 @@ def _load_noise(results: Results) -> None:
         results.noise.setdefault(viewpoint_key(*row.key), []).append(row)
 
 
+def _load_audience(results: Results) -> None:
+    """``audience.json`` and ``audience.csv`` of a run with ``[display]`` (neither: nothing to show)."""
+    path = results.directory / "audience.json"
+    if not path.is_file():
+        return
+    summary = _read_json(path)
+    if not isinstance(summary, dict) or not isinstance(summary.get("environments"), list):
+        raise DataFileError(f"{path}: expected a JSON object with an 'environments' list")
+    results.audience_summary = summary
+    table = results.directory / "audience.csv"
+    if table.is_file():
+        results.audience = read_audience_table(table)
+    for entry in summary["environments"]:
+        if isinstance(entry, dict) and entry.get("problem"):
+            results.note("audience", f"{entry.get('environment')}: no control tables: {entry['problem']}")
+
+
 def load_results(directory: str | os.PathLike) -> Results:
     """Read a results directory.
 
@@ -490,6 +514,7 @@ def load_results(directory: str | os.PathLike) -> Results:
     _load_calibrations(results)
     _load_chart_check(results)
     _load_noise(results)
+    _load_audience(results)
     for key, row in results.table3.items():
         if not (math.isfinite(row.mean_delta_e) and math.isfinite(row.max_delta_e)):
             raise DataFileError(f"{directory / 'comparison.json'}: {viewpoint_label(key)}: dE00 is not finite")
