@@ -24,7 +24,8 @@ EXPERIMENTS = ("demo.toml", "quick.toml")
 
 
 def test_every_example_is_tested_here():
-    assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == sorted([*EXPERIMENTS, "photo_session.toml"])
+    assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == sorted([*EXPERIMENTS, "photo_session.toml",
+                                                                     "display_audience.toml"])
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
@@ -33,6 +34,17 @@ def test_the_example_experiments_load_and_validate(name):
     assert config.environments and config.viewpoints and config.lengths_mm
     assert config.has_reference  # both calibrate against a synthetic reference
     assert config.output == EXAMPLES / "results" / config.name
+
+
+def test_the_audience_example_loads_and_plans_one_sweep_per_new_seat(tmp_path, capsys):
+    config = load_experiment(EXAMPLES / "display_audience.toml")
+    assert config.mode == "prediction" and config.output == EXAMPLES / "results" / config.name
+    spec = config.display
+    assert len(spec.seats) == 18 and spec.environments == ("classroom",) and spec.bits == 8
+    assert main(["run", str(EXAMPLES / "display_audience.toml"), "--plan-only", "--cache", str(tmp_path / "c")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("plan: 1 viewpoint(s) and 17 seat(s) of [display] x 11 lengths")
+    assert not (tmp_path / "c").exists() and not config.output.exists()
 
 
 def test_the_demo_example_is_the_demo_experiment():

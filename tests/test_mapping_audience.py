@@ -8,6 +8,8 @@ table from trying every non-decreasing sequence of candidate lengths (not a dyna
 from __future__ import annotations
 
 import itertools
+import re
+from pathlib import Path
 
 import colour
 import numpy as np
@@ -166,3 +168,26 @@ def test_bad_inputs_name_the_seat():
         audience_lut(series.lengths_mm, [series.labs, turned])
     with pytest.raises(InputError, match=r"^seat 0: bits: 12"):
         audience_lut(series.lengths_mm, [series.labs], bits=12)
+
+
+DISPLAY_DOC = Path(__file__).resolve().parents[1] / "docs" / "display.md"
+
+
+def test_the_worked_example_of_the_docs():
+    """docs/display.md, "One setting for an audience": the example table's three viewpoints as the
+    seats of one audience, at 8 bits; each seat's table used everywhere, for comparison."""
+    text = DISPLAY_DOC.read_text().split("## One setting for an audience", 1)[1]
+    rows = re.findall(r"^\| (\d) m, (\d+) deg \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \|$", text, re.M)
+    series = example_series()
+    keys = [("example-illustration", float(d), float(a)) for d, a, *_ in rows]
+    assert keys == list(series)
+    audience = audience_lut(series[keys[0]].lengths_mm, [series[k].labs for k in keys], bits=8)
+    for (_, _, *shown), fit in zip(rows, audience.seats):
+        assert shown == [f"{fit.own.r_squared:.4f}", f"{fit.own.max_delta_e:.2f}", f"{fit.shared_r_squared:.4f}",
+                         f"{fit.shared_max_delta_e:.2f}"]
+    assert f"{audience.max_delta_e:.2f} dE00 from its target with the shared table (level " \
+           f"{audience.max_delta_e_level})" in " ".join(text.split())
+    everywhere = [f"{under_table(audience, fit.own.lengths_mm).max():.2f}" for fit in audience.seats]
+    assert re.findall(r"seat used everywhere would leave the worst seat ([\d.]+) from its target, the 2 m seat's "
+                      r"([\d.]+) and the\s+1 m, 90 deg seat's ([\d.]+)", text) == [tuple(everywhere)]
+    assert audience.max_delta_e <= min(float(v) for v in everywhere)

@@ -28,7 +28,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from grasspixel.errors import InputError
-from grasspixel.experiment.config import DisplaySpec, ExperimentConfig, Seat
+from grasspixel.experiment.config import AudienceSpec, ExperimentConfig, Seat
 from grasspixel.experiment.records import Key, View
 
 __all__ = ["PlannedSeat", "SeatSweep", "AudienceTables", "Audience", "seat_plan", "new_seats", "audience_result"]
@@ -68,7 +68,7 @@ class AudienceTables:
 class Audience:
     """What ``[display]`` gave: the settings and one :class:`AudienceTables` per environment."""
 
-    spec: DisplaySpec
+    spec: AudienceSpec
     environments: list[AudienceTables] = field(default_factory=list)
 
     def rows(self) -> list[Any]:
@@ -155,7 +155,7 @@ def new_seats(config: ExperimentConfig) -> list[PlannedSeat]:
     return [p for p in seat_plan(config) if p.same_as is None]
 
 
-def audience_result(spec: DisplaySpec, sweeps: Sequence[SeatSweep]) -> Audience:
+def audience_result(spec: AudienceSpec, sweeps: Sequence[SeatSweep]) -> Audience:
     """Each environment's tables from its seats' series (:func:`grasspixel.mapping.audience_lut`).
 
     A seat whose series cannot make a control table (not monotone enough, ends of one colour)

@@ -50,7 +50,7 @@ from grasspixel.validation import check_keys, fail, number, string
 __all__ = [
     "EnvironmentSpec",
     "Seat",
-    "DisplaySpec",
+    "AudienceSpec",
     "SyntheticReferenceSpec",
     "UncertaintySpec",
     "ExperimentConfig",
@@ -299,7 +299,7 @@ class Seat:
 
 
 @dataclass(frozen=True)
-class DisplaySpec:
+class AudienceSpec:
     """``[display]``: the seating area of an audience and the settings of its control tables.
 
     ``seats`` in the order of the file (a grid: distance-major, then angle, then eye height);
@@ -352,7 +352,7 @@ class ExperimentConfig:
     closeup_width_px: int = field(default_factory=lambda: FULL_FRAME_WIDTH_PX)
     closeup_spp: int = 16
     uncertainty: "UncertaintySpec | None" = None
-    display: "DisplaySpec | None" = None
+    display: "AudienceSpec | None" = None
 
     @property
     def viewpoints(self) -> tuple[tuple[float, float], ...]:
@@ -752,7 +752,7 @@ def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:
 
 
 def _display(table: Any, environments: Sequence[EnvironmentSpec], camera_height_m: float,
-             pixel_top_height_m: float, lengths: Sequence[float], tolerance: float) -> DisplaySpec:
+             pixel_top_height_m: float, lengths: Sequence[float], tolerance: float) -> AudienceSpec:
     """``[display]``: the seats (each eye within the ``eye_height_m`` rule and above the pixel's
     foundation top, which the camera of every viewpoint must look down on), the environments
     (names of ``[[environments]]``) and the control tables' bits, tolerance and actuator step
@@ -780,6 +780,6 @@ def _display(table: Any, environments: Sequence[EnvironmentSpec], camera_height_
     except InputError as error:
         message = str(error)
         raise ConfigError(message if message.startswith("display.") else f"display.{message}") from None
-    return DisplaySpec(seats=seats, environments=tuple(chosen), bits=bits,
+    return AudienceSpec(seats=seats, environments=tuple(chosen), bits=bits,
                        tolerance=number("display.tolerance", table.get("tolerance", tolerance), 0.0, low_open=True),
                        step_mm=step)

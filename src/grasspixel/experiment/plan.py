@@ -61,6 +61,7 @@ class RunPlan:
     estimate_s: float
     from_journal: bool
     stopped: bool = False  # counted from a run stopped before its end (its renders so far) and estimated
+    seats: int = 0  # seats of [display] swept on their own (no viewpoint of the run is the seat)
 
     @property
     def to_render(self) -> int:
@@ -73,19 +74,22 @@ class RunPlan:
         --------
         >>> RunPlan(2, 11, 120, 30, 95.0, True).describe()
         'plan: 2 viewpoint(s) x 11 lengths: 120 renders, 30 of them in the render cache, 90 to do, about 1.6 min (from the last run of this experiment)'
+        >>> RunPlan(2, 11, 240, 0, 190.0, False, seats=2).describe()[:64]
+        'plan: 2 viewpoint(s) and 2 seat(s) of [display] x 11 lengths: ab'
         """
         source = ("from the last run of this experiment" if self.from_journal else
                   "counted from a stopped run, the rest estimated" if self.stopped else
                   "first run: counts and time estimated")
         approx = "" if self.from_journal else "about "
-        return (f"plan: {self.viewpoints} viewpoint(s) x {self.lengths} lengths: {approx}{self.renders} renders, "
+        seats = f" and {self.seats} seat(s) of [display]" if self.seats else ""
+        return (f"plan: {self.viewpoints} viewpoint(s){seats} x {self.lengths} lengths: {approx}{self.renders} renders, "
                 f"{self.cached} of them in the render cache, {self.to_render} to do, about "
                 f"{_duration(self.estimate_s)} ({source})")
 
     def as_dict(self) -> dict[str, Any]:
         return {"viewpoints": self.viewpoints, "lengths": self.lengths, "renders": self.renders,
                 "cached": self.cached, "to_render": self.to_render, "estimate_s": round(self.estimate_s, 1),
-                "from_journal": self.from_journal, "stopped": self.stopped}
+                "from_journal": self.from_journal, "stopped": self.stopped, **({"seats": self.seats} if self.seats else {})}
 
 
 def _duration(seconds: float) -> str:
@@ -150,17 +154,19 @@ def make_plan(config: Any, cache: Any) -> RunPlan:
     renders, samples = _estimated_renders(config)
     cores = max(1, os.cpu_count() or 1)
     estimate = samples * SECONDS_PER_SAMPLE.get(config.material_model, max(SECONDS_PER_SAMPLE.values())) / cores
+    seats = len(_new_seat_distances(config))
     if journal is None:
-        return RunPlan(views, len(config.lengths_mm), renders, 0, estimate, False)
+        return RunPlan(views, len(config.lengths_mm), renders, 0, estimate, False, seats=seats)
     keys = set(journal["keys"])
     cached = sum(1 for key in keys if cache.has(key))
     per_render = journal["render_s"] / max(1, journal["renders"]) if journal["renders"] else 0.0
     if journal["finished"]:
-        return RunPlan(views, len(config.lengths_mm), len(keys), cached, (len(keys) - cached) * per_render, True)
+        return RunPlan(views, len(config.lengths_mm), len(keys), cached, (len(keys) - cached) * per_render, True,
+                       seats=seats)
     # a stopped run: what it asked for is counted (and what of it is cached), the rest estimated
     total = max(renders, len(keys))
     seconds = (total - cached) * per_render if per_render else estimate * (total - cached) / max(1, total)
-    return RunPlan(views, len(config.lengths_mm), total, cached, seconds, False, stopped=True)
+    return RunPlan(views, len(config.lengths_mm), total, cached, seconds, False, stopped=True, seats=seats)
 
 
 def _read_journal(path: Path) -> dict[str, Any] | None:
