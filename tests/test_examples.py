@@ -43,7 +43,7 @@ def test_the_audience_example_loads_and_plans_one_sweep_per_new_seat(tmp_path, c
     assert len(spec.seats) == 18 and spec.environments == ("classroom",) and spec.bits == 8
     assert main(["run", str(EXAMPLES / "display_audience.toml"), "--plan-only", "--cache", str(tmp_path / "c")]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("plan: 1 viewpoint(s) and 17 seat(s) of [display] x 11 lengths")
+    assert out.startswith("plan: 1 viewpoint(s) and 17 seat(s) of the audience x 11 lengths")
     assert not (tmp_path / "c").exists() and not config.output.exists()
 
 

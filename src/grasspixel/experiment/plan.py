@@ -74,14 +74,14 @@ class RunPlan:
         --------
         >>> RunPlan(2, 11, 120, 30, 95.0, True).describe()
         'plan: 2 viewpoint(s) x 11 lengths: 120 renders, 30 of them in the render cache, 90 to do, about 1.6 min (from the last run of this experiment)'
-        >>> RunPlan(2, 11, 240, 0, 190.0, False, seats=2).describe()[:64]
-        'plan: 2 viewpoint(s) and 2 seat(s) of [display] x 11 lengths: ab'
+        >>> RunPlan(2, 11, 240, 0, 190.0, False, seats=2).describe().split(": ")[1]
+        '2 viewpoint(s) and 2 seat(s) of the audience x 11 lengths'
         """
         source = ("from the last run of this experiment" if self.from_journal else
                   "counted from a stopped run, the rest estimated" if self.stopped else
                   "first run: counts and time estimated")
         approx = "" if self.from_journal else "about "
-        seats = f" and {self.seats} seat(s) of [display]" if self.seats else ""
+        seats = f" and {self.seats} seat(s) of the audience" if self.seats else ""
         return (f"plan: {self.viewpoints} viewpoint(s){seats} x {self.lengths} lengths: {approx}{self.renders} renders, "
                 f"{self.cached} of them in the render cache, {self.to_render} to do, about "
                 f"{_duration(self.estimate_s)} ({source})")
