@@ -85,6 +85,9 @@ __all__ = [
     "CHART_COLUMNS",
     "L_RANGE",
     "AB_LIMIT",
+    "viewpoint_stem",
+    "image_stem",
+    "closeup_stem",
     "LabSeries",
     "ChartMeasurement",
     "read_lab_table",
@@ -98,6 +101,7 @@ __all__ = [
     "ViewpointMapping",
     "ViewpointComparison",
     "ChartCheck",
+    "CHART_CHECK_LIMIT_DELTA_E",
     "mapping_table_text",
     "comparison_table_text",
     "chart_check_table_text",
@@ -143,6 +147,45 @@ L_RANGE = (0.0, 120.0)
 AB_LIMIT = 200.0
 
 _ALIASES = {"L*": "L", "a*": "a", "b*": "b"}
+
+
+# --------------------------------------------------------------------------------------------------
+# File names of the results directory: every number zero-padded to two digits before the point, so
+# that a listing sorts as the numbers do (lengths 0 to 15 mm always; distances below 100 m and
+# angles 0 to 99.99 deg), as `grasspixel sweep`'s pixel_07.50mm.exr and the reference's L07.50.tif.
+
+
+def viewpoint_stem(environment: str, distance_m: float, angle_deg: float) -> str:
+    """The stem naming one viewpoint's files: ``<environment>_d<DD.DD>_t<TT.TT>``.
+
+    Examples
+    --------
+    >>> viewpoint_stem("iso3664", 1, 30)
+    'iso3664_d01.00_t30.00'
+    """
+    return f"{environment}_d{float(distance_m):05.2f}_t{float(angle_deg):05.2f}"
+
+
+def image_stem(environment: str, distance_m: float, angle_deg: float, length_mm: float) -> str:
+    """File stem of a window image in ``images/``: the viewpoint's stem and ``_L<LL.LL>``.
+
+    Examples
+    --------
+    >>> sorted(image_stem("iso3664", 1, 0, v) for v in (10.5, 7.5, 0.75))
+    ['iso3664_d01.00_t00.00_L00.75', 'iso3664_d01.00_t00.00_L07.50', 'iso3664_d01.00_t00.00_L10.50']
+    """
+    return f"{viewpoint_stem(environment, distance_m, angle_deg)}_L{float(length_mm):05.2f}"
+
+
+def closeup_stem(length_mm: float) -> str:
+    """File stem of a close-up in ``closeups/``.
+
+    Examples
+    --------
+    >>> closeup_stem(7.5), closeup_stem(15)
+    ('closeup_07.50mm', 'closeup_15.00mm')
+    """
+    return f"closeup_{float(length_mm):05.2f}mm"
 
 
 def _readonly(array: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -866,17 +909,24 @@ class ViewpointComparison:
         }
 
 
+#: The chart check's one pass mark (Section 5.1.2): it passes when the mean dE00 of the patches,
+#: reference vs CG after correction, is below this. The runner, ``chart_check.json`` and the
+#: report's colours all take it from here.
+CHART_CHECK_LIMIT_DELTA_E = 3.0
+
+
 @dataclass(frozen=True)
 class ChartCheck:
     """The chart check of one viewpoint (Section 5.1.2): dE00 of the chart patches, reference vs CG
-    after correction; the paper keeps the mean below :attr:`limit_delta_e` (3.0)."""
+    after correction; the paper keeps the mean below :attr:`limit_delta_e`
+    (:data:`CHART_CHECK_LIMIT_DELTA_E`, 3.0)."""
 
     environment: str
     distance_m: float
     angle_deg: float
     mean_delta_e: float
     max_delta_e: float
-    limit_delta_e: float = 3.0
+    limit_delta_e: float = CHART_CHECK_LIMIT_DELTA_E
 
     @property
     def key(self) -> tuple[str, float, float]:
@@ -891,7 +941,8 @@ class ChartCheck:
     def to_dict(self) -> dict[str, Any]:
         """One entry of ``chart_check.json``'s ``viewpoints``."""
         return {**_viewpoint_dict(*self.key), "mean_delta_e": float(self.mean_delta_e),
-                "max_delta_e": float(self.max_delta_e), "passed": self.passed}
+                "max_delta_e": float(self.max_delta_e), "limit_delta_e": float(self.limit_delta_e),
+                "passed": self.passed}
 
 
 def mapping_table_text(entries: Iterable[ViewpointMapping]) -> str:

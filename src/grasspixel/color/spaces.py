@@ -30,6 +30,7 @@ __all__ = [
     "MATRIX_ACESCG_TO_XYZ",
     "MATRIX_BRADFORD_ACES_TO_D50",
     "ICC_D50_WHITE_XYZ",
+    "COLOR_BASIS",
     "acescg_to_xyz",
     "xyz_to_acescg",
     "xyz_to_lab",
@@ -60,6 +61,21 @@ MATRIX_BRADFORD_ACES_TO_D50 = np.array(
 
 #: The ICC profile connection space white, CIE D50, relative to Y = 1.
 ICC_D50_WHITE_XYZ = np.array([0.9642, 1.0, 0.8249])
+
+#: What every colour number of grasspixel is relative to, as the results directory's manifest
+#: records it: renders in linear ACEScg, L*a*b* relative to D50 after the paper's Bradford
+#: adaptation, the CIE 1931 2 degree observer (of the AP1 matrix and the spectral reference's
+#: colour matching functions), colour differences in CIEDE2000.
+COLOR_BASIS = {
+    "rgb": "ACEScg (AP1 primaries, ACES white), linear",
+    "rgb_to_xyz": "Eq. (1) of the paper (AP1 normalised primary matrix)",
+    "adaptation": "Bradford, ACES white to D50 (Eq. (2) of the paper)",
+    "lab": "CIE 1976 L*a*b*",
+    "lab_white": "D50",
+    "lab_white_xyz": [float(v) for v in ICC_D50_WHITE_XYZ],
+    "observer": "CIE 1931 2 deg",
+    "delta_e": "CIEDE2000 (kL = kC = kH = 1)",
+}
 
 _MATRIX_ACESCG_TO_XYZ_D50 = MATRIX_BRADFORD_ACES_TO_D50 @ MATRIX_ACESCG_TO_XYZ
 _MATRIX_XYZ_D50_TO_ACESCG = np.linalg.inv(_MATRIX_ACESCG_TO_XYZ_D50)

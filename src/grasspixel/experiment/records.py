@@ -16,6 +16,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from grasspixel.experiment.config import ExperimentConfig
+from grasspixel.tables import CHART_CHECK_LIMIT_DELTA_E as _CHART_CHECK_LIMIT_DELTA_E
+from grasspixel.tables import image_stem  # the results directory's image names (re-exported)
 
 __all__ = [
     "SYNTHETIC_NOTICE",
@@ -42,21 +44,11 @@ SYNTHETIC_NOTICE = "synthetic reference, not real measurements"
 CALIBRATION_PROGRESS_UNITS = 12
 #: Patches of the chart a synthetic reference measures per viewpoint (progress units).
 REFERENCE_CHART_PATCHES = 24
-#: The chart check passes when the mean dE00 of the patches is below this (Section 5.1.2).
-CHART_CHECK_LIMIT_DELTA_E = 3.0
+#: The chart check passes when the mean dE00 of the patches is below this (Section 5.1.2); defined
+#: once, in :mod:`grasspixel.tables`, beside the record that applies it.
+CHART_CHECK_LIMIT_DELTA_E = _CHART_CHECK_LIMIT_DELTA_E
 
 Key = tuple[str, float, float]
-
-
-def image_stem(environment: str, distance_m: float, angle_deg: float, length_mm: float) -> str:
-    """File stem of a window image in ``images/`` (the results-directory contract).
-
-    Examples
-    --------
-    >>> image_stem("iso3664", 1, 0, 7.5)
-    'iso3664_d1.00_t0.00_L7.50'
-    """
-    return f"{environment}_d{distance_m:.2f}_t{angle_deg:.2f}_L{length_mm:.2f}"
 
 
 # --------------------------------------------------------------------------------------------------
