@@ -231,10 +231,10 @@ def test_closeups_are_rendered_into_the_results_and_shown_in_the_report(runs):
     out = runs["base"] / "closeups"
     assert np.array_equal(labs, runs["default"][1])  # close-ups change no measurement
     assert summary.renders == 2  # the sweep's renders were the default run's: only the close-ups are new
-    pictures = {length: read_exr(out / "closeups" / f"closeup_{length:g}mm.exr") for length in (0.0, 15.0)}
+    pictures = {length: read_exr(out / "closeups" / f"closeup_{length:05.2f}mm.exr") for length in (0.0, 15.0)}
     for length, image in pictures.items():
         assert image.shape == (42, 64, 3)  # 64 px wide, the frame's aspect ratio (2470 x 1636)
-        assert iio.imread(out / "closeups" / f"closeup_{length:g}mm.png").shape == (42, 64, 3)
+        assert iio.imread(out / "closeups" / f"closeup_{length:05.2f}mm.png").shape == (42, 64, 3)
     # the close camera frames the pixel: at 15 mm the green grass fills its middle, greener than the
     # bare slits at 0 mm (the default materials' green (0.5, 1, 0.5) against yellow (1, 1, 0))
     def green_share(image):

@@ -21,6 +21,9 @@ __all__ = [
     "CLIENT_REFERENCE_METHODS",
     "REFERENCE_METHODS",
     "reference_method",
+    "REFERENCE_DESCRIPTIONS",
+    "synthetic_reference_keys",
+    "reference_record",
     "reference_from_measurements",
     "reference_from_twin",
     "reference_from_spectral_photographs",
@@ -134,6 +137,52 @@ def reference_method(config: ExperimentConfig) -> str | None:
         return getattr(config.synthetic_reference, "kind", "rgb")
     return None
 
+
+
+#: What each reference method is, in a line, for the manifest and the report.
+REFERENCE_DESCRIPTIONS = {
+    "measurements": "measured: the Lab and chart tables of real photographs ([measurements])",
+    "rgb": "synthetic, rgb: the twin's own renders with hidden materials, camera gains and noise",
+    "spectral": "synthetic, spectral: simulated photographs (spectral transport, LED and chart spectra, a "
+                "camera's sensitivities, sensor noise, raw development)",
+}
+
+
+def synthetic_reference_keys(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The keys of ``[synthetic_reference]`` that a synthetic reference of ``kind`` reads, and those
+    it ignores: the keys the experiment schema describes as ``"<other kind>: ..."`` belong to the
+    other kind (one place: :data:`grasspixel.experiment.config.SCHEMA`).
+
+    Examples
+    --------
+    >>> used, ignored = synthetic_reference_keys("spectral")
+    >>> "spp" in used, "seed" in used, "yellow" in ignored, "exposure" in ignored
+    (True, True, True, True)
+    >>> "yellow" in synthetic_reference_keys("rgb")[0], "spp" in synthetic_reference_keys("rgb")[1]
+    (True, True)
+    """
+    from grasspixel.experiment.config import REFERENCE_KINDS, SCHEMA
+
+    others = tuple(f"{k}:" for k in REFERENCE_KINDS if k != kind)
+    table = SCHEMA["synthetic_reference"]
+    used = tuple(key for key, text in table.items() if not text.startswith(others))
+    return used, tuple(key for key in table if key not in used)
+
+
+def reference_record(config: ExperimentConfig, reference: Reference) -> dict[str, Any]:
+    """The manifest's ``reference``: the method used (None in prediction mode), what it is, the
+    experiment keys it read and ignored, and its settings (the tables read, or the synthetic
+    reference's own record)."""
+    kind = reference_method(config)
+    if kind is None:
+        return {"kind": None, "description": "none: prediction mode", "settings": None}
+    if kind == "measurements":
+        return {"kind": kind, "description": REFERENCE_DESCRIPTIONS[kind],
+                "settings": {"lab": str(config.measurements_lab), "chart": str(config.measurements_chart)}}
+    used, ignored = synthetic_reference_keys(kind)
+    return {"kind": kind, "description": REFERENCE_DESCRIPTIONS.get(kind, kind),
+            "keys_used": [f"synthetic_reference.{k}" for k in used],
+            "keys_ignored": [f"synthetic_reference.{k}" for k in ignored], "settings": reference.settings}
 
 
 def prediction_target(view: View, lengths: Sequence[float], chart_name: str) -> Any:

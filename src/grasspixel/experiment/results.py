@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import platform
+import shlex
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -14,7 +18,11 @@ from grasspixel.experiment.records import (SYNTHETIC_NOTICE, Calibration, Compar
                                            RunState, SweepOutcome, image_stem)
 from grasspixel.fileio import write_json
 
-__all__ = ["write_results", "manifest", "jsonable"]
+__all__ = ["write_results", "manifest", "jsonable", "provenance", "source_commit", "MANIFEST_SCHEMA_VERSION"]
+
+#: Version of ``manifest.json``'s layout (docs/experiment.md, "manifest.json"): raised when a key
+#: changes meaning or goes; new keys keep it. 1: the first manifest that states it (issue 25).
+MANIFEST_SCHEMA_VERSION = 1
 
 
 def write_results(state: RunState, reference: Reference, calibration: Calibration, sweeps: Sequence[SweepOutcome],
@@ -23,10 +31,12 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     """The results directory's tables and images (``docs/experiment.md``), each through its one
     writer in :mod:`grasspixel.tables` or :mod:`grasspixel.render.output`, atomically, into
     ``directory`` (default the run's results directory); ``closeups`` (length -> image) go to
-    ``closeups/closeup_<L>mm.exr`` and ``.png``, which the report shows."""
+    ``closeups/closeup_<LL.LL>mm.exr`` and ``.png`` (:func:`grasspixel.tables.closeup_stem`), which the
+    report shows."""
     from grasspixel.render.output import write_exr, write_png_preview
     from grasspixel.tables import (
         LengthNoise,
+        closeup_stem,
         chart_check_document,
         comparison_document,
         mapping_document,
@@ -76,15 +86,19 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     for length, image in (closeups or {}).items():
         # the windows' exposure (the scene's: a white diffuser on the pixel top = 1), the same for
         # every length, so the pictures compare as the window images do
-        write_exr(out / "closeups" / f"closeup_{length:g}mm.exr", image)
-        write_png_preview(out / "closeups" / f"closeup_{length:g}mm.png", np.clip(image, 0.0, None))
+        write_exr(out / "closeups" / f"{closeup_stem(length)}.exr", image)
+        write_png_preview(out / "closeups" / f"{closeup_stem(length)}.png", np.clip(image, 0.0, None))
 
 
 def manifest(state: RunState, reference: Reference, started: str, finished: str, wall_s: float) -> dict[str, Any]:
     """``manifest.json``: the experiment as read, versions, seeds, times and render counts."""
     config = state.config
     synthetic = config.synthetic_reference is not None
+    from grasspixel.color.spaces import COLOR_BASIS
+    from grasspixel.experiment.references import reference_record
+
     return {
+        "schema_version": MANIFEST_SCHEMA_VERSION,
         "experiment": jsonable(config.source),
         "name": config.name,
         "mode": config.mode,
@@ -108,7 +122,47 @@ def manifest(state: RunState, reference: Reference, started: str, finished: str,
         "levels": config.levels,
         "tolerance": config.tolerance,
         "cluster": state.cluster,
+        "reference": jsonable(reference_record(config, reference)),
+        "color_basis": COLOR_BASIS,
+        **provenance(),
     }
+
+
+def provenance() -> dict[str, Any]:
+    """Where and how a run was made: the command line and its working directory, the host and its
+    cores, and the grasspixel source's git commit (None outside a git checkout)."""
+    from grasspixel.experiment.distributed import available_cores
+
+    return {
+        "command_line": shlex.join(sys.argv),
+        "working_directory": os.getcwd(),
+        "host": {"name": platform.node(), "platform": platform.platform(), "cpu_count": os.cpu_count(),
+                 "cores_available": available_cores()},
+        "git": source_commit(),
+    }
+
+
+def source_commit(package_dir: Path | None = None) -> dict[str, Any] | None:
+    """``{"commit", "dirty"}`` of the git checkout the grasspixel package is imported from, or None
+    (an installed package, no git, or a package file the repository does not track: then the
+    checkout around it is some other project's). ``dirty``: tracked files of the package changed."""
+    import grasspixel
+
+    folder = Path(package_dir or Path(grasspixel.__file__).parent)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("GIT_")}  # this checkout, not a caller's
+
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True, timeout=20,
+                              env=env, check=True)
+        return done.stdout.strip()
+
+    try:
+        git("ls-files", "--error-unmatch", "__init__.py")
+        commit = git("rev-parse", "HEAD")
+        dirty = bool(git("status", "--porcelain", "--untracked-files=no", "--", "."))
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": commit, "dirty": dirty}
 
 
 def jsonable(value: Any) -> Any:
