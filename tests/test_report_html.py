@@ -168,7 +168,10 @@ def test_self_contained(synthetic_run):
     for src in images:  # each is a real PNG
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
     links = re.findall(r'(?:src|href)="([^"]*)"', page)
-    assert all(link.startswith(("data:", "#")) for link in links), links
+    # nothing outside the page but the SVG versions beside it, each a file that is there
+    outside = [link for link in links if not link.startswith(("data:", "#"))]
+    assert outside and all(link.startswith("figures/") and link.endswith(".svg") for link in outside), outside
+    assert all((root / link).is_file() for link in outside)
     assert "<script" not in page.lower() and "http://" not in page and "https://" not in page
     figures = sorted(p.name for p in (root / "figures").iterdir())
     assert "fig8_iso3664.png" in figures and "fig8_iso3664.svg" in figures
@@ -179,7 +182,7 @@ def test_self_contained(synthetic_run):
 def test_image_strip_only_where_images_exist(synthetic_run):
     root, info, page = synthetic_run
     strips = sorted(p.name for p in (root / "figures").glob("fig10bc_*.png"))
-    assert strips == ["fig10bc_iso3664_d1.00_t0.00.png"]
+    assert strips == ["fig10bc_iso3664_d01.00_t00.00.png"]
     # the viewpoints without images are named in a note instead of failing
     assert "not in images/" in page
 

@@ -94,6 +94,6 @@ def test_a_tiny_study_renders_and_writes_its_files(tmp_path, monkeypatch):
     assert {r.parameter for r in rows} == {"crop", "lamp_size_m"}
     (band,) = read_band_table(out / "bands.csv")[:1]
     assert band.low <= band.nominal <= band.high
-    assert (out / "figures" / "tornado_iso3664_d1.00_t0.00.png").is_file()
+    assert (out / "figures" / "tornado_iso3664_d01.00_t00.00.png").is_file()
     study = json.loads((out / "study.json").read_text())
     assert study["sweeps"] <= study["plan"]["sweeps_at_most"] + 1

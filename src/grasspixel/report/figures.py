@@ -47,7 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 from grasspixel.color import acescg_to_srgb_linear, delta_e00, lab_to_acescg
 from grasspixel.errors import GrassPixelError, InputError
 from grasspixel.fileio import atomic_path
-from grasspixel.tables import LabSeries
+from grasspixel.tables import LabSeries, viewpoint_stem
 
 __all__ = [
     "AB_PLANE",
@@ -69,6 +69,12 @@ __all__ = [
     "FigureSet",
     "build_figures",
     "chosen_lengths",
+    "safe_name",
+    "slug",
+    "lab_3d_caption",
+    "share_curves_caption",
+    "table4_drawn",
+    "PAPER_LEVELS",
     "CG_COLOR",
     "REAL_COLOR",
 ]
@@ -393,6 +399,27 @@ def _grid(keys: Iterable[tuple[str, float, float]]) -> tuple[list[float], list[f
     return sorted({k[1] for k in keys}), sorted({k[2] for k in keys})
 
 
+#: Size of one Fig. 8 panel (inches): at the report's fonts (``_RC``), four ticks per axis and the
+#: end lengths as markers, no text in one panel reaches another's (tests/test_report_outputs.py).
+LAB_PANEL_WIDTH_IN = 3.4
+LAB_PANEL_HEIGHT_IN = 3.2
+#: Ticks per axis of a Fig. 8 panel: more crowd the short a* and b* axes of a 3-D panel.
+LAB_TICKS_PER_AXIS = 4
+
+
+def lab_3d_size_in(n_distances: int, n_angles: int) -> tuple[float, float]:
+    """Width and height (inches) of Fig. 8 for a grid of panels: a fixed size per panel, plus the
+    title and the legend row, so that labels keep their room however many panels there are.
+
+    Examples
+    --------
+    >>> lab_3d_size_in(3, 4)
+    (10.4, 13.7)
+    """
+    columns, rows = max(int(n_distances), 1), max(int(n_angles), 1)
+    return round(LAB_PANEL_WIDTH_IN * columns + 0.2, 2), round(LAB_PANEL_HEIGHT_IN * rows + 0.9, 2)
+
+
 def figure_lab_3d(
     environment: str,
     cg: Mapping[tuple[str, float, float], LabSeries],
@@ -401,42 +428,63 @@ def figure_lab_3d(
     """Fig. 8-like: 3D L*a*b* plots of the CG (red) and reference (blue) series of one environment.
 
     One panel per viewpoint, rows by angle and columns by distance; axes a*, b*, L* (L* up); the
-    shortest and longest lengths written beside the ends of each series.
+    shortest length marked with a square, the longest with a triangle (the legend and the caption
+    give the lengths: text beside a point in 3-D lands on the tick labels). The size comes from the
+    number of panels (:func:`lab_3d_size_in`).
     """
+    from matplotlib.ticker import MaxNLocator
+
     keys = [k for k in [*cg, *real] if k[0] == environment]
     distances, angles = _grid(keys)
+    has_real = any(k[0] == environment for k in real)
     with matplotlib.rc_context(_RC):
-        fig = new_figure(3.0 * len(distances) + 0.4, 2.9 * len(angles) + 0.3)
+        fig = new_figure(*lab_3d_size_in(len(distances), len(angles)))
         for row, angle in enumerate(angles):
             for col, distance in enumerate(distances):
                 key = (environment, distance, angle)
                 ax = fig.add_subplot(len(angles), len(distances), row * len(distances) + col + 1, projection="3d")
                 ax.set_title(f"d = {distance:g} m, theta = {angle:g} deg")
+                if cg.get(key) is None and real.get(key) is None:
+                    ax.set_axis_off()
+                    ax.text2D(0.5, 0.5, "no data", transform=ax.transAxes, ha="center")
+                    continue
                 for series_map, color, label in ((cg, CG_COLOR, "CG"), (real, REAL_COLOR, "reference")):
                     s = series_map.get(key)
                     if s is None:
                         continue
                     L, a, b = s.labs[:, 0], s.labs[:, 1], s.labs[:, 2]
                     ax.plot(a, b, L, "-o", color=color, markersize=2.5, linewidth=1.0, label=label)
-                # The ends are labelled once (the two series share their lengths and nearly their
-                # ends), beside the CG end.
-                s = cg.get(key) or real.get(key)
-                if s is None:
-                    ax.set_axis_off()
-                    ax.text2D(0.5, 0.5, "no data", transform=ax.transAxes, ha="center")
-                    continue
-                for index in (0, -1):
-                    ax.text(s.labs[index, 1], s.labs[index, 2], s.labs[index, 0], f"  {s.lengths_mm[index]:.2f} mm",
-                            color="black", fontsize=6.5)
+                    for index, marker, end in ((0, "s", "shortest"), (-1, "^", "longest")):
+                        ax.plot([a[index]], [b[index]], [L[index]], marker, color=color, markersize=5.5,
+                                markeredgecolor="black", markeredgewidth=0.5,
+                                label=f"{end} ({s.lengths_mm[index]:.2f} mm)" if label == "CG" or cg.get(key) is None
+                                else None)
+                for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+                    axis.set_major_locator(MaxNLocator(LAB_TICKS_PER_AXIS))
                 ax.set_xlabel("a*")
                 ax.set_ylabel("b*")
                 ax.set_zlabel("L*", labelpad=-1)
                 ax.set_box_aspect(None, zoom=0.86)  # keeps the L* label inside the panel
                 ax.tick_params(labelsize=6)
-                if row == 0 and col == 0:
-                    ax.legend(loc="upper left")
-        fig.suptitle(f"L*a*b* of the grass pixel per green-grass length, {environment}: CG (red), reference (blue)")
+        _lab_legend(fig)
+        drawn = "CG (red), reference (blue)" if has_real else "CG (red); no reference"
+        fig.suptitle(f"L*a*b* of the grass pixel per green-grass length, {environment}: {drawn}")
     return fig
+
+
+def _lab_legend(fig: Figure) -> None:
+    """One legend below the panels: each series and end marker once (the end lengths of the first
+    panel that draws them; the caption gives their range over the panels)."""
+    handles, labels, kinds = [], [], set()
+    for ax in fig.axes:
+        for handle, text in zip(*ax.get_legend_handles_labels()):
+            kind = text.split(" (")[0]
+            if kind not in kinds:
+                kinds.add(kind)
+                handles.append(handle)
+                labels.append(text)
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -684,9 +732,16 @@ class FigureSet:
 
 
 def slug(key: tuple[str, float, float]) -> str:
-    """The file-name stem of a viewpoint's figures, ``<environment>_d<distance>_t<angle>``."""
+    """The file-name stem of a viewpoint's figures, ``<environment>_d<DD.DD>_t<TT.TT>``, zero-padded
+    as the images are (:func:`grasspixel.tables.viewpoint_stem`), with a file-name-safe environment.
+
+    Examples
+    --------
+    >>> slug(("iso3664", 1.0, 30.0))
+    'iso3664_d01.00_t30.00'
+    """
     environment, distance, angle = key
-    return f"{_safe_name(environment)}_d{distance:.2f}_t{angle:.2f}"
+    return viewpoint_stem(_safe_name(environment), distance, angle)
 
 
 def figure_label(key: tuple[str, float, float]) -> str:
@@ -694,13 +749,16 @@ def figure_label(key: tuple[str, float, float]) -> str:
     return f"{key[0]}, d = {key[1]:g} m, theta = {key[2]:g} deg"
 
 
-def _safe_name(text: str) -> str:
+def safe_name(text: str) -> str:
     """A file-name-safe form of an environment name; names that had to change get a short hash of
     the original so that two names never share a figure file ("a&b" vs "a<b")."""
     safe = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_." else "-" for ch in text)
     if safe != text:
         safe += "-" + hashlib.sha1(text.encode("utf-8")).hexdigest()[:6]
     return safe
+
+
+_safe_name = safe_name  # the name the figure builders use
 
 
 def chosen_lengths(mapping: Mapping | None) -> list[float | None]:
@@ -768,7 +826,7 @@ def figure_share_curves(environment: str, series_by_source: Mapping[str, Mapping
                     except InputError:
                         continue
                     ax.plot(s.lengths_mm, share, "-o", ms=2.0, lw=1.0, color=colors.get(source, "k"), label=source)
-                if table4_lists and key == tuple(table4_key):
+                if table4_lists and table4_drawn(key, table4_key, levels):
                     for level, lengths in table4_lists.items():
                         y = level / (levels - 1)
                         ax.plot([min(lengths), max(lengths)], [y, y], color="#2ca02c", lw=3.0, alpha=0.6,
@@ -793,7 +851,8 @@ def figure_share_curves(environment: str, series_by_source: Mapping[str, Mapping
 
 
 def read_closeups(folder: str | os.PathLike) -> list[tuple[float, NDArray]]:
-    """``(length_mm, image)`` of every ``closeup_<length>mm.png`` in ``folder``, by length."""
+    """``(length_mm, image)`` of every ``closeup_<length>mm.png`` in ``folder``, by length: the
+    zero-padded names (:func:`grasspixel.tables.closeup_stem`) and those of older runs (``7.5``)."""
     folder = Path(folder)
     found = []
     if not folder.is_dir():
@@ -874,11 +933,53 @@ def _lab_figures(results, drawing: _Drawing) -> list[RenderedFigure]:
         fig = figure_lab_3d(environment, results.cg, results.real)
         figures.append(drawing.rendered(
             fig, f"fig8_{_safe_name(environment)}", f"L*a*b* series, {environment}",
-            "Each panel is one camera position. Red: CG (rendered) Lab per green-grass length; blue: the "
-            "reference measurements. The labels give the shortest and longest length.",
+            lab_3d_caption(environment, results.cg, results.real),
         ))
         drawing.step(f"Fig. 8, {environment}")
     return figures
+
+
+def _series_sources(environment: str, cg: Mapping, real: Mapping) -> tuple[bool, bool]:
+    """Whether the CG and the reference series have a viewpoint in ``environment``."""
+    return any(k[0] == environment for k in cg), any(k[0] == environment for k in real)
+
+
+def lab_3d_caption(environment: str, cg: Mapping, real: Mapping) -> str:
+    """The caption of Fig. 8 of one room, from what its panels draw: the series present (a run
+    without a reference has no blue curve) and the end lengths marked.
+
+    Examples
+    --------
+    >>> s = LabSeries("iso3664", 1.0, 0.0, [0.0, 15.0], [[60.0, 0.0, 40.0], [45.0, -20.0, 30.0]])
+    >>> lab_3d_caption("iso3664", {s.key: s}, {})
+    'Each panel is one camera position. Red: CG (rendered) Lab per green-grass length; there are no reference measurements. Square: the shortest length (0.00 mm); triangle: the longest (15.00 mm).'
+    """
+    has_cg, has_real = _series_sources(environment, cg, real)
+    drawn = []
+    if has_cg:
+        drawn.append("Red: CG (rendered) Lab per green-grass length")
+    if has_real:
+        drawn.append("blue: the reference measurements" if has_cg else "Blue: the reference measurements")
+    if not has_real:
+        drawn.append("there are no reference measurements")
+    text = "Each panel is one camera position. " + "; ".join(drawn) + "."
+    ends = _end_lengths(environment, cg, real)
+    if ends is not None:
+        text += f" Square: the shortest length ({ends[0]}); triangle: the longest ({ends[1]})."
+    return text
+
+
+def _end_lengths(environment: str, cg: Mapping, real: Mapping) -> tuple[str, str] | None:
+    """The shortest and longest length of the room's series as text (ranges when they differ)."""
+    series = [s for source in (cg, real) for k, s in source.items() if k[0] == environment and s.lengths_mm.size]
+    if not series:
+        return None
+
+    def span(values: list[float]) -> str:
+        low, high = min(values), max(values)
+        return f"{low:.2f} mm" if high - low <= 1e-9 else f"{low:.2f} to {high:.2f} mm"
+
+    return (span([float(s.lengths_mm.min()) for s in series]), span([float(s.lengths_mm.max()) for s in series]))
 
 
 def _mapping_figures(results, drawing: _Drawing,
@@ -901,13 +1002,14 @@ def _mapping_figures(results, drawing: _Drawing,
         else:
             continue
         chosen = chosen_lengths(cg_map) if cg_map is not None else chosen_lengths(basis_map)
+        chooser = "CG" if cg_map is not None else label
         fig = figure_mapping(figure_label(key), basis_series, basis_map, chosen, tolerance, series_label=label)
         mapping_figures.append(drawing.rendered(
             fig, f"fig10a_{slug(key)}", f"Colour-scale mapping, {figure_label(key)}",
             f"Dots: {label} Lab per length (filled with its colour); crosses: references Gn on the segment "
             f"G0-G(N-1) (Eq. 4); blue curves: where dE00 to Gn equals {tolerance:g}, computed, in each plane "
             "(left: the a*b* plane at the L* of Gn; right: the plane of the segment and L*). Rings: the "
-            "lengths listed for a level; red dots: the lengths the CG mapping chose.",
+            f"lengths listed for a level; red dots: the lengths the {chooser} mapping chose.",
         ))
         if cg_map is None:
             continue
@@ -950,12 +1052,14 @@ def _viewpoint_figures(results, drawing: _Drawing, max_levels: int) -> tuple[dic
         drawing.step(f"viewpoint map, {environment}")
         if not any(r["environment"] == environment for rows in viewpoint_rows.values() for r in rows):
             continue
+        drawn = [label for label, rows in viewpoint_rows.items() if any(r["environment"] == environment for r in rows)]
         viewpoint_figures.append(drawing.rendered(
             figure_viewpoint_map(environment, viewpoint_rows, tolerance), f"viewpoint_map_{_safe_name(environment)}",
             f"Viewpoint map, {environment}",
-            f"Rows: camera angle; columns: distance. Left: dE00 between the Lab at the shortest and the longest "
-            f"length (the range of colours the pixel can show). Right: the largest number of levels N "
-            f"(2..{max_levels}) for which the colour-scale mapping is feasible at tolerance {tolerance:g}.",
+            f"One row of maps per series ({' and '.join(drawn)}). In each map, rows: camera angle; columns: "
+            "distance. Left: dE00 between the Lab at the shortest and the longest length (the range of colours "
+            f"the pixel can show). Right: the largest number of levels N (2..{max_levels}) for which the "
+            f"colour-scale mapping is feasible at tolerance {tolerance:g}.",
         ))
     return viewpoint_rows, viewpoint_figures
 
@@ -968,17 +1072,49 @@ def _shape_figures(results, drawing: "_Drawing") -> list[RenderedFigure]:
     sources = {"CG": results.cg, "reference": results.real}
     for environment in results.environments:
         shape_figures.append(drawing.rendered(
-            figure_share_curves(environment, sources, TABLE4_REAL_LISTS_MM, TABLE4_VIEW),
+            figure_share_curves(environment, sources, TABLE4_REAL_LISTS_MM, TABLE4_VIEW, levels=results.levels),
             f"shape_{_safe_name(environment)}", f"Colour change over length, {environment}",
-            "dE00(0, L) / dE00(0, longest) per viewpoint: where a curve crosses the dashed lines are the "
-            "lengths of levels 1 to 3. Green bars (classroom, 3 m, 0 deg): the real pixel's lists of Table 4 "
-            "of the paper (the only real data on the curve's shape).",
+            share_curves_caption(environment, sources, TABLE4_VIEW, results.levels),
         ))
     closeups = read_closeups(Path(results.directory) / "closeups")
     if closeups:
+        lengths = ", ".join(f"{length:g}" for length, _ in closeups)
         shape_figures.append(drawing.rendered(
             figure_closeups("Close-ups of the pixel", closeups), "closeups", "Close-ups of the pixel",
             "Close oblique renders of the pixel (grasspixel render --closeup, or a run's [report] closeups) at "
-            "the green lengths shown.",
+            f"the green lengths {lengths} mm.",
         ))
     return shape_figures
+
+
+def share_curves_caption(environment: str, sources: Mapping[str, Mapping], table4_key: tuple[str, float, float],
+                         levels: int) -> str:
+    """The caption of the colour-change figure of one room, from what it draws: the series present,
+    the dashed level lines, and the paper's Table 4 bars only where their panel is in this room.
+
+    Examples
+    --------
+    >>> s = LabSeries("iso3664", 1.0, 0.0, [0.0, 7.5, 15.0], [[60, 0, 40], [52, -9, 35], [45, -20, 30]])
+    >>> text = share_curves_caption("iso3664", {"CG": {s.key: s}, "reference": {}}, ("classroom", 3.0, 0.0), 5)
+    >>> "Table 4" in text, "CG" in text, "reference" in text
+    (False, True, False)
+    """
+    drawn = [name for name, series in sources.items() if any(k[0] == environment for k in series)]
+    text = (f"dE00(0, L) / dE00(0, longest) per viewpoint ({' and '.join(drawn) or 'no'} series): where a curve "
+            f"crosses the dashed lines are the lengths of levels 1 to {levels - 2}.")
+    keys = {k for series in sources.values() for k in series if k[0] == environment}
+    if any(table4_drawn(k, table4_key, levels) for k in keys):
+        text += (f" Green bars ({table4_key[0]}, {table4_key[1]:g} m, {table4_key[2]:g} deg): the real pixel's "
+                 "lists of Table 4 of the paper (the only real data on the curve's shape).")
+    return text
+
+
+#: Levels of the paper's colour scale (Section 5.3.1): Table 4's lists are shares n / 4 of it.
+PAPER_LEVELS = 5
+
+
+def table4_drawn(key: tuple[str, float, float], table4_key: tuple[str, float, float], levels: int) -> bool:
+    """Whether the paper's Table 4 bars go on the panel of ``key``: its viewpoint, at the paper's
+    number of levels (the lists are of levels 1 to 3 of 5; at another N their shares differ)."""
+    return (int(levels) == PAPER_LEVELS and key[0] == table4_key[0] and abs(key[1] - table4_key[1]) <= 1e-9
+            and abs(key[2] - table4_key[2]) <= 1e-9)

@@ -28,6 +28,7 @@ import math
 import os
 from pathlib import Path
 from typing import Any, Callable, Iterable
+from urllib.parse import quote
 
 import numpy as np
 
@@ -35,18 +36,23 @@ from grasspixel.color import delta_e00
 from grasspixel.fileio import write_text
 from grasspixel.report.figures import (
     MAX_LEVELS,
+    PAPER_LEVELS,
     FigureSet,
     RenderedFigure,
+    safe_name,
     slug,
     build_figures,
+    table4_drawn,
     write_figure,
 )
 from grasspixel.report.load import Key, Results, experiment_name, load_results, viewpoint_label
+from grasspixel.tables import CHART_CHECK_LIMIT_DELTA_E
 
 __all__ = ["build_report", "render_html", "table4_rows", "CHART_CHECK_LIMIT", "SYNTHETIC_NOTICE"]
 
-#: The chart check's pass mark (Section 5.1.2): mean dE00 of the 24 patches below 3.0.
-CHART_CHECK_LIMIT = 3.0
+#: The chart check's pass mark (Section 5.1.2): mean dE00 of the 24 patches below 3.0, the one
+#: defined in :mod:`grasspixel.tables`.
+CHART_CHECK_LIMIT = CHART_CHECK_LIMIT_DELTA_E
 #: What every output of a run on a synthetic reference says (docs/experiment.md).
 SYNTHETIC_NOTICE = "synthetic reference, not real measurements"
 
@@ -104,11 +110,14 @@ def _notes(results: Results, figures: FigureSet | None, section: str) -> str:
 
 
 def _figure_html(figure: RenderedFigure) -> str:
+    """A figure: the PNG embedded, the caption, and a link to its SVG beside the report (relative,
+    so it works wherever the results directory is moved)."""
     data = base64.b64encode(figure.png).decode("ascii")
+    svg = f"figures/{quote(figure.name)}.svg"
     return (
         f'<figure id="{_e(figure.name)}"><img alt="{_e(figure.title)}" src="data:image/png;base64,{data}">'
         f"<figcaption><b>{_e(figure.title)}.</b> {_e(figure.caption)} "
-        f'<span class="small">(Vector version: figures/{_e(figure.name)}.svg.)</span></figcaption></figure>'
+        f'<span class="small">(Vector version: <a href="{_e(svg)}">{_e(svg)}</a>.)</span></figcaption></figure>'
     )
 
 
@@ -129,9 +138,9 @@ def _section_header(results: Results) -> str:
     if results.synthetic_reference:
         notice = manifest.get("notice") or SYNTHETIC_NOTICE
         text = str(notice) if SYNTHETIC_NOTICE in str(notice).lower() else f"{SYNTHETIC_NOTICE}: {notice}"
-        settings = manifest.get("synthetic_reference_settings") or {}
         how = ("simulated photographs (spectral light transport, LED and chart spectra, a camera's sensitivities, "
-               "sensor noise and raw development; see reference/session.toml)" if settings.get("kind") == "spectral"
+               "sensor noise and raw development; see reference/session.toml)"
+               if _reference_record(manifest).get("kind") == "spectral"
                else "the simulator's own renders (hidden materials, camera perturbations and noise)")
         parts.append(
             f'<div class="notice">&#9888; {_e(text[0].upper() + text[1:])}. The "reference" series in this report '
@@ -146,7 +155,9 @@ def _section_header(results: Results) -> str:
     }.get(mode, "")
     rows = [
         ("Mode", f"<b>{_e(mode)}</b>. {_e(mode_text)}"),
-        ("Results directory", _e(results.directory)),
+        ("Reference", _e(_reference_description(results))),
+        # the folder's name only: the page is the same whatever path named the directory
+        ("Results directory", _e(Path(results.directory).resolve().name)),
         ("Environments", _e(", ".join(results.environments) or "none")),
         ("Viewpoints", _e(len(results.keys))),
         ("Colour scale", _e(f"{results.levels} levels, tolerance dE00 {results.tolerance:g}")),
@@ -165,11 +176,39 @@ def _section_header(results: Results) -> str:
     return "\n".join(parts)
 
 
-def _nav() -> str:
+def _nav(results: Results, figures: FigureSet) -> str:
+    """The table of contents: the sections, then per environment and per viewpoint a link to each
+    of its tables and figures that the page has."""
     items = [("table3", "Table 3: CG vs reference"), ("fig8", "Fig. 8: L*a*b* series"),
              ("mapping", "Colour-scale mapping (Table 4, Fig. 10)"), ("viewpoints", "Viewpoint map"),
-             ("shape", "Colour change over length"), ("calibration", "Calibration"), ("chart", "Chart check"), ("noise", "Noise and bias"), ("settings", "Settings")]
-    return "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
+             ("shape", "Colour change over length"), ("calibration", "Calibration"), ("chart", "Chart check"),
+             ("noise", "Noise and bias"), ("settings", "Settings")]
+    sections = "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
+    # the anchors the page has: every figure, each Table 4 heading and each chart check row
+    anchors = {f.name for f in figures.all()}
+    anchors |= {f"table4_{slug(k)}" for k in results.keys if table4_rows(results, k)}
+    anchors |= {f"chart_{slug(k)}" for k in results.chart_check}
+
+    def links(candidates: Iterable[tuple[str, str]]) -> str:
+        found = [f'<a href="#{_e(anchor)}">{_e(text)}</a>' for anchor, text in candidates if anchor in anchors]
+        return ", ".join(found) or "-"
+
+    rows = []
+    for environment in results.environments:
+        room = safe_name(environment)
+        rows.append(f'<tr><th class="text" colspan="2">{_e(environment)}: '
+                    + links(((f"fig8_{room}", "Fig. 8"), (f"viewpoint_map_{room}", "viewpoint map"),
+                             (f"shape_{room}", "colour change over length"))) + "</th></tr>")
+        for key in (k for k in results.keys if k[0] == environment):
+            stem = slug(key)
+            found = [(f"table4_{stem}", "Table 4"), (f"fig10a_{stem}", "Fig. 10a"),
+                     (f"fig10bc_{stem}", "Fig. 10b/c"), (f"chart_{stem}", "chart check")]
+            rows.append(f'<tr><td class="text">d = {_e(f"{key[1]:g}")} m, theta = {_e(f"{key[2]:g}")} deg</td>'
+                        f'<td class="text">{links(found)}</td></tr>')
+    if not rows:
+        return sections
+    return sections + ('<details open><summary>Per viewpoint</summary><table class="toc">' + "".join(rows)
+                       + "</table></details>")
 
 
 #: The paper's Table 3 (real photographs vs its Redshift twin): {(environment, d_m, theta_deg): (mean, max)} dE00.
@@ -209,7 +248,7 @@ def _section_table3(results: Results) -> str:
              '<p class="explain">For each camera position, the dE00 between the CG and the reference L*a*b* of '
              "the grass pixel at every green-grass length, summarised by its mean (ave.) and maximum (max.). "
              "Rows: camera angle theta; columns: distance d, grouped by environment, as in the paper's Table 3. "
-             f"Cells at or above {CHART_CHECK_LIMIT:g} (the tolerance) are marked red. The paper reports means "
+             f"Cells at or above {results.tolerance:g} (the run's colour tolerance) are marked red. The paper reports means "
              "0.74 to 2.11 and maxima up to 2.88.</p>"]
     parts.append(_notes(results, None, "table3"))
     if not results.table3:
@@ -232,7 +271,7 @@ def _section_table3(results: Results) -> str:
                 for d in grids[e][0]:
                     row = results.table3.get((e, d, angle))
                     value = None if row is None else getattr(row, attr)
-                    bad = value is not None and value >= CHART_CHECK_LIMIT
+                    bad = value is not None and value >= results.tolerance
                     cls = ' class="bad"' if bad else ""
                     cells.append(f"<td{cls}>{_fmt(value)}</td>")
             first = f'<th class="text" rowspan="2">{_e(f"{angle:g}")}</th>' if i == 0 else ""
@@ -240,7 +279,7 @@ def _section_table3(results: Results) -> str:
     parts.append(f"<table>{head1}{head2}{''.join(body)}</table>")
     worst = max(results.table3.values(), key=lambda r: r.max_delta_e)
     parts.append(f'<p class="explain">Largest maximum: {_fmt(worst.max_delta_e)} at {_e(viewpoint_label(worst.key))}. '
-                 f"{'All maxima are below the tolerance.' if worst.max_delta_e < CHART_CHECK_LIMIT else 'Some maxima reach the tolerance: there the twin does not reproduce the reference within 3.0.'}</p>")
+                 f"{'All maxima are below the tolerance.' if worst.max_delta_e < results.tolerance else f'Some maxima reach the tolerance: there the twin does not reproduce the reference within {results.tolerance:g}.'}</p>")
     compared = [(k, r) for k, r in results.table3.items() if (k[0], k[1], k[2]) in PAPER_TABLE3]
     if compared:
         line = "; ".join(f"{_e(viewpoint_label(k))}: ours {_fmt(r.mean_delta_e)} / {_fmt(r.max_delta_e)}, paper "
@@ -251,10 +290,14 @@ def _section_table3(results: Results) -> str:
 
 
 def _section_fig8(results: Results, figures: FigureSet) -> str:
+    if results.real:
+        drawn = ("CG in red, reference in blue (the paper's Fig. 8). Similar shapes mean the twin reproduces "
+                 "the transition of colours, not just its ends.")
+    else:
+        drawn = "the CG series in red (the paper's Fig. 8 without its real curve: this run has no reference)."
     parts = ['<h2 id="fig8">Fig. 8: L*a*b* of the grass pixel per green-grass length</h2>',
              '<p class="explain">How the colour of the pixel moves through L*a*b* as the green grass rises, '
-             "seen from each camera position: CG in red, reference in blue (the paper's Fig. 8). Similar shapes mean "
-             "the twin reproduces the transition of colours, not just its ends.</p>"]
+             f"seen from each camera position: {_e(drawn)}</p>"]
     parts.append(_notes(results, figures, "series"))
     parts += [_figure_html(f) for f in figures.lab_3d] or ['<p class="note">No Lab series to plot.</p>']
     return "\n".join(parts)
@@ -333,7 +376,7 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
         if not rows:
             continue
         any_table = True
-        parts.append(f"<h3>{_e(viewpoint_label(key))}</h3>")
+        parts.append(f'<h3 id="table4_{_e(slug(key))}">{_e(viewpoint_label(key))}</h3>')
         status = _mapping_status(results.mappings["cg"].get(key), "CG") + \
             _mapping_status(results.mappings["real"].get(key), "Reference")
         parts.append(f"<ul>{status}</ul>")
@@ -471,28 +514,30 @@ def _section_calibration(results: Results) -> str:
 
 
 def _section_chart(results: Results) -> str:
+    """The chart check: each row coloured by the run's own verdict (``chart_check.json``'s
+    ``passed``), so the colours, the check column and the count always agree."""
+    limits = sorted({row.limit_delta_e for row in results.chart_check.values()}) or [CHART_CHECK_LIMIT]
+    limit = " / ".join(f"{v:g}" for v in limits)
     parts = ['<h2 id="chart">Chart check</h2>',
              '<p class="explain">Before comparing grass, the colour checker itself: the dE00 between the reference '
-             "and the CG L*a*b* of its 24 patches, per camera position (Section 5.1.2; the paper requires a mean below "
-             f"{CHART_CHECK_LIMIT:g}). Values at or above {CHART_CHECK_LIMIT:g} are marked red: there the lighting or "
-             "the camera of the twin does not match the reference.</p>"]
+             "and the CG L*a*b* of its 24 patches, per camera position (Section 5.1.2). The check is the paper's: "
+             f"the mean must be below {_e(limit)}. A failed check is marked red: there the lighting or the camera "
+             "of the twin does not match the reference. The largest patch difference is shown for information; "
+             "it is not part of the check.</p>"]
     if not results.chart_check:
         parts.append('<p class="note">No chart_check.json: no chart check in this run (it needs a reference chart).</p>')
         return "\n".join(parts)
     body = []
-    flagged = 0
     for key in sorted(results.chart_check, key=lambda k: (results.environments.index(k[0])
                                                           if k[0] in results.environments else 99, k[2], k[1])):
         row = results.chart_check[key]
-        bad_mean = row.mean_delta_e >= CHART_CHECK_LIMIT
-        bad_max = row.max_delta_e >= CHART_CHECK_LIMIT
-        flagged += bad_mean
+        verdict = "pass" if row.passed else f"FLAGGED: mean dE00 >= {row.limit_delta_e:g}"
         body.append(
-            f'<tr><td class="text">{_e(key[0])}</td><td>{_e(f"{key[1]:g}")}</td><td>{_e(f"{key[2]:g}")}</td>'
-            f'<td class="{"bad" if bad_mean else "good"}">{_fmt(row.mean_delta_e)}</td>'
-            f'<td class="{"bad" if bad_max else ""}">{_fmt(row.max_delta_e)}</td>'
-            f'<td class="text">{"FLAGGED: mean dE00 >= " + _e(f"{CHART_CHECK_LIMIT:g}") if bad_mean else ("max >= " + _e(f"{CHART_CHECK_LIMIT:g}") if bad_max else "ok")}</td></tr>'
+            f'<tr id="chart_{_e(slug(key))}"><td class="text">{_e(key[0])}</td><td>{_e(f"{key[1]:g}")}</td>'
+            f'<td>{_e(f"{key[2]:g}")}</td><td class="{"good" if row.passed else "bad"}">{_fmt(row.mean_delta_e)}</td>'
+            f'<td>{_fmt(row.max_delta_e)}</td><td class="text {"good" if row.passed else "bad"}">{_e(verdict)}</td></tr>'
         )
+    flagged = sum(not row.passed for row in results.chart_check.values())
     parts.append('<table><tr><th class="text">environment</th><th>d [m]</th><th>theta [deg]</th><th>mean dE00</th>'
                  f'<th>max dE00</th><th class="text">check</th></tr>{"".join(body)}</table>')
     parts.append(f'<p class="explain">{flagged} of {len(results.chart_check)} camera positions fail the check.</p>')
@@ -548,6 +593,45 @@ def _flatten(value: Any, prefix: str = "") -> list[tuple[str, str]]:
     return [(prefix, text)]
 
 
+def _reference_record(manifest: dict) -> dict:
+    """The manifest's ``reference`` (what the run compared with); for a manifest written before it
+    had one, what its synthetic-reference keys say."""
+    record = manifest.get("reference")
+    if isinstance(record, dict):
+        return record
+    settings = manifest.get("synthetic_reference_settings")
+    if manifest.get("synthetic_reference") and isinstance(settings, dict):
+        return {"kind": settings.get("kind", "rgb"), "settings": settings}
+    return {"kind": None, "settings": None}
+
+
+def _reference_description(results: Results) -> str:
+    record = _reference_record(results.manifest)
+    if isinstance(record.get("description"), str):
+        return record["description"]
+    kind = record.get("kind")
+    if kind is None:
+        return "measured (lab_real.csv)" if results.real else "none"
+    return f"synthetic, {kind}"
+
+
+def _reference_settings(manifest: dict) -> str:
+    """The settings of the reference the run used, of its kind only, and the experiment keys its
+    kind ignores (``[synthetic_reference]`` holds the keys of both kinds)."""
+    record = _reference_record(manifest)
+    kind = record.get("kind")
+    title = f"<h3>Reference ({_e(kind or 'none')})</h3>"
+    settings = record.get("settings")
+    if not isinstance(settings, dict) or not settings:
+        return title + '<p class="note">No reference settings: nothing was compared with a reference.</p>' \
+            if kind is None else title + '<p class="note">The manifest records no settings of this reference.</p>'
+    rows = "".join(f'<tr><th class="text">{_e(k)}</th><td class="text">{_e(v)}</td></tr>' for k, v in _flatten(settings))
+    ignored = record.get("keys_ignored") or []
+    note = (f'<p class="note">Keys of the experiment that the {_e(kind)} reference does not read (they are listed '
+            f"under Experiment as written, marked &quot;not used&quot;): {_e(', '.join(ignored))}.</p>" if ignored else "")
+    return f"{title}<table>{rows}</table>{note}"
+
+
 def _section_settings(results: Results) -> str:
     manifest = results.manifest
     parts = ['<h2 id="settings">Settings of the run</h2>',
@@ -555,11 +639,16 @@ def _section_settings(results: Results) -> str:
              "grasspixel and of the renderer, the seeds, the times and how many renders were made or taken from the "
              "cache.</p>"]
     experiment = manifest.get("experiment")
+    ignored = set(_reference_record(manifest).get("keys_ignored") or [])
     if isinstance(experiment, dict) and experiment:
-        rows = "".join(f'<tr><th class="text">{_e(k)}</th><td class="text">{_e(v)}</td></tr>' for k, v in _flatten(experiment))
+        rows = "".join(
+            f'<tr><th class="text">{_e(k)}</th><td class="text">{_e(v)}'
+            + (f' <span class="small">(not used by the {_e(_reference_record(manifest).get("kind"))} reference)</span>'
+               if k in ignored else "") + "</td></tr>" for k, v in _flatten(experiment))
         parts.append(f"<h3>Experiment</h3><table>{rows}</table>")
     else:
         parts.append('<p class="note">The manifest has no experiment settings.</p>')
+    parts.append(_reference_settings(manifest))
     run_rows = []
     for name in ("versions", "seeds"):
         if name in manifest:
@@ -575,16 +664,24 @@ def _section_settings(results: Results) -> str:
     return "\n".join(parts)
 
 
-def _section_shape(figures: FigureSet) -> str:
-    """The colour curve over length at every viewpoint, against Table 4, and the close-ups."""
+def _section_shape(results: Results, figures: FigureSet) -> str:
+    """The colour curve over length at every viewpoint, against Table 4 where its viewpoint was
+    run, and the close-ups."""
+    from grasspixel.mapping.shape import TABLE4_VIEW
+
     shape = getattr(figures, "shape", [])
     if not shape:
         return ""
+    table4 = any(table4_drawn(k, TABLE4_VIEW, results.levels) for k in results.keys)
+    where = (f"The only real data on it is Table 4 of the paper ({TABLE4_VIEW[0]}, {TABLE4_VIEW[1]:g} m, "
+             f"{TABLE4_VIEW[2]:g} deg), drawn on that panel." if table4 else
+             f"The only real data on it, Table 4 of the paper ({TABLE4_VIEW[0]}, {TABLE4_VIEW[1]:g} m, "
+             f"{TABLE4_VIEW[2]:g} deg, 5 levels), is not drawn: this run "
+             + ("has no such viewpoint." if results.levels == PAPER_LEVELS else f"has {results.levels} levels."))
     return (
         '<section id="shape"><h2>Colour change over length</h2>'
         "<p>How much of the colour change from the shortest to the longest length each length shows, "
-        "dE00(0, L) / dE00(0, longest), at each viewpoint: its shape sets the lengths of the levels. The "
-        "only real data on it is Table 4 of the paper (classroom, 3 m, 0 deg), drawn on that panel.</p>"
+        f"dE00(0, L) / dE00(0, longest), at each viewpoint: its shape sets the lengths of the levels. {_e(where)}</p>"
         + "".join(_figure_html(f) for f in shape) + "</section>"
     )
 
@@ -593,8 +690,8 @@ def render_html(results: Results, figures: FigureSet) -> str:
     """Compose ``report.html`` (a string) from the results and their rendered figures."""
     title = "grasspixel report" + (f" ({SYNTHETIC_NOTICE})" if results.synthetic_reference else "")
     body = "\n".join([
-        _section_header(results), _nav(), _section_table3(results), _section_fig8(results, figures),
-        _section_mapping(results, figures), _section_viewpoints(results, figures), _section_shape(figures),
+        _section_header(results), _nav(results, figures), _section_table3(results), _section_fig8(results, figures),
+        _section_mapping(results, figures), _section_viewpoints(results, figures), _section_shape(results, figures),
         _section_calibration(results),
         _section_chart(results), _section_noise(results), _section_settings(results),
     ])

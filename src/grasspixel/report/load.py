@@ -21,7 +21,7 @@ What is read, and from where:
 - the calibrations from ``calibration.json`` and the chart check from ``chart_check.json``;
 - the noise and bias of every measured length from ``noise.csv``
   (:func:`grasspixel.tables.read_noise_table`);
-- the window images ``images/<env>_d<D>_t<T>_L<len>.png`` (:func:`image_path`).
+- the window images ``images/<env>_d<DD.DD>_t<TT.TT>_L<LL.LL>.png`` (:func:`image_path`).
 
 References
 ----------
@@ -41,7 +41,8 @@ from typing import Any, Iterable
 import numpy as np
 
 from grasspixel.errors import DataFileError
-from grasspixel.tables import LabSeries, LengthNoise, read_lab_table, read_noise_table
+from grasspixel.tables import (CHART_CHECK_LIMIT_DELTA_E, ChartCheck, LabSeries, LengthNoise, image_stem,
+                               read_lab_table, read_noise_table)
 
 __all__ = [
     "Results",
@@ -91,15 +92,19 @@ def viewpoint_label(key: Key) -> str:
 
 def image_path(directory: str | os.PathLike, environment: str, distance_m: float, angle_deg: float,
                length_mm: float, suffix: str = ".png") -> Path:
-    """Path of a window image in a results directory, as the experiment stage names it.
+    """Path of a window image in a results directory, as the experiment stage names it
+    (:func:`grasspixel.tables.image_stem`); a directory written before the names were zero-padded
+    (``iso3664_d1.00_t0.00_L7.50.png``) has its image found under the old name.
 
     Examples
     --------
     >>> image_path("run", "iso3664", 1, 0, 7.5).as_posix()
-    'run/images/iso3664_d1.00_t0.00_L7.50.png'
+    'run/images/iso3664_d01.00_t00.00_L07.50.png'
     """
-    name = f"{environment}_d{float(distance_m):.2f}_t{float(angle_deg):.2f}_L{float(length_mm):.2f}{suffix}"
-    return Path(directory) / "images" / name
+    images = Path(directory) / "images"
+    path = images / f"{image_stem(environment, distance_m, angle_deg, length_mm)}{suffix}"
+    old = images / f"{environment}_d{float(distance_m):.2f}_t{float(angle_deg):.2f}_L{float(length_mm):.2f}{suffix}"
+    return old if not path.is_file() and old.is_file() else path
 
 
 @dataclass(frozen=True)
@@ -115,11 +120,18 @@ class TableThreeRow:
 
 @dataclass(frozen=True)
 class ChartCheckRow:
-    """Chart check of one viewpoint (Section 5.1.2): dE00 of the 24 patches, reference vs CG."""
+    """Chart check of one viewpoint (Section 5.1.2): dE00 of the 24 patches, reference vs CG.
+
+    ``passed`` is the verdict ``chart_check.json`` recorded (the mean below ``limit_delta_e``);
+    a file without one (an older run) gets the verdict of :class:`grasspixel.tables.ChartCheck`, so
+    the report's colours and counts never disagree with the run's own pass/fail.
+    """
 
     key: Key
     mean_delta_e: float
     max_delta_e: float
+    limit_delta_e: float = CHART_CHECK_LIMIT_DELTA_E
+    passed: bool = True
 
 
 @dataclass
@@ -425,8 +437,12 @@ def _load_chart_check(results: Results) -> None:
         peak = _first(entry, ("max_delta_e", "max_delta_e00", "max"))
         if mean is None or peak is None:
             raise DataFileError(f"{path}: entry {i}: missing mean_delta_e or max_delta_e")
-        results.chart_check[key] = ChartCheckRow(key, _number(mean, path, f"entry {i} mean"),
-                                                 _number(peak, path, f"entry {i} max"))
+        mean, peak = _number(mean, path, f"entry {i} mean"), _number(peak, path, f"entry {i} max")
+        limit = _number(entry.get("limit_delta_e", CHART_CHECK_LIMIT_DELTA_E), path, f"entry {i} limit_delta_e")
+        passed = entry.get("passed")
+        if not isinstance(passed, bool):
+            passed = ChartCheck(*key, mean, peak, limit).passed
+        results.chart_check[key] = ChartCheckRow(key, mean, peak, limit, passed)
 
 
 def _load_noise(results: Results) -> None:
