@@ -135,3 +135,21 @@ def test_fig8_labels_do_not_collide(distances, angles):
     assert tuple(fig.get_size_inches()) == pytest.approx(lab_3d_size_in(len(distances), len(angles)))
     count, collisions = _text_collisions(fig)
     assert count >= 12 * len(cg) and not collisions, collisions  # per panel: ticks, axis labels, title
+
+
+def test_reports_are_byte_identical_whatever_path_names_the_directory(tmp_path, monkeypatch, capsys):
+    base = tmp_path / "work"
+    build_results_dir(base / "r", images=True, viewpoints=VIEWPOINTS[:1])
+    (tmp_path / "alias").symlink_to(base, target_is_directory=True)  # a path through a symbolic link
+    (base / "r-link").symlink_to(base / "r", target_is_directory=True)  # the directory itself through one
+    monkeypatch.chdir(base)
+    built = []
+    for spelling in ("r", "./r/", str(tmp_path / "alias" / "r"), "r-link"):
+        assert main(["report", spelling, "--max-levels", "4", "--no-progress"]) == 0, capsys.readouterr().err
+        files = sorted(p for p in (base / "r" / "figures").iterdir())
+        built.append(((base / "r" / "report.html").read_bytes(), [(p.name, p.read_bytes()) for p in files]))
+    assert all(b == built[0] for b in built[1:])
+    page = built[0][0].decode("utf-8")
+    for path in {str(tmp_path), str(tmp_path.resolve()), os.getcwd()}:  # no path the user typed or stands in
+        assert path not in page
+    assert "<td class=\"text\">r</td>" in page  # the directory by its name

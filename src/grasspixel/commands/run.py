@@ -7,7 +7,7 @@ from pathlib import Path
 
 from grasspixel.commands._options import add_progress_option
 
-__all__ = ["register", "run", "print_summary", "check_output_locations", "add_cluster_arguments",
+__all__ = ["register", "run", "print_summary", "viewpoint_line", "check_output_locations", "add_cluster_arguments",
            "cluster_settings", "add_plan_only_option", "print_plan"]
 
 
@@ -102,18 +102,45 @@ def print_summary(summary, console) -> None:
         console.print(f"[bold yellow]Note:[/] {SYNTHETIC_NOTICE}{kind}.")
     if summary.table3:
         table = Table(title="CG vs reference, dE00 over lengths (Table 3)")
-        for column in ("environment", "d [m]", "theta [deg]", "mean", "max"):
+        for column in ("environment", "d [m]", "theta [deg]", "mean dE00", "max dE00"):
             table.add_column(column, justify="right")
         for row in summary.table3:
             table.add_row(row["environment"], f"{row['distance_m']:g}", f"{row['angle_deg']:g}",
                           f"{row['mean_delta_e']:.2f}", f"{row['max_delta_e']:.2f}")
         console.print(table)
+    rows = getattr(summary, "viewpoints", [])
+    if rows:
+        console.print(f"Per viewpoint: the CG series' colour range, its colour-scale mapping ({rows[0]['levels']} "
+                      f"levels at dE00 {rows[0]['tolerance']:g}) and the length of each level:", soft_wrap=True)
+        for row in rows:
+            console.print(viewpoint_line(row), soft_wrap=True, markup=False, highlight=False)
     corrupt = getattr(summary, "cache_corrupt", 0)
     broken = f", {corrupt} corrupt cache entr{'y' if corrupt == 1 else 'ies'} rendered again" if corrupt else ""
     console.print(f"{summary.renders} renders, {summary.cache_hits} cache hits{broken}, {summary.wall_s:.0f} s.")
     console.print(f"Results: {summary.out_dir}", soft_wrap=True)
     if summary.report is not None:
         console.print(f"Report: {summary.report}", soft_wrap=True)
+
+
+def viewpoint_line(row: dict) -> str:
+    """One viewpoint of the closing summary (a row of ``RunSummary.viewpoints``), with its units.
+
+    Examples
+    --------
+    >>> print(viewpoint_line({"environment": "classroom", "distance_m": 3.0, "angle_deg": 0.0, "shortest_mm": 0.0,
+    ...     "longest_mm": 15.0, "delta_e_ends": 14.23, "feasible": True, "chosen_lengths_mm": [0.0, 9.75, None, 12.75,
+    ...     15.0], "reference_feasible": False, "chart_check_passed": False}))
+    classroom 3 m 0 deg: dE00(0, 15 mm) 14.2, feasible, levels 0 / 9.75 / - / 12.75 / 15 mm; reference: not feasible; chart check FAILED
+    """
+    lengths = " / ".join("-" if v is None else f"{v:g}" for v in row["chosen_lengths_mm"])
+    text = (f"{row['environment']} {row['distance_m']:g} m {row['angle_deg']:g} deg: "
+            f"dE00({row['shortest_mm']:g}, {row['longest_mm']:g} mm) {row['delta_e_ends']:.1f}, "
+            f"{'feasible' if row['feasible'] else 'not feasible'}, levels {lengths} mm")
+    if "reference_feasible" in row:
+        text += f"; reference: {'feasible' if row['reference_feasible'] else 'not feasible'}"
+    if row.get("chart_check_passed") is False:
+        text += "; chart check FAILED"
+    return text
 
 
 def run(args: argparse.Namespace) -> int:

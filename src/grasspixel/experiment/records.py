@@ -232,6 +232,33 @@ class Mapping:
     mappings: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointMapping
     comparisons: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointComparison
 
+    def viewpoint_summaries(self, comparison: Comparison) -> list[dict[str, Any]]:
+        """Per viewpoint, in the run's order, what the run ends by saying about it: the CG series'
+        end lengths and dE00 between them, whether its mapping is feasible and the length chosen
+        for each level (None: an empty level); with a reference, whether the reference's mapping
+        is feasible, Table 3's mean and max dE00 and the chart check's verdict."""
+        real = {(m.environment, m.distance_m, m.angle_deg): m.mapping for m in self.mappings if m.source == "real"}
+        checks = {c.key: c for c in comparison.chart_checks}
+        rows = []
+        for entry in (m for m in self.mappings if m.source == "cg"):
+            key, m = (entry.environment, entry.distance_m, entry.angle_deg), entry.mapping
+            row: dict[str, Any] = {
+                "environment": key[0], "distance_m": float(key[1]), "angle_deg": float(key[2]),
+                "shortest_mm": float(m.lengths_mm[0]), "longest_mm": float(m.lengths_mm[-1]),
+                "delta_e_ends": float(m.delta_e_ends), "levels": int(m.levels), "tolerance": float(m.tolerance),
+                "feasible": bool(m.feasible),
+                "chosen_lengths_mm": [None if v is None else float(v) for v in m.best_lengths],
+            }
+            if key in real:
+                row["reference_feasible"] = bool(real[key].feasible)
+            if key in comparison.series:
+                row["mean_delta_e"] = float(comparison.series[key].mean_delta_e)
+                row["max_delta_e"] = float(comparison.series[key].max_delta_e)
+            if key in checks:
+                row["chart_check_passed"] = bool(checks[key].passed)
+            rows.append(row)
+        return rows
+
 
 @dataclass
 class RunSummary:
@@ -246,3 +273,4 @@ class RunSummary:
     table3: list[dict[str, Any]] = field(default_factory=list)
     cache_corrupt: int = 0
     reference_kind: str | None = None  # "spectral" | "rgb" for a synthetic reference
+    viewpoints: list[dict[str, Any]] = field(default_factory=list)  # Mapping.viewpoint_summaries

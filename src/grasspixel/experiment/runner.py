@@ -368,7 +368,8 @@ class ExperimentChain:
                           cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - state.started_wall_s,
                           synthetic_reference=self.config.synthetic_reference is not None,
                           table3=comparison.table3(), cache_corrupt=state.cache.stats.corrupt,
-                          reference_kind=getattr(self.config.synthetic_reference, "kind", None))
+                          reference_kind=getattr(self.config.synthetic_reference, "kind", None),
+                          viewpoints=mapping.viewpoint_summaries(comparison))
 
     def start(self, out_dir: str | Path | None, cache_dir: str | Path | None, console: Any, progress: bool,
               cluster: Any) -> tuple[RunState, Any]:
