@@ -153,3 +153,53 @@ def test_reports_are_byte_identical_whatever_path_names_the_directory(tmp_path, 
     for path in {str(tmp_path), str(tmp_path.resolve()), os.getcwd()}:  # no path the user typed or stands in
         assert path not in page
     assert "<td class=\"text\">r</td>" in page  # the directory by its name
+
+
+def _with_manifest(root: Path, **changes) -> None:
+    manifest = json.loads((root / "manifest.json").read_text())
+    manifest.update(changes)
+    (root / "manifest.json").write_text(json.dumps(manifest))
+
+
+def test_settings_show_the_reference_kind_that_was_used(tmp_path):
+    from grasspixel.experiment.references import reference_record
+    from grasspixel.experiment.records import Reference
+    from grasspixel.experiment import parse_experiment
+
+    root = tmp_path / "r"
+    build_results_dir(root, images=False, viewpoints=VIEWPOINTS[:1])
+    table = {"kind": "spectral", "yellow": [1.0, 0.7, 0.0], "exposure": 0.85, "spp": 32, "seed": 5}
+    config = parse_experiment({"experiment": {"name": "x"}, "environments": [{"preset": "iso3664"}],
+                               "viewpoints": {"distances_m": [1.0], "angles_deg": [0.0]},
+                               "lengths": {"start_mm": 0.0, "stop_mm": 15.0, "step_mm": 3.75},
+                               "synthetic_reference": table}, tmp_path)
+    record = reference_record(config, Reference(settings={"kind": "spectral", "settings": {"pixel_spp": 32}}))
+    experiment = json.loads((root / "manifest.json").read_text())["experiment"]
+    _with_manifest(root, reference=record, experiment={**experiment, "synthetic_reference": table})
+    page = build_report(root, max_levels=4).read_text(encoding="utf-8")
+    settings = page[page.index('id="settings"'):]
+    assert "<h3>Reference (spectral)</h3>" in settings and "settings.pixel_spp" in settings
+    rows = dict(re.findall(r'<tr><th class="text">(synthetic_reference\.[a-z_]+)</th><td class="text">(.*?)</td></tr>',
+                           settings))
+    assert set(rows) == {f"synthetic_reference.{k}" for k in table}
+    for key, cell in rows.items():  # yellow and exposure are the rgb reference's: marked; spp and seed are read
+        assert ("not used by the spectral reference" in cell) == (key.split(".")[1] in ("yellow", "exposure")), key
+    assert "synthetic, spectral: simulated photographs" in page[:page.index("<nav>")]
+    # a manifest written before it named its reference: the kind from its synthetic-reference record
+    _with_manifest(root, reference=None, synthetic_reference_settings={"kind": "rgb", "hidden_yellow": [1, 1, 0]})
+    manifest = json.loads((root / "manifest.json").read_text())
+    del manifest["reference"]
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    page = build_report(root, max_levels=4).read_text(encoding="utf-8")
+    assert "<h3>Reference (rgb)</h3>" in page and "hidden_yellow" in page and "not used by" not in page
+
+
+def test_images_of_a_run_before_the_padded_names_are_still_found(tmp_path):
+    root = tmp_path / "r"
+    build_results_dir(root, images=True, viewpoints=VIEWPOINTS[:1])
+    for path in (root / "images").iterdir():  # rename to the old names: iso3664_d1.00_t0.00_L7.50.png
+        env, d, t, length = re.fullmatch(r"(.+)_d([\d.]+)_t([\d.]+)_L([\d.]+)", path.stem).groups()
+        path.rename(path.with_name(f"{env}_d{float(d):.2f}_t{float(t):.2f}_L{float(length):.2f}.png"))
+    assert not any(re.search(r"_d0\d|_L0\d", p.name) for p in (root / "images").iterdir())
+    page = build_report(root, max_levels=4).read_text(encoding="utf-8")
+    assert "not in images/" not in page and (root / "figures" / "fig10bc_iso3664_d01.00_t00.00.png").is_file()
