@@ -19,12 +19,17 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from grasspixel.cli import main
-from grasspixel.report import build_report, load_results
+from grasspixel.report import FigureSet, build_report, load_results, render_html
 from grasspixel.report.figures import figure_lab_3d, lab_3d_size_in
 from grasspixel.tables import CHART_CHECK_LIMIT_DELTA_E, ChartCheck, LabSeries
 from test_report_html import LENGTHS, VIEWPOINTS, build_results_dir
 
 BOOTH_ONLY = [v for v in VIEWPOINTS if v[0] == "iso3664"][:2]
+
+
+def _page_without_figures(root: Path) -> str:
+    """The page of a results directory with no figure drawn (the tables and texts only: fast)."""
+    return render_html(load_results(root), FigureSet([], [], [], [], {"CG": []}, {}))
 
 
 def _section(page: str, start: str, stop: str) -> str:
@@ -36,21 +41,21 @@ def _captions(page: str) -> list[str]:
 
 
 def test_a_booth_only_run_has_no_classroom_caption(tmp_path):
-    build_results_dir(tmp_path / "r", images=False, viewpoints=BOOTH_ONLY)
-    page = build_report(tmp_path / "r", max_levels=4).read_text(encoding="utf-8")
+    build_results_dir(tmp_path / "r", images=False, viewpoints=BOOTH_ONLY[:1])
+    page = build_report(tmp_path / "r", max_levels=2).read_text(encoding="utf-8")
     assert "classroom" not in "".join(_captions(page))
     shape = page[page.index('id="shape"'):]
     assert "is not drawn: this run has no such viewpoint" in shape[:1500]
     # with the classroom's 3 m, 0 deg in the run, its panel has the bars and the caption says so
     build_results_dir(tmp_path / "both", images=False, viewpoints=[BOOTH_ONLY[0], ("classroom", 3.0, 0.0)])
-    page = build_report(tmp_path / "both", max_levels=4).read_text(encoding="utf-8")
+    page = build_report(tmp_path / "both", max_levels=2).read_text(encoding="utf-8")
     shape_captions = [c for c in _captions(page) if "Colour change over length" in c]
     assert ["Green bars (classroom, 3 m, 0 deg)" in c for c in shape_captions] == [False, True]
 
 
 def test_a_run_without_a_reference_draws_and_says_no_blue_curve(tmp_path):
     build_results_dir(tmp_path / "r", real=False, synthetic=False, images=False, viewpoints=BOOTH_ONLY)
-    page = build_report(tmp_path / "r", max_levels=4).read_text(encoding="utf-8")
+    page = build_report(tmp_path / "r", max_levels=2).read_text(encoding="utf-8")
     fig8 = [c for c in _captions(page) if "L*a*b* series" in c]
     assert fig8 and all("blue" not in c and "no reference measurements" in c for c in fig8)
     assert "0.00 mm" in fig8[0] and "15.00 mm" in fig8[0]  # the end lengths the markers stand for
@@ -71,7 +76,7 @@ def test_chart_check_colours_follow_its_verdict(tmp_path):
     document = json.loads((root / "chart_check.json").read_text())
     document["viewpoints"].append(legacy)
     (root / "chart_check.json").write_text(json.dumps(document))
-    page = build_report(root, max_levels=4).read_text(encoding="utf-8")
+    page = _page_without_figures(root)
     rows = dict(re.findall(r'<tr id="chart_([^"]+)">(.*?)</tr>', _section(page, 'id="chart"', 'id="noise"')))
     expected = {"iso3664_d01.00_t00.00": True, "iso3664_d02.00_t00.00": False, "iso3664_d01.00_t30.00": False,
                 "classroom_d03.00_t00.00": True}
@@ -86,13 +91,14 @@ def test_chart_check_colours_follow_its_verdict(tmp_path):
 
 def test_toc_links_each_viewpoint_to_anchors_the_page_has(tmp_path):
     root = tmp_path / "r"
-    build_results_dir(root, images=True, viewpoints=VIEWPOINTS)
-    page = build_report(root, max_levels=4).read_text(encoding="utf-8")
+    viewpoints = [VIEWPOINTS[0], VIEWPOINTS[3]]  # the two with a chart check; images at the first only
+    build_results_dir(root, images=True, viewpoints=viewpoints)
+    page = build_report(root, max_levels=2).read_text(encoding="utf-8")
     toc = page[page.index("<nav>"):page.index('id="table3"')]
     targets = re.findall(r'href="#([^"]+)"', toc)
     ids = set(re.findall(r'id="([^"]+)"', page))
     assert targets and all(t in ids for t in targets), [t for t in targets if t not in ids]
-    for env, d, t in VIEWPOINTS:  # every viewpoint: its Table 4, Fig. 10a and chart row where it has one
+    for env, d, t in viewpoints:  # every viewpoint: its Table 4, Fig. 10a and chart row
         stem = f"{env}_d{d:05.2f}_t{t:05.2f}"
         assert f"table4_{stem}" in targets and f"fig10a_{stem}" in targets
     assert sum(t.startswith("chart_") for t in targets) == 2 and sum(t.startswith("fig10bc_") for t in targets) == 1
@@ -145,7 +151,7 @@ def test_reports_are_byte_identical_whatever_path_names_the_directory(tmp_path, 
     monkeypatch.chdir(base)
     built = []
     for spelling in ("r", "./r/", str(tmp_path / "alias" / "r"), "r-link"):
-        assert main(["report", spelling, "--max-levels", "4", "--no-progress"]) == 0, capsys.readouterr().err
+        assert main(["report", spelling, "--max-levels", "2", "--no-progress"]) == 0, capsys.readouterr().err
         files = sorted(p for p in (base / "r" / "figures").iterdir())
         built.append(((base / "r" / "report.html").read_bytes(), [(p.name, p.read_bytes()) for p in files]))
     assert all(b == built[0] for b in built[1:])
@@ -176,7 +182,7 @@ def test_settings_show_the_reference_kind_that_was_used(tmp_path):
     record = reference_record(config, Reference(settings={"kind": "spectral", "settings": {"pixel_spp": 32}}))
     experiment = json.loads((root / "manifest.json").read_text())["experiment"]
     _with_manifest(root, reference=record, experiment={**experiment, "synthetic_reference": table})
-    page = build_report(root, max_levels=4).read_text(encoding="utf-8")
+    page = _page_without_figures(root)
     settings = page[page.index('id="settings"'):]
     assert "<h3>Reference (spectral)</h3>" in settings and "settings.pixel_spp" in settings
     rows = dict(re.findall(r'<tr><th class="text">(synthetic_reference\.[a-z_]+)</th><td class="text">(.*?)</td></tr>',
@@ -190,7 +196,7 @@ def test_settings_show_the_reference_kind_that_was_used(tmp_path):
     manifest = json.loads((root / "manifest.json").read_text())
     del manifest["reference"]
     (root / "manifest.json").write_text(json.dumps(manifest))
-    page = build_report(root, max_levels=4).read_text(encoding="utf-8")
+    page = _page_without_figures(root)
     assert "<h3>Reference (rgb)</h3>" in page and "hidden_yellow" in page and "not used by" not in page
 
 
@@ -201,5 +207,5 @@ def test_images_of_a_run_before_the_padded_names_are_still_found(tmp_path):
         env, d, t, length = re.fullmatch(r"(.+)_d([\d.]+)_t([\d.]+)_L([\d.]+)", path.stem).groups()
         path.rename(path.with_name(f"{env}_d{float(d):.2f}_t{float(t):.2f}_L{float(length):.2f}.png"))
     assert not any(re.search(r"_d0\d|_L0\d", p.name) for p in (root / "images").iterdir())
-    page = build_report(root, max_levels=4).read_text(encoding="utf-8")
+    page = build_report(root, max_levels=2).read_text(encoding="utf-8")
     assert "not in images/" not in page and (root / "figures" / "fig10bc_iso3664_d01.00_t00.00.png").is_file()
