@@ -623,8 +623,9 @@ def _reference_settings(manifest: dict) -> str:
     title = f"<h3>Reference ({_e(kind or 'none')})</h3>"
     settings = record.get("settings")
     if not isinstance(settings, dict) or not settings:
-        return title + '<p class="note">No reference settings: nothing was compared with a reference.</p>' \
-            if kind is None else title + '<p class="note">The manifest records no settings of this reference.</p>'
+        why = ("nothing was compared with a reference" if kind is None
+               else "the manifest records no settings of this reference")
+        return f'{title}<p class="note">No reference settings: {why}.</p>'
     rows = "".join(f'<tr><th class="text">{_e(k)}</th><td class="text">{_e(v)}</td></tr>' for k, v in _flatten(settings))
     ignored = record.get("keys_ignored") or []
     note = (f'<p class="note">Keys of the experiment that the {_e(kind)} reference does not read (they are listed '
@@ -639,12 +640,12 @@ def _section_settings(results: Results) -> str:
              "grasspixel and of the renderer, the seeds, the times and how many renders were made or taken from the "
              "cache.</p>"]
     experiment = manifest.get("experiment")
-    ignored = set(_reference_record(manifest).get("keys_ignored") or [])
+    record = _reference_record(manifest)
+    ignored = set(record.get("keys_ignored") or [])
+    unused = f' <span class="small">(not used by the {_e(record.get("kind"))} reference)</span>'
     if isinstance(experiment, dict) and experiment:
-        rows = "".join(
-            f'<tr><th class="text">{_e(k)}</th><td class="text">{_e(v)}'
-            + (f' <span class="small">(not used by the {_e(_reference_record(manifest).get("kind"))} reference)</span>'
-               if k in ignored else "") + "</td></tr>" for k, v in _flatten(experiment))
+        rows = "".join(f'<tr><th class="text">{_e(k)}</th><td class="text">{_e(v)}{unused if k in ignored else ""}'
+                       "</td></tr>" for k, v in _flatten(experiment))
         parts.append(f"<h3>Experiment</h3><table>{rows}</table>")
     else:
         parts.append('<p class="note">The manifest has no experiment settings.</p>')
