@@ -292,3 +292,25 @@ def test_no_two_classes_share_a_name():
                     twice.append(f"{node.name}: {seen[node.name]} and {where}")
                 seen.setdefault(node.name, where)
     assert not twice, "\n".join(twice)
+
+
+def test_no_merge_conflict_markers_are_left_in_the_repository():
+    """A merge left its markers in docs/architecture.md once (issue 23's doc was wrong for a round)."""
+    import subprocess
+
+    root = PACKAGE.parent.parent
+    listed = subprocess.run(["git", "ls-files"], cwd=root, capture_output=True, text=True)
+    if listed.returncode != 0:
+        import pytest
+
+        pytest.skip("not a git checkout")
+    markers = ("<<<<<<< ", ">>>>>>> ")
+    found = []
+    for name in listed.stdout.splitlines():
+        path = root / name
+        if path.suffix not in {".py", ".md", ".toml", ".cfg", ".txt", ".yml", ".yaml", ""} or not path.is_file():
+            continue
+        for number, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            if line.startswith(markers) or line == "=======":
+                found.append(f"{name}:{number}")
+    assert not found, found
