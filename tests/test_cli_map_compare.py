@@ -68,7 +68,7 @@ def test_map_on_a_hand_written_file_writes_the_table4_lists(tmp_path, capsys):
 
 def test_map_outputs_match_the_library_on_the_example(tmp_path):
     out = tmp_path / "out"
-    assert main(["map", str(example_path(EXAMPLE_LAB)), "--levels", "4", "--tolerance", "2.5", "--out", str(out)]) == 0
+    assert main(["map", str(example_path(EXAMPLE_LAB)), "--levels", "4", "--tolerance-de00", "2.5", "--out", str(out)]) == 0
     series = read_lab_table(example_path(EXAMPLE_LAB))
     data = json.loads((out / "mapping.json").read_text())
     rows = read_csv(out / "mapping.csv")
@@ -152,8 +152,8 @@ GOOD = "room,3,0,0,60,1,45\nroom,3,0,7.5,52,-8,40\nroom,3,0,15,40,-20,30\n"
         (HEADER + GOOD + "room,3,0,7.5,52,-8,40\n", [], "duplicate of row 3"),
         (HEADER + "room,3,0,0,60,1,45\nroom,3,0,15,40,-20,30\n", [], "at least 3 are needed"),
         (HEADER + GOOD, ["--levels", "1"], "--levels 1: too few"),
-        (HEADER + GOOD, ["--tolerance", "0"], "--tolerance 0.0: not allowed"),
-        (HEADER + GOOD, ["--tolerance", "nan"], "--tolerance nan: not allowed"),
+        (HEADER + GOOD, ["--tolerance-de00", "0"], "--tolerance-de00 0.0: not allowed"),
+        (HEADER + GOOD, ["--tolerance-de00", "nan"], "--tolerance-de00 nan: not allowed"),
     ],
 )
 def test_map_errors_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, body, extra, fragment):

@@ -60,7 +60,7 @@ CASES = [
     # point 2: output and cache locations, before any work
     (["render", "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
     (["render", "--out", "afile/sub"], "is below 'afile', which is a file", ONE_LINE),
-    (["sweep", "--lengths", "0", "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
+    (["sweep", "--lengths-mm", "0", "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
       "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
@@ -76,7 +76,7 @@ CASES = [
     (["compare", "lab.csv", "lab.csv", "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
     (["render", "--out", "/proc/grasspixel-out"], "cannot be written", ONE_LINE),
     # point 3: reference charts
-    (["sweep", "--lengths", "0", "--distance-m", "2", "--angle-deg", "30", "--chart", "chart_bad.csv",
+    (["sweep", "--lengths-mm", "0", "--distance-m", "2", "--angle-deg", "30", "--chart", "chart_bad.csv",
       "--out", "out"], "2 patch(es) are not a plausible chart measurement", 3),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart_bad.csv", "--environment", "iso3664",
       "--out", "out"], "row 2, patch A1", 3),
@@ -96,8 +96,8 @@ CASES = [
     (["render", "--length-mm", "16", "--out", "out"], "--length-mm: 16.0 is not allowed; expected a number >= 0 and <= 15 (mm)", ONE_LINE),
     (["render", "--seed", "-1", "--out", "out"], "--seed: -1 is not allowed", ONE_LINE),
     (["export-mesh", "--length-mm", "99", "--out", "x.ply"], "--length-mm: 99.0 is not allowed", ONE_LINE),
-    (["sweep", "--lengths", "0:15:0.7", "--out", "out"], "step 0.7 does not divide 15 - 0 = 15 mm (the last length would be 14.7, not 15)", ONE_LINE),
-    (["sweep", "--lengths", "0,99", "--out", "out"], "--lengths: 99.0 is not allowed; expected a number >= 0 and <= 15 (mm)", ONE_LINE),
+    (["sweep", "--lengths-mm", "0:15:0.7", "--out", "out"], "step 0.7 does not divide 15 - 0 = 15 mm (the last length would be 14.7, not 15)", ONE_LINE),
+    (["sweep", "--lengths-mm", "0,99", "--out", "out"], "--lengths-mm: 99.0 is not allowed; expected a number >= 0 and <= 15 (mm)", ONE_LINE),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
       "--viewpoint", "2,400", "--out", "out"], "--viewpoint angle: 400.0 is not allowed", ONE_LINE),
     (["map", "lab99.csv", "--out", "out"], "column length_mm: 99 is out of range; expected a number >= 0 and <= 15 (mm)", ONE_LINE),
@@ -139,14 +139,14 @@ CROP_TOML = ('[[environments]]\npreset = "iso3664"\n[viewpoints]\ndistances_m = 
              '[measurement]\ncrop_size = 1e-9\n')
 
 ISSUE_25_CASES = [
-    (["sweep", "--lengths", "0", "--cache", "afile", "--out", "out"], "--cache 'afile': is a file"),
+    (["sweep", "--lengths-mm", "0", "--cache", "afile", "--out", "out"], "--cache 'afile': is a file"),
     (["run", "good.toml", "--workers", _cores_plus_one()], f"--workers: {_cores_plus_one()} is more than this machine's"),
     (["demo", "--quick", "--workers", _cores_plus_one()], f"--workers: {_cores_plus_one()} is more than this machine's"),
-    (["sweep", "--lengths", "0", "--spp", str(2**24 + 1), "--out", "out"], "expected an integer >= 1 and <= 16777216"),
+    (["sweep", "--lengths-mm", "0", "--spp", str(2**24 + 1), "--out", "out"], "expected an integer >= 1 and <= 16777216"),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
       "--spp", str(2**24 + 1), "--out", "out"], "expected an integer >= 1 and <= 16777216"),
     (["run", "crop.toml"], "measurement.crop_size: 1e-09 is not allowed; expected a number >= 0.1 and <= 1"),
-    (["sweep", "--lengths", "0", "--crop-size", "1e-9", "--out", "out"], "--crop-size: 1e-09 must be a fraction in [0.1, 1]"),
+    (["sweep", "--lengths-mm", "0", "--crop-size", "1e-9", "--out", "out"], "--crop-size: 1e-09 must be a fraction in [0.1, 1]"),
     (["demo", "--scheduler", "tcp://127.0.0.1"], "scheduler"),  # replaced by a free port below
 ]
 

@@ -305,7 +305,7 @@ def test_lut_command_writes_both_files(tmp_path, capsys):
 def test_viewpoint_options_pick_and_the_step_and_tolerance_reach_the_table(tmp_path, capsys):
     out = tmp_path / "out"
     argv = ["lut", str(example_path(EXAMPLE_LAB)), "--bits", "4", "--environment", " example-illustration ",
-            "--angle-deg", "90", "--step-mm", "0.5", "--tolerance", "1.5", "--out", str(out)]
+            "--angle-deg", "90", "--step-mm", "0.5", "--tolerance-de00", "1.5", "--out", str(out)]
     assert main(argv) == 0
     assert "example-illustration, 1 m, 90 deg: 16 levels" in capsys.readouterr().out
     [table] = read_lut_table(out / "lut.csv")

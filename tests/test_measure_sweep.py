@@ -59,8 +59,8 @@ def _cli(argv):
 @pytest.mark.parametrize(
     "extra, message",
     [
-        (["--lengths", "0:15"], "--lengths"),
-        (["--lengths", "0,20"], "--lengths"),
+        (["--lengths-mm", "0:15"], "--lengths-mm"),
+        (["--lengths-mm", "0,20"], "--lengths-mm"),
         (["--green", "2.5,1,0"], "--green"),
         (["--yellow", "1,1"], "--yellow"),
         (["--distance-m", "-1"], "--distance-m"),

@@ -3,6 +3,8 @@
 - :func:`add_logging_options`: ``-q/--quiet`` and ``-v/--verbose``, added to every command by
   :mod:`grasspixel.cli`, which also calls :func:`configure_logging` before the command runs;
 - :func:`add_progress_option`: ``--no-progress``, for the commands that show progress bars;
+- :func:`add_renamed_option`: an option whose name now carries its unit (``--lengths-mm``), the
+  old name kept as a hidden alias that warns once;
 - :func:`plain_help`: help text without reStructuredText markup (the docstrings double as
   ``--help`` descriptions, and a user should not read ``double backticks`` or ``:func:`` roles).
 """
@@ -14,8 +16,8 @@ import logging
 import re
 import sys
 
-__all__ = ["add_logging_options", "add_progress_option", "configure_logging", "log_level", "plain_help",
-           "LOG_FORMAT"]
+__all__ = ["add_logging_options", "add_progress_option", "add_renamed_option", "configure_logging", "log_level",
+           "plain_help", "LOG_FORMAT"]
 
 #: How a log record reads on stderr.
 LOG_FORMAT = "grasspixel: %(levelname)s: %(message)s"
@@ -34,6 +36,39 @@ def add_logging_options(parser: argparse.ArgumentParser) -> None:
 def add_progress_option(parser: argparse.ArgumentParser) -> None:
     """``--no-progress``: the one definition, for every command that shows progress."""
     parser.add_argument("--no-progress", action="store_true", help="no progress bars (-q implies it)")
+
+
+class _DeprecatedName(argparse.Action):
+    """Stores like the option it is an old name of, with one warning per name and process."""
+
+    warned: set[str] = set()
+
+    def __init__(self, option_strings, dest, new_name: str = "", **kwargs) -> None:
+        self.new_name = new_name
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        if option_string not in self.warned:
+            self.warned.add(option_string)
+            logging.getLogger("grasspixel").warning("%s is deprecated; use %s (the same values)", option_string,
+                                                    self.new_name)
+        setattr(namespace, self.dest, values)
+
+
+def add_renamed_option(parser: argparse.ArgumentParser, name: str, old_name: str, **kwargs) -> None:
+    """``name`` (with its unit) as ``parser.add_argument`` would add it, and ``old_name`` as a hidden
+    alias: the same value, and a warning, once, that it is deprecated.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser()
+    >>> add_renamed_option(parser, "--lengths-mm", "--lengths", default="0,15")
+    >>> parser.parse_args(["--lengths", "0,7.5"]).lengths_mm, parser.parse_args([]).lengths_mm
+    ('0,7.5', '0,15')
+    """
+    action = parser.add_argument(name, **kwargs)
+    parser.add_argument(old_name, dest=action.dest, action=_DeprecatedName, new_name=name, default=argparse.SUPPRESS,
+                        type=kwargs.get("type"), help=argparse.SUPPRESS)
 
 
 def log_level(quiet: bool, verbose: int) -> int:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from grasspixel.color.correction import CORRECTION_METHODS
-from grasspixel.commands._options import add_progress_option
+from grasspixel.commands._options import add_progress_option, add_renamed_option
 from grasspixel.errors import InputError
 from grasspixel.render.quality import QUALITY_PRESETS
 from grasspixel.scene.materials import MATERIAL_MODELS
@@ -46,7 +46,8 @@ def register(subparsers) -> None:
     parser.add_argument("--joint", action="store_true", help="one pair of scattering colors for all viewpoints")
     parser.add_argument("--holdout", default=None, metavar="D,T",
                         help="calibrate jointly on the other viewpoints and predict this one's full series")
-    parser.add_argument("--lengths", default="0,15", help="calibration lengths D in mm, comma list (default 0,15)")
+    add_renamed_option(parser, "--lengths-mm", "--lengths", default="0,15",
+                       help="calibration lengths D in mm, comma list (default 0,15)")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--spp", type=int, default=None, help="samples per pixel (default: from --quality)")
     group.add_argument("--quality", default="default", choices=tuple(QUALITY_PRESETS),
@@ -208,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.render.cache import default_cache_dir
     from grasspixel.validation import check_quantity, read_lengths_mm
 
-    lengths = read_lengths_mm(args.lengths, "--lengths")
+    lengths = read_lengths_mm(args.lengths_mm, "--lengths-mm")
     if args.spp is not None:
         check_quantity("spp", "--spp", args.spp)
     check_quantity("seed", "--seed", args.seed)

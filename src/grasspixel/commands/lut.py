@@ -14,6 +14,8 @@ The module imports only the standard library and :mod:`grasspixel.errors` when i
 
 from __future__ import annotations
 
+from grasspixel.commands._options import add_renamed_option
+
 import argparse
 import math
 from dataclasses import dataclass
@@ -53,8 +55,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--bits", type=int, default=8, help="bits per level, 1 to 10 (default 8: 256 levels)")
     parser.add_argument("--step-mm", type=float, default=None, metavar="S",
                         help="actuator resolution: lengths are the shortest + k * S (default: a dense grid)")
-    parser.add_argument("--tolerance", type=float, default=None,
-                        help="dE00 a viewer tells apart (default: the mapping's, 3.0, CGATS)")
+    add_renamed_option(parser, "--tolerance-de00", "--tolerance", dest="tolerance", type=float, default=None,
+                       help="dE00 a viewer tells apart (default: the mapping's, 3.0, CGATS)")
     parser.add_argument("--environment", metavar="E", default=None, help="only the viewpoints of this environment")
     parser.add_argument("--distance-m", type=float, metavar="D", default=None, help="only the viewpoints at D m")
     parser.add_argument("--angle-deg", type=float, metavar="T", default=None, help="only the viewpoints at T deg")
@@ -72,7 +74,7 @@ def _check_options(request: LutRequest) -> float:
         raise InputError(f"--step-mm {request.step_mm:g}: not allowed; expected a number > 0 (mm)")
     tolerance = TOLERANCE_DE00 if request.tolerance is None else request.tolerance
     if not math.isfinite(tolerance) or tolerance <= 0:
-        raise InputError(f"--tolerance {tolerance}: not allowed; expected a finite dE00 > 0")
+        raise InputError(f"--tolerance-de00 {tolerance}: not allowed; expected a finite dE00 > 0")
     return tolerance
 
 

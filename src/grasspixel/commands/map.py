@@ -9,6 +9,8 @@ written, so a bad file or value leaves no output behind. See ``docs/mapping.md``
 
 from __future__ import annotations
 
+from grasspixel.commands._options import add_renamed_option
+
 import argparse
 import math
 import sys
@@ -62,19 +64,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def add_mapping_options(parser: argparse.ArgumentParser) -> None:
-    """``--levels`` and ``--tolerance``, shared with ``compare``."""
+    """``--levels`` and ``--tolerance-de00``, shared with ``compare``."""
     parser.add_argument("--levels", type=int, default=5, help="number of colour levels N >= 2 (default 5)")
-    parser.add_argument(
-        "--tolerance", type=float, default=3.0, help="dE00 tolerance of a level, inclusive (default 3.0, CGATS)"
-    )
+    add_renamed_option(parser, "--tolerance-de00", "--tolerance", dest="tolerance", type=float, default=3.0,
+                       help="dE00 tolerance of a level, inclusive (default 3.0, CGATS)")
 
 
 def check_levels_tolerance(levels: int, tolerance: float) -> None:
-    """Reject bad ``--levels`` / ``--tolerance`` with the option's name in the message."""
+    """Reject bad ``--levels`` / ``--tolerance-de00`` with the option's name in the message."""
     if levels < 2:
         raise InputError(f"--levels {levels}: too few; allowed: a whole number >= 2")
     if not math.isfinite(tolerance) or tolerance <= 0:
-        raise InputError(f"--tolerance {tolerance}: not allowed; expected a finite dE00 > 0")
+        raise InputError(f"--tolerance-de00 {tolerance}: not allowed; expected a finite dE00 > 0")
 
 
 def check_levels_for_series(levels: int, series_list: Iterable[LabSeries]) -> None:

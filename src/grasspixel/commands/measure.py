@@ -14,6 +14,8 @@ Nothing is written when any photo or setting is wrong: everything is measured fi
 
 from __future__ import annotations
 
+from grasspixel.commands._options import add_renamed_option
+
 import argparse
 from pathlib import Path
 
@@ -30,8 +32,8 @@ def register(subparsers) -> None:
     parser.add_argument("session", help="photo session file (TOML)")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--no-contact-sheet", action="store_true", help="skip the contact sheet PNG")
-    parser.add_argument("--thumbnail-width", type=int, default=480,
-                        help="contact-sheet thumbnail width in px (default 480)")
+    add_renamed_option(parser, "--thumbnail-width-px", "--thumbnail-width", dest="thumbnail_width", type=int,
+                       default=480, help="contact-sheet thumbnail width in px (default 480)")
     add_progress_option(parser)
     parser.set_defaults(func=run)
 
@@ -47,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.tables import write_chart_table, write_lab_table
 
     if args.thumbnail_width < 32:
-        raise InputError(f"--thumbnail-width: {args.thumbnail_width!r} must be >= 32 px")
+        raise InputError(f"--thumbnail-width-px: {args.thumbnail_width!r} must be >= 32 px")
     check_writable_dir(args.out, "--out")
     session = load_session(args.session)
     console = Console(stderr=True)

@@ -8,6 +8,8 @@ preview (display sRGB, for looking only), plus ``render.json`` (what was rendere
 
 from __future__ import annotations
 
+from grasspixel.commands._options import add_renamed_option
+
 import argparse
 import time
 from pathlib import Path
@@ -111,8 +113,8 @@ def register(subparsers) -> None:
     parser.add_argument("--windows", default="pixel,chart",
                         help="windows to render without --full-frame: pixel, chart or both (default pixel,chart)")
     add_sampling_arguments(parser)
-    parser.add_argument("--exposure", default="auto",
-                        help="PNG preview exposure in stops, or auto (mean luminance to 18 %%) (default auto)")
+    add_renamed_option(parser, "--exposure-stops", "--exposure", dest="exposure", default="auto",
+                       help="PNG preview exposure in stops, or auto (mean luminance to 18 %%) (default auto)")
     parser.add_argument("--blend", default=None, metavar="NAME",
                         help="with --engine cycles: also write the exact Cycles scene as NAME.blend in --out")
     parser.add_argument("--out", required=True, help="output folder")
@@ -154,7 +156,7 @@ def _preview_exposure(text: str) -> float | None:
     try:
         return float(text)
     except ValueError:
-        raise InputError(f"--exposure: {text!r} is not a number of stops or auto") from None
+        raise InputError(f"--exposure-stops: {text!r} is not a number of stops or auto") from None
 
 
 def _blend_path(args: argparse.Namespace) -> Path | None:

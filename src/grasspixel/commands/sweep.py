@@ -18,7 +18,7 @@ from pathlib import Path
 from grasspixel.measure.crop import CROPS, DEFAULT_CROP, check_crop_size
 from grasspixel.measure.measurement import ESTIMATORS, setting_default
 
-from grasspixel.commands._options import add_progress_option
+from grasspixel.commands._options import add_progress_option, add_renamed_option
 from grasspixel.commands.render import (
     add_sampling_arguments,
     add_view_arguments,
@@ -39,8 +39,8 @@ def register(subparsers) -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_view_arguments(parser)
-    parser.add_argument("--lengths", default="0:15:0.75",
-                        help="START:STOP:STEP (inclusive) or a comma list, mm (default 0:15:0.75)")
+    add_renamed_option(parser, "--lengths-mm", "--lengths", default="0:15:0.75",
+                       help="green lengths in mm: START:STOP:STEP (inclusive) or a comma list (default 0:15:0.75)")
     add_sampling_arguments(parser)
     parser.add_argument("--chart", default=None,
                         help="reference chart table (CSV) to correct to; default: the datasheet chart")
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     quality = check_sampling_args(args)
     materials = materials_from_args(args)
     design = GrassPixelDesign()
-    lengths = read_lengths_mm(args.lengths, "--lengths", max_length_mm=design.max_green_length_mm)
+    lengths = read_lengths_mm(args.lengths_mm, "--lengths-mm", max_length_mm=design.max_green_length_mm)
     check_crop_size(args.crop_size, "--crop-size")
     check_writable_dir(args.out, "--out")
     check_writable_dir(args.cache if args.cache is not None else default_cache_dir(), "--cache")
