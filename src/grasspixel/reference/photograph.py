@@ -33,6 +33,7 @@ import hashlib
 import json
 import os
 import shutil
+import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -264,11 +265,13 @@ class PhotoJob:
     spectra: SceneSpectra | None = None
 
 
-def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = None) -> Path:
+def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = None,
+                     costs: dict | None = None) -> Path:
     """Render, expose, develop and write every photo of ``job`` into ``job.out_dir`` (spectral variant).
 
     Must run in a process whose Mitsuba variant is spectral (or not yet set). Returns the session
-    file. ``progress`` is called with the number of windows rendered.
+    file. ``progress`` is called with the number of windows rendered; ``costs`` (a dict) receives
+    the render cache's costs by kind (:attr:`grasspixel.render.cache.RenderCache.costs`).
     """
     from grasspixel.fileio import write_json
     from grasspixel.render.backend import ensure_mitsuba, select_variant
@@ -297,6 +300,8 @@ def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = Non
     write_json(Path(job.out_dir) / "direct.json", {"viewpoints": direct,
                                                    "variant": variant, "design_seed": photo_design.seed,
                                                    "settings": asdict(job.settings)})
+    if costs is not None:
+        costs.update(service.cache.costs)
     return session
 
 
@@ -382,15 +387,19 @@ def _child_main(argv: Sequence[str]) -> int:
     def tick(count: int) -> None:
         print(f"progress {count}", flush=True)
 
-    photograph_views(job, progress=tick)
+    costs: dict = {}
+    photograph_views(job, progress=tick, costs=costs)
+    # what the renders cost (the parent's plan journal and the machine's render rates)
+    print("costs " + json.dumps({k: [c.renders, c.samples, c.seconds] for k, c in costs.items()}), flush=True)
     print("done", flush=True)
     sys.stdout.flush()
     return 0
 
 
-def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) -> None:
+def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) -> dict[str, list[float]]:
     """Run :func:`photograph_views` on ``job`` in a process of its own (Mitsuba's variant is
-    process-wide and this one renders RGB); its progress lines are passed on to ``progress``."""
+    process-wide and this one renders RGB); its progress lines are passed on to ``progress``.
+    Returns the child's render costs by kind (``[renders, samples, seconds]``)."""
     import pickle
     import subprocess
     import sys
@@ -400,16 +409,19 @@ def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) 
     # The child reads the whole job before it prints anything, so writing it all first cannot block.
     process.stdin.buffer.write(pickle.dumps(job))
     process.stdin.close()
-    done = False
+    done, costs = False, {}
     for line in process.stdout:
         if line.startswith("progress ") and progress is not None:
             progress(int(line.split()[1]))
+        if line.startswith("costs "):
+            costs = json.loads(line[len("costs "):])
         done = done or line.strip() == "done"
     stderr = process.stderr.read()
     if process.wait() != 0 or not done:
         tail = " | ".join(line for line in stderr.strip().splitlines()[-3:])
         raise RenderError(f"spectral reference: the photographing process failed (exit {process.returncode}): "
                           f"{tail}")
+    return costs
 
 
 def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
@@ -454,16 +466,19 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
     folder = Path(cache.directory) / "spectral-reference" / key[:24]
     complete = folder / "complete.json"
     cached = complete.is_file()
+    costs, started = {}, time.perf_counter()
     if not cached:
         if folder.exists():
             shutil.rmtree(folder)
         folder.mkdir(parents=True)
-        _photograph_in_child(PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart,
+        costs = _photograph_in_child(PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart,
                                       settings, folder, cache_dir=cache.directory, spectra=spectra), progress)
         write_json(complete, {"key": key})
+    child_s = time.perf_counter() - started  # the photographs' process, all in
     session = load_session(folder / "session.toml")
     measured = measure_session(session)
     info = {"kind": "spectral", "notice": REFERENCE_NOTICE, "key": key, "folder": str(folder), "cached": cached,
+            "costs": costs, "seconds": child_s,
             "direct": json.loads((folder / "direct.json").read_text()), "warnings": list(measured.warnings)}
     if out_dir is not None:
         target = Path(out_dir)
@@ -482,7 +497,8 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
     ``distance_m`` and ``angle_deg``), writes the photographs and the session file to
     ``<out_dir>/reference/`` and returns the measured Lab series and reference charts by
     ``(environment, distance_m, angle_deg)`` and the manifest's description of the reference.
-    ``advance`` is called with the share of the step's progress (len(lengths) + 24 per view) done.
+    ``advance`` is called with the number of windows rendered; the photographing process's renders
+    and wall time go into ``cache.costs`` as kind ``spectral-reference:MODEL``.
     """
     from grasspixel.scene import GrassMaterials
 
@@ -496,11 +512,15 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
                                  pixel_top_height_m=float(config.pixel_top_height_m))
     reference_views = [ReferenceView(v.environment, environments[v.environment], v.distance_m, v.angle_deg,
                                      float(config.camera_height_m)) for v in views]
-    share = (len(lengths) + 24) / (len(lengths) + 1)
     series, charts, info = spectral_reference(
         reference_views, lengths, design, materials, chart=config.chart, settings=settings,
-        cache_dir=cache.directory, out_dir=Path(out_dir) / "reference",
-        progress=None if advance is None else (lambda n: advance(n * share)))
+        cache_dir=cache.directory, out_dir=Path(out_dir) / "reference", progress=advance)
+    if info["costs"]:  # the photographs' process, all in, is the cost of its renders (the plan's rates)
+        from grasspixel.render.cache import RenderCost
+
+        renders = sum(int(c[0]) for c in info["costs"].values())
+        samples = sum(int(c[1]) for c in info["costs"].values())
+        cache.costs[f"spectral-reference:{materials.model}"] = RenderCost(renders, samples, float(info["seconds"]))
     keys = [(s.environment, s.distance_m, s.angle_deg) for s in series]
     described = {"kind": "spectral", "notice": REFERENCE_NOTICE, "settings": asdict(settings), "key": info["key"],
                  "photos": "reference/session.toml", "cached": info["cached"],

@@ -37,6 +37,7 @@ import hashlib
 import json
 import os
 import sys
+import time
 import zipfile
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -54,6 +55,7 @@ __all__ = [
     "default_cache_dir",
     "render_key",
     "CacheStats",
+    "RenderCost",
     "RenderCache",
     "CacheConflictError",
 ]
@@ -201,6 +203,21 @@ class CacheStats:
         return dict(self.__dict__)
 
 
+@dataclass
+class RenderCost:
+    """What the renders of one kind (:func:`grasspixel.render.service.render_kind`) cost: their
+    number, their samples (spp x pixels) and the seconds their ``render()`` took."""
+
+    renders: int = 0
+    samples: int = 0
+    seconds: float = 0.0
+
+    def add(self, samples: int, seconds: float) -> None:
+        self.renders += 1
+        self.samples += int(samples)
+        self.seconds += float(seconds)
+
+
 #: How close a re-render's fingerprint (per-channel mean) must be to the stored one. Dr.Jit adds a
 #: pixel's samples with parallel atomic adds, so with 3 or more samples per pixel the order of the
 #: float32 sums, and the last bits of a pixel, can change between two renders of the same inputs
@@ -256,6 +273,13 @@ class RenderCache:
         self.stats = CacheStats()
         #: Every key asked for through :meth:`get_or_render`, in order (a run's plan journal).
         self.keys_used: list[str] = []
+        #: The kind and samples of every key asked for with them (the plan's count of the work).
+        self.work: dict[str, tuple[str, int]] = {}
+        #: What this cache's misses cost to render, by kind (the plan's measured rates).
+        self.costs: dict[str, RenderCost] = {}
+        #: Called once per key the first time it is asked for (a run's progress counts renders).
+        self.on_new_key: Callable[[], None] | None = None
+        self._seen: set[str] = set()
         self._memory: OrderedDict[str, NDArray[np.float32]] = OrderedDict()
 
     def has(self, key: str) -> bool:
@@ -327,12 +351,21 @@ class RenderCache:
         self.stats.writes += 1
 
     def get_or_render(self, key: str, render: Callable[[], NDArray[np.float32]],
-                      shape: tuple[int, ...] | None = None) -> NDArray[np.float32]:
+                      shape: tuple[int, ...] | None = None, kind: str | None = None,
+                      samples: int = 0) -> NDArray[np.float32]:
         """The cached image of ``key``, or ``render()`` stored under it (a miss).
 
-        The returned array is read-only (it may be shared with later callers).
+        The returned array is read-only (it may be shared with later callers). ``kind`` and
+        ``samples`` (spp x pixels) say what the render is, for :attr:`work` and :attr:`costs`: the
+        time of a miss's ``render()`` is counted under its kind.
         """
+        if key not in self._seen:
+            self._seen.add(key)
+            if self.on_new_key is not None:
+                self.on_new_key()
         self.keys_used.append(key)
+        if kind is not None:
+            self.work[key] = (str(kind), int(samples))
         image = self.load(key, shape)
         if image is not None:
             self.stats.hits += 1
@@ -340,7 +373,10 @@ class RenderCache:
                 self._check_digest(key, _fingerprint(image), np.ascontiguousarray(render(), dtype=np.float32))
             return image
         self.stats.misses += 1
+        start = time.perf_counter()
         image = np.ascontiguousarray(render(), dtype=np.float32)
+        if kind is not None:
+            self.costs.setdefault(str(kind), RenderCost()).add(samples, time.perf_counter() - start)
         self.store(key, image)
         return self._memory.get(key, image)
 

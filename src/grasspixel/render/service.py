@@ -41,6 +41,7 @@ __all__ = [
     "path_depth",
     "ENGINE_MODEL_DEPTHS",
     "RenderService",
+    "render_kind",
 ]
 
 #: The render engines by name: ``module:class`` of each, imported on first use (the only list).
@@ -124,6 +125,27 @@ def path_depth(scene: Any, max_depth: int | None = None, quality_max_depth: int 
     if model in ENGINE_MODEL_DEPTHS.get(engine, {}):
         return ENGINE_MODEL_DEPTHS[engine][model]
     return int(getattr(scene, "default_max_depth", _FALLBACK_DEPTH))
+
+
+def render_kind(engine: str, scene: Any, variant: str | None = None) -> str:
+    """What a render of ``scene`` costs like, for the measured rates of the plan
+    (:mod:`grasspixel.experiment.plan`): ``ENGINE[-VARIANT]:MODEL``, the model of the scene's grass
+    (``thin``, ``refractive``, ``subsurface``) or ``chart`` for a scene without the pixel.
+
+    Examples
+    --------
+    >>> from grasspixel.pixel import GrassPixelDesign
+    >>> from grasspixel.scene import Viewpoint, build_chart_scene, build_scene, environment_from_name
+    >>> booth = environment_from_name("iso3664")
+    >>> render_kind("cycles", build_scene(GrassPixelDesign(), 0.0, Viewpoint(3.0, 0.0), booth))
+    'cycles:subsurface'
+    >>> render_kind("mitsuba", build_chart_scene(Viewpoint(3.0, 0.0), booth), "llvm_ad_spectral")
+    'mitsuba-llvm_ad_spectral:chart'
+    """
+    description = getattr(scene, "description", scene)  # a spectral scene wraps its description
+    materials = getattr(description, "materials", None) if getattr(description, "has_pixel", False) else None
+    model = getattr(materials, "model", None) or "chart"
+    return f"{engine}{'-' + variant if variant else ''}:{model}"
 
 
 class RenderService:
@@ -227,7 +249,9 @@ class RenderService:
             self.render_seconds += time.perf_counter() - start
             return image
 
-        return self.cache.get_or_render(key, render, shape=(window[3] - window[1], window[2] - window[0], 3))
+        height, width = window[3] - window[1], window[2] - window[0]
+        return self.cache.get_or_render(key, render, shape=(height, width, 3), samples=int(spp) * width * height,
+                                        kind=render_kind(self.engine_name, scene, self.variant))
 
     def render_pixels(self, scene: Any, window_px: Sequence[int], pixels_xy: ArrayLike, spp: int, seed: int,
                       max_depth: int | None = None) -> NDArray[np.float32]:
@@ -256,7 +280,9 @@ class RenderService:
             self.render_seconds += time.perf_counter() - start
             return np.asarray(values, dtype=np.float32).reshape(-1, 1, 3)
 
-        return np.asarray(self.cache.get_or_render(key, render, shape=(len(pixels), 1, 3))).reshape(-1, 3)
+        image = self.cache.get_or_render(key, render, shape=(len(pixels), 1, 3), samples=int(spp) * len(pixels),
+                                         kind=render_kind(self.engine_name, scene, self.variant))
+        return np.asarray(image).reshape(-1, 3)
 
     def prepared_mitsuba_scene(self, scene: Any, window_px: Sequence[int]) -> tuple[Any, Any, tuple[int, int, int, int]]:
         """The loaded Mitsuba scene, sensor and window of ``scene`` for ray queries (the crop's
