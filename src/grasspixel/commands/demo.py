@@ -143,10 +143,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "exit, without running it")
     add_progress_option(parser)
     from grasspixel.commands.render import add_engine_argument
-    from grasspixel.commands.run import add_cluster_arguments, add_plan_only_option
+    from grasspixel.commands.run import add_cluster_arguments, add_plan_only_option, add_yes_option
 
     add_engine_argument(parser, default=None)
     add_plan_only_option(parser)
+    add_yes_option(parser)
     add_cluster_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -176,6 +177,7 @@ def run(args: argparse.Namespace) -> int:
                   f"({SYNTHETIC_NOTICE}; reference: {args.reference}).")
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,
-                             command_hint=f"grasspixel demo{' --quick' if args.quick else ''}", cluster=cluster)
+                             command_hint=f"grasspixel demo{' --quick' if args.quick else ''}", cluster=cluster,
+                             yes=args.yes)
     print_summary(summary, console)
     return 0

@@ -8,7 +8,7 @@ from pathlib import Path
 from grasspixel.commands._options import add_progress_option
 
 __all__ = ["register", "run", "print_summary", "check_output_locations", "add_cluster_arguments",
-           "cluster_settings", "add_plan_only_option", "print_plan"]
+           "cluster_settings", "add_plan_only_option", "print_plan", "add_yes_option"]
 
 
 def check_output_locations(out: Path, cache: Path | None, out_option: str = "--out") -> None:
@@ -26,12 +26,23 @@ def add_plan_only_option(parser: argparse.ArgumentParser) -> None:
                         help="print the plan (renders, how many are in the render cache, the time) and exit")
 
 
-def print_plan(config, cache: Path | None) -> None:
-    """The plan a run of ``config`` would print first, counted against the render cache ``cache``."""
-    from grasspixel.experiment.plan import make_plan
-    from grasspixel.render.cache import RenderCache
+def add_yes_option(parser: argparse.ArgumentParser) -> None:
+    """``--yes``: start a run whose plan is above the limit that asks first (the one definition)."""
+    from grasspixel.experiment.plan import PLAN_LIMIT_S
 
-    print(make_plan(config, RenderCache(cache)).describe())
+    parser.add_argument("--yes", action="store_true",
+                        help=f"start even if the plan's estimate is above {PLAN_LIMIT_S / 3600:g} h "
+                        "(without it such a run is refused before any work)")
+
+
+def print_plan(config, cache: Path | None) -> None:
+    """The plan a run of ``config`` would print first, counted against the render cache ``cache``
+    (on a machine without a rate record, after a short calibration render)."""
+    from grasspixel.experiment.plan import make_plan
+    from grasspixel.experiment.progress import SilentProgress
+    from grasspixel.experiment.runner import ExperimentChain
+
+    print(make_plan(ExperimentChain(config).prepare(None, cache, SilentProgress())).describe())
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,6 +62,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     add_engine_argument(parser, default=None)
     add_plan_only_option(parser)
+    add_yes_option(parser)
     parser.add_argument("--closeups", action="store_true",
                         help="also render close-ups of the pixel into closeups/ ([report] closeups = true; "
                         "its closeup_* keys set lengths, size and spp)")
@@ -138,6 +150,6 @@ def run(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,
-                             command_hint=f"grasspixel run {args.experiment}", cluster=cluster)
+                             command_hint=f"grasspixel run {args.experiment}", cluster=cluster, yes=args.yes)
     print_summary(summary, console)
     return 0

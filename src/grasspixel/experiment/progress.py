@@ -1,4 +1,9 @@
-"""The progress display of a run and its message after Ctrl-C."""
+"""The progress display of a run and its message after Ctrl-C.
+
+The bar counts renders (every render asked of the render cache, found there or made, and every
+spectral photograph), out of the plan's count; a count is an estimate on a first run, so the total
+is set to what was done when the run ends (:meth:`RunProgress.finish`): the bar always ends at N/N.
+"""
 
 from __future__ import annotations
 
@@ -27,6 +32,7 @@ class RunProgress:
         self.total = total
         self.console = console
         self.enabled = enabled
+        self.completed = 0.0
         self._progress = None
         self._task = None
 
@@ -43,8 +49,16 @@ class RunProgress:
         return self
 
     def __exit__(self, *exc: Any) -> None:
+        if exc[0] is None:
+            self.finish()
         if self._progress is not None:
             self._progress.__exit__(*exc)
+
+    def finish(self) -> None:
+        """The run is done: the total becomes what was counted (the bar ends at N/N)."""
+        self.total = int(round(self.completed))
+        if self._progress is not None:
+            self._progress.update(self._task, total=self.total, completed=self.completed)
 
     def describe(self, text: str) -> None:
         """Show what the run is doing now."""
@@ -52,8 +66,12 @@ class RunProgress:
             self._progress.update(self._task, description=text)
 
     def advance(self, steps: float = 1.0) -> None:
-        """Count finished work."""
+        """Count finished work (a total the count passes grows with it: it was an estimate)."""
+        self.completed += steps
         if self._progress is not None:
+            if self.completed > self.total:
+                self.total = int(round(self.completed))
+                self._progress.update(self._task, total=self.total)
             self._progress.advance(self._task, steps)
 
 

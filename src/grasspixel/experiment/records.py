@@ -149,6 +149,7 @@ class RunState:
     plan: Any = None  # the plan printed before the run (grasspixel.experiment.plan.make_plan)
     started: str = ""  # UTC start time, ISO 8601
     started_wall_s: float = 0.0  # time.perf_counter() at the start
+    reference_record: dict[str, Any] | None = None  # the plan journal's spectral reference (plan.reference_record)
 
     @property
     def lengths_mm(self) -> list[float]:

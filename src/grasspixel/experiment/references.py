@@ -15,7 +15,7 @@ import numpy as np
 
 from grasspixel.errors import ConfigError
 from grasspixel.experiment.config import ExperimentConfig
-from grasspixel.experiment.records import REFERENCE_CHART_PATCHES, Reference, RunState, View
+from grasspixel.experiment.records import Reference, RunState, View
 
 __all__ = [
     "CLIENT_REFERENCE_METHODS",
@@ -91,7 +91,6 @@ def reference_from_twin(state: RunState) -> Reference:
             state.lengths_mm, perturbation, seed=spec.seed, environment_name=view.environment,
             **state.simulator.twin_options())
         reference.series[view.key], reference.charts[view.key] = series[0], charts[0]
-        state.progress.advance(len(state.lengths_mm) + REFERENCE_CHART_PATCHES)
     return reference
 
 

@@ -41,10 +41,9 @@ import numpy as np
 
 from grasspixel.errors import ConfigError
 from grasspixel.experiment.config import ExperimentConfig
-from grasspixel.experiment.plan import make_plan, record_run
+from grasspixel.experiment.plan import check_plan_limit, make_plan, record_run, reference_record
 from grasspixel.experiment.progress import RunProgress, interrupt_message
-from grasspixel.experiment.records import (CALIBRATION_PROGRESS_UNITS, CHART_CHECK_LIMIT_DELTA_E, REFERENCE_CHART_PATCHES,
-                                           Calibration,
+from grasspixel.experiment.records import (CHART_CHECK_LIMIT_DELTA_E, Calibration,
                                            Comparison, Key, Mapping, Reference, RunState, RunSummary,
                                            SimulatorSettings, SweepOutcome, View)
 from grasspixel.experiment.references import (CLIENT_REFERENCE_METHODS, REFERENCE_METHODS, prediction_target,
@@ -125,7 +124,6 @@ class ExperimentChain:
                 result = calibrate(evaluator, method=config.calibration_method)
                 outcome.results[key] = result
                 outcome.records.append(result.to_dict())
-                state.progress.advance(CALIBRATION_PROGRESS_UNITS)
             return outcome
         fitted = [e for (_, d, a), e in evaluators.items() if (d, a) not in config.holdout]
         state.progress.describe(f"calibrate  joint over {len(fitted)} viewpoints")
@@ -137,7 +135,6 @@ class ExperimentChain:
                 prediction = holdout_prediction(fitted + [evaluator], evaluator, method=config.calibration_method,
                                                 levels=config.levels, tolerance=config.tolerance)
                 outcome.holdouts.append(prediction.to_dict())
-        state.progress.advance(CALIBRATION_PROGRESS_UNITS * len(evaluators))
         return outcome
 
     def sweep(self, state: RunState, view: View, evaluator: Any, calibration: Any | None) -> SweepOutcome:
@@ -154,8 +151,7 @@ class ExperimentChain:
         yellow = calibration.yellow if calibration is not None else default.yellow_scattering_color
         green = calibration.green if calibration is not None else default.green_scattering_color
         result = simulator.measurement.sweep(state.lengths_mm, materials=simulator.materials_with(yellow, green),
-                                             target_chart_rgb=evaluator.reference_chart_rgb, chart_image_spp=0,
-                                             on_length=lambda length, image: state.progress.advance(1))
+                                             target_chart_rgb=evaluator.reference_chart_rgb, chart_image_spp=0)
         series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(state.lengths_mm, float),
                            result.series.labs)
         chart = ChartMeasurement(view.environment, view.distance_m, view.angle_deg,
@@ -237,7 +233,6 @@ class ExperimentChain:
                                 materials, chart=None, camera=camera, pixel_top_height_m=config.pixel_top_height_m)
             images[float(length)] = service.render_window(scene, None, config.closeup_spp, config.seed,
                                                           sampling.depth_for(scene))
-            state.progress.advance(1)
         service.clear()
         return images
 
@@ -313,6 +308,7 @@ class ExperimentChain:
         given = None
         if reference_method(self.config) in CLIENT_REFERENCE_METHODS:
             given = self.reference(state)  # read here (tables) or made here once for all viewpoints
+            state.reference_record = reference_record(state, given.settings or {})
         tasks = [ViewTask(self, view, str(state.out_dir), str(state.cache.directory), reference_only=joint,
                           reference=None if given is None else given.subset([view.key]))
                  for view in state.views]
@@ -346,18 +342,19 @@ class ExperimentChain:
 
     def run(self, out_dir: str | Path | None = None, cache_dir: str | Path | None = None, console: Any = None,
             progress: bool = True, report: bool = True, command_hint: str = "grasspixel run",
-            cluster: Any = None) -> RunSummary:
+            cluster: Any = None, yes: bool = False) -> RunSummary:
         """Run every step and write the results directory (see ``docs/experiment.md``); with a
         ``cluster`` (:class:`grasspixel.experiment.distributed.ClusterSettings`) steps 1-3 run on
-        Dask workers (:meth:`run_on_cluster`). The run is the list of its steps."""
-        state, console = self.start(out_dir, cache_dir, console, progress, cluster)
-        stopped = lambda: record_run(self.config, state.cache, time.perf_counter() - state.started_wall_s,  # noqa: E731
-                                     finished=False)
+        Dask workers (:meth:`run_on_cluster`); a plan above :data:`~grasspixel.experiment.plan.PLAN_LIMIT_S`
+        runs only with ``yes``. The run is the list of its steps."""
+        state, console = self.start(out_dir, cache_dir, console, progress, cluster, yes)
+        stopped = lambda: record_run(state, time.perf_counter() - state.started_wall_s, finished=False)  # noqa: E731
         with interrupt_message(console, command_hint, stopped), state.progress:
             if cluster is not None and cluster.distributed:
                 reference, calibration, sweeps = self.run_on_cluster(state, cluster, console)
             else:
                 reference = self.reference(state)
+                state.reference_record = reference_record(state, reference.settings or {})
                 calibration, sweeps = self.calibrate_and_sweep(state, reference)
             closeups = self.closeups(state, calibration) if self.config.closeups else {}
         comparison = self.compare(state, reference, sweeps)
@@ -371,7 +368,7 @@ class ExperimentChain:
                           reference_kind=getattr(self.config.synthetic_reference, "kind", None))
 
     def start(self, out_dir: str | Path | None, cache_dir: str | Path | None, console: Any, progress: bool,
-              cluster: Any) -> tuple[RunState, Any]:
+              cluster: Any, yes: bool = False) -> tuple[RunState, Any]:
         """Before step 1: the run's state, a killed run's staging folders cleaned, the plan printed
         and the progress display sized to the run."""
         from rich.console import Console
@@ -384,27 +381,29 @@ class ExperimentChain:
         state = self.prepare(out_dir, cache_dir, RunProgress(0, console, progress))
         state.started_wall_s = started_wall
         state.started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+        state.plan = make_plan(state)
+        check_plan_limit(state.plan, yes)  # before a word or a file: a refusal is one line
         for line in clean_up_interrupted(state.out_dir):  # a killed run's staging folders
             console.print(f"[yellow]{line}[/]")
-        state.plan = make_plan(self.config, state.cache)
         console.print(state.plan.describe(), soft_wrap=True)
         state.progress.total = self.progress_units(state, cluster)
+        state.cache.on_new_key = lambda: state.progress.advance(1)  # the bar counts renders
         return state, console
 
     def progress_units(self, state: RunState, cluster: Any) -> int:
-        """The progress display's total: what the steps will count, serial or on a cluster."""
+        """The progress display's total at the start: the renders the plan counts (each render asked
+        of the render cache, and each spectral photograph, is one unit); on a cluster, one unit per
+        viewpoint task, the spectral reference's photographs and, in joint mode, the client's renders.
+        The display ends at what was done (:meth:`RunProgress.finish`), whatever the estimate."""
+        if cluster is None or not cluster.distributed:
+            return state.plan.renders
         config = self.config
-        lengths = len(state.lengths_mm)
-        closeups = len(config.closeup_lengths_mm) if config.closeups else 0
-        if cluster is not None and cluster.distributed:  # one unit per viewpoint task (and a joint fit here)
-            joint = config.has_reference and config.calibration_mode == "joint"
-            total = len(state.views) * (1 + (lengths + CALIBRATION_PROGRESS_UNITS if joint else 0))
-            if reference_method(config) == "spectral":  # photographed in the client
-                total += len(state.views) * (lengths + REFERENCE_CHART_PATCHES)
-            return total + closeups
-        per_view = (lengths + (lengths + REFERENCE_CHART_PATCHES if config.synthetic_reference is not None else 0)
-                    + (CALIBRATION_PROGRESS_UNITS if config.has_reference else 0))
-        return len(state.views) * per_view + closeups
+        total = len(state.views)
+        if reference_method(config) == "spectral":  # photographed in the client
+            total += len(state.views) * (len(state.lengths_mm) + 1)
+        if config.has_reference and config.calibration_mode == "joint":
+            total += state.plan.renders
+        return total
 
     def write(self, state: RunState, console: Any, reference: Reference, calibration: Calibration,
               sweeps: Sequence[SweepOutcome], comparison: Comparison, mapping: Mapping,
@@ -427,7 +426,7 @@ class ExperimentChain:
             import shutil
 
             shutil.rmtree(Path(reference.files).parent, ignore_errors=True)  # copied into the results
-        record_run(self.config, state.cache, time.perf_counter() - state.started_wall_s)
+        record_run(state, time.perf_counter() - state.started_wall_s)
 
 
 def run_experiment(
@@ -439,6 +438,7 @@ def run_experiment(
     report: bool = True,
     command_hint: str = "grasspixel run",
     cluster: Any = None,
+    yes: bool = False,
 ) -> RunSummary:
     """Run an experiment and write its results directory (see ``docs/experiment.md``).
 
@@ -464,13 +464,16 @@ def run_experiment(
     cluster
         :class:`grasspixel.experiment.distributed.ClusterSettings`: run the viewpoints on a Dask
         cluster (``docs/cluster.md``); None runs them here.
+    yes
+        Start a run whose plan is above :data:`grasspixel.experiment.plan.PLAN_LIMIT_S` (else an
+        InputError that says the estimate, before any work).
 
     Returns
     -------
     RunSummary
     """
     return ExperimentChain(config).run(out_dir=out_dir, cache_dir=cache_dir, console=console, progress=progress,
-                                       report=report, command_hint=command_hint, cluster=cluster)
+                                       report=report, command_hint=command_hint, cluster=cluster, yes=yes)
 
 
 def _environment(spec: Any, pixel_top_height_m: float) -> Any:
