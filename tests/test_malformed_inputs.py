@@ -138,6 +138,10 @@ CROP_TOML = ('[[environments]]\npreset = "iso3664"\n[viewpoints]\ndistances_m = 
              '[lengths]\nstart_mm = 0.0\nstop_mm = 15.0\nstep_mm = 7.5\n[mapping]\nlevels = 3\n'
              '[measurement]\ncrop_size = 1e-9\n')
 
+SPP_TOML = ('[[environments]]\npreset = "iso3664"\n[viewpoints]\ndistances_m = [3.0]\nangles_deg = [0]\n'
+            '[lengths]\nstart_mm = 0.0\nstop_mm = 15.0\nstep_mm = 7.5\n[mapping]\nlevels = 3\n'
+            '[materials]\nmodel = "thin"\n[quality]\npreset = "draft"\nspp = 2000000\n')
+
 ISSUE_25_CASES = [
     (["sweep", "--lengths-mm", "0", "--cache", "afile", "--out", "out"], "--cache 'afile': is a file"),
     (["run", "good.toml", "--workers", _cores_plus_one()], f"--workers: {_cores_plus_one()} is more than this machine's"),
@@ -148,12 +152,19 @@ ISSUE_25_CASES = [
     (["run", "crop.toml"], "measurement.crop_size: 1e-09 is not allowed; expected a number >= 0.1 and <= 1"),
     (["sweep", "--lengths-mm", "0", "--crop-size", "1e-9", "--out", "out"], "--crop-size: 1e-09 must be a fraction in [0.1, 1]"),
     (["demo", "--scheduler", "tcp://127.0.0.1"], "scheduler"),  # replaced by a free port below
+    # a plan above the limit asks for --yes and says its estimate (issue 25: --spp 2000000 ran for 31 h)
+    (["sweep", "--lengths-mm", "0", "--spp", "2000000", "--out", "out"], "give --yes to start it"),
+    (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
+      "--spp", "2000000", "--out", "out"], "give --yes to start it"),
+    (["run", "spp.toml"], "give --yes to start it"),
+    (["sensitivity", "spp.toml", "--out", "out"], "give --yes to start it"),
 ]
 
 
 @pytest.mark.parametrize("argv, fragment", ISSUE_25_CASES, ids=[" ".join(c[0])[:60] for c in ISSUE_25_CASES])
 def test_issue_25_unsafe_input_is_one_line_exit_2_and_writes_nothing(folder, capsys, argv, fragment):
     (folder / "crop.toml").write_text(CROP_TOML)
+    (folder / "spp.toml").write_text(SPP_TOML)
     if "--scheduler" in argv:
         port = _free_port()
         argv = [*argv[:-1], f"tcp://127.0.0.1:{port}"]
@@ -332,3 +343,19 @@ def test_viewpoints_may_have_photos_of_different_sizes(tmp_path):
                                      + second + '[[viewpoint.photo]]\nlength_mm = 0\nfile = "b.png"\n')
     measurement = measure_session(load_session(tmp_path / "s.toml"))
     assert [v.spec.distance_m for v in measurement.viewpoints] == [0.6, 1.2]
+
+
+def test_a_plan_above_the_limit_says_its_estimate_and_yes_lets_it_through(folder):
+    from grasspixel.cli import build_parser
+    from grasspixel.errors import InputError
+    from grasspixel.experiment.plan import PLAN_LIMIT_S, RunPlan, check_plan_limit
+
+    over = RunPlan(1, 3, 40, 0, PLAN_LIMIT_S * 1.5, False)
+    with pytest.raises(InputError, match=r"about 40 renders, about 3.0 h, more than the 2 h"):
+        check_plan_limit(over, yes=False)
+    check_plan_limit(over, yes=True)
+    check_plan_limit(RunPlan(1, 3, 40, 0, PLAN_LIMIT_S, False), yes=False)  # at the limit: runs
+    for command in ("run", "demo", "sweep", "calibrate", "sensitivity"):
+        action = next(a for a in build_parser()._subparsers._group_actions[0].choices[command]._actions
+                      if "--yes" in a.option_strings)
+        assert action.default is False, command

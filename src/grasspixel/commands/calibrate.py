@@ -65,6 +65,9 @@ def register(subparsers) -> None:
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the render cache")
     parser.add_argument("--out", required=True, help="output folder")
     add_progress_option(parser)
+    from grasspixel.commands.run import add_yes_option
+
+    add_yes_option(parser)
     parser.set_defaults(func=run)
 
 
@@ -218,6 +221,12 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_cache:
         check_writable_dir(args.cache if args.cache is not None else default_cache_dir(), "--cache")
     targets, holdout = read_targets(args, lengths)  # everything checked before anything is rendered
+    if args.spp is not None:  # a quality preset's spp is bounded by the preset
+        from grasspixel.experiment.plan import CALIBRATION_EVALUATIONS_ESTIMATE, check_command_limit
+
+        windows = CALIBRATION_EVALUATIONS_ESTIMATE * len(lengths) * len(targets)
+        check_command_limit(windows, args.spp, min(t.distance_m for t in targets), f"{args.engine}:{args.model}",
+                            None if args.no_cache else args.cache, args.yes, "calibrate")
 
     environment = environment_from_name(args.environment)
     cache = RenderCache(args.cache, enabled=not args.no_cache)

@@ -38,6 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--dry-run", action="store_true", help="print the plan and stop")
     parser.add_argument("--seconds-per-sweep", type=float, default=None, metavar="S",
                         help="estimate the minutes from S seconds per sweep instead of timing the first one")
+    from grasspixel.commands.run import add_yes_option
+
+    add_yes_option(parser)
     parser.set_defaults(func=run)
 
 
@@ -123,6 +126,11 @@ def run(args: argparse.Namespace) -> int:
     ranges = study_ranges(config, simulator)
     first = next(iter(ranges))
     plan = study_plan(list(ranges.values()), settings, simulator.renders_per_simulation(first))
+    if config.spp is not None:  # a quality preset's spp is bounded by the preset
+        from grasspixel.experiment.plan import check_command_limit
+
+        check_command_limit(plan.renders, config.spp, min(d for d, _ in config.viewpoints),
+                            f"{config.engine}:{config.material_model}", args.cache, args.yes, "sensitivity")
     _print_plan(plan, ranges, settings, args.seconds_per_sweep)
     if args.dry_run:
         return 0

@@ -59,6 +59,9 @@ def register(subparsers) -> None:
     parser.add_argument("--cache", default=None,
                         help="render cache folder (default: $XDG_CACHE_HOME/grasspixel/renders)")
     add_progress_option(parser)
+    from grasspixel.commands.run import add_yes_option
+
+    add_yes_option(parser)
     parser.set_defaults(func=run)
 
 
@@ -79,6 +82,11 @@ def run(args: argparse.Namespace) -> int:
     design = GrassPixelDesign()
     lengths = read_lengths_mm(args.lengths_mm, "--lengths-mm", max_length_mm=design.max_green_length_mm)
     check_crop_size(args.crop_size, "--crop-size")
+    if args.spp is not None:  # a quality preset's spp is bounded by the preset
+        from grasspixel.experiment.plan import check_command_limit
+
+        check_command_limit(len(lengths) + 1, args.spp, viewpoint.distance_m, f"{args.engine}:{materials.model}",
+                            args.cache, args.yes, "sweep")
     check_writable_dir(args.out, "--out")
     check_writable_dir(args.cache if args.cache is not None else default_cache_dir(), "--cache")
     environment = environment_from_name(args.environment)
