@@ -117,3 +117,55 @@ def test_a_warning_reaches_stderr_unless_quiet(capsys):
         logger.warning("a test warning")
         assert ("grasspixel: WARNING: a test warning" in capsys.readouterr().err) is shown
     logging.getLogger("grasspixel").setLevel(logging.NOTSET)
+
+
+def test_engine_and_estimator_choices_come_from_their_registries():
+    from grasspixel.measure.measurement import ESTIMATORS
+    from grasspixel.render.service import ENGINES
+
+    commands = _subparsers()
+    for name in ("render", "sweep", "calibrate", "run", "demo"):
+        assert tuple(_options(commands[name])["--engine"].choices) == tuple(ENGINES), name
+    assert tuple(_options(commands["sweep"])["--estimator"].choices) == tuple(ESTIMATORS)
+
+
+#: Options renamed to carry their unit (issue 25), old name -> new name, by command.
+RENAMED = {"sweep": {"--lengths": "--lengths-mm"}, "calibrate": {"--lengths": "--lengths-mm"},
+           "map": {"--tolerance": "--tolerance-de00"}, "compare": {"--tolerance": "--tolerance-de00"},
+           "lut": {"--tolerance": "--tolerance-de00"}, "render": {"--exposure": "--exposure-stops"},
+           "measure": {"--thumbnail-width": "--thumbnail-width-px"}}
+
+
+def test_renamed_options_keep_their_old_name_hidden_and_it_warns_once(capsys):
+    from grasspixel.commands._options import _DeprecatedName
+
+    commands = _subparsers()
+    for command, names in RENAMED.items():
+        options = _options(commands[command])
+        for old, new in names.items():
+            assert options[old].dest == options[new].dest and options[old].help == argparse.SUPPRESS, (command, old)
+            assert old not in commands[command].format_help().replace(new, ""), (command, old)
+    _DeprecatedName.warned.discard("--lengths")
+    logging.getLogger("grasspixel").setLevel(logging.WARNING)
+    from grasspixel.commands._options import configure_logging
+
+    configure_logging(build_parser().parse_args(["map", "x.csv"]))
+    for _ in range(2):
+        args = build_parser().parse_args(["sweep", "--lengths", "0,7.5", "--out", "x"])
+        assert args.lengths_mm == "0,7.5"
+    err = capsys.readouterr().err
+    assert err.count("--lengths is deprecated; use --lengths-mm") == 1, err
+    logging.getLogger("grasspixel").setLevel(logging.NOTSET)
+
+
+def test_every_option_of_a_physical_quantity_names_its_unit():
+    # the options whose values have a unit; a new one without its unit in the name fails here
+    unitless_ok = {"--spp", "--seed", "--max-depth", "--levels", "--max-levels", "--bits", "--workers", "--crop-size",
+                   "--quality", "--model", "--engine", "--estimator", "--crop", "--correction", "--method"}
+    with_unit = re.compile(r"-(mm|m|deg|px|s|de00|stops)$")
+    for name, parser in _subparsers().items():
+        for action in parser._actions:
+            if action.help == argparse.SUPPRESS or action.type not in (int, float):
+                continue
+            option = max(action.option_strings, key=len)
+            assert option in unitless_ok or with_unit.search(option) or option.startswith("--seconds-"), (name, option)

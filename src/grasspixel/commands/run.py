@@ -28,7 +28,7 @@ def add_plan_only_option(parser: argparse.ArgumentParser) -> None:
 
 def add_yes_option(parser: argparse.ArgumentParser) -> None:
     """``--yes``: start a run whose plan is above the limit that asks first (the one definition)."""
-    from grasspixel.experiment.plan import PLAN_LIMIT_S
+    from grasspixel.render.rates import PLAN_LIMIT_S  # light: the parser stays cheap
 
     parser.add_argument("--yes", action="store_true",
                         help=f"start even if the plan's estimate is above {PLAN_LIMIT_S / 3600:g} h "

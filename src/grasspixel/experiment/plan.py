@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from grasspixel.render.rates import PLAN_LIMIT_S
+
 __all__ = [
     "RunPlan",
     "make_plan",
@@ -55,10 +57,6 @@ FIRST_RUN_OVERHEAD_S = (12.0, 8.0)
 #: of its own, its scenes' loads), over the twin's per-sample cost at the run's spp, when the record
 #: has none: 92 s for 7.0e6 samples against 1.6e-5 s per sample on ``demo --quick`` (2 cores).
 SPECTRAL_RATE_FACTOR = 0.8
-#: A plan above this many seconds asks for ``--yes`` before it starts (:func:`check_plan_limit`):
-#: two hours is more than anything the README asks a new user to run (the full demo takes about
-#: half an hour on 2 cores), and a slip such as ``--spp 2000000`` plans days.
-PLAN_LIMIT_S = 2 * 3600.0
 
 
 @dataclass(frozen=True)

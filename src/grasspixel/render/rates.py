@@ -23,8 +23,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-__all__ = ["RenderRates", "RATES_FILE", "RATE_DECAY", "calibration_rate", "CalibratedRate"]
+__all__ = ["RenderRates", "PLAN_LIMIT_S", "RATES_FILE", "RATE_DECAY", "calibration_rate", "CalibratedRate"]
 
+#: A plan above this many seconds asks for ``--yes`` before it starts (:func:`grasspixel.experiment.plan.check_plan_limit`):
+#: two hours is more than anything the README asks a new user to run (the full demo takes about
+#: half an hour on 2 cores), and a slip such as ``--spp 2000000`` plans days.
+PLAN_LIMIT_S = 2 * 3600.0
 #: The record's file name, in ``<render cache>/plans/``.
 RATES_FILE = "rates.json"
 #: Weight of the older figures at each update: the last run counts as much as all before it, so a
