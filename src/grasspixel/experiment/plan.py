@@ -48,11 +48,11 @@ __all__ = [
 CALIBRATION_EVALUATIONS_ESTIMATE = 5
 #: spp of a render when the experiment gives none (the quality preset's bound, as a worst case).
 DEFAULT_SPP_ESTIMATE = 4096
-#: Overhead of a first run on a machine without a record (imports, scenes built, crops traced,
-#: measurements, report), seconds: a fixed part and a part per viewpoint, from the overhead of
-#: ``demo --quick`` (2 viewpoints) on a 2-core machine (bench/plan_estimate.py); a run's own
-#: overhead replaces it in its journal and in the record.
-FIRST_RUN_OVERHEAD_S = (12.0, 8.0)
+#: Overhead of a first run on a machine without a record (scenes built, crops traced, measurements,
+#: the report), seconds: a fixed part and a part per viewpoint, from ``demo --quick`` (2 viewpoints)
+#: on a shared 2-core machine: 32 s besides its renders before the report, which took about 25 s
+#: more (bench/plan_estimate.py); a run's own overhead replaces it in its journal and the record.
+FIRST_RUN_OVERHEAD_S = (30.0, 15.0)
 #: Cost per sample of the spectral reference's renders, all in (Mitsuba's spectral variant in a process
 #: of its own, its scenes' loads), over the twin's per-sample cost at the run's spp, when the record
 #: has none: 92 s for 7.0e6 samples against 1.6e-5 s per sample on ``demo --quick`` (2 cores).
@@ -282,12 +282,9 @@ def make_plan(state: Any, calibrate: bool = True) -> RunPlan:
         renders = len(journal["keys"])
         cached = renders - int(sum(entry[0] for entry in todo.values()))
         reference = journal.get("reference") or {}
-        if reference:
-            renders += int(reference["renders"])
-            if _spectral_reference_cached(state, reference.get("folder")):
-                cached += int(reference["renders"])
-            else:
-                _add(todo, reference["kind"], reference["renders"], reference["samples"])
+        if reference and not _spectral_reference_cached(state, reference.get("folder")):
+            renders += int(reference["renders"])  # complete, the photographs are one folder, not asked for
+            _add(todo, reference["kind"], reference["renders"], reference["samples"])
         rates = _Rates(state, calibrate)
         seconds = journal["overhead_s"] + rates.seconds(todo)
         return RunPlan(views, lengths, renders, cached, seconds, True, rates=rates.source)

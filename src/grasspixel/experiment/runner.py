@@ -361,6 +361,7 @@ class ExperimentChain:
         mapping = self.map(state, reference, sweeps, comparison)
         self.write(state, console, reference, calibration, sweeps, comparison, mapping, closeups)
         report_path = self.report(state) if report else None
+        record_run(state, time.perf_counter() - state.started_wall_s)  # the report is part of the overhead
         return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,
                           cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - state.started_wall_s,
                           synthetic_reference=self.config.synthetic_reference is not None,
@@ -426,7 +427,6 @@ class ExperimentChain:
             import shutil
 
             shutil.rmtree(Path(reference.files).parent, ignore_errors=True)  # copied into the results
-        record_run(state, time.perf_counter() - state.started_wall_s)
 
 
 def run_experiment(
