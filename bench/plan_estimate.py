@@ -54,7 +54,8 @@ def _run_demo(out: Path, cache: Path) -> dict:
     reference = record.get("reference") or {}
     # the spectral photographs are asked for (and counted) only when they are made; cached, they are one folder
     made_reference = not (manifest.get("synthetic_reference_settings") or {}).get("cached", True) if reference else False
-    bars = re.findall(r"(\d+)/(\d+) +\d+:\d\d:\d\d", done.stderr)  # the bar's N/M, then its elapsed time
+    # the bar's last "N/M", before its bar and elapsed time (rich prints the bar once, at its end, to a pipe)
+    bars = re.findall(r"(\d+)/(\d+) +[\u2501\u2578\u257a ]*\d+:\d\d:\d\d", done.stderr)
     plan = manifest["plan"]
     return {
         "planned_s": plan["estimate_s"], "actual_s": round(wall, 1),

@@ -80,8 +80,8 @@ def demo_experiment(quick: bool = False, reference: str = "spectral") -> dict[st
                                 "seed": 12345, "kind": reference},
         "calibration": {"method": "fast", "mode": "per-viewpoint"},
         "mapping": {"levels": 5, "tolerance": 3.0},
-        # Close-ups at issue 10's lengths, a quarter of the frame's width at 16 spp: about a minute
-        # for the four on 2 cores (bench/closeups.py), enough to see the slits, the yellow field
+        # Close-ups at issue 10's lengths, a quarter of the frame's width at 16 spp (their time on 2
+        # cores: docs/figures.md, bench/closeups.py), enough to see the slits, the yellow field
         # and the green above it; the full frame at this spp would take about 16 times as long.
         "report": {"closeups": True, "closeup_width_px": DEMO_CLOSEUP_WIDTH_PX, "closeup_spp": DEMO_CLOSEUP_SPP},
     }
@@ -132,7 +132,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Runs the paper's Section 5 on the digital twin: ISO booth and classroom, 12 viewpoints, "
         "21 lengths, per-viewpoint calibration against a synthetic reference (not real measurements).",
     )
-    parser.add_argument("--quick", action="store_true", help="2 viewpoints, 11 lengths, low quality (~minutes)")
+    parser.add_argument("--quick", action="store_true", help="2 viewpoints, 11 lengths, low quality (docs/figures.md: its measured time)")
     parser.add_argument("--out", type=Path, default=None, help="results directory (default: results/demo)")
     parser.add_argument("--cache", type=Path, default=None, help="render cache folder")
     parser.add_argument("--reference", choices=("spectral", "rgb"), default="spectral",

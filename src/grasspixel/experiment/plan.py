@@ -46,6 +46,8 @@ __all__ = [
 #: length (the fast method at the demo's settings: ``demo --quick`` asked the render cache for 40
 #: calibration windows of two parts at two lengths over its two viewpoints; the rest were repeats).
 CALIBRATION_EVALUATIONS_ESTIMATE = 5
+#: Height over width of the camera's frame (1636 / 2470 px): a close-up's shape.
+FRAME_ASPECT = 1636 / 2470
 #: spp of a render when the experiment gives none (the quality preset's bound, as a worst case).
 DEFAULT_SPP_ESTIMATE = 4096
 #: Overhead of a first run on a machine without a record (scenes built, crops traced, measurements,
@@ -168,9 +170,9 @@ def _probe(state: Any) -> tuple[_Probe, Work]:
                    crops[0][0], chart_total // CHART_PARTS, measurement.settings.depth_for(scene))
     reference = getattr(config.synthetic_reference, "kind", None)
     work: Work = {}
+    evaluations = CALIBRATION_EVALUATIONS_ESTIMATE * calibration_lengths if config.has_reference else 0
     for view in state.views:
         scale = (first.distance_m / view.distance_m) ** 2
-        evaluations = CALIBRATION_EVALUATIONS_ESTIMATE * calibration_lengths if config.has_reference else 0
         _add(work, probe.pixel_kind, (lengths + evaluations) * parts, (lengths + evaluations) * spp * window_px * scale,
              lengths + calibration_lengths * bool(evaluations))
         _add(work, probe.chart_kind, CHART_PARTS * len(crops), chart_total * crop_px * scale, 1)
@@ -181,7 +183,7 @@ def _probe(state: Any) -> tuple[_Probe, Work]:
         _add(work, f"spectral-reference:{config.material_model}", *_spectral_work(state, measurement))
     if getattr(config, "closeups", False) and config.closeup_lengths_mm:
         count, width = len(config.closeup_lengths_mm), config.closeup_width_px
-        _add(work, probe.pixel_kind, count, count * config.closeup_spp * width * round(width * 1636 / 2470), count)
+        _add(work, probe.pixel_kind, count, count * config.closeup_spp * width * round(width * FRAME_ASPECT), count)
     return probe, work
 
 
@@ -343,7 +345,8 @@ def record_run(state: Any, wall_s: float, finished: bool = True) -> Path | None:
     rates = RenderRates.load(cache.directory)
     if finished:
         rates.update(costs)
-        rates.overhead_s = overhead
+        if getattr(state, "cluster", None) is None:  # on a cluster the renders' seconds are the workers'
+            rates.overhead_s = overhead
         rates.save()
     try:
         return write_json(_journal_path(cache, config), {

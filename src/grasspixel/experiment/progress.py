@@ -38,11 +38,18 @@ class RunProgress:
 
     def __enter__(self) -> "RunProgress":
         if self.enabled:
+            from rich.table import Column
             from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                        TimeElapsedColumn, TimeRemainingColumn)
 
-            self._progress = Progress(TextColumn("{task.description:<48}"), BarColumn(), MofNCompleteColumn(),
-                                      TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+            # the count and the times first: on a narrow console the description is what gets cut
+            fixed = lambda: Column(no_wrap=True, min_width=7)  # noqa: E731 - never cut
+            room = max(12, int(getattr(self.console, "width", 80)) - 57)  # what the other columns leave
+            self._progress = Progress(MofNCompleteColumn(table_column=Column(no_wrap=True, min_width=9)),
+                                      BarColumn(bar_width=24), TimeElapsedColumn(table_column=fixed()),
+                                      TextColumn("ETA"), TimeRemainingColumn(table_column=fixed()),
+                                      TextColumn("{task.description}", table_column=Column(no_wrap=True, overflow="ellipsis",
+                                                                                 max_width=room)),
                                       console=self.console, transient=False)
             self._progress.__enter__()
             self._task = self._progress.add_task("starting", total=self.total)

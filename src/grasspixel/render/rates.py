@@ -29,6 +29,10 @@ __all__ = ["RenderRates", "PLAN_LIMIT_S", "RATES_FILE", "RATE_DECAY", "calibrati
 #: two hours is more than anything the README asks a new user to run (the full demo takes about
 #: half an hour on 2 cores), and a slip such as ``--spp 2000000`` plans days.
 PLAN_LIMIT_S = 2 * 3600.0
+#: Most samples of a calibration render at the run's spp (the last takes four times as many: a few
+#: seconds on one core at the thin model's rate): an experiment at 2,000,000 spp is timed at fewer,
+#: not rendered for hours before its plan is said.
+CALIBRATION_MAX_SAMPLES = 100_000
 #: The record's file name, in ``<render cache>/plans/``.
 RATES_FILE = "rates.json"
 #: Weight of the older figures at each update: the last run counts as much as all before it, so a
@@ -123,12 +127,16 @@ class CalibratedRate:
 def calibration_rate(scenes: Any, window_px: Any, spp: int, engine: str = "mitsuba",
                      max_depth: int | None = None) -> CalibratedRate:
     """The cost of ``engine``'s renders, measured now on the run's own renders: ``scenes`` (two scenes
-    of one kind, e.g. two lengths) in ``window_px`` at the run's ``spp``. The first scene at 1 spp
+    of one kind, e.g. two lengths) in ``window_px`` at the run's ``spp`` (at most
+    :data:`CALIBRATION_MAX_SAMPLES` samples a render). The first scene at 1 spp
     loads it and compiles the kernels (once per run); the second at ``spp`` costs a load, a render's
     fixed cost and the samples; again, with another seed, no load; at 4 x ``spp``, three times the
     samples more. Nothing goes into the render cache."""
     from grasspixel.render.service import RenderService
 
+    x0, y0, x1, y1 = (int(v) for v in window_px)
+    # the run's spp, up to a few seconds' worth: the rate of a sample holds above that
+    spp = max(1, min(int(spp), CALIBRATION_MAX_SAMPLES // max(1, (x1 - x0) * (y1 - y0))))
     service = RenderService(engine, max_scenes=2)
     first, second = scenes
     service.render_window(first, window_px, 1, 0, max_depth)
@@ -138,7 +146,6 @@ def calibration_rate(scenes: Any, window_px: Any, spp: int, engine: str = "mitsu
         service.render_window(second, window_px, int(spp) * factor, seed, max_depth)
         timed.append(time.perf_counter() - start)
     service.clear()
-    x0, y0, x1, y1 = (int(v) for v in window_px)
     samples = int(spp) * (x1 - x0) * (y1 - y0)
     sample_s = max(timed[2] - timed[1], 0.0) / (3 * samples) or timed[1] / samples
     render_s = max(0.0, timed[1] - samples * sample_s)
