@@ -60,6 +60,12 @@ class AnalyticChain(ExperimentChain):
             target = prediction_target(view, state.lengths_mm, state.config.chart)
         return Evaluator(_simulator(view), target)
 
+    def plan(self, state):
+        from grasspixel.experiment.plan import RunPlan
+
+        # nothing here renders through the render service: the plan is empty (and times nothing)
+        return RunPlan(len(state.views), len(state.lengths_mm), 0, 0, 0.0, False)
+
     def sweep(self, state, view, evaluator, calibration):
         from grasspixel.measure.window import patch_means
         from grasspixel.tables import ChartMeasurement, LabSeries

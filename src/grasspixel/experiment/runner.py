@@ -382,7 +382,7 @@ class ExperimentChain:
         state = self.prepare(out_dir, cache_dir, RunProgress(0, console, progress))
         state.started_wall_s = started_wall
         state.started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-        state.plan = make_plan(state)
+        state.plan = self.plan(state)
         check_plan_limit(state.plan, yes)  # before a word or a file: a refusal is one line
         for line in clean_up_interrupted(state.out_dir):  # a killed run's staging folders
             console.print(f"[yellow]{line}[/]")
@@ -390,6 +390,12 @@ class ExperimentChain:
         state.progress.total = self.progress_units(state, cluster)
         state.cache.on_new_key = lambda: state.progress.advance(1)  # the bar counts renders
         return state, console
+
+    def plan(self, state: RunState) -> Any:
+        """The plan printed before step 1 (:func:`grasspixel.experiment.plan.make_plan`: renders, the
+        cached ones, the time from measured rates); a chain whose steps render otherwise (a closed-form
+        simulator) replaces it."""
+        return make_plan(state)
 
     def progress_units(self, state: RunState, cluster: Any) -> int:
         """The progress display's total at the start: the renders the plan counts (each render asked
