@@ -515,12 +515,12 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
     series, charts, info = spectral_reference(
         reference_views, lengths, design, materials, chart=config.chart, settings=settings,
         cache_dir=cache.directory, out_dir=Path(out_dir) / "reference", progress=advance)
-    if info["costs"]:  # the photographs' process, all in, is the cost of its renders (the plan's rates)
+    if info.get("costs"):  # the photographs' process, all in, is the cost of its renders (the plan's rates)
         from grasspixel.render.cache import RenderCost
 
         renders = sum(int(c[0]) for c in info["costs"].values())
         samples = sum(int(c[1]) for c in info["costs"].values())
-        cache.costs[f"spectral-reference:{materials.model}"] = RenderCost(renders, samples, float(info["seconds"]))
+        cache.costs[f"spectral-reference:{materials.model}"] = RenderCost(renders, samples, float(info.get("seconds", 0.0)))
     keys = [(s.environment, s.distance_m, s.angle_deg) for s in series]
     described = {"kind": "spectral", "notice": REFERENCE_NOTICE, "settings": asdict(settings), "key": info["key"],
                  "photos": "reference/session.toml", "cached": info["cached"],
