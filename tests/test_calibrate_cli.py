@@ -63,7 +63,7 @@ def test_implausible_lab_is_one_line(tmp_path, capsys, lab):
 
 def test_unmeasured_calibration_length_is_one_line(tmp_path, capsys):
     lab, chart = _files(tmp_path)
-    assert _run(tmp_path, lab, chart, "--lengths", "0,12") == 2
+    assert _run(tmp_path, lab, chart, "--lengths-mm", "0,12") == 2
     assert "12 mm is not measured" in capsys.readouterr().err
 
 

@@ -87,7 +87,7 @@ def test_a_render_after_unrelated_renders_equals_a_fresh_process(mitsuba, tmp_pa
 
 
 def _sweep(out) -> None:
-    subprocess.run([sys.executable, "-m", "grasspixel", "sweep", "--lengths", "0,15", "--spp", "1",
+    subprocess.run([sys.executable, "-m", "grasspixel", "sweep", "--lengths-mm", "0,15", "--spp", "1",
                     "--model", "thin", "--distance-m", "2", "--angle-deg", "30", "--max-depth", "8",
                     "--out", str(out), "--no-progress"], check=True, capture_output=True)
 

@@ -77,7 +77,7 @@ def test_run_and_sweep_measure_the_same_lab_to_the_last_digit(mitsuba, tmp_path)
     config = load_experiment(_experiment(tmp_path))
     run_experiment(config, out_dir=tmp_path / "run", cache_dir=cache, progress=False, report=False)
     code = main(["sweep", "--environment", "iso3664", "--distance-m", "3", "--angle-deg", "60", "--model", "thin",
-                 "--lengths", "0,7.5,15", "--spp", "2", "--seed", "3", "--no-progress", "--cache", str(cache),
+                 "--lengths-mm", "0,7.5,15", "--spp", "2", "--seed", "3", "--no-progress", "--cache", str(cache),
                  "--out", str(tmp_path / "sweep")])
     assert code == 0
     (run_series,) = read_lab_table(tmp_path / "run" / "lab.csv")

@@ -94,7 +94,7 @@ def test_sweep_command_on_a_tiny_case_writes_tables_read_back(mitsuba, tmp_path)
 
     out = tmp_path / "sweep"
     args = ["sweep", "--environment", "iso3664", "--distance-m", "3", "--angle-deg", "60",
-            "--lengths", "0:15:7.5", "--spp", "3", "--seed", "4", "--no-progress", "--cache", str(tmp_path / "c")]
+            "--lengths-mm", "0:15:7.5", "--spp", "3", "--seed", "4", "--no-progress", "--cache", str(tmp_path / "c")]
     assert _cli([*args, "--out", str(out)]) == 0
     (series,) = read_lab_table(out / "lab.csv")
     assert series.environment == "iso3664" and series.distance_m == 3.0 and series.angle_deg == 60.0

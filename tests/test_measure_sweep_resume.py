@@ -22,7 +22,7 @@ def _entries(cache: Path) -> dict[Path, int]:
 def test_sweep_killed_then_started_again_redoes_no_finished_render(tmp_path):
     out, cache = tmp_path / "out", tmp_path / "cache"
     command = GRASSPIXEL + ["sweep", "--environment", "iso3664", "--distance-m", "3", "--angle-deg", "60",
-                            "--model", "thin", "--lengths", "0,15", "--spp", "2", "--seed", "1", "--no-progress",
+                            "--model", "thin", "--lengths-mm", "0,15", "--spp", "2", "--seed", "1", "--no-progress",
                             "--cache", str(cache), "--out", str(out)]
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 600

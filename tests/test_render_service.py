@@ -21,7 +21,7 @@ def test_the_registry_is_the_only_list_of_engines_and_a_bad_name_is_one_line():
 
 @pytest.mark.parametrize("command", [
     ["render", "--engine", "redshift"],
-    ["sweep", "--engine", "redshift", "--lengths", "0,15"],
+    ["sweep", "--engine", "redshift", "--lengths-mm", "0,15"],
     ["calibrate", "--engine", "redshift", "--measurements", "x.csv", "--chart", "y.csv", "--environment", "iso3664"],
     ["demo", "--quick", "--engine", "redshift"],
 ])

@@ -140,7 +140,7 @@ def test_kill_9_of_run_leaves_the_previous_results_and_the_next_run_cleans_up(tm
 @pytest.mark.slow
 def test_kill_9_of_sweep_leaves_no_files_and_a_rerun_writes_them(tmp_path):
     out = tmp_path / "sweep"
-    command = GRASSPIXEL + ["sweep", "--lengths", "0,7.5,15", "--spp", "1", "--model", "thin", "--max-depth", "8",
+    command = GRASSPIXEL + ["sweep", "--lengths-mm", "0,7.5,15", "--spp", "1", "--model", "thin", "--max-depth", "8",
                             "--distance-m", "3", "--out", str(out), "--no-progress"]
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(4.0)

@@ -159,12 +159,12 @@ def lengths_from_range(start: float, stop: float, step: float, name: str,
 
     Examples
     --------
-    >>> lengths_from_range(0, 15, 0.75, "--lengths")[-1], len(lengths_from_range(0, 15, 0.75, "--lengths"))
+    >>> lengths_from_range(0, 15, 0.75, "--lengths-mm")[-1], len(lengths_from_range(0, 15, 0.75, "--lengths-mm"))
     (15.0, 21)
-    >>> lengths_from_range(0, 15, 0.7, "--lengths")
+    >>> lengths_from_range(0, 15, 0.7, "--lengths-mm")
     Traceback (most recent call last):
     ...
-    grasspixel.errors.InputError: --lengths: step 0.7 does not divide 15 - 0 = 15 mm (the last length would be 14.7, not 15); expected a step such as 0.75 or 0.5
+    grasspixel.errors.InputError: --lengths-mm: step 0.7 does not divide 15 - 0 = 15 mm (the last length would be 14.7, not 15); expected a step such as 0.75 or 0.5
     """
     if not (math.isfinite(step) and step > 0):
         raise error(f"{name}: step {step!r} is not allowed; expected a number > 0 (mm)")
@@ -214,7 +214,7 @@ def read_lengths_mm(value: Any, name: str, error: type[Exception] = InputError,
                     max_length_mm: float | None = None) -> tuple[float, ...]:
     """Green-grass lengths (mm) as any input gives them: the one reader of lengths.
 
-    The command line (``--lengths 0:15:0.75`` or ``0,7.5,15``), an experiment's ranges and a photo
+    The command line (``--lengths-mm 0:15:0.75`` or ``0,7.5,15``), an experiment's ranges and a photo
     session's ``lengths_mm`` (a list or ``{ start, stop, step }``) all come here, so one rule holds
     everywhere: a range's STEP divides STOP - START (:func:`lengths_from_range`: ``0:15:0.7`` is an
     error, it would end at 14.7), every length obeys the ``length_mm`` rule of :data:`RULES` (at most
@@ -222,9 +222,9 @@ def read_lengths_mm(value: Any, name: str, error: type[Exception] = InputError,
 
     Examples
     --------
-    >>> read_lengths_mm("0:15:0.75", "--lengths")[-1], read_lengths_mm({"start": 0, "stop": 1.5, "step": 0.75}, "x")
+    >>> read_lengths_mm("0:15:0.75", "--lengths-mm")[-1], read_lengths_mm({"start": 0, "stop": 1.5, "step": 0.75}, "x")
     (15.0, (0.0, 0.75, 1.5))
-    >>> read_lengths_mm("15, 0, 7.5", "--lengths")
+    >>> read_lengths_mm("15, 0, 7.5", "--lengths-mm")
     (0.0, 7.5, 15.0)
     >>> read_lengths_mm([0, 99], "lengths_mm")
     Traceback (most recent call last):

@@ -308,7 +308,7 @@ def _crop_or_corners(key: str, table: Any, size: float, required: bool) -> tuple
 def _lengths(key: str, value: Any) -> tuple[float, ...]:
     """``lengths_mm`` of a session: a list or ``{ start, stop, step }``, by the one lengths reader
     (:func:`grasspixel.validation.read_lengths_mm`: the step divides the range, every length within
-    the length rule), as ``--lengths`` and an experiment's ``[lengths]``."""
+    the length rule), as ``--lengths-mm`` and an experiment's ``[lengths]``."""
     return read_lengths_mm(value, key, ConfigError)
 
 
