@@ -60,7 +60,7 @@ CASES = [
     # point 2: output and cache locations, before any work
     (["render", "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
     (["render", "--out", "afile/sub"], "is below 'afile', which is a file", ONE_LINE),
-    (["sweep", "--lengths", "0", "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
+    (["sweep", "--lengths-mm", "0", "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
       "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
@@ -76,7 +76,7 @@ CASES = [
     (["compare", "lab.csv", "lab.csv", "--out", "afile"], "--out 'afile': is a file", ONE_LINE),
     (["render", "--out", "/proc/grasspixel-out"], "cannot be written", ONE_LINE),
     # point 3: reference charts
-    (["sweep", "--lengths", "0", "--distance-m", "2", "--angle-deg", "30", "--chart", "chart_bad.csv",
+    (["sweep", "--lengths-mm", "0", "--distance-m", "2", "--angle-deg", "30", "--chart", "chart_bad.csv",
       "--out", "out"], "2 patch(es) are not a plausible chart measurement", 3),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart_bad.csv", "--environment", "iso3664",
       "--out", "out"], "row 2, patch A1", 3),
@@ -96,8 +96,8 @@ CASES = [
     (["render", "--length-mm", "16", "--out", "out"], "--length-mm: 16.0 is not allowed; expected a number >= 0 and <= 15 (mm)", ONE_LINE),
     (["render", "--seed", "-1", "--out", "out"], "--seed: -1 is not allowed", ONE_LINE),
     (["export-mesh", "--length-mm", "99", "--out", "x.ply"], "--length-mm: 99.0 is not allowed", ONE_LINE),
-    (["sweep", "--lengths", "0:15:0.7", "--out", "out"], "step 0.7 does not divide 15 - 0 = 15 mm (the last length would be 14.7, not 15)", ONE_LINE),
-    (["sweep", "--lengths", "0,99", "--out", "out"], "--lengths: 99.0 is not allowed; expected a number >= 0 and <= 15 (mm)", ONE_LINE),
+    (["sweep", "--lengths-mm", "0:15:0.7", "--out", "out"], "step 0.7 does not divide 15 - 0 = 15 mm (the last length would be 14.7, not 15)", ONE_LINE),
+    (["sweep", "--lengths-mm", "0,99", "--out", "out"], "--lengths-mm: 99.0 is not allowed; expected a number >= 0 and <= 15 (mm)", ONE_LINE),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
       "--viewpoint", "2,400", "--out", "out"], "--viewpoint angle: 400.0 is not allowed", ONE_LINE),
     (["map", "lab99.csv", "--out", "out"], "column length_mm: 99 is out of range; expected a number >= 0 and <= 15 (mm)", ONE_LINE),
@@ -138,22 +138,33 @@ CROP_TOML = ('[[environments]]\npreset = "iso3664"\n[viewpoints]\ndistances_m = 
              '[lengths]\nstart_mm = 0.0\nstop_mm = 15.0\nstep_mm = 7.5\n[mapping]\nlevels = 3\n'
              '[measurement]\ncrop_size = 1e-9\n')
 
+SPP_TOML = ('[[environments]]\npreset = "iso3664"\n[viewpoints]\ndistances_m = [3.0]\nangles_deg = [0]\n'
+            '[lengths]\nstart_mm = 0.0\nstop_mm = 15.0\nstep_mm = 7.5\n[mapping]\nlevels = 3\n'
+            '[materials]\nmodel = "thin"\n[quality]\npreset = "draft"\nspp = 2000000\n')
+
 ISSUE_25_CASES = [
-    (["sweep", "--lengths", "0", "--cache", "afile", "--out", "out"], "--cache 'afile': is a file"),
+    (["sweep", "--lengths-mm", "0", "--cache", "afile", "--out", "out"], "--cache 'afile': is a file"),
     (["run", "good.toml", "--workers", _cores_plus_one()], f"--workers: {_cores_plus_one()} is more than this machine's"),
     (["demo", "--quick", "--workers", _cores_plus_one()], f"--workers: {_cores_plus_one()} is more than this machine's"),
-    (["sweep", "--lengths", "0", "--spp", str(2**24 + 1), "--out", "out"], "expected an integer >= 1 and <= 16777216"),
+    (["sweep", "--lengths-mm", "0", "--spp", str(2**24 + 1), "--out", "out"], "expected an integer >= 1 and <= 16777216"),
     (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
       "--spp", str(2**24 + 1), "--out", "out"], "expected an integer >= 1 and <= 16777216"),
     (["run", "crop.toml"], "measurement.crop_size: 1e-09 is not allowed; expected a number >= 0.1 and <= 1"),
-    (["sweep", "--lengths", "0", "--crop-size", "1e-9", "--out", "out"], "--crop-size: 1e-09 must be a fraction in [0.1, 1]"),
+    (["sweep", "--lengths-mm", "0", "--crop-size", "1e-9", "--out", "out"], "--crop-size: 1e-09 must be a fraction in [0.1, 1]"),
     (["demo", "--scheduler", "tcp://127.0.0.1"], "scheduler"),  # replaced by a free port below
+    # a plan above the limit asks for --yes and says its estimate (issue 25: --spp 2000000 ran for 31 h)
+    (["sweep", "--lengths-mm", "0", "--spp", "2000000", "--out", "out"], "give --yes to start it"),
+    (["calibrate", "--measurements", "lab.csv", "--chart", "chart.csv", "--environment", "iso3664",
+      "--spp", "2000000", "--out", "out"], "give --yes to start it"),
+    (["run", "spp.toml"], "give --yes to start it"),
+    (["sensitivity", "spp.toml", "--out", "out"], "give --yes to start it"),
 ]
 
 
 @pytest.mark.parametrize("argv, fragment", ISSUE_25_CASES, ids=[" ".join(c[0])[:60] for c in ISSUE_25_CASES])
 def test_issue_25_unsafe_input_is_one_line_exit_2_and_writes_nothing(folder, capsys, argv, fragment):
     (folder / "crop.toml").write_text(CROP_TOML)
+    (folder / "spp.toml").write_text(SPP_TOML)
     if "--scheduler" in argv:
         port = _free_port()
         argv = [*argv[:-1], f"tcp://127.0.0.1:{port}"]
@@ -332,3 +343,19 @@ def test_viewpoints_may_have_photos_of_different_sizes(tmp_path):
                                      + second + '[[viewpoint.photo]]\nlength_mm = 0\nfile = "b.png"\n')
     measurement = measure_session(load_session(tmp_path / "s.toml"))
     assert [v.spec.distance_m for v in measurement.viewpoints] == [0.6, 1.2]
+
+
+def test_a_plan_above_the_limit_says_its_estimate_and_yes_lets_it_through(folder):
+    from grasspixel.cli import build_parser
+    from grasspixel.errors import InputError
+    from grasspixel.experiment.plan import PLAN_LIMIT_S, RunPlan, check_plan_limit
+
+    over = RunPlan(1, 3, 40, 0, PLAN_LIMIT_S * 1.5, False)
+    with pytest.raises(InputError, match=r"about 40 renders, about 3.0 h, more than the 2 h"):
+        check_plan_limit(over, yes=False)
+    check_plan_limit(over, yes=True)
+    check_plan_limit(RunPlan(1, 3, 40, 0, PLAN_LIMIT_S, False), yes=False)  # at the limit: runs
+    for command in ("run", "demo", "sweep", "calibrate", "sensitivity"):
+        action = next(a for a in build_parser()._subparsers._group_actions[0].choices[command]._actions
+                      if "--yes" in a.option_strings)
+        assert action.default is False, command

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from grasspixel.color.correction import CORRECTION_METHODS
-from grasspixel.commands._options import add_progress_option
+from grasspixel.commands._options import add_progress_option, add_renamed_option
 from grasspixel.errors import InputError
 from grasspixel.render.quality import QUALITY_PRESETS
 from grasspixel.scene.materials import MATERIAL_MODELS
@@ -46,7 +46,8 @@ def register(subparsers) -> None:
     parser.add_argument("--joint", action="store_true", help="one pair of scattering colors for all viewpoints")
     parser.add_argument("--holdout", default=None, metavar="D,T",
                         help="calibrate jointly on the other viewpoints and predict this one's full series")
-    parser.add_argument("--lengths", default="0,15", help="calibration lengths D in mm, comma list (default 0,15)")
+    add_renamed_option(parser, "--lengths-mm", "--lengths", default="0,15",
+                       help="calibration lengths D in mm, comma list (default 0,15)")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--spp", type=int, default=None, help="samples per pixel (default: from --quality)")
     group.add_argument("--quality", default="default", choices=tuple(QUALITY_PRESETS),
@@ -64,6 +65,9 @@ def register(subparsers) -> None:
     parser.add_argument("--no-cache", action="store_true", help="do not read or write the render cache")
     parser.add_argument("--out", required=True, help="output folder")
     add_progress_option(parser)
+    from grasspixel.commands.run import add_yes_option
+
+    add_yes_option(parser)
     parser.set_defaults(func=run)
 
 
@@ -208,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
     from grasspixel.render.cache import default_cache_dir
     from grasspixel.validation import check_quantity, read_lengths_mm
 
-    lengths = read_lengths_mm(args.lengths, "--lengths")
+    lengths = read_lengths_mm(args.lengths_mm, "--lengths-mm")
     if args.spp is not None:
         check_quantity("spp", "--spp", args.spp)
     check_quantity("seed", "--seed", args.seed)
@@ -217,6 +221,12 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_cache:
         check_writable_dir(args.cache if args.cache is not None else default_cache_dir(), "--cache")
     targets, holdout = read_targets(args, lengths)  # everything checked before anything is rendered
+    if args.spp is not None:  # a quality preset's spp is bounded by the preset
+        from grasspixel.experiment.plan import CALIBRATION_EVALUATIONS_ESTIMATE, check_command_limit
+
+        windows = CALIBRATION_EVALUATIONS_ESTIMATE * len(lengths) * len(targets)
+        check_command_limit(windows, args.spp, min(t.distance_m for t in targets), f"{args.engine}:{args.model}",
+                            None if args.no_cache else args.cache, args.yes, "calibrate")
 
     environment = environment_from_name(args.environment)
     cache = RenderCache(args.cache, enabled=not args.no_cache)
