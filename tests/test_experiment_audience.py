@@ -201,13 +201,19 @@ def test_without_display_nothing_of_it_is_written(tmp_path):
 
 
 def test_the_plan_counts_one_sweep_per_new_seat(tmp_path):
-    from grasspixel.experiment.plan import CHART_RENDERS, make_plan
-    from grasspixel.render.cache import RenderCache
+    from grasspixel.experiment.plan import make_plan
+    from grasspixel.experiment.progress import SilentProgress
+    from grasspixel.experiment.runner import ExperimentChain
 
-    cache = RenderCache(tmp_path)
-    plain = make_plan(_parse(), cache).renders
-    seated = make_plan(_parse({"seats": [[3.0, 60.0, 1.7], [3.0, 60.0, 1.2]]}), cache).renders
-    assert seated - plain == 2 * (11 + CHART_RENDERS)  # one new seat in each of the two environments
+    def renders(display, name):
+        state = ExperimentChain(_parse(display)).prepare(tmp_path / name, tmp_path / "cache", SilentProgress())
+        return make_plan(state, calibrate=False).renders
+
+    plain = renders(None, "plain")
+    one = renders({"seats": [[3.0, 60.0, 1.7], [3.0, 60.0, 1.2]]}, "one")  # one new seat per environment
+    two = renders({"seats": [[3.0, 60.0, 1.7], [3.0, 60.0, 1.2], [3.0, 60.0, 1.0]]}, "two")
+    assert one > plain
+    assert two - one == one - plain  # a sweep per new seat, the same at the same distance; 1.7 m is a viewpoint
 
 
 # ------------------------------------------------------------------------------------------ tables
