@@ -48,7 +48,9 @@ def test_map_on_a_hand_written_file_writes_the_table4_lists(tmp_path, capsys):
     rows = read_csv(out / "mapping.csv")
     assert len(rows) == 10
     room = [r for r in rows if r["distance_m"] == "3.0"]
-    assert [r["lengths_mm"] for r in room] == ["0.0", "9.0;9.75;10.5", "11.25", "12.0;12.75;13.5", "15.0"]
+    assert [(r["lengths_count"], r["lengths_low_mm"], r["lengths_high_mm"]) for r in room] == [
+        ("1", "0.0", "0.0"), ("3", "9.0", "10.5"), ("1", "11.25", "11.25"), ("3", "12.0", "13.5"), ("1", "15.0", "15.0")]
+    assert {(r["band_low_mm"], r["band_high_mm"], r["band_wider_than_two_steps"]) for r in rows} == {("", "", "")}
     assert [r["best_length_mm"] for r in room] == ["0.0", "9.75", "11.25", "12.75", "15.0"]
     assert [float(r["best_delta_e"]) for r in room] == pytest.approx([0.0, 0.4, 0.3, 0.2, 0.0], abs=1e-5)
     assert {r["feasible"] for r in room} == {"True"}
@@ -116,7 +118,9 @@ def test_compare_outputs_match_the_library(tmp_path, capsys):
     rows = read_csv(out / "comparison.csv")
     assert len(rows) == 5 * len(real_list)
     assert rows[0]["mean_delta_e"] == repr(data["comparisons"][0]["mean_delta_e"])
-    assert rows[1]["cg_lengths_mm"] == ";".join(repr(x) for x in data["comparisons"][0]["levels_detail"][1]["cg_lengths_mm"])
+    listed = data["comparisons"][0]["levels_detail"][1]["cg_lengths_mm"]
+    assert (rows[1]["cg_lengths_count"], rows[1]["cg_lengths_low_mm"], rows[1]["cg_lengths_high_mm"]) == \
+        (str(len(listed)), repr(min(listed)), repr(max(listed)))
 
 
 def test_compare_reports_a_cg_choice_outside_the_real_list(tmp_path):
@@ -127,7 +131,9 @@ def test_compare_reports_a_cg_choice_outside_the_real_list(tmp_path):
     out = tmp_path / "out"
     assert main(["compare", str(tmp_path / "cg.csv"), str(tmp_path / "real.csv"), "--out", str(out)]) == 0
     level3 = read_csv(out / "comparison.csv")[3]
-    assert level3["cg_best_length_mm"] == "12.75" and level3["real_lengths_mm"] == "13.5"
+    assert level3["cg_best_length_mm"] == "12.75"
+    assert (level3["real_lengths_count"], level3["real_lengths_low_mm"], level3["real_lengths_high_mm"]) == \
+        ("1", "13.5", "13.5")
     assert level3["cg_in_real_list"] == "False"
     assert float(level3["real_delta_e_at_cg"]) == pytest.approx(3.45, abs=1e-9)
     assert json.loads((out / "comparison.json").read_text())["comparisons"][0]["all_in_real_lists"] is False

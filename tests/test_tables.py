@@ -253,17 +253,21 @@ def _mapping_rows(text):
 
 def test_mapping_table_reads_back_the_mapping_exactly():
     from grasspixel.mapping import color_scale_mapping
-    from grasspixel.tables import MAPPING_COLUMNS, ViewpointMapping, mapping_table_text
+    from grasspixel.tables import MAPPING_COLUMNS, ViewpointMapping, mapping_rows, mapping_table_text
 
     lengths = np.linspace(0.0, 15.0, 11)
     labs = np.column_stack([np.linspace(70, 45, 11), np.linspace(-2, -30, 11), np.linspace(55, 30, 11)])
     m = color_scale_mapping(lengths, labs, levels=5, tolerance=3.0)
-    rows = _mapping_rows(mapping_table_text([ViewpointMapping("cg", "room", 3.0, 0.0, m)]))
+    rows = _mapping_rows(mapping_table_text(mapping_rows([ViewpointMapping("cg", "room", 3.0, 0.0, m)])))
     assert tuple(rows[0]) == MAPPING_COLUMNS and len(rows) == 5
     for n, row in enumerate(rows):
         assert [float(row[c]) for c in ("reference_L", "reference_a", "reference_b")] == m.references[n].tolist()
-        assert [float(v) for v in row["lengths_mm"].split(";")] == list(m.candidates[n])
+        listed = m.candidates[n]
+        assert (int(row["lengths_count"]), float(row["lengths_low_mm"]), float(row["lengths_high_mm"])) == \
+            (len(listed), min(listed), max(listed))
+        assert not any(";" in value for value in row.values())  # long form: one value per cell
         assert float(row["best_delta_e"]) == m.best_delta_e[n] and float(row["delta_e_ends"]) == m.delta_e_ends
+        assert float(row["length_step_mm"]) == 1.5 and row["band_low_mm"] == row["band_high_mm"] == ""
 
 
 def test_map_and_compare_commands_write_the_tables_of_the_one_writer(tmp_path):

@@ -93,11 +93,22 @@ __all__ = [
     "write_chart_table",
     "MAPPING_COLUMNS",
     "MAPPING_SOURCES",
+    "BANDED_SOURCES",
     "COMPARISON_COLUMNS",
     "CHART_CHECK_COLUMNS",
     "ViewpointMapping",
     "ViewpointComparison",
     "ChartCheck",
+    "MappingRow",
+    "ComparisonRow",
+    "LevelBand",
+    "length_step_mm",
+    "band_index",
+    "level_band",
+    "mapping_rows",
+    "comparison_rows",
+    "read_mapping_table",
+    "read_comparison_table",
     "mapping_table_text",
     "comparison_table_text",
     "chart_check_table_text",
@@ -129,6 +140,12 @@ __all__ = [
     "band_table_text",
     "write_band_table",
     "read_band_table",
+    "read_level_bands",
+    "NEXT_MEASUREMENT_COLUMNS",
+    "NextMeasurement",
+    "next_measurements_table_text",
+    "write_next_measurements_table",
+    "read_next_measurements_table",
 ]
 
 #: Columns of the Lab table, in the order the writer uses.
@@ -712,7 +729,9 @@ def write_chart_table(path: str | os.PathLike, charts: Iterable[ChartMeasurement
 # --------------------------------------------------------------------------------------------------
 # Result tables: mapping.csv, comparison.csv, chart_check.csv and their JSON companions
 
-#: Columns of ``mapping.csv``: one row per mapped series, viewpoint and level.
+#: Columns of ``mapping.csv``: one row per mapped series, viewpoint and level, one value per cell. A
+#: level's list of lengths is given by its count, shortest and longest (the whole list is in
+#: ``mapping.json``); the band columns are empty where no sensitivity study's band was given.
 MAPPING_COLUMNS = (
     "source",
     "environment",
@@ -724,16 +743,26 @@ MAPPING_COLUMNS = (
     "reference_L",
     "reference_a",
     "reference_b",
-    "lengths_mm",
+    "lengths_count",
+    "lengths_low_mm",
+    "lengths_high_mm",
     "best_length_mm",
     "best_delta_e",
     "feasible",
     "delta_e_ends",
+    "length_step_mm",
+    "band_low_mm",
+    "band_high_mm",
+    "band_wider_than_two_steps",
 )
 #: Values of ``source`` in ``mapping.csv``: the renders of a run, its reference, or a Lab table given
 #: to ``grasspixel map``.
 MAPPING_SOURCES = ("cg", "real", "table")
-#: Columns of ``comparison.csv``: one row per viewpoint and level.
+#: The sources whose chosen lengths a sensitivity study's bands belong to (the twin's or a table of
+#: it), not the reference's: the study varies the twin, never the real pixel.
+BANDED_SOURCES = ("cg", "table")
+#: Columns of ``comparison.csv``: one row per viewpoint and level, one value per cell (each list of
+#: lengths by its count, shortest and longest; the lists themselves are in ``comparison.json``).
 COMPARISON_COLUMNS = (
     "environment",
     "distance_m",
@@ -742,8 +771,12 @@ COMPARISON_COLUMNS = (
     "max_delta_e",
     "max_delta_e_length_mm",
     "level",
-    "cg_lengths_mm",
-    "real_lengths_mm",
+    "cg_lengths_count",
+    "cg_lengths_low_mm",
+    "cg_lengths_high_mm",
+    "real_lengths_count",
+    "real_lengths_low_mm",
+    "real_lengths_high_mm",
     "cg_best_length_mm",
     "real_best_length_mm",
     "cg_in_real_list",
@@ -758,11 +791,6 @@ CHART_CHECK_COLUMNS = ("environment", "distance_m", "angle_deg", "mean_delta_e",
 def _number_cell(value: float | None) -> str:
     """A float as text that reads back exactly; empty for None."""
     return "" if value is None else repr(float(value))
-
-
-def _lengths_cell(lengths: Iterable[float]) -> str:
-    """Lengths joined by ';', each exact."""
-    return ";".join(repr(float(x)) for x in lengths)
 
 
 def _csv_text(columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
@@ -894,66 +922,238 @@ class ChartCheck:
                 "max_delta_e": float(self.max_delta_e), "passed": self.passed}
 
 
-def mapping_table_text(entries: Iterable[ViewpointMapping]) -> str:
-    """``mapping.csv`` (:data:`MAPPING_COLUMNS`): one row per series, viewpoint and level.
+def length_step_mm(lengths_mm: Iterable[float]) -> float:
+    """The length step of a sweep: the median spacing of its distinct lengths (0 for one length).
+
+    The median, so that one uneven spacing of a hand-typed Lab table does not set the step.
+
+    Examples
+    --------
+    >>> length_step_mm([0.0, 0.75, 1.5, 2.25]), length_step_mm([0.0, 1.0, 1.5, 2.5, 3.5]), length_step_mm([7.5])
+    (0.75, 1.0, 0.0)
+    """
+    lengths = np.unique(np.asarray(list(lengths_mm), dtype=np.float64))
+    return float(np.median(np.diff(lengths))) if lengths.size > 1 else 0.0
+
+
+def _float_or_none(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
+def _list_summary(lengths: Sequence[float]) -> tuple[int, float | None, float | None]:
+    """A list of lengths as one value per cell: how many, the shortest and the longest (None, None
+    for an empty list)."""
+    values = [float(v) for v in lengths]
+    return (len(values), min(values), max(values)) if values else (0, None, None)
+
+
+@dataclass(frozen=True)
+class LevelBand:
+    """The band of one level's chosen length (a sensitivity study's 5 - 95 % range, ``bands.csv``),
+    and whether it is wider than two steps of the sweep's lengths (issue 24)."""
+
+    low_mm: float
+    high_mm: float
+    wider_than_two_steps: bool
+
+
+def band_index(bands: Iterable["BandRow"], levels: int, where: str = "bands") -> dict[tuple[str, float, float],
+                                                                                   dict[int, "BandRow"]]:
+    """The bands of the middle levels by viewpoint and level, each viewpoint's complete.
+
+    A viewpoint of ``bands`` must give exactly the middle levels 1 .. ``levels`` - 2 of a mapping of
+    ``levels`` levels (a study made with another number of levels is refused); other outputs
+    (``delta_e_ends``) are not lengths and are left out. ``where`` names the bands in messages.
+
+    Raises
+    ------
+    InputError
+        A viewpoint with a level twice, a level missing, or a level the mapping does not have.
+    """
+    index: dict[tuple[str, float, float], dict[int, BandRow]] = {}
+    for band in bands:
+        if not (band.output.startswith("level_") and band.output.endswith("_mm")):
+            continue
+        level = int(band.output[len("level_"):-len("_mm")])
+        here = index.setdefault((band.environment, float(band.distance_m), float(band.angle_deg)), {})
+        if level in here:
+            raise InputError(f"{where}: {_describe(band.key)}: {band.output} is given twice")
+        here[level] = band
+    wanted = set(range(1, levels - 1))
+    for key, here in index.items():
+        if set(here) != wanted:
+            raise InputError(f"{where}: {_describe(key)}: bands of levels {sorted(here)}; a mapping of {levels} "
+                             f"levels needs levels {sorted(wanted)} (make the study with [mapping] levels = {levels})")
+    return index
+
+
+def level_band(level: int, levels: int, lengths_mm: Sequence[float],
+               bands: dict[int, "BandRow"] | None) -> LevelBand | None:
+    """The band of the chosen length at ``level`` of a mapping of ``levels`` levels over the sweep
+    ``lengths_mm``, from one viewpoint's ``bands`` (:func:`band_index`); None without bands. The
+    end levels' lengths are the sweep's ends by Eq. 4, whatever the design: their band is that one
+    length.
+
+    Examples
+    --------
+    >>> band = BandRow("room", 3.0, 0.0, "level_1_mm", 9.75, 9.0, 10.75, 5.0, 95.0, 20, "sobol")
+    >>> lengths = [0.0, 0.75, 1.5, 15.0]
+    >>> level_band(1, 3, lengths, {1: band}), level_band(2, 3, lengths, {1: band}).high_mm
+    (LevelBand(low_mm=9.0, high_mm=10.75, wider_than_two_steps=True), 15.0)
+    """
+    if bands is None:
+        return None
+    if 0 < level < levels - 1:
+        low, high = bands[level].low, bands[level].high
+    else:
+        low = high = float(min(lengths_mm) if level == 0 else max(lengths_mm))
+    step = length_step_mm(lengths_mm)
+    # a hair of slack: a band exactly two steps wide is not wider than two steps
+    return LevelBand(float(low), float(high), bool(high - low > 2.0 * step + 1e-9))
+
+
+@dataclass(frozen=True)
+class MappingRow:
+    """One row of ``mapping.csv`` (:data:`MAPPING_COLUMNS`): one level of one mapped series at one
+    viewpoint. ``lengths_count``, ``lengths_low_mm`` and ``lengths_high_mm`` summarise the level's
+    list (None for an empty one); ``band_*`` are None where no band was given."""
+
+    source: str
+    environment: str
+    distance_m: float
+    angle_deg: float
+    levels: int
+    tolerance: float
+    level: int
+    reference_L: float
+    reference_a: float
+    reference_b: float
+    lengths_count: int
+    lengths_low_mm: float | None
+    lengths_high_mm: float | None
+    best_length_mm: float | None
+    best_delta_e: float | None
+    feasible: bool
+    delta_e_ends: float
+    length_step_mm: float
+    band_low_mm: float | None = None
+    band_high_mm: float | None = None
+    band_wider_than_two_steps: bool | None = None
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        return (self.environment, self.distance_m, self.angle_deg)
+
+
+def mapping_rows(entries: Iterable[ViewpointMapping], bands: Iterable["BandRow"] = ()) -> list[MappingRow]:
+    """The rows of ``mapping.csv``: every level of every entry, with its band from ``bands`` (a
+    study's ``bands.csv``, matched by viewpoint and level, :func:`band_index`) for the sources of
+    :data:`BANDED_SOURCES`; a viewpoint without bands gets empty band cells."""
+    entries = list(entries)
+    index = band_index(bands, entries[0].mapping.levels) if entries else {}
+    rows = []
+    for entry in entries:
+        m = entry.mapping
+        here = index.get((entry.environment, float(entry.distance_m), float(entry.angle_deg)))
+        here = here if entry.source in BANDED_SOURCES else None
+        for n in range(m.levels):
+            band = level_band(n, m.levels, m.lengths_mm, here)
+            rows.append(MappingRow(
+                entry.source, entry.environment, float(entry.distance_m), float(entry.angle_deg), int(m.levels),
+                float(m.tolerance), n, *(float(v) for v in m.references[n]), *_list_summary(m.candidates[n]),
+                _float_or_none(m.best_lengths[n]), _float_or_none(m.best_delta_e[n]), bool(m.feasible),
+                float(m.delta_e_ends),
+                length_step_mm(m.lengths_mm), *((None, None, None) if band is None else
+                                               (band.low_mm, band.high_mm, band.wider_than_two_steps))))
+    return rows
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    """One row of ``comparison.csv`` (:data:`COMPARISON_COLUMNS`): one level of the CG-against-real
+    comparison at one viewpoint, with the viewpoint's Table 3 figures; each list of lengths as its
+    count, shortest and longest (None for an empty one)."""
+
+    environment: str
+    distance_m: float
+    angle_deg: float
+    mean_delta_e: float
+    max_delta_e: float
+    max_delta_e_length_mm: float | None
+    level: int
+    cg_lengths_count: int
+    cg_lengths_low_mm: float | None
+    cg_lengths_high_mm: float | None
+    real_lengths_count: int
+    real_lengths_low_mm: float | None
+    real_lengths_high_mm: float | None
+    cg_best_length_mm: float | None
+    real_best_length_mm: float | None
+    cg_in_real_list: bool | None
+    real_delta_e_at_cg: float | None
+    cg_feasible: bool
+    real_feasible: bool
+
+    @property
+    def key(self) -> tuple[str, float, float]:
+        return (self.environment, self.distance_m, self.angle_deg)
+
+
+def comparison_rows(entries: Iterable[ViewpointComparison]) -> list[ComparisonRow]:
+    """The rows of ``comparison.csv``: every level of every entry."""
+    rows = []
+    for entry in entries:
+        series, mapping = entry.series, entry.mapping
+        for d in mapping.levels_detail:
+            rows.append(ComparisonRow(
+                entry.environment, float(entry.distance_m), float(entry.angle_deg), float(series.mean_delta_e),
+                float(series.max_delta_e), None if series.max_length_mm is None else float(series.max_length_mm),
+                int(d.level), *_list_summary(d.cg_lengths_mm), *_list_summary(d.real_lengths_mm),
+                _float_or_none(d.cg_best_length_mm), _float_or_none(d.real_best_length_mm),
+                None if d.cg_in_real_list is None else bool(d.cg_in_real_list), _float_or_none(d.real_delta_e_at_cg),
+                bool(mapping.cg_feasible), bool(mapping.real_feasible)))
+    return rows
+
+
+def _cell(value: Any) -> str:
+    """One cell: a number exactly, a bool as True/False, None empty, an int or text as is."""
+    if value is None:
+        return ""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    return str(value)
+
+
+def _rows_text(columns: Sequence[str], rows: Iterable[Any]) -> str:
+    """The CSV text of dataclass rows whose fields are ``columns``, in that order."""
+    return _csv_text(columns, ([_cell(getattr(r, c)) for c in columns] for r in rows))
+
+
+def mapping_table_text(rows: Iterable[MappingRow]) -> str:
+    """``mapping.csv`` (:data:`MAPPING_COLUMNS`) of :func:`mapping_rows`: one row per series,
+    viewpoint and level, one value per cell.
 
     Examples
     --------
     >>> from grasspixel.mapping import color_scale_mapping
     >>> m = color_scale_mapping([0.0, 7.5, 15.0], [[60, 0, 0], [50, 0, 0], [40, 0, 0]], levels=3)
-    >>> lines = mapping_table_text([ViewpointMapping("table", "room", 3, 0, m)]).splitlines()
+    >>> lines = mapping_table_text(mapping_rows([ViewpointMapping("table", "room", 3, 0, m)])).splitlines()
     >>> lines[0] == ",".join(MAPPING_COLUMNS), len(lines)
     (True, 4)
-    >>> lines[2].split(",")[:7], lines[2].split(",")[10:12]
-    (['table', 'room', '3.0', '0.0', '3', '3.0', '1'], ['7.5', '7.5'])
+    >>> lines[2].split(",")[:7], lines[2].split(",")[10:14], lines[2].split(",")[-4:]
+    (['table', 'room', '3.0', '0.0', '3', '3.0', '1'], ['1', '7.5', '7.5', '7.5'], ['7.5', '', '', ''])
     """
-    rows = []
-    for entry in entries:
-        m = entry.mapping
-        for n in range(m.levels):
-            rows.append([
-                entry.source,
-                entry.environment,
-                _number_cell(entry.distance_m),
-                _number_cell(entry.angle_deg),
-                m.levels,
-                _number_cell(m.tolerance),
-                n,
-                *(_number_cell(v) for v in m.references[n]),
-                _lengths_cell(m.candidates[n]),
-                _number_cell(m.best_lengths[n]),
-                _number_cell(m.best_delta_e[n]),
-                m.feasible,
-                _number_cell(m.delta_e_ends),
-            ])
-    return _csv_text(MAPPING_COLUMNS, rows)
+    return _rows_text(MAPPING_COLUMNS, rows)
 
 
-def comparison_table_text(entries: Iterable[ViewpointComparison]) -> str:
-    """``comparison.csv`` (:data:`COMPARISON_COLUMNS`): one row per viewpoint and level; the
-    viewpoint's Table 3 figures are repeated on each of its rows."""
-    rows = []
-    for entry in entries:
-        series, mapping = entry.series, entry.mapping
-        for d in mapping.levels_detail:
-            rows.append([
-                entry.environment,
-                _number_cell(entry.distance_m),
-                _number_cell(entry.angle_deg),
-                _number_cell(series.mean_delta_e),
-                _number_cell(series.max_delta_e),
-                _number_cell(series.max_length_mm),
-                d.level,
-                _lengths_cell(d.cg_lengths_mm),
-                _lengths_cell(d.real_lengths_mm),
-                _number_cell(d.cg_best_length_mm),
-                _number_cell(d.real_best_length_mm),
-                "" if d.cg_in_real_list is None else d.cg_in_real_list,
-                _number_cell(d.real_delta_e_at_cg),
-                mapping.cg_feasible,
-                mapping.real_feasible,
-            ])
-    return _csv_text(COMPARISON_COLUMNS, rows)
+def comparison_table_text(rows: Iterable[ComparisonRow]) -> str:
+    """``comparison.csv`` (:data:`COMPARISON_COLUMNS`) of :func:`comparison_rows`: one row per
+    viewpoint and level, one value per cell; the viewpoint's Table 3 figures repeated on each row."""
+    return _rows_text(COMPARISON_COLUMNS, rows)
 
 
 def chart_check_table_text(checks: Iterable[ChartCheck]) -> str:
@@ -970,14 +1170,110 @@ def chart_check_table_text(checks: Iterable[ChartCheck]) -> str:
     return _csv_text(CHART_CHECK_COLUMNS, rows)
 
 
-def write_mapping_table(path: str | os.PathLike, entries: Iterable[ViewpointMapping]) -> Path:
-    """Write ``mapping.csv`` (:func:`mapping_table_text`) atomically; returns ``path``."""
-    return write_text(path, mapping_table_text(entries))
+def write_mapping_table(path: str | os.PathLike, rows: Iterable[MappingRow]) -> Path:
+    """Write ``mapping.csv`` (:func:`mapping_table_text` of :func:`mapping_rows`) atomically; returns ``path``."""
+    return write_text(path, mapping_table_text(rows))
 
 
-def write_comparison_table(path: str | os.PathLike, entries: Iterable[ViewpointComparison]) -> Path:
-    """Write ``comparison.csv`` (:func:`comparison_table_text`) atomically; returns ``path``."""
-    return write_text(path, comparison_table_text(entries))
+def write_comparison_table(path: str | os.PathLike, rows: Iterable[ComparisonRow]) -> Path:
+    """Write ``comparison.csv`` (:func:`comparison_table_text` of :func:`comparison_rows`) atomically;
+    returns ``path``."""
+    return write_text(path, comparison_table_text(rows))
+
+
+def _whole(path: Path, row: _Row, column: str, low: int, optional: bool = False) -> int | None:
+    if optional and not row.values[column]:
+        return None
+    value = _number(path, row, column, low=float(low), allowed=f"a whole number >= {low}")
+    if value != int(value):
+        raise DataFileError(f"{path}: row {row.line}, column {column}: {row.values[column]} is not a whole number")
+    return int(value)
+
+
+def _flag(path: Path, row: _Row, column: str, optional: bool = False) -> bool | None:
+    text = row.values[column]
+    if optional and not text:
+        return None
+    if text not in ("True", "False"):
+        allowed = "True or False" + (" or empty" if optional else "")
+        raise DataFileError(f"{path}: row {row.line}, column {column}: {text!r}; expected {allowed}")
+    return text == "True"
+
+
+def _maybe(path: Path, row: _Row, column: str, low: float | None = None) -> float | None:
+    return None if not row.values[column] else _number(path, row, column, low=low,
+                                                       allowed="a finite number" if low is None
+                                                       else f"a number >= {low:g}")
+
+
+def _list_cells(path: Path, row: _Row, prefix: str) -> tuple[int, float | None, float | None]:
+    """``<prefix>count, <prefix>low_mm, <prefix>high_mm``: empty ends exactly for an empty list."""
+    count = _whole(path, row, f"{prefix}count", 0)
+    low, high = _maybe(path, row, f"{prefix}low_mm", 0.0), _maybe(path, row, f"{prefix}high_mm", 0.0)
+    if (count == 0) != (low is None) or (low is None) != (high is None) or (low is not None and low > high):
+        raise DataFileError(f"{path}: row {row.line}, columns {prefix}count/low_mm/high_mm: {count}, "
+                            f"{row.values[prefix + 'low_mm']!r}, {row.values[prefix + 'high_mm']!r}; expected "
+                            "0 and two empty cells, or a count >= 1 and low <= high")
+    return count, low, high
+
+
+def read_mapping_table(path: str | os.PathLike) -> list[MappingRow]:
+    """Read ``mapping.csv``: a source of :data:`MAPPING_SOURCES`, the viewpoint's rules, a level
+    from 0 to levels - 1, a list summary that agrees with itself, the band both ends or neither
+    (low <= high) with its flag exactly when it has ends.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from grasspixel.mapping import color_scale_mapping
+    >>> m = color_scale_mapping([0.0, 7.5, 15.0], [[60, 0, 0], [50, 0, 0], [40, 0, 0]], levels=3)
+    >>> rows = mapping_rows([ViewpointMapping("cg", "room", 3, 0, m)])
+    >>> p = write_mapping_table(pathlib.Path(tempfile.mkdtemp()) / "mapping.csv", rows)
+    >>> read_mapping_table(p) == rows
+    True
+    """
+    path = Path(path)
+    rows = []
+    for row in _read_rows(path, MAPPING_COLUMNS):
+        source = _text(path, row, "source")
+        if source not in MAPPING_SOURCES:
+            raise DataFileError(f"{path}: row {row.line}, column source: {source!r}; expected one of "
+                                + ", ".join(MAPPING_SOURCES))
+        levels = _whole(path, row, "levels", 2)
+        level = _whole(path, row, "level", 0)
+        if level >= levels:
+            raise DataFileError(f"{path}: row {row.line}, column level: {level}; expected 0 .. {levels - 1}")
+        band = (_maybe(path, row, "band_low_mm"), _maybe(path, row, "band_high_mm"),
+                _flag(path, row, "band_wider_than_two_steps", optional=True))
+        if len({b is None for b in band}) > 1 or (band[0] is not None and band[0] > band[1]):
+            raise DataFileError(f"{path}: row {row.line}, columns band_low_mm/band_high_mm/band_wider_than_two_steps: "
+                                "all three empty (no band) or low <= high and True/False")
+        rows.append(MappingRow(
+            source, *_viewpoint(path, row), levels,
+            _number(path, row, "tolerance", low=0.0, low_inclusive=False, allowed="a dE00 > 0"), level,
+            *(_number(path, row, c) for c in ("reference_L", "reference_a", "reference_b")),
+            *_list_cells(path, row, "lengths_"), _maybe(path, row, "best_length_mm", 0.0),
+            _maybe(path, row, "best_delta_e", 0.0), _flag(path, row, "feasible"),
+            _number(path, row, "delta_e_ends", low=0.0, allowed="a dE00 >= 0"),
+            _number(path, row, "length_step_mm", low=0.0, allowed="a length >= 0 (mm)"), *band))
+    return rows
+
+
+def read_comparison_table(path: str | os.PathLike) -> list[ComparisonRow]:
+    """Read ``comparison.csv``: the viewpoint's rules, dE00 >= 0, list summaries that agree with
+    themselves, True/False flags (``cg_in_real_list`` empty where the CG level is empty)."""
+    path = Path(path)
+    rows = []
+    for row in _read_rows(path, COMPARISON_COLUMNS):
+        rows.append(ComparisonRow(
+            *_viewpoint(path, row), _number(path, row, "mean_delta_e", low=0.0, allowed="a dE00 >= 0"),
+            _number(path, row, "max_delta_e", low=0.0, allowed="a dE00 >= 0"),
+            _maybe(path, row, "max_delta_e_length_mm", 0.0), _whole(path, row, "level", 0),
+            *_list_cells(path, row, "cg_lengths_"), *_list_cells(path, row, "real_lengths_"),
+            _maybe(path, row, "cg_best_length_mm", 0.0), _maybe(path, row, "real_best_length_mm", 0.0),
+            _flag(path, row, "cg_in_real_list", optional=True), _maybe(path, row, "real_delta_e_at_cg", 0.0),
+            _flag(path, row, "cg_feasible"), _flag(path, row, "real_feasible")))
+    return rows
 
 
 def write_chart_check_table(path: str | os.PathLike, checks: Iterable[ChartCheck]) -> Path:
@@ -1501,4 +1797,74 @@ def read_band_table(path: str | os.PathLike) -> list[BandRow]:
                        for c in ("percentile_low", "percentile_high")]
         rows.append(BandRow(environment, distance, angle, _text(path, row, "output"), _number(path, row, "nominal"),
                             low, high, percentiles[0], percentiles[1], int(samples), _text(path, row, "source")))
+    return rows
+
+
+def read_level_bands(path: str | os.PathLike, levels: int) -> list[BandRow]:
+    """Read a study's ``bands.csv`` (:func:`read_band_table`) for a mapping of ``levels`` levels:
+    every viewpoint's middle levels complete (:func:`band_index`), else one line naming the file."""
+    bands = read_band_table(path)
+    band_index(bands, levels, where=str(path))
+    return bands
+
+
+# --------------------------------------------------------------------------------------------------
+# next_measurements.csv: what to photograph or measure next (issue 24)
+
+#: Columns of ``next_measurements.csv``: one row per parameter that moves a level length, largest first.
+NEXT_MEASUREMENT_COLUMNS = ("rank", "parameter", "what", "largest_mu_star_mm", "environment", "distance_m",
+                            "angle_deg", "output", "largest_total_index", "narrowed_by")
+
+
+@dataclass(frozen=True)
+class NextMeasurement:
+    """One parameter that moves the level lengths, and what would narrow it.
+
+    ``largest_mu_star_mm`` is its largest Morris ``mu*`` on a middle level's chosen length (mm over
+    its whole plausible range), at viewpoint ``environment, distance_m, angle_deg`` and ``output``;
+    ``largest_total_index`` its largest Sobol ``ST`` on a level (None when it did not go on to
+    Sobol); ``what`` and ``narrowed_by`` are the parameter's own text (``docs/uncertainty.md``).
+    """
+
+    rank: int
+    parameter: str
+    what: str
+    largest_mu_star_mm: float
+    environment: str
+    distance_m: float
+    angle_deg: float
+    output: str
+    largest_total_index: float | None
+    narrowed_by: str
+
+
+def next_measurements_table_text(rows: Iterable[NextMeasurement]) -> str:
+    """``next_measurements.csv`` (:data:`NEXT_MEASUREMENT_COLUMNS`).
+
+    Examples
+    --------
+    >>> row = NextMeasurement(1, "crop", "the measured window", 1.5, "classroom", 3.0, 0.0, "level_1_mm", 0.6,
+    ...                       "the pixel coordinates of the paper's square")
+    >>> print(next_measurements_table_text([row]), end="")
+    rank,parameter,what,largest_mu_star_mm,environment,distance_m,angle_deg,output,largest_total_index,narrowed_by
+    1,crop,the measured window,1.5,classroom,3.0,0.0,level_1_mm,0.6,the pixel coordinates of the paper's square
+    """
+    return _rows_text(NEXT_MEASUREMENT_COLUMNS, rows)
+
+
+def write_next_measurements_table(path: str | os.PathLike, rows: Iterable[NextMeasurement]) -> Path:
+    """Write ``next_measurements.csv`` (:func:`next_measurements_table_text`) atomically; returns ``path``."""
+    return write_text(path, next_measurements_table_text(rows))
+
+
+def read_next_measurements_table(path: str | os.PathLike) -> list[NextMeasurement]:
+    """Read ``next_measurements.csv``: ranks from 1, the viewpoint's rules, ``mu*`` >= 0, ``ST`` a
+    number or empty."""
+    path = Path(path)
+    rows = []
+    for row in _read_rows(path, NEXT_MEASUREMENT_COLUMNS):
+        rows.append(NextMeasurement(
+            _whole(path, row, "rank", 1), _text(path, row, "parameter"), row.values["what"],
+            _number(path, row, "largest_mu_star_mm", low=0.0, allowed="a length >= 0 (mm)"), *_viewpoint(path, row),
+            _text(path, row, "output"), _maybe(path, row, "largest_total_index"), row.values["narrowed_by"]))
     return rows

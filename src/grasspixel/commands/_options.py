@@ -13,8 +13,9 @@ import argparse
 import logging
 import re
 import sys
+from pathlib import Path
 
-__all__ = ["add_logging_options", "add_progress_option", "configure_logging", "log_level", "plain_help",
+__all__ = ["add_bands_option", "add_logging_options", "add_progress_option", "configure_logging", "log_level", "plain_help",
            "LOG_FORMAT"]
 
 #: How a log record reads on stderr.
@@ -103,3 +104,11 @@ def plain_help(text: str | None) -> str | None:
     text = re.sub(r"``([^`]+)``", r"\1", text)
     text = re.sub(r"(?<![\w`])`([^`]+)`(?![\w`])", r"\1", text)
     return re.sub(r"::$", ":", text, flags=re.MULTILINE)
+
+
+def add_bands_option(parser: argparse.ArgumentParser, where: str = "mapping.csv and the report") -> None:
+    """``--bands FILE``: a sensitivity study's ``bands.csv`` (``run``, ``map``, ``report``)."""
+    help_text = (f"a sensitivity study's bands.csv (grasspixel sensitivity --out DIR): each chosen length's band "
+                 f"(5 - 95 %% over the plausible designs) goes into {where}, matched by viewpoint and level")
+    parser.add_argument("--bands", type=Path, default=None, metavar="FILE",
+                        help=help_text)

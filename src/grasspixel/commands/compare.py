@@ -33,6 +33,7 @@ from grasspixel.tables import (
     LabSeries,
     ViewpointComparison,
     comparison_document,
+    comparison_rows,
     comparison_table_text,
     read_lab_table,
 )
@@ -186,7 +187,7 @@ def run_compare(
         results.append((real, series_cmp, cg_map, real_map, compare_mappings(cg_map, real_map)))
     entries = [_entry(r) for r in results]
     document = comparison_document(entries, levels, tolerance, str(cg_table), str(real_table), __version__)
-    paths = write_outputs(out, {"comparison.csv": comparison_table_text(entries), "comparison.json": document})
+    paths = write_outputs(out, {"comparison.csv": comparison_table_text(comparison_rows(entries)), "comparison.json": document})
     console = console or make_console()
     _print(console, results, tolerance)
     for path in paths:

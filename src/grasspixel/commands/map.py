@@ -2,7 +2,8 @@
 
 One mapping (Section 5.3.1, Eq. 4) per ``(environment, distance_m, angle_deg)`` in the file. Prints a
 Table 4-style table per viewpoint and writes ``mapping.csv`` (one row per viewpoint and level, the
-schema of :data:`grasspixel.tables.MAPPING_COLUMNS` with ``source`` = ``table``) and ``mapping.json``
+schema of :data:`grasspixel.tables.MAPPING_COLUMNS` with ``source`` = ``table``; with ``--bands``, a
+sensitivity study's band of each chosen length and the flag of a band wider than two steps) and ``mapping.json``
 into ``--out``, through the one writer of each in :mod:`grasspixel.tables`. Every input is read and every mapping computed before anything is
 written, so a bad file or value leaves no output behind. See ``docs/mapping.md``.
 """
@@ -16,15 +17,21 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Sequence
 
 from grasspixel import __version__
+from grasspixel.commands._options import add_bands_option
 from grasspixel.errors import DataFileError, InputError
 from grasspixel.fileio import check_writable_dir, write_json, write_text
 from grasspixel.tables import (
     MAPPING_COLUMNS,
+    BandRow,
     LabSeries,
     ViewpointMapping,
+    band_index,
+    level_band,
     mapping_document,
+    mapping_rows,
     mapping_table_text,
     read_lab_table,
+    read_level_bands,
 )
 
 if TYPE_CHECKING:  # the mapping stage (SciPy, colour-science) is imported when a command runs
@@ -38,6 +45,7 @@ __all__ = [
     "map_all",
     "mapping_record",
     "mapping_csv_text",
+    "band_text",
     "write_outputs",
     "MAPPING_CSV_COLUMNS",
 ]
@@ -58,6 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("lab_table", metavar="LAB.csv", type=Path, help="tidy Lab table")
     add_mapping_options(parser)
     parser.add_argument("--out", metavar="DIR", type=Path, default=Path("."), help="output folder (default: .)")
+    add_bands_option(parser, "mapping.csv and the printed tables")
     parser.set_defaults(func=run)
 
 
@@ -109,9 +118,10 @@ def mapping_record(series: LabSeries, mapping: ColorScaleMapping, source: str = 
     return viewpoint_mapping(series, mapping, source).to_dict()
 
 
-def mapping_csv_text(results: Sequence[tuple[LabSeries, ColorScaleMapping]]) -> str:
-    """``mapping.csv``: one row per viewpoint and level (:func:`grasspixel.tables.mapping_table_text`)."""
-    return mapping_table_text([viewpoint_mapping(s, m) for s, m in results])
+def mapping_csv_text(results: Sequence[tuple[LabSeries, ColorScaleMapping]], bands: Sequence[BandRow] = ()) -> str:
+    """``mapping.csv``: one row per viewpoint and level (:func:`grasspixel.tables.mapping_table_text`),
+    with the bands of a study (:func:`grasspixel.tables.mapping_rows`)."""
+    return mapping_table_text(mapping_rows([viewpoint_mapping(s, m) for s, m in results], bands))
 
 
 def write_outputs(out: Path, files: dict[str, str | dict]) -> list[Path]:
@@ -150,8 +160,11 @@ def short_lengths(lengths: Sequence[float]) -> str:
     return ", ".join(f"{x:.2f}" for x in lengths) if lengths else "(none)"
 
 
-def print_mapping(console, series: LabSeries, m: ColorScaleMapping) -> None:
-    """A Table 4-style table for one viewpoint, then its verdict."""
+def print_mapping(console, series: LabSeries, m: ColorScaleMapping, bands: dict | None = None,
+                  banded: bool = False) -> None:
+    """A Table 4-style table for one viewpoint, then its verdict; with ``banded``, each chosen
+    length's band from this viewpoint's ``bands`` (:func:`grasspixel.tables.band_index`), or a line
+    saying the study has none here."""
     from rich.markup import escape
     from rich.table import Table
 
@@ -161,16 +174,23 @@ def print_mapping(console, series: LabSeries, m: ColorScaleMapping) -> None:
     table.add_column(escape("lengths within tolerance [mm]"))
     table.add_column(escape("best [mm]"), justify="right")
     table.add_column("dE00", justify="right")
+    if bands is not None:
+        table.add_column(escape("band [mm]"), no_wrap=True)
     for n in range(m.levels):
         best = m.best_lengths[n]
-        table.add_row(
+        cells = [
             str(n),
             ", ".join(f"{v:6.2f}" for v in m.references[n]),
             short_lengths(m.candidates[n]),
             "-" if best is None else f"{best:.2f}",
             "-" if m.best_delta_e[n] is None else f"{m.best_delta_e[n]:.2f}",
-        )
+        ]
+        if bands is not None:
+            cells.append(band_text(level_band(n, m.levels, m.lengths_mm, bands)))
+        table.add_row(*cells)
     console.print(table)
+    if banded and bands is None:
+        console.print("  no band: the study's bands.csv has no band for this viewpoint")
     ends = f"dE00(G0, G{m.levels - 1}) = {m.delta_e_ends:.2f}, tolerance {m.tolerance:g}"
     if m.feasible:
         console.print(f"  feasible: {ends}")
@@ -181,21 +201,31 @@ def print_mapping(console, series: LabSeries, m: ColorScaleMapping) -> None:
     console.print()
 
 
+def band_text(band: Any) -> str:
+    """A band as the tables print it: ``9.00 - 10.50``, flagged when wider than two steps."""
+    if band is None:
+        return "-"
+    return f"{band.low_mm:.2f} - {band.high_mm:.2f}" + (" (wider than two steps)" if band.wider_than_two_steps else "")
+
+
 def run_map(
-    lab_table: Path, levels: int, tolerance: float, out: Path, console=None
+    lab_table: Path, levels: int, tolerance: float, out: Path, console=None, bands_file: Path | None = None
 ) -> tuple[list[tuple[LabSeries, ColorScaleMapping]], list[Path]]:
-    """Read, map, write and print; returns the results and the paths written."""
+    """Read, map, write and print; returns the results and the paths written. ``bands_file``: a
+    sensitivity study's ``bands.csv``, whose bands go into ``mapping.csv`` and the printed tables."""
     check_levels_tolerance(levels, tolerance)
     check_writable_dir(out, "--out")
     series_list = read_lab_table(lab_table)
     check_levels_for_series(levels, series_list)
+    bands = read_level_bands(bands_file, levels) if bands_file is not None else []
     results = map_all(series_list, levels, tolerance)
     document = mapping_document([viewpoint_mapping(s, m) for s, m in results], levels, tolerance,
                                 {"table": str(lab_table)}, __version__)
-    paths = write_outputs(out, {"mapping.csv": mapping_csv_text(results), "mapping.json": document})
+    paths = write_outputs(out, {"mapping.csv": mapping_csv_text(results, bands), "mapping.json": document})
     console = console or make_console()
+    index = band_index(bands, levels)
     for series, m in results:
-        print_mapping(console, series, m)
+        print_mapping(console, series, m, index.get(series.key), banded=bands_file is not None)
     feasible = sum(m.feasible for _, m in results)
     console.print(f"{feasible} of {len(results)} viewpoint(s) can show {levels} levels.")
     for path in paths:
@@ -204,5 +234,5 @@ def run_map(
 
 
 def run(args: argparse.Namespace) -> int:
-    run_map(args.lab_table, args.levels, args.tolerance, args.out)
+    run_map(args.lab_table, args.levels, args.tolerance, args.out, bands_file=args.bands)
     return 0
