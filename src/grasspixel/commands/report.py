@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from grasspixel.commands._options import add_progress_option
+from grasspixel.commands._options import add_bands_option, add_progress_option
 
 # The default of --max-levels, kept here so that building the parser does not import matplotlib.
 MAX_LEVELS = 12
@@ -20,6 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("directory", metavar="DIR", help="results directory (with a manifest.json)")
     parser.add_argument("--max-levels", type=int, default=MAX_LEVELS,
                         help=f"largest number of levels the viewpoint map tries (default {MAX_LEVELS})")
+    add_bands_option(parser, "the report's mapping tables and its What to photograph next (default: DIR/bands.csv, "
+                             "if any)")
     add_progress_option(parser)
     parser.set_defaults(func=run)
 
@@ -47,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
             bar.update(task, completed=done, total=total, description=what)
 
         with confined_to(args.directory, "DIR"):
-            path = build_report(args.directory, max_levels=args.max_levels, progress=progress)
+            path = build_report(args.directory, max_levels=args.max_levels, progress=progress,
+                                bands_file=args.bands)
     print(f"report: {path}")
     return 0

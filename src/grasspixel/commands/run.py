@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from grasspixel.commands._options import add_progress_option
+from grasspixel.commands._options import add_bands_option, add_progress_option
 
 __all__ = ["register", "run", "print_summary", "check_output_locations", "add_cluster_arguments",
            "cluster_settings", "add_plan_only_option", "print_plan"]
@@ -54,8 +54,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--closeups", action="store_true",
                         help="also render close-ups of the pixel into closeups/ ([report] closeups = true; "
                         "its closeup_* keys set lengths, size and spp)")
+    add_bands_option(parser, "mapping.csv and the report (overrides [uncertainty] bands)")
     add_cluster_arguments(parser)
     parser.set_defaults(func=run)
+
 
 
 def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
@@ -130,6 +132,11 @@ def run(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, closeups=True)
     if args.engine is not None:
         config = dataclasses.replace(config, engine=args.engine)
+    if args.bands is not None:  # read and matched to the levels now, before anything renders
+        from grasspixel.tables import read_level_bands
+
+        read_level_bands(args.bands, config.levels)
+        config = dataclasses.replace(config, bands=args.bands.resolve())
     if args.plan_only:
         print_plan(config, args.cache)
         return 0

@@ -9,6 +9,9 @@ cache. It prints its plan (sweeps, renders, estimated minutes) before the study 
 - ``sensitivity.csv``: parameter, range, effect on each level's length (mm), indices (long form);
 - ``bands.csv``: each level's chosen length at the nominal values and its 5 - 95 % band;
 - ``figures/tornado_*.png|svg`` and ``figures/bands_*.png|svg``, one of each per viewpoint;
+- ``next_measurements.csv``: the parameters that move the level lengths, largest first, with the
+  photograph or measurement of a real pixel that would narrow each (the report's "What to
+  photograph next");
 - ``study.json``: the plan, the parameters screened and selected, the timings.
 
 Every input is checked before anything renders; a range outside a parameter's rule is one line and
@@ -29,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Morris screening, then Sobol indices (SALib) of each level's chosen length and dE00(0, 15 mm) "
                     "at the experiment's viewpoints over the plausible ranges of docs/uncertainty.md "
                     "([uncertainty] in the experiment file overrides them). Writes sensitivity.csv, bands.csv, "
-                    "a tornado and a band chart per viewpoint and study.json into DIR.",
+                    "a tornado and a band chart per viewpoint, next_measurements.csv and study.json into DIR.",
     )
     parser.add_argument("experiment", metavar="EXPERIMENT.toml", help="experiment file (docs/experiment.md)")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the study's files")
@@ -170,14 +173,15 @@ def _write(out: Any, studies: list, plan: Any, simulator: Any) -> None:
     from grasspixel.mapping.shape import TABLE4_REAL_LISTS_MM, TABLE4_VIEW
     from grasspixel.report.figures import write_figure
     from grasspixel.report.uncertainty import figure_bands, figure_tornado
-    from grasspixel.tables import write_band_table, write_sensitivity_table
+    from grasspixel.tables import write_band_table, write_next_measurements_table, write_sensitivity_table
     from grasspixel.uncertainty.parameters import get_parameter
-    from grasspixel.uncertainty.study import band_rows, dominant_parameters, sensitivity_rows
+    from grasspixel.uncertainty.study import band_rows, dominant_parameters, next_measurements, sensitivity_rows
 
     rows = [r for s in studies for r in sensitivity_rows(s)]
     bands = [r for s in studies for r in band_rows(s)]
     write_sensitivity_table(out / "sensitivity.csv", rows)
     write_band_table(out / "bands.csv", bands)
+    write_next_measurements_table(out / "next_measurements.csv", next_measurements(rows))
     (out / "figures").mkdir(exist_ok=True)
     for study in studies:
         key = tuple(study.key)

@@ -209,6 +209,8 @@ SCHEMA: dict[str, dict[str, str]] = {
         "screening_share": "a parameter goes on to Sobol when its mu* reaches this share of an output's largest "
                            "(default 0.1)",
         "seed": "seed of the samples (default 0)",
+        "bands": "a sensitivity study's bands.csv (grasspixel sensitivity): a run carries each chosen length's band "
+                 "into mapping.csv and the report (the study needs this file's [mapping] levels)",
     },
     "report": {
         "closeups": "render close oblique pictures of the pixel into closeups/, shown in the report (default false; "
@@ -313,6 +315,7 @@ class ExperimentConfig:
     closeup_width_px: int = field(default_factory=lambda: FULL_FRAME_WIDTH_PX)
     closeup_spp: int = 16
     uncertainty: "UncertaintySpec | None" = None
+    bands: Path | None = None
 
     @property
     def viewpoints(self) -> tuple[tuple[float, float], ...]:
@@ -497,6 +500,7 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         **_render(data.get("render", {})),
         **_report(data.get("report", {}), max_length),
         uncertainty=_uncertainty(data["uncertainty"], levels, tolerance) if "uncertainty" in data else None,
+        bands=_bands(data.get("uncertainty", {}), base_dir, levels),
     )
 
 
@@ -626,6 +630,22 @@ def load_experiment(path: str | Path) -> ExperimentConfig:
         return parse_experiment(data, file.resolve().parent, default_name=file.stem)
     except ConfigError as error:
         raise ConfigError(f"{file}: {error}") from None
+
+
+def _bands(table: Any, base_dir: Path, levels: int) -> Path | None:
+    """``[uncertainty] bands``: a study's ``bands.csv``, read and matched to the mapping's levels
+    here, before anything renders (:func:`grasspixel.tables.read_level_bands`)."""
+    from grasspixel.errors import GrassPixelError
+    from grasspixel.tables import read_level_bands
+
+    if not isinstance(table, dict) or "bands" not in table:
+        return None
+    path = base_dir / string("uncertainty.bands", table["bands"])
+    try:
+        read_level_bands(path, levels)
+    except GrassPixelError as error:
+        raise ConfigError(f"uncertainty.bands: {error}") from None
+    return path
 
 
 def _uncertainty(table: Any, levels: int, tolerance: float) -> UncertaintySpec:

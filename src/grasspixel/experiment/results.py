@@ -29,12 +29,16 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
         LengthNoise,
         chart_check_document,
         comparison_document,
+        comparison_rows,
         mapping_document,
+        mapping_rows,
         write_chart_check_table,
         write_chart_table,
         write_comparison_table,
         write_lab_table,
         write_mapping_table,
+        write_band_table,
+        write_next_measurements_table,
         write_noise_table,
     )
 
@@ -55,14 +59,18 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
         lab_tables["real"] = "lab_real.csv"
         write_json(out / "comparison.json", jsonable(comparison_document(
             mapping.comparisons, config.levels, config.tolerance, "lab.csv", "lab_real.csv", __version__)))
-        write_comparison_table(out / "comparison.csv", mapping.comparisons)
+        write_comparison_table(out / "comparison.csv", comparison_rows(mapping.comparisons))
         write_json(out / "chart_check.json", jsonable(chart_check_document(comparison.chart_checks)))
         write_chart_check_table(out / "chart_check.csv", comparison.chart_checks)
         write_json(out / "calibration.json", jsonable({"calibrations": calibration.records,
                                                          "holdouts": calibration.holdouts}))
     write_json(out / "mapping.json", jsonable(mapping_document(mapping.mappings, config.levels, config.tolerance,
                                                                 lab_tables, __version__)))
-    write_mapping_table(out / "mapping.csv", mapping.mappings)
+    write_mapping_table(out / "mapping.csv", mapping_rows(mapping.mappings, mapping.bands))
+    if mapping.bands:  # the study's, so that the report (and a rebuilt one) shows them
+        write_band_table(out / "bands.csv", mapping.bands)
+    if mapping.next_measurements:
+        write_next_measurements_table(out / "next_measurements.csv", mapping.next_measurements)
     if reference.files is not None and Path(reference.files).is_dir():  # the reference's photographs
         import shutil
 

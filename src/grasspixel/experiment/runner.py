@@ -193,6 +193,10 @@ class ExperimentChain:
 
         config = state.config
         outcome = Mapping()
+        if config.bands is not None:  # a study's bands, checked when the experiment was read
+            from grasspixel.uncertainty.study import read_study
+
+            outcome.bands, outcome.next_measurements = read_study(config.bands, config.levels)
         for sweep in sweeps:
             key, lengths = sweep.view.key, sweep.series.lengths_mm
             cg = color_scale_mapping(lengths, sweep.series.labs, config.levels, config.tolerance)

@@ -42,6 +42,7 @@ from grasspixel.report.figures import (
     write_figure,
 )
 from grasspixel.report.load import Key, Results, experiment_name, load_results, viewpoint_label
+from grasspixel.tables import level_band
 
 __all__ = ["build_report", "render_html", "table4_rows", "CHART_CHECK_LIMIT", "SYNTHETIC_NOTICE"]
 
@@ -325,6 +326,11 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
              "(as in the paper's Table 4). The last column gives the dE00 between the reference colour at the CG "
              f"choice and the reference Gn: at most {tol:g} means the CG choice shows the right level on the "
              "reference pixel.</p>"]
+    if results.bands:
+        parts.append('<p class="explain">The last column: the CG choice and its band, the 5 - 95 % range of the '
+                     "chosen length over the plausible values of what the paper did not give (a sensitivity study, "
+                     f"{_e(results.bands_file.name)}; What to photograph next). A band wider than two steps of the "
+                     'sweep is <span class="choice">flagged</span>: that length hangs on a guess.</p>')
     parts.append(_notes(results, figures, "mapping"))
     figures_by_name = {f.name: f for f in figures.mapping + figures.strips}
     any_table = False
@@ -338,11 +344,14 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
             _mapping_status(results.mappings["real"].get(key), "Reference")
         parts.append(f"<ul>{status}</ul>")
         has_real = any(r["real_lengths_mm"] is not None for r in rows)
+        bands = _band_cells(results, key, rows)
         head = ("<tr><th>level n</th><th class=\"text\">lengths in CG space [mm]</th>"
                 + ("<th class=\"text\">lengths in reference space [mm]</th><th>CG choice in reference list</th>"
-                   "<th>dE00 reference at CG choice to Gn</th>" if has_real else "") + "</tr>")
+                   "<th>dE00 reference at CG choice to Gn</th>" if has_real else "")
+                + ('<th class="text">CG choice and its band over the plausible designs</th>' if bands else "")
+                + "</tr>")
         body = []
-        for r in rows:
+        for r, band in zip(rows, bands or [None] * len(rows)):
             cells = [f"<td>{r['level']}</td>", f'<td class="text">{_lengths(r["cg_lengths_mm"], r["cg_choice_mm"])}</td>']
             if has_real:
                 real_text = "-" if r["real_lengths_mm"] is None else _lengths(r["real_lengths_mm"], None,
@@ -353,7 +362,11 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
                 dcls = "" if delta is None else ("good" if delta <= tol else "bad")
                 cells += [f'<td class="text">{real_text}</td>', f'<td class="{cls}">{yes_no}</td>',
                           f'<td class="{dcls}">{_fmt(delta)}</td>']
+            cells += [band] if band is not None else []
             body.append(f"<tr>{''.join(cells)}</tr>")
+        if results.bands and key not in results.bands:
+            parts.append(f'<p class="note">No band for this viewpoint: {_e(results.bands_file.name)} has none '
+                         "(the sensitivity study did not visit it).</p>")
         parts.append(f"<table>{head}{''.join(body)}</table>")
         for name in (f"fig10a_{slug(key)}", f"fig10bc_{slug(key)}"):
             if name in figures_by_name:
@@ -365,6 +378,61 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
         parts.append('<p class="note">No rendered images at the chosen lengths were found in images/, '
                      "so there are no image strips (Fig. 10b/c).</p>")
     return "\n".join(parts)
+
+
+def level_bands(results: Results, key: Key) -> list[Any] | None:
+    """The band of each level's CG choice at ``key`` (:class:`grasspixel.tables.LevelBand`, matched
+    by :func:`grasspixel.tables.level_band`); None without a CG mapping or a band there."""
+    entry = results.mappings["cg"].get(key)
+    if entry is None or key not in results.bands:
+        return None
+    levels, lengths = int(entry["levels"]), [float(v) for v in entry["lengths_mm"]]
+    return [level_band(n, levels, lengths, results.bands[key]) for n in range(levels)]
+
+
+def _band_cells(results: Results, key: Key, rows: list[dict]) -> list[str] | None:
+    """The band column of one viewpoint's mapping table: "9.75 mm, 9.00 - 10.50 over the plausible
+    designs", flagged when wider than two steps."""
+    bands = level_bands(results, key)
+    if bands is None:
+        return None
+    cells = []
+    for r, band in zip(rows, bands):
+        choice = "-" if r["cg_choice_mm"] is None else f"{r['cg_choice_mm']:.2f} mm, "
+        text = f"{choice}{band.low_mm:.2f} - {band.high_mm:.2f}"
+        if band.wider_than_two_steps:
+            cells.append(f'<td class="text bad">{_e(text)}: wider than two steps</td>')
+        else:
+            cells.append(f'<td class="text">{_e(text)}</td>')
+    return cells
+
+
+def _section_next(results: Results) -> str:
+    """What to photograph next (issue 24): the parameters that dominate the bands and the photograph
+    or measurement of a real pixel that would narrow each; empty without a sensitivity study."""
+    if not results.bands and not results.next_measurements:
+        return ""
+    parts = ['<section id="next"><h2>What to photograph next</h2>',
+             '<p class="explain">The values the paper did not give that move the chosen lengths most (Morris mu*: '
+             "the mean change of a level's chosen length when the value moves across its plausible range; Sobol "
+             "ST: its share of the length's variance with its interactions), and the photograph or measurement of "
+             "a real pixel that would narrow each (docs/uncertainty.md).</p>"]
+    wide = [f"{viewpoint_label(key)}, level {n} ({band.low_mm:.2f} - {band.high_mm:.2f} mm)"
+            for key in results.keys for n, band in enumerate(level_bands(results, key) or []) if band.wider_than_two_steps]
+    if results.bands:
+        parts.append(f"<p>Bands wider than two steps: {_e('; '.join(wide)) if wide else 'none'}.</p>")
+    parts.append(_notes(results, None, "next"))
+    if results.next_measurements:
+        head = ('<tr><th>rank</th><th class="text">parameter</th><th class="text">what</th>'
+                '<th>largest mu* on a level [mm]</th><th class="text">where</th><th>largest ST</th>'
+                '<th class="text">what would narrow it</th></tr>')
+        body = [f'<tr><td>{m.rank}</td><td class="text"><code>{_e(m.parameter)}</code></td>'
+                f'<td class="text">{_e(m.what)}</td><td>{_fmt(m.largest_mu_star_mm)}</td>'
+                f'<td class="text">{_e(viewpoint_label((m.environment, m.distance_m, m.angle_deg)))}, '
+                f'{_e(m.output.replace("_mm", "").replace("_", " "))}</td><td>{_fmt(m.largest_total_index)}</td>'
+                f'<td class="text">{_e(m.narrowed_by)}</td></tr>' for m in results.next_measurements]
+        parts.append(f"<table>{head}{''.join(body)}</table>")
+    return "\n".join(parts) + "</section>"
 
 
 def _section_viewpoints(results: Results, figures: FigureSet) -> str:
@@ -594,7 +662,8 @@ def render_html(results: Results, figures: FigureSet) -> str:
     title = "grasspixel report" + (f" ({SYNTHETIC_NOTICE})" if results.synthetic_reference else "")
     body = "\n".join([
         _section_header(results), _nav(), _section_table3(results), _section_fig8(results, figures),
-        _section_mapping(results, figures), _section_viewpoints(results, figures), _section_shape(figures),
+        _section_mapping(results, figures), _section_next(results), _section_viewpoints(results, figures),
+        _section_shape(figures),
         _section_calibration(results),
         _section_chart(results), _section_noise(results), _section_settings(results),
     ])
@@ -607,7 +676,8 @@ def render_html(results: Results, figures: FigureSet) -> str:
 
 
 def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS,
-                 progress: Callable[[int, int, str], None] | None = None) -> Path:
+                 progress: Callable[[int, int, str], None] | None = None,
+                 bands_file: str | os.PathLike | None = None) -> Path:
     """Rebuild ``figures/`` and ``report.html`` of a results directory; return the report's path.
 
     Everything is read and drawn before anything is written, so a folder that is not a results
@@ -621,13 +691,16 @@ def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS,
         Largest N the viewpoint map tries.
     progress
         Called as ``progress(done, total, what)`` while the figures are drawn.
+    bands_file
+        A sensitivity study's ``bands.csv`` to show beside the chosen lengths (default: the
+        directory's own, if any; :func:`~grasspixel.report.load.load_results`).
 
     Raises
     ------
     DataFileError
         See :func:`~grasspixel.report.load.load_results`.
     """
-    results = load_results(directory)
+    results = load_results(directory, bands_file=bands_file)
     figures = build_figures(results, max_levels=max_levels, progress=progress)
     page = render_html(results, figures)
     folder = Path(directory) / "figures"

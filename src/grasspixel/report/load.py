@@ -21,6 +21,10 @@ What is read, and from where:
 - the calibrations from ``calibration.json`` and the chart check from ``chart_check.json``;
 - the noise and bias of every measured length from ``noise.csv``
   (:func:`grasspixel.tables.read_noise_table`);
+- a sensitivity study's bands from ``bands.csv`` (:func:`grasspixel.tables.read_band_table`; the
+  copy a run given a study writes, or the study's own file handed to :func:`load_results`) and what
+  to photograph next from ``next_measurements.csv`` (in the results directory, or beside that
+  ``bands.csv``);
 - the window images ``images/<env>_d<D>_t<T>_L<len>.png`` (:func:`image_path`).
 
 References
@@ -40,8 +44,9 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from grasspixel.errors import DataFileError
-from grasspixel.tables import LabSeries, LengthNoise, read_lab_table, read_noise_table
+from grasspixel.errors import DataFileError, InputError
+from grasspixel.tables import (BandRow, LabSeries, LengthNoise, NextMeasurement, band_index, read_band_table,
+                               read_lab_table, read_next_measurements_table, read_noise_table)
 
 __all__ = [
     "Results",
@@ -146,6 +151,13 @@ class Results:
     noise
         The noise and bias of each measured length (:class:`grasspixel.tables.LengthNoise`) by
         viewpoint key, in the order of ``noise.csv``.
+    bands
+        A sensitivity study's bands of the middle levels (:class:`grasspixel.tables.BandRow`) by
+        viewpoint key and level (:func:`grasspixel.tables.band_index`); empty without a study.
+    bands_file
+        Where they were read (None without a study).
+    next_measurements
+        What to photograph next (:class:`grasspixel.tables.NextMeasurement`), largest effect first.
     notes
         Sentences about what was missing or recomputed, keyed by report section.
     """
@@ -160,6 +172,9 @@ class Results:
     chart_check: dict[Key, ChartCheckRow] = field(default_factory=dict)
     noise: dict[Key, list[LengthNoise]] = field(default_factory=dict)
     notes: dict[str, list[str]] = field(default_factory=dict)
+    bands: dict[Key, dict[int, BandRow]] = field(default_factory=dict)
+    bands_file: Path | None = None
+    next_measurements: list[NextMeasurement] = field(default_factory=list)
 
     @property
     def mode(self) -> str:
@@ -438,13 +453,35 @@ def _load_noise(results: Results) -> None:
         results.noise.setdefault(viewpoint_key(*row.key), []).append(row)
 
 
-def load_results(directory: str | os.PathLike) -> Results:
+def _load_bands(results: Results, bands_file: str | os.PathLike | None) -> None:
+    """The study's bands (``bands_file``, else the directory's ``bands.csv``) and what to photograph
+    next (``next_measurements.csv`` in the directory, else beside the bands)."""
+    path = Path(bands_file) if bands_file is not None else results.directory / "bands.csv"
+    if not path.is_file():
+        if bands_file is not None:
+            raise DataFileError(f"{path}: no such file; expected a sensitivity study's bands.csv")
+        return
+    results.bands = {viewpoint_key(*key): here
+                     for key, here in band_index(read_band_table(path), results.levels, where=str(path)).items()}
+    results.bands_file = path
+    for folder in (results.directory, path.parent):
+        if (folder / "next_measurements.csv").is_file():
+            results.next_measurements = read_next_measurements_table(folder / "next_measurements.csv")
+            return
+    results.note("next", f"no next_measurements.csv in this directory or beside {path.name}: "
+                         "`grasspixel sensitivity` writes it")
+
+
+def load_results(directory: str | os.PathLike, bands_file: str | os.PathLike | None = None) -> Results:
     """Read a results directory.
 
     Parameters
     ----------
     directory
         A folder written by ``grasspixel run`` or ``grasspixel demo``.
+    bands_file
+        A sensitivity study's ``bands.csv`` to show beside the chosen lengths (default: the
+        directory's own ``bands.csv``, if any).
 
     Returns
     -------
@@ -490,6 +527,10 @@ def load_results(directory: str | os.PathLike) -> Results:
     _load_calibrations(results)
     _load_chart_check(results)
     _load_noise(results)
+    try:
+        _load_bands(results, bands_file)
+    except InputError as error:  # a study of another number of levels
+        raise DataFileError(str(error)) from None
     for key, row in results.table3.items():
         if not (math.isfinite(row.mean_delta_e) and math.isfinite(row.max_delta_e)):
             raise DataFileError(f"{directory / 'comparison.json'}: {viewpoint_label(key)}: dE00 is not finite")

@@ -54,6 +54,8 @@ __all__ = [
     "sensitivity_rows",
     "band_rows",
     "dominant_parameters",
+    "next_measurements",
+    "read_study",
 ]
 
 #: Name of the output dE00(G0, G(N-1)) (the mapping's ``delta_e_ends``).
@@ -447,3 +449,59 @@ def dominant_parameters(studies: Sequence[ViewpointStudy], count: int = 5) -> li
             largest[name] = max(largest.get(name, 0.0), effect)
     ranked = sorted((item for item in largest.items() if item[1] > 0), key=lambda item: -item[1])
     return ranked[:count]
+
+
+def next_measurements(rows: Sequence[Any]) -> list:
+    """What to photograph or measure next, from a study's ``sensitivity.csv`` rows
+    (:class:`grasspixel.tables.SensitivityRow`): every parameter with an effect on a middle level's
+    chosen length, ranked by its largest Morris ``mu*`` (mm) over the levels and viewpoints, with
+    where that largest is, its largest Sobol ``ST`` on a level (None where it did not go on to
+    Sobol) and the registry's text on what it is and what would narrow it
+    (:class:`grasspixel.tables.NextMeasurement`, ``next_measurements.csv``).
+
+    Examples
+    --------
+    >>> from grasspixel.tables import SensitivityRow
+    >>> rows = [SensitivityRow("classroom", 3.0, 0.0, "crop", None, None, ("pixel", "top"), "level_1_mm",
+    ...                        "morris", "mu_star", 1.5),
+    ...         SensitivityRow("classroom", 3.0, 0.0, "crop", None, None, ("pixel", "top"), "delta_e_ends",
+    ...                        "morris", "mu_star", 4.0),
+    ...         SensitivityRow("classroom", 3.0, 0.0, "clip_level", 0.5, 2.0, (), "level_1_mm",
+    ...                        "morris", "mu_star", 0.0)]
+    >>> [(m.rank, m.parameter, m.largest_mu_star_mm, m.output, m.largest_total_index) for m in next_measurements(rows)]
+    [(1, 'crop', 1.5, 'level_1_mm', None)]
+    """
+    from grasspixel.tables import NextMeasurement
+    from grasspixel.uncertainty.parameters import PARAMETERS
+
+    best: dict[str, Any] = {}
+    total: dict[str, float] = {}
+    for row in rows:
+        if not row.output.startswith("level_") or row.value is None:
+            continue
+        if row.method == "morris" and row.statistic == "mu_star" and row.value > 0:
+            if row.parameter not in best or row.value > best[row.parameter].value:
+                best[row.parameter] = row
+        elif row.method == "sobol" and row.statistic == "ST":
+            total[row.parameter] = max(total.get(row.parameter, -math.inf), float(row.value))
+    ranked = sorted(best.values(), key=lambda r: -r.value)
+    out = []
+    for rank, row in enumerate(ranked, start=1):
+        known = PARAMETERS.get(row.parameter)
+        out.append(NextMeasurement(rank, row.parameter, known.quantity if known else "", float(row.value),
+                                   row.environment, float(row.distance_m), float(row.angle_deg), row.output,
+                                   total.get(row.parameter), known.narrowed_by if known else ""))
+    return out
+
+
+def read_study(bands_path: Any, levels: int) -> tuple[list, list]:
+    """A finished study's bands and what to photograph next, from its ``bands.csv`` (checked for a
+    mapping of ``levels`` levels, :func:`grasspixel.tables.read_level_bands`) and the
+    ``sensitivity.csv`` beside it (:func:`next_measurements`; none when that file is absent)."""
+    from pathlib import Path
+
+    from grasspixel.tables import read_level_bands, read_sensitivity_table
+
+    bands = read_level_bands(bands_path, levels)
+    sensitivity = Path(bands_path).parent / "sensitivity.csv"
+    return bands, next_measurements(read_sensitivity_table(sensitivity)) if sensitivity.is_file() else []
