@@ -28,6 +28,7 @@ from grasspixel.errors import InputError
 __all__ = [
     "TABLE4_REAL_LISTS_MM",
     "TABLE4_VIEW",
+    "PAPER_CG_CHOICES_MM",
     "MAPPABLE_DELTA_E",
     "MAPPABLE_VIEWS",
     "share_curve",
@@ -43,6 +44,14 @@ TABLE4_REAL_LISTS_MM: dict[int, tuple[float, ...]] = {
 
 #: (environment, distance_m, angle_deg) of Table 4.
 TABLE4_VIEW = ("classroom", 3.0, 0.0)
+
+#: Section 5.3.2: the paper's own CG choices L_cg_n (n = 0 .. 4, mm) where its text gives them:
+#: (2 m, 0 deg) in the ISO booth (Fig. 10a, every one in the real list) and in the classroom (12.75 mm
+#: of level 3 outside the real list, dE00 3.45 to G3).
+PAPER_CG_CHOICES_MM: dict[tuple[str, float, float], tuple[float, ...]] = {
+    ("iso3664", 2.0, 0.0): (0.0, 6.75, 10.50, 12.75, 15.0),
+    ("classroom", 2.0, 0.0): (0.0, 9.00, 11.25, 12.75, 15.0),
+}
 
 #: Section 5.3.1: with a tolerance of 3.0 the mapping needs dE00(G0, G4) >= 12.
 MAPPABLE_DELTA_E = 12.0
