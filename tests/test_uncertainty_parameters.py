@@ -36,6 +36,13 @@ def thin():
     return Configuration.nominal("iso3664", materials=GrassMaterials(model="thin"))
 
 
+@pytest.fixture(scope="module")
+def cycles():
+    from grasspixel.measure.measurement import MeasurementSettings
+
+    return Configuration.nominal("iso3664", settings=MeasurementSettings(engine="cycles"))
+
+
 def _same(a: Configuration, b: Configuration) -> bool:
     """Equal configurations; environments by their description (an HDRI environment compares by
     identity, its radiance being an array)."""
@@ -80,9 +87,9 @@ def test_the_nominal_is_read_from_the_code_not_copied(booth):
 
 
 @pytest.mark.parametrize("name", sorted(n for n, p in PARAMETERS.items() if p.stage == "twin"))
-def test_each_twin_parameter_reaches_its_part_of_the_configuration(name, booth, classroom, thin):
+def test_each_twin_parameter_reaches_its_part_of_the_configuration(name, booth, classroom, thin, cycles):
     p = get_parameter(name)
-    base = next(c for c in (booth, classroom, thin) if p.applies(c))
+    base = next(c for c in (booth, classroom, thin, cycles) if p.applies(c))
     value = p.levels[-1] if p.discrete else p.high
     if value == p.nominal:
         value = p.levels[0] if p.discrete else p.low

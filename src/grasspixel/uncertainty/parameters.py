@@ -29,7 +29,7 @@ import dataclasses
 import importlib
 import inspect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 from grasspixel.errors import InputError
@@ -73,6 +73,10 @@ class Configuration:
     reference
         :class:`grasspixel.reference.photograph.ReferenceSettings` of the spectral reference, or
         None for its defaults.
+    cycles_reading
+        The Cycles engine's reading of the scattering colour in the sub-surface model (a key of
+        :data:`grasspixel.render.cycles.SUBSURFACE_READINGS`; default :class:`CyclesRenderer`'s):
+        an engine option, not a scene's, so the simulator renders it with an engine of that reading.
     """
 
     design: Any
@@ -81,6 +85,7 @@ class Configuration:
     settings: Any
     pixel_top_height_m: float
     reference: Any = None
+    cycles_reading: str = field(default_factory=lambda: read_nominal(_CYCLES_READING))
 
     @classmethod
     def nominal(cls, environment: Any = "iso3664", design: Any = None, materials: Any = None, settings: Any = None,
@@ -265,6 +270,14 @@ def _is_thin(configuration: Configuration) -> bool:
     return configuration.materials.model == "thin"
 
 
+def _is_cycles_subsurface(configuration: Configuration) -> bool:
+    return configuration.settings.engine == "cycles" and configuration.materials.model == "subsurface"
+
+
+def _cycles_reading(configuration: Configuration, value: str) -> Configuration:
+    return dataclasses.replace(configuration, cycles_reading=str(value))
+
+
 def _booth_field(field: str) -> Callable[[Configuration, Any], Configuration]:
     """Apply a value as a field of the ISO booth (nothing elsewhere)."""
     def apply(configuration: Configuration, value: Any) -> Configuration:
@@ -334,6 +347,7 @@ _MATERIALS = "grasspixel.scene.materials:GrassMaterials."
 _SETTINGS = "grasspixel.measure.measurement:MeasurementSettings."
 _BOOTH = "grasspixel.scene.lighting:Iso3664Booth."
 _REFERENCE = "grasspixel.reference.photograph:ReferenceSettings."
+_CYCLES_READING = "grasspixel.render.cycles:CyclesRenderer(reading)"
 _FIT = "docs/pixel.md, \"What the camera sees, and the fit\" (bench/geometry_fit.py)"
 
 
@@ -423,6 +437,14 @@ def _material_parameters() -> list[Parameter]:
                   "Table 2 names sub-surface scattering; the thin surface model moves level 1 by about 0.7 mm "
                   "(issue 24; docs/scene.md).",
                 narrowed_by="a photograph of one yellow blade against a lamp (how much light crosses it unscattered)"),
+        _discrete("cycles_subsurface_reading", "Cycles: which input of the sub-surface model takes the "
+                  "paper's scattering colour", _CYCLES_READING, _cycles_reading,
+                  ("subsurface_color", "radius_color"), _levels_of("grasspixel.render.cycles:SUBSURFACE_READINGS"),
+                  "Table 1 gives a scattering colour per grass, Table 2 a radius 0.1, not which input of Redshift's "
+                  "sub-surface material took the colour; Cycles reads it as the base colour (a) or the radius "
+                  "colour (b) (docs/cycles.md).", applies_to=_is_cycles_subsurface,
+                narrowed_by="the paper's Redshift material settings, or a photograph of one blade against a lamp "
+                            "(the colour of the light through it)"),
         _continuous("scattering_radius_mm", "mean free path inside both grasses", _MATERIALS + "scattering_radius_mm",
                     _replace_part("materials", "scattering_radius_mm"), 0.05, 1.0,
                     _number("scattering radius", mm, 0.0, None, low_open=True),

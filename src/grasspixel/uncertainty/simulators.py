@@ -47,6 +47,7 @@ class SweepSimulator:
         self.baselines = dict(baselines)
         self.lengths_mm = tuple(float(v) for v in lengths_mm)
         self.cache, self.renderer = cache, renderer
+        self.readings: dict[str, Any] = {}  # Cycles engines of other sub-surface readings (engine_for)
         self.renders = 0
         self.cache_hits = 0
         self.sweeps = 0
@@ -82,13 +83,32 @@ class SweepSimulator:
         start = time.perf_counter()
         result = sweep(configuration.environment, self.baselines[key][1], self.lengths_mm,
                        materials=configuration.materials, design=configuration.design,
-                       settings=configuration.settings, cache=self.cache, renderer=self.renderer,
+                       settings=configuration.settings, cache=self.cache, renderer=self.engine_for(configuration),
                        pixel_top_height_m=configuration.pixel_top_height_m, chart_image_spp=0)
         self.seconds += time.perf_counter() - start
         self.renders += int(result.renders)
         self.cache_hits += int(result.cache_hits)
         self.sweeps += 1
         return np.asarray(result.series.lengths_mm, dtype=float), np.asarray(result.series.labs, dtype=float)
+
+    def engine_for(self, configuration: Configuration) -> Any:
+        """The engine of one simulation: the shared one, or (``cycles_subsurface_reading``) a Cycles
+        engine of another reading on the shared one's device and threads, one per reading, kept for
+        the study (the reading is in the engine's cache tag, so the renders of each are their own)."""
+        reading = configuration.cycles_reading
+        if getattr(self.renderer, "name", None) != "cycles":
+            if reading != get_parameter("cycles_subsurface_reading").nominal:
+                raise InputError(f"cycles_subsurface_reading: {reading!r} needs the cycles engine; this study "
+                                 f"renders with {getattr(self.renderer, 'name', 'another engine')!r}")
+            return self.renderer
+        if self.renderer.reading == reading:
+            return self.renderer
+        if reading not in self.readings:
+            from grasspixel.render.cycles import CyclesRenderer
+
+            self.readings[reading] = CyclesRenderer(device=self.renderer.device, threads=self.renderer.threads,
+                                                    reading=reading)
+        return self.readings[reading]
 
     def renders_per_simulation(self, key: tuple) -> int:
         """Renders one sweep makes with an empty cache: every length's window parts and the chart's
