@@ -103,11 +103,9 @@ class SweepSimulator:
             return self.renderer
         if self.renderer.reading == reading:
             return self.renderer
-        if reading not in self.readings:
-            from grasspixel.render.cycles import CyclesRenderer
-
-            self.readings[reading] = CyclesRenderer(device=self.renderer.device, threads=self.renderer.threads,
-                                                    reading=reading)
+        if reading not in self.readings:  # the shared engine's kind, made like it (the service made that one)
+            self.readings[reading] = type(self.renderer)(device=self.renderer.device, threads=self.renderer.threads,
+                                                         reading=reading)
         return self.readings[reading]
 
     def renders_per_simulation(self, key: tuple) -> int:
