@@ -323,14 +323,15 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
              "another or a level lists no length.</p>"
              '<p class="explain">In the tables, the length the CG mapping chose is <span class="choice">red</span>; '
              'a CG choice that also appears in the reference list is <span class="inreal">underlined</span> '
-             "(as in the paper's Table 4). The last column gives the dE00 between the reference colour at the CG "
+             "(as in the paper's Table 4). The column \"dE00 reference at CG choice to Gn\" gives the dE00 between "
+             "the reference colour at the CG "
              f"choice and the reference Gn: at most {tol:g} means the CG choice shows the right level on the "
              "reference pixel.</p>"]
     if results.bands:
-        parts.append('<p class="explain">The last column: the CG choice and its band, the 5 - 95 % range of the '
-                     "chosen length over the plausible values of what the paper did not give (a sensitivity study, "
-                     f"{_e(results.bands_file.name)}; What to photograph next). A band wider than two steps of the "
-                     'sweep is <span class="choice">flagged</span>: that length hangs on a guess.</p>')
+        parts.append('<p class="explain">The column "CG choice and its band over the plausible designs": the 5 - 95 % '
+                     "range of the chosen length over the plausible values of what the paper did not give (a "
+                     f"sensitivity study, {_e(results.bands_file.name)}; What to photograph next). A band wider than "
+                     "two steps of the sweep is flagged (a red cell): that length hangs on a guess.</p>")
     parts.append(_notes(results, figures, "mapping"))
     figures_by_name = {f.name: f for f in figures.mapping + figures.strips}
     any_table = False
