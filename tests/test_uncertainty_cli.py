@@ -97,3 +97,8 @@ def test_a_tiny_study_renders_and_writes_its_files(tmp_path, monkeypatch):
     assert (out / "figures" / "tornado_iso3664_d1.00_t0.00.png").is_file()
     study = json.loads((out / "study.json").read_text())
     assert study["sweeps"] <= study["plan"]["sweeps_at_most"] + 1
+    from grasspixel.tables import read_next_measurements_table
+
+    ranked = read_next_measurements_table(out / "next_measurements.csv")
+    assert {m.parameter for m in ranked} <= {"crop", "lamp_size_m"}
+    assert [m.parameter for m in ranked] == [n["parameter"] for n in study["next_measurements"]]

@@ -130,6 +130,25 @@ def test_the_dominant_parameters_are_those_with_the_largest_effect(standin_study
                                for o in study.outputs[:-1])
 
 
+def test_what_to_photograph_next_ranks_as_the_dominant_parameters_with_the_registry_s_text(standin_study):
+    from grasspixel.uncertainty.parameters import get_parameter
+    from grasspixel.uncertainty.study import dominant_parameters, next_measurements, sensitivity_rows
+
+    _, study = standin_study
+    ranked = next_measurements(sensitivity_rows(study))
+    assert [(m.parameter, m.largest_mu_star_mm) for m in ranked] == dominant_parameters([study])
+    assert [m.rank for m in ranked] == list(range(1, len(ranked) + 1))
+    first = ranked[0]
+    assert first.narrowed_by == get_parameter(first.parameter).narrowed_by and first.narrowed_by
+    assert first.largest_mu_star_mm == study.statistic("morris", "mu_star", first.parameter, first.output)
+    selected = {m.parameter: m.largest_total_index for m in ranked}
+    for name in study.ranges:
+        if name in selected:  # ST where it went on to Sobol, else none
+            assert (selected[name] is None) == (name not in study.selected)
+            if name in study.selected:
+                assert selected[name] == max(study.statistic("sobol", "ST", name, o) for o in study.outputs[:-1])
+
+
 def test_the_plan_counts_the_simulations(standin_study):
     _, study = standin_study
     plan = study_plan([study.ranges], SETTINGS)

@@ -332,8 +332,9 @@ class _Row:
         self.values = values
 
 
-def _read_rows(path: str | os.PathLike, required: Sequence[str]) -> list[_Row]:
-    """Read a CSV file into rows, checking the header and the number of fields per row."""
+def _read_rows(path: str | os.PathLike, required: Sequence[str], empty_ok: bool = False) -> list[_Row]:
+    """Read a CSV file into rows, checking the header and the number of fields per row (a header
+    without rows is an error unless ``empty_ok``)."""
     path = Path(path)
     try:
         handle = open(path, newline="", encoding="utf-8-sig")
@@ -382,7 +383,7 @@ def _read_rows(path: str | os.PathLike, required: Sequence[str]) -> list[_Row]:
             raise DataFileError(f"{path}: not a UTF-8 text file") from None
     if header is None:
         raise DataFileError(f"{path}: empty file; expected a header with {', '.join(required)}")
-    if not rows:
+    if not rows and not empty_ok:
         raise DataFileError(f"{path}: has a header but no data rows")
     return rows
 
@@ -1859,10 +1860,10 @@ def write_next_measurements_table(path: str | os.PathLike, rows: Iterable[NextMe
 
 def read_next_measurements_table(path: str | os.PathLike) -> list[NextMeasurement]:
     """Read ``next_measurements.csv``: ranks from 1, the viewpoint's rules, ``mu*`` >= 0, ``ST`` a
-    number or empty."""
+    number or empty. A header alone is a study in which no parameter moved a level: no rows."""
     path = Path(path)
     rows = []
-    for row in _read_rows(path, NEXT_MEASUREMENT_COLUMNS):
+    for row in _read_rows(path, NEXT_MEASUREMENT_COLUMNS, empty_ok=True):
         rows.append(NextMeasurement(
             _whole(path, row, "rank", 1), _text(path, row, "parameter"), row.values["what"],
             _number(path, row, "largest_mu_star_mm", low=0.0, allowed="a length >= 0 (mm)"), *_viewpoint(path, row),

@@ -240,7 +240,7 @@ class Mapping:
     mappings: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointMapping
     comparisons: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointComparison
     bands: list[Any] = field(default_factory=list)  # grasspixel.tables.BandRow: a study's, for mapping.csv
-    next_measurements: list[Any] = field(default_factory=list)  # grasspixel.tables.NextMeasurement
+    next_measurements: list[Any] | None = None  # grasspixel.tables.NextMeasurement; None: no study's
 
 
 @dataclass

@@ -69,7 +69,7 @@ def write_results(state: RunState, reference: Reference, calibration: Calibratio
     write_mapping_table(out / "mapping.csv", mapping_rows(mapping.mappings, mapping.bands))
     if mapping.bands:  # the study's, so that the report (and a rebuilt one) shows them
         write_band_table(out / "bands.csv", mapping.bands)
-    if mapping.next_measurements:
+    if mapping.next_measurements is not None:
         write_next_measurements_table(out / "next_measurements.csv", mapping.next_measurements)
     if reference.files is not None and Path(reference.files).is_dir():  # the reference's photographs
         import shutil

@@ -411,7 +411,7 @@ def _band_cells(results: Results, key: Key, rows: list[dict]) -> list[str] | Non
 def _section_next(results: Results) -> str:
     """What to photograph next (issue 24): the parameters that dominate the bands and the photograph
     or measurement of a real pixel that would narrow each; empty without a sensitivity study."""
-    if not results.bands and not results.next_measurements:
+    if not results.bands and results.next_measurements is None:
         return ""
     parts = ['<section id="next"><h2>What to photograph next</h2>',
              '<p class="explain">The values the paper did not give that move the chosen lengths most (Morris mu*: '
@@ -423,6 +423,8 @@ def _section_next(results: Results) -> str:
     if results.bands:
         parts.append(f"<p>Bands wider than two steps: {_e('; '.join(wide)) if wide else 'none'}.</p>")
     parts.append(_notes(results, None, "next"))
+    if results.next_measurements == []:
+        parts.append("<p>No value of the study moved a chosen length.</p>")
     if results.next_measurements:
         head = ('<tr><th>rank</th><th class="text">parameter</th><th class="text">what</th>'
                 '<th>largest mu* on a level [mm]</th><th class="text">where</th><th>largest ST</th>'

@@ -157,7 +157,8 @@ class Results:
     bands_file
         Where they were read (None without a study).
     next_measurements
-        What to photograph next (:class:`grasspixel.tables.NextMeasurement`), largest effect first.
+        What to photograph next (:class:`grasspixel.tables.NextMeasurement`), largest effect first;
+        None without a ``next_measurements.csv``.
     notes
         Sentences about what was missing or recomputed, keyed by report section.
     """
@@ -174,7 +175,7 @@ class Results:
     notes: dict[str, list[str]] = field(default_factory=dict)
     bands: dict[Key, dict[int, BandRow]] = field(default_factory=dict)
     bands_file: Path | None = None
-    next_measurements: list[NextMeasurement] = field(default_factory=list)
+    next_measurements: list[NextMeasurement] | None = None
 
     @property
     def mode(self) -> str:

@@ -494,14 +494,14 @@ def next_measurements(rows: Sequence[Any]) -> list:
     return out
 
 
-def read_study(bands_path: Any, levels: int) -> tuple[list, list]:
+def read_study(bands_path: Any, levels: int) -> tuple[list, list | None]:
     """A finished study's bands and what to photograph next, from its ``bands.csv`` (checked for a
     mapping of ``levels`` levels, :func:`grasspixel.tables.read_level_bands`) and the
-    ``sensitivity.csv`` beside it (:func:`next_measurements`; none when that file is absent)."""
+    ``sensitivity.csv`` beside it (:func:`next_measurements`; None when that file is absent)."""
     from pathlib import Path
 
     from grasspixel.tables import read_level_bands, read_sensitivity_table
 
     bands = read_level_bands(bands_path, levels)
     sensitivity = Path(bands_path).parent / "sensitivity.csv"
-    return bands, next_measurements(read_sensitivity_table(sensitivity)) if sensitivity.is_file() else []
+    return bands, next_measurements(read_sensitivity_table(sensitivity)) if sensitivity.is_file() else None
