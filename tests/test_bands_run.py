@@ -66,3 +66,20 @@ def test_a_study_of_another_number_of_levels_is_refused_when_the_experiment_is_r
         parse_experiment(_data("study/bands.csv"), tmp_path)
     with pytest.raises(ConfigError, match="uncertainty.bands: .*no such file"):
         parse_experiment(_data("nowhere/bands.csv"), tmp_path)
+
+
+def test_report_bands_shows_another_study_and_refuses_one_of_other_levels(tmp_path):
+    from grasspixel.cli import main
+
+    config = parse_experiment({k: v for k, v in _data("x").items() if k != "uncertainty"}, tmp_path)
+    out = tmp_path / "out"
+    AnalyticChain(config, reference=analytic_reference).run(out_dir=out, cache_dir=tmp_path / "cache",
+                                                            progress=False, report=True)
+    assert "What to photograph next" not in (out / "report.html").read_text()  # no study, no section
+    assert main(["report", str(out), "--bands", str(_study(tmp_path / "study", high=9.0)), "--no-progress"]) == 0
+    page = (out / "report.html").read_text()
+    assert "7.50 mm, 3.75 - 9.00</td>" in page and "Bands wider than two steps: none." in page
+    before = page
+    wrong = _study(tmp_path / "study3", levels=(1, 2, 3))
+    assert main(["report", str(out), "--bands", str(wrong), "--no-progress"]) == 2
+    assert (out / "report.html").read_text() == before
