@@ -199,3 +199,20 @@ def test_the_figures_draw_from_the_tables(standin_study):
     for figure in (tornado, bands):
         assert figure.png[:4] == b"\x89PNG" and b"<svg" in figure.svg
     assert tornado.name.startswith("tornado_") and bands.name.startswith("bands_")
+
+
+def test_a_study_at_the_default_seed_0_draws_the_same_design_every_time():
+    """SALib 1.5 seeds its Morris sampler only ``if seed:``; the study seeds it itself, so a study
+    started again asks for the same sweeps (the render cache has them) and gives the same numbers."""
+    class Recording(LinearStandIn):
+        def lab_series(self, values, key):
+            self.asked = getattr(self, "asked", []) + [tuple(sorted((k, repr(v)) for k, v in values.items()))]
+            return super().lab_series(values, key)
+
+    settings = StudySettings(morris_trajectories=3, sobol_base_samples=4, sobol_parameters=2, seed=0)
+    runs = []
+    for _ in range(2):
+        standin = Recording(_ranges(), BASE_MM, COEFFICIENTS, INTERACTION)
+        study = study_viewpoint(standin, KEY, standin.ranges, settings)
+        runs.append((standin.asked, study.morris["mu_star_conf"].tolist(), study.sobol["ST_conf"].tolist()))
+    assert runs[0] == runs[1]

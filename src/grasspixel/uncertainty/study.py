@@ -29,10 +29,11 @@ makes the outputs.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Protocol, Sequence
+from typing import Any, Callable, Iterator, Mapping, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -308,6 +309,19 @@ def _problem(names: Sequence[str]) -> dict[str, Any]:
     return {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
 
 
+@contextlib.contextmanager
+def _seeded(seed: int) -> Iterator[None]:
+    """numpy's global generator seeded with ``seed`` inside, restored after: SALib 1.5's Morris
+    sampler and its analysers seed it only ``if seed:``, so the default seed 0 drew a new Morris
+    design on every run (no study was reproducible, nor resumed from the render cache)."""
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
+
+
 def _morris(evaluate: _Evaluator, names: Sequence[str], outputs: int,
             settings: StudySettings) -> dict[str, NDArray[np.float64]]:
     """Morris statistics (names, outputs) from ``morris_trajectories`` trajectories."""
@@ -315,13 +329,15 @@ def _morris(evaluate: _Evaluator, names: Sequence[str], outputs: int,
     from SALib.sample import morris as morris_sample
 
     problem = _problem(names)
-    units = morris_sample.sample(problem, settings.morris_trajectories, num_levels=settings.morris_levels,
-                                 seed=settings.seed)
+    with _seeded(settings.seed):
+        units = morris_sample.sample(problem, settings.morris_trajectories, num_levels=settings.morris_levels,
+                                     seed=settings.seed)
     y = evaluate(names, units)
     stats = {s: np.zeros((len(names), outputs)) for s in ("mu_star", "sigma", "mu_star_conf")}
     for j in range(outputs):
-        result = morris_analyze.analyze(problem, units, y[:, j], num_levels=settings.morris_levels,
-                                        seed=settings.seed, print_to_console=False)
+        with _seeded(settings.seed):
+            result = morris_analyze.analyze(problem, units, y[:, j], num_levels=settings.morris_levels,
+                                            seed=settings.seed, print_to_console=False)
         for s in stats:
             stats[s][:, j] = np.nan_to_num(np.asarray(result[s], dtype=float))
     stats["_samples"] = y
@@ -354,8 +370,9 @@ def _sobol(evaluate: _Evaluator, names: Sequence[str], outputs: int,
             continue  # no variance to share: every index is 0
         # the names as an array: SALib 1.5's Sobol analysis hands them to pandas.unique, which
         # refuses a list in pandas >= 2.2 (its Morris analysis wants the list)
-        result = sobol_analyze.analyze(dict(problem, names=np.array(names, dtype=object)), y[:, j],
-                                       calc_second_order=False, seed=settings.seed, print_to_console=False)
+        with _seeded(settings.seed):  # the bootstrap's resamples (SALib seeds them only if seed)
+            result = sobol_analyze.analyze(dict(problem, names=np.array(names, dtype=object)), y[:, j],
+                                           calc_second_order=False, seed=settings.seed, print_to_console=False)
         for s in stats:
             stats[s][:, j] = np.asarray(result[s], dtype=float)
     stats["_samples"] = y
