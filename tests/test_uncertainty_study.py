@@ -130,6 +130,25 @@ def test_the_dominant_parameters_are_those_with_the_largest_effect(standin_study
                                for o in study.outputs[:-1])
 
 
+def test_what_to_photograph_next_ranks_as_the_dominant_parameters_with_the_registry_s_text(standin_study):
+    from grasspixel.uncertainty.parameters import get_parameter
+    from grasspixel.uncertainty.study import dominant_parameters, next_measurements, sensitivity_rows
+
+    _, study = standin_study
+    ranked = next_measurements(sensitivity_rows(study))
+    assert [(m.parameter, m.largest_mu_star_mm) for m in ranked] == dominant_parameters([study])
+    assert [m.rank for m in ranked] == list(range(1, len(ranked) + 1))
+    first = ranked[0]
+    assert first.narrowed_by == get_parameter(first.parameter).narrowed_by and first.narrowed_by
+    assert first.largest_mu_star_mm == study.statistic("morris", "mu_star", first.parameter, first.output)
+    selected = {m.parameter: m.largest_total_index for m in ranked}
+    for name in study.ranges:
+        if name in selected:  # ST where it went on to Sobol, else none
+            assert (selected[name] is None) == (name not in study.selected)
+            if name in study.selected:
+                assert selected[name] == max(study.statistic("sobol", "ST", name, o) for o in study.outputs[:-1])
+
+
 def test_the_plan_counts_the_simulations(standin_study):
     _, study = standin_study
     plan = study_plan([study.ranges], SETTINGS)
@@ -180,3 +199,20 @@ def test_the_figures_draw_from_the_tables(standin_study):
     for figure in (tornado, bands):
         assert figure.png[:4] == b"\x89PNG" and b"<svg" in figure.svg
     assert tornado.name.startswith("tornado_") and bands.name.startswith("bands_")
+
+
+def test_a_study_at_the_default_seed_0_draws_the_same_design_every_time():
+    """SALib 1.5 seeds its Morris sampler only ``if seed:``; the study seeds it itself, so a study
+    started again asks for the same sweeps (the render cache has them) and gives the same numbers."""
+    class Recording(LinearStandIn):
+        def lab_series(self, values, key):
+            self.asked = getattr(self, "asked", []) + [tuple(sorted((k, repr(v)) for k, v in values.items()))]
+            return super().lab_series(values, key)
+
+    settings = StudySettings(morris_trajectories=3, sobol_base_samples=4, sobol_parameters=2, seed=0)
+    runs = []
+    for _ in range(2):
+        standin = Recording(_ranges(), BASE_MM, COEFFICIENTS, INTERACTION)
+        study = study_viewpoint(standin, KEY, standin.ranges, settings)
+        runs.append((standin.asked, study.morris["mu_star_conf"].tolist(), study.sobol["ST_conf"].tolist()))
+    assert runs[0] == runs[1]

@@ -234,6 +234,8 @@ class Mapping:
 
     mappings: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointMapping
     comparisons: list[Any] = field(default_factory=list)  # grasspixel.tables.ViewpointComparison
+    bands: list[Any] = field(default_factory=list)  # grasspixel.tables.BandRow: a study's, for mapping.csv
+    next_measurements: list[Any] | None = None  # grasspixel.tables.NextMeasurement; None: no study's
 
     def viewpoint_summaries(self, comparison: Comparison) -> list[dict[str, Any]]:
         """Per viewpoint, in the run's order, what the run ends by saying about it: the CG series'

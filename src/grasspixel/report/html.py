@@ -47,6 +47,7 @@ from grasspixel.report.figures import (
 )
 from grasspixel.report.load import Key, Results, experiment_name, load_results, viewpoint_label
 from grasspixel.tables import CHART_CHECK_LIMIT_DELTA_E
+from grasspixel.tables import level_band
 
 __all__ = ["build_report", "render_html", "table4_rows", "CHART_CHECK_LIMIT", "SYNTHETIC_NOTICE"]
 
@@ -185,6 +186,8 @@ def _nav(results: Results, figures: FigureSet, audience: bool = False) -> str:
              ("noise", "Noise and bias"), ("settings", "Settings")]
     if audience:  # only a run with [display] has the section
         items.insert(4, ("audience", "One setting for an audience"))
+    if results.bands or results.next_measurements is not None:  # only a run given a study's bands has it
+        items.insert(3, ("next", "What to photograph next"))
     sections = "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
     # the anchors the page has: every figure, each Table 4 heading and each chart check row
     anchors = {f.name for f in figures.all()}
@@ -367,9 +370,15 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
              "another or a level lists no length.</p>"
              '<p class="explain">In the tables, the length the CG mapping chose is <span class="choice">red</span>; '
              'a CG choice that also appears in the reference list is <span class="inreal">underlined</span> '
-             "(as in the paper's Table 4). The last column gives the dE00 between the reference colour at the CG "
+             "(as in the paper's Table 4). The column \"dE00 reference at CG choice to Gn\" gives the dE00 between "
+             "the reference colour at the CG "
              f"choice and the reference Gn: at most {tol:g} means the CG choice shows the right level on the "
              "reference pixel.</p>"]
+    if results.bands:
+        parts.append('<p class="explain">The column "CG choice and its band over the plausible designs": the 5 - 95 % '
+                     "range of the chosen length over the plausible values of what the paper did not give (a "
+                     f"sensitivity study, {_e(results.bands_file.name)}; What to photograph next). A band wider than "
+                     "two steps of the sweep is flagged (a red cell): that length hangs on a guess.</p>")
     parts.append(_notes(results, figures, "mapping"))
     figures_by_name = {f.name: f for f in figures.mapping + figures.strips}
     any_table = False
@@ -383,11 +392,14 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
             _mapping_status(results.mappings["real"].get(key), "Reference")
         parts.append(f"<ul>{status}</ul>")
         has_real = any(r["real_lengths_mm"] is not None for r in rows)
+        bands = _band_cells(results, key, rows)
         head = ("<tr><th>level n</th><th class=\"text\">lengths in CG space [mm]</th>"
                 + ("<th class=\"text\">lengths in reference space [mm]</th><th>CG choice in reference list</th>"
-                   "<th>dE00 reference at CG choice to Gn</th>" if has_real else "") + "</tr>")
+                   "<th>dE00 reference at CG choice to Gn</th>" if has_real else "")
+                + ('<th class="text">CG choice and its band over the plausible designs</th>' if bands else "")
+                + "</tr>")
         body = []
-        for r in rows:
+        for r, band in zip(rows, bands or [None] * len(rows)):
             cells = [f"<td>{r['level']}</td>", f'<td class="text">{_lengths(r["cg_lengths_mm"], r["cg_choice_mm"])}</td>']
             if has_real:
                 real_text = "-" if r["real_lengths_mm"] is None else _lengths(r["real_lengths_mm"], None,
@@ -398,7 +410,11 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
                 dcls = "" if delta is None else ("good" if delta <= tol else "bad")
                 cells += [f'<td class="text">{real_text}</td>', f'<td class="{cls}">{yes_no}</td>',
                           f'<td class="{dcls}">{_fmt(delta)}</td>']
+            cells += [band] if band is not None else []
             body.append(f"<tr>{''.join(cells)}</tr>")
+        if results.bands and key not in results.bands:
+            parts.append(f'<p class="note">No band for this viewpoint: {_e(results.bands_file.name)} has none '
+                         "(the sensitivity study did not visit it).</p>")
         parts.append(f"<table>{head}{''.join(body)}</table>")
         for name in (f"fig10a_{slug(key)}", f"fig10bc_{slug(key)}"):
             if name in figures_by_name:
@@ -410,6 +426,63 @@ def _section_mapping(results: Results, figures: FigureSet) -> str:
         parts.append('<p class="note">No rendered images at the chosen lengths were found in images/, '
                      "so there are no image strips (Fig. 10b/c).</p>")
     return "\n".join(parts)
+
+
+def level_bands(results: Results, key: Key) -> list[Any] | None:
+    """The band of each level's CG choice at ``key`` (:class:`grasspixel.tables.LevelBand`, matched
+    by :func:`grasspixel.tables.level_band`); None without a CG mapping or a band there."""
+    entry = results.mappings["cg"].get(key)
+    if entry is None or key not in results.bands:
+        return None
+    levels, lengths = int(entry["levels"]), [float(v) for v in entry["lengths_mm"]]
+    return [level_band(n, levels, lengths, results.bands[key]) for n in range(levels)]
+
+
+def _band_cells(results: Results, key: Key, rows: list[dict]) -> list[str] | None:
+    """The band column of one viewpoint's mapping table: "9.75 mm, 9.00 - 10.50 over the plausible
+    designs", flagged when wider than two steps."""
+    bands = level_bands(results, key)
+    if bands is None:
+        return None
+    cells = []
+    for r, band in zip(rows, bands):
+        choice = "-" if r["cg_choice_mm"] is None else f"{r['cg_choice_mm']:.2f} mm, "
+        text = f"{choice}{band.low_mm:.2f} - {band.high_mm:.2f}"
+        if band.wider_than_two_steps:
+            cells.append(f'<td class="text bad">{_e(text)}: wider than two steps</td>')
+        else:
+            cells.append(f'<td class="text">{_e(text)}</td>')
+    return cells
+
+
+def _section_next(results: Results) -> str:
+    """What to photograph next (issue 24): the parameters that dominate the bands and the photograph
+    or measurement of a real pixel that would narrow each; empty without a sensitivity study."""
+    if not results.bands and results.next_measurements is None:
+        return ""
+    parts = ['<section id="next"><h2>What to photograph next</h2>',
+             '<p class="explain">The values the paper did not give that move the chosen lengths most (Morris mu*: '
+             "the mean change of a level's chosen length when the value moves across its plausible range; Sobol "
+             "ST: its share of the length's variance with its interactions), and the photograph or measurement of "
+             "a real pixel that would narrow each (docs/uncertainty.md).</p>"]
+    wide = [f"{viewpoint_label(key)}, level {n} ({band.low_mm:.2f} - {band.high_mm:.2f} mm)"
+            for key in results.keys for n, band in enumerate(level_bands(results, key) or []) if band.wider_than_two_steps]
+    if results.bands:
+        parts.append(f"<p>Bands wider than two steps: {_e('; '.join(wide)) if wide else 'none'}.</p>")
+    parts.append(_notes(results, None, "next"))
+    if results.next_measurements == []:
+        parts.append("<p>No value of the study moved a chosen length.</p>")
+    if results.next_measurements:
+        head = ('<tr><th>rank</th><th class="text">parameter</th><th class="text">what</th>'
+                '<th>largest mu* on a level [mm]</th><th class="text">where</th><th>largest ST</th>'
+                '<th class="text">what would narrow it</th></tr>')
+        body = [f'<tr><td>{m.rank}</td><td class="text"><code>{_e(m.parameter)}</code></td>'
+                f'<td class="text">{_e(m.what)}</td><td>{_fmt(m.largest_mu_star_mm)}</td>'
+                f'<td class="text">{_e(viewpoint_label((m.environment, m.distance_m, m.angle_deg)))}, '
+                f'{_e(m.output.replace("_mm", "").replace("_", " "))}</td><td>{_fmt(m.largest_total_index)}</td>'
+                f'<td class="text">{_e(m.narrowed_by)}</td></tr>' for m in results.next_measurements]
+        parts.append(f"<table>{head}{''.join(body)}</table>")
+    return "\n".join(parts) + "</section>"
 
 
 def _section_viewpoints(results: Results, figures: FigureSet) -> str:
@@ -728,8 +801,8 @@ def render_html(results: Results, figures: FigureSet) -> str:
     audience = _section_audience(results, figures)
     body = "\n".join([
         _section_header(results), _nav(results, figures, bool(audience)), _section_table3(results),
-        _section_fig8(results, figures), _section_mapping(results, figures), _section_viewpoints(results, figures),
-        *([audience] if audience else []), _section_shape(results, figures),
+        _section_fig8(results, figures), _section_mapping(results, figures), _section_next(results),
+        _section_viewpoints(results, figures), *([audience] if audience else []), _section_shape(results, figures),
         _section_calibration(results),
         _section_chart(results), _section_noise(results), _section_settings(results),
     ])
@@ -742,7 +815,8 @@ def render_html(results: Results, figures: FigureSet) -> str:
 
 
 def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS,
-                 progress: Callable[[int, int, str], None] | None = None) -> Path:
+                 progress: Callable[[int, int, str], None] | None = None,
+                 bands_file: str | os.PathLike | None = None) -> Path:
     """Rebuild ``figures/`` and ``report.html`` of a results directory; return the report's path.
 
     Everything is read and drawn before anything is written, so a folder that is not a results
@@ -756,13 +830,16 @@ def build_report(directory: str | os.PathLike, max_levels: int = MAX_LEVELS,
         Largest N the viewpoint map tries.
     progress
         Called as ``progress(done, total, what)`` while the figures are drawn.
+    bands_file
+        A sensitivity study's ``bands.csv`` to show beside the chosen lengths (default: the
+        directory's own, if any; :func:`~grasspixel.report.load.load_results`).
 
     Raises
     ------
     DataFileError
         See :func:`~grasspixel.report.load.load_results`.
     """
-    results = load_results(directory)
+    results = load_results(directory, bands_file=bands_file)
     figures = build_figures(results, max_levels=max_levels, progress=progress)
     page = render_html(results, figures)
     folder = Path(directory) / "figures"

@@ -21,6 +21,10 @@ What is read, and from where:
 - the calibrations from ``calibration.json`` and the chart check from ``chart_check.json``;
 - the noise and bias of every measured length from ``noise.csv``
   (:func:`grasspixel.tables.read_noise_table`);
+- a sensitivity study's bands from ``bands.csv`` (:func:`grasspixel.tables.read_band_table`; the
+  copy a run given a study writes, or the study's own file handed to :func:`load_results`) and what
+  to photograph next from ``next_measurements.csv`` (in the results directory, or beside that
+  ``bands.csv``);
 - the window images ``images/<env>_d<DD.DD>_t<TT.TT>_L<LL.LL>.png`` (:func:`image_path`).
 
 References
@@ -40,9 +44,10 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from grasspixel.errors import DataFileError
-from grasspixel.tables import (CHART_CHECK_LIMIT_DELTA_E, AudienceRow, ChartCheck, LabSeries, LengthNoise,
-                               image_stem, read_audience_table, read_lab_table, read_noise_table)
+from grasspixel.errors import DataFileError, InputError
+from grasspixel.tables import (CHART_CHECK_LIMIT_DELTA_E, AudienceRow, BandRow, ChartCheck, LabSeries, LengthNoise,
+                               NextMeasurement, band_index, image_stem, read_audience_table, read_band_table,
+                               read_lab_table, read_next_measurements_table, read_noise_table)
 
 __all__ = [
     "Results",
@@ -162,6 +167,14 @@ class Results:
         The seats of ``audience.csv`` (:class:`grasspixel.tables.AudienceRow`; ``[display]``).
     audience_summary
         ``audience.json`` (None when the run had no ``[display]``).
+    bands
+        A sensitivity study's bands of the middle levels (:class:`grasspixel.tables.BandRow`) by
+        viewpoint key and level (:func:`grasspixel.tables.band_index`); empty without a study.
+    bands_file
+        Where they were read (None without a study).
+    next_measurements
+        What to photograph next (:class:`grasspixel.tables.NextMeasurement`), largest effect first;
+        None without a ``next_measurements.csv``.
     notes
         Sentences about what was missing or recomputed, keyed by report section.
     """
@@ -178,6 +191,9 @@ class Results:
     notes: dict[str, list[str]] = field(default_factory=dict)
     audience: list[AudienceRow] = field(default_factory=list)
     audience_summary: dict | None = None
+    bands: dict[Key, dict[int, BandRow]] = field(default_factory=dict)
+    bands_file: Path | None = None
+    next_measurements: list[NextMeasurement] | None = None
 
     @property
     def mode(self) -> str:
@@ -477,13 +493,35 @@ def _load_audience(results: Results) -> None:
             results.note("audience", f"{entry.get('environment')}: no control tables: {entry['problem']}")
 
 
-def load_results(directory: str | os.PathLike) -> Results:
+def _load_bands(results: Results, bands_file: str | os.PathLike | None) -> None:
+    """The study's bands (``bands_file``, else the directory's ``bands.csv``) and what to photograph
+    next (``next_measurements.csv`` in the directory, else beside the bands)."""
+    path = Path(bands_file) if bands_file is not None else results.directory / "bands.csv"
+    if not path.is_file():
+        if bands_file is not None:
+            raise DataFileError(f"{path}: no such file; expected a sensitivity study's bands.csv")
+        return
+    results.bands = {viewpoint_key(*key): here
+                     for key, here in band_index(read_band_table(path), results.levels, where=str(path)).items()}
+    results.bands_file = path
+    for folder in (results.directory, path.parent):
+        if (folder / "next_measurements.csv").is_file():
+            results.next_measurements = read_next_measurements_table(folder / "next_measurements.csv")
+            return
+    results.note("next", f"no next_measurements.csv in this directory or beside {path.name}: "
+                         "`grasspixel sensitivity` writes it")
+
+
+def load_results(directory: str | os.PathLike, bands_file: str | os.PathLike | None = None) -> Results:
     """Read a results directory.
 
     Parameters
     ----------
     directory
         A folder written by ``grasspixel run`` or ``grasspixel demo``.
+    bands_file
+        A sensitivity study's ``bands.csv`` to show beside the chosen lengths (default: the
+        directory's own ``bands.csv``, if any).
 
     Returns
     -------
@@ -530,6 +568,10 @@ def load_results(directory: str | os.PathLike) -> Results:
     _load_chart_check(results)
     _load_noise(results)
     _load_audience(results)
+    try:
+        _load_bands(results, bands_file)
+    except InputError as error:  # a study of another number of levels
+        raise DataFileError(str(error)) from None
     for key, row in results.table3.items():
         if not (math.isfinite(row.mean_delta_e) and math.isfinite(row.max_delta_e)):
             raise DataFileError(f"{directory / 'comparison.json'}: {viewpoint_label(key)}: dE00 is not finite")
