@@ -672,16 +672,16 @@ def figure_viewpoint_map(environment: str, rows_by_source: Mapping[str, Sequence
         for s, (label, rows) in enumerate(sources):
             distances = sorted({r["distance_m"] for r in rows})
             angles = sorted({r["angle_deg"] for r in rows})
-            for c, (field, name, cmap, fmt) in enumerate((
+            for c, (column, name, cmap, fmt) in enumerate((
                 ("delta_e_ends", "dE00 between shortest and longest length", "viridis", "{:.1f}"),
                 ("levels_achievable", f"levels achievable at dE00 {tolerance:g}", "cividis", "{:d}"),
             )):
                 grid = np.full((len(angles), len(distances)), np.nan)
                 for r in rows:
-                    if r[field] is not None:
-                        grid[angles.index(r["angle_deg"]), distances.index(r["distance_m"])] = r[field]
+                    if r[column] is not None:
+                        grid[angles.index(r["angle_deg"]), distances.index(r["distance_m"])] = r[column]
                 ax = fig.add_subplot(len(sources), 2, 2 * s + c + 1)
-                vmin, vmax = limits[field]
+                vmin, vmax = limits[column]
                 image = ax.imshow(grid, cmap=cmap, aspect="auto", vmin=vmin, vmax=vmax)
                 for i in range(len(angles)):
                     for j in range(len(distances)):
