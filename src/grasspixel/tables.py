@@ -87,6 +87,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasspixel.errors import DataFileError, InputError
+from grasspixel.validation import readonly_array
 from grasspixel.fileio import atomic_path, write_text
 
 __all__ = [
@@ -219,11 +220,6 @@ def closeup_stem(length_mm: float) -> str:
     return f"closeup_{float(length_mm):05.2f}mm"
 
 
-def _readonly(array: NDArray[np.float64]) -> NDArray[np.float64]:
-    array = np.array(array, dtype=np.float64, copy=True)
-    array.setflags(write=False)
-    return array
-
 
 def _check_viewpoint(environment: object, distance_m: object, angle_deg: object) -> tuple[str, float, float]:
     if not isinstance(environment, str) or not environment.strip():
@@ -296,8 +292,8 @@ class LabSeries:
         object.__setattr__(self, "environment", environment)
         object.__setattr__(self, "distance_m", distance)
         object.__setattr__(self, "angle_deg", angle)
-        object.__setattr__(self, "lengths_mm", _readonly(lengths))
-        object.__setattr__(self, "labs", _readonly(labs))
+        object.__setattr__(self, "lengths_mm", readonly_array(lengths))
+        object.__setattr__(self, "labs", readonly_array(labs))
 
     @property
     def key(self) -> tuple[str, float, float]:
@@ -360,7 +356,7 @@ class ChartMeasurement:
         object.__setattr__(self, "distance_m", distance)
         object.__setattr__(self, "angle_deg", angle)
         object.__setattr__(self, "patch_ids", patch_ids)
-        object.__setattr__(self, "rgb", _readonly(rgb))
+        object.__setattr__(self, "rgb", readonly_array(rgb))
 
     @property
     def key(self) -> tuple[str, float, float]:
@@ -1578,7 +1574,7 @@ class LutTable:
         for name, array in arrays.items():
             if not np.all(np.isfinite(array)):
                 raise InputError(f"{name}: every value must be finite (no NaN or inf)")
-            object.__setattr__(self, name, _readonly(array))
+            object.__setattr__(self, name, readonly_array(array))
         object.__setattr__(self, "environment", environment)
         object.__setattr__(self, "distance_m", distance)
         object.__setattr__(self, "angle_deg", angle)

@@ -22,6 +22,7 @@ from typing import Any, Mapping, Sequence
 from grasspixel.errors import ConfigError, InputError
 
 __all__ = [
+    "readonly_array",
     "fail",
     "check_keys",
     "number",
@@ -317,3 +318,20 @@ def string(key: str, value: Any, choices: Sequence[str] | None = None) -> str:
     if choices is not None and value not in choices:
         raise fail(key, value, "one of " + ", ".join(repr(c) for c in choices))
     return value
+
+
+def readonly_array(array: Any, dtype: Any = None) -> Any:
+    """A read-only copy of ``array`` as a numpy array of ``dtype`` (default float64): the arrays of a
+    result or a table cannot be changed behind the object that validated them.
+
+    Examples
+    --------
+    >>> values = readonly_array([1, 2])
+    >>> values.dtype.name, values.flags.writeable
+    ('float64', False)
+    """
+    import numpy as np  # here, not at the top: the command line's parser imports this module
+
+    copy = np.array(array, dtype=np.float64 if dtype is None else dtype, copy=True)
+    copy.setflags(write=False)
+    return copy

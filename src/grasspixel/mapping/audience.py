@@ -33,17 +33,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.color import delta_e00
 from grasspixel.errors import InputError
+from grasspixel.validation import readonly_array
 from grasspixel.mapping.lut import (LinearControlLut, candidate_colours, candidate_lengths, linear_control_lut,
                                     linearity_r_squared, monotone_choice)
 from grasspixel.mapping.scale import TOLERANCE_DE00
 
 __all__ = ["SeatFit", "AudienceLut", "audience_lut"]
 
-
-def _readonly(array: ArrayLike, dtype: type = np.float64) -> NDArray:
-    array = np.array(array, dtype=dtype, copy=True)
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,8 +128,8 @@ def _seat_fit(own: LinearControlLut, colours: NDArray[np.float64], chosen: NDArr
     error = delta_e00(predicted, own.target_labs)
     from_g0 = delta_e00(own.measured_labs[0], predicted)
     worst = int(np.argmax(error))
-    return SeatFit(own=own, shared_predicted_labs=_readonly(predicted), shared_delta_e_target=_readonly(error),
-                   shared_delta_e_from_g0=_readonly(from_g0), shared_r_squared=linearity_r_squared(from_g0),
+    return SeatFit(own=own, shared_predicted_labs=readonly_array(predicted), shared_delta_e_target=readonly_array(error),
+                   shared_delta_e_from_g0=readonly_array(from_g0), shared_r_squared=linearity_r_squared(from_g0),
                    shared_max_delta_e=float(error[worst]), shared_max_delta_e_level=worst)
 
 
@@ -197,7 +193,7 @@ def audience_lut(lengths_mm: ArrayLike, seat_labs: ArrayLike, bits: int = 8, ste
     level = int(np.argmax(worst_delta_e))
     return AudienceLut(
         bits=first.bits, levels=first.levels, tolerance=first.tolerance, step_mm=first.step_mm,
-        lengths_mm=_readonly(candidates[chosen]), seats=seats, worst_delta_e=_readonly(worst_delta_e),
-        worst_seat=_readonly(worst_seat, np.intp), max_delta_e=float(worst_delta_e[level]), max_delta_e_level=level,
+        lengths_mm=readonly_array(candidates[chosen]), seats=seats, worst_delta_e=readonly_array(worst_delta_e),
+        worst_seat=readonly_array(worst_seat, np.intp), max_delta_e=float(worst_delta_e[level]), max_delta_e_level=level,
         max_delta_e_seat=int(worst_seat[level]), unreachable_levels=tuple(int(g) for g in unreachable),
         max_monotone_excess_de00=float(excess[unreachable].max()) if unreachable.size else 0.0)

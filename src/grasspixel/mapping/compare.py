@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.color import delta_e00
 from grasspixel.errors import InputError
+from grasspixel.validation import readonly_array
 from grasspixel.mapping.scale import ColorScaleMapping
 
 __all__ = [
@@ -36,11 +37,6 @@ __all__ = [
 #: Two lengths closer than this (mm) are the same length (absorbs decimal spelling in files).
 LENGTH_MATCH_MM = 1e-9
 
-
-def _readonly(array: ArrayLike) -> NDArray[np.float64]:
-    array = np.array(array, dtype=np.float64, copy=True)
-    array.setflags(write=False)
-    return array
 
 
 def _labs(values: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -138,8 +134,8 @@ def compare_series(
     delta_e = delta_e00(cg, real)
     worst = int(np.argmax(delta_e))
     return SeriesComparison(
-        delta_e=_readonly(delta_e),
-        lengths_mm=None if lengths is None else _readonly(lengths),
+        delta_e=readonly_array(delta_e),
+        lengths_mm=None if lengths is None else readonly_array(lengths),
         mean_delta_e=float(np.mean(delta_e)),
         max_delta_e=float(delta_e[worst]),
         max_length_mm=None if lengths is None else float(lengths[worst]),

@@ -54,6 +54,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.color import delta_e00
 from grasspixel.errors import InputError, NotMonotoneError
+from grasspixel.validation import readonly_array
 from grasspixel.mapping.scale import TOLERANCE_DE00, check_series, solve_references
 
 __all__ = ["LinearControlLut", "linear_control_lut", "check_bits", "check_step", "candidate_lengths",
@@ -88,11 +89,6 @@ MAX_STEP_POSITIONS = 16385
 # Levels per block when dE00 to the targets is computed for many levels at once (bounds memory).
 _BLOCK_LEVELS = 32
 
-
-def _readonly(array: ArrayLike, dtype: type = np.float64) -> NDArray:
-    array = np.array(array, dtype=dtype, copy=True)
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True, eq=False)
@@ -422,9 +418,9 @@ def linear_control_lut(lengths_mm: ArrayLike, labs: ArrayLike, bits: int = 8, st
     from_g0 = delta_e00(measured[0], predicted)
     worst = int(np.argmax(error))
     return LinearControlLut(
-        bits=bits, levels=levels, tolerance=tolerance, step_mm=step, measured_lengths_mm=_readonly(lengths),
-        measured_labs=_readonly(measured), lengths_mm=_readonly(candidates[chosen]), target_labs=_readonly(targets),
-        predicted_labs=_readonly(predicted), delta_e_target=_readonly(error), delta_e_from_g0=_readonly(from_g0),
+        bits=bits, levels=levels, tolerance=tolerance, step_mm=step, measured_lengths_mm=readonly_array(lengths),
+        measured_labs=readonly_array(measured), lengths_mm=readonly_array(candidates[chosen]), target_labs=readonly_array(targets),
+        predicted_labs=readonly_array(predicted), delta_e_target=readonly_array(error), delta_e_from_g0=readonly_array(from_g0),
         delta_e_ends=delta_e_ends, r_squared=linearity_r_squared(from_g0), max_delta_e=float(error[worst]),
         max_delta_e_level=worst, distinguishable_levels=_distinguishable(predicted, tolerance),
         unreachable_levels=tuple(int(g) for g in unreachable),

@@ -52,6 +52,7 @@ from scipy.optimize import brentq
 
 from grasspixel.color import delta_e00
 from grasspixel.errors import InputError
+from grasspixel.validation import readonly_array
 
 __all__ = ["ColorScaleMapping", "color_scale_mapping", "check_series", "solve_references", "TOLERANCE_DE00",
            "PROFILE_SAMPLES", "MAX_LISTED_PROBLEMS"]
@@ -71,11 +72,6 @@ MAX_LISTED_PROBLEMS = 20
 # Relative residual of Eq. 4 above which the root finder has landed on a discontinuity.
 _RESIDUAL_LIMIT = 1e-9
 
-
-def _readonly(array: ArrayLike) -> NDArray[np.float64]:
-    array = np.array(array, dtype=np.float64, copy=True)
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True, eq=False)
@@ -375,9 +371,9 @@ def color_scale_mapping(
     problems = overlaps + empty + problems
 
     return ColorScaleMapping(
-        lengths_mm=_readonly(lengths), labs=_readonly(labs_array), levels=levels, tolerance=tolerance,
-        references=_readonly(references), reference_t=_readonly(positions), delta_e=_readonly(delta_e),
-        reference_delta_e=_readonly(reference_delta_e), candidates=tuple(candidates),
+        lengths_mm=readonly_array(lengths), labs=readonly_array(labs_array), levels=levels, tolerance=tolerance,
+        references=readonly_array(references), reference_t=readonly_array(positions), delta_e=readonly_array(delta_e),
+        reference_delta_e=readonly_array(reference_delta_e), candidates=tuple(candidates),
         best_lengths=tuple(best_lengths), best_delta_e=tuple(best_delta_e), delta_e_ends=delta_e_ends,
         segment_monotone=monotone, feasible=not problems, problems=tuple(problems),
     )
