@@ -9,7 +9,8 @@ Public API:
   :func:`classroom`, :func:`park`, :func:`uniform`, :func:`environment_from_name`.
 * The chart card: :class:`ChartPlacement`, :func:`chart_board`.
 * :func:`build_scene` / :func:`build_chart_scene` -> :class:`SceneDescription` with windows,
-  ``to_mitsuba()`` and ``describe()``.
+  ``to_mitsuba()`` and ``describe()``; :func:`display_instances` and :func:`build_display_scene`: a
+  display of M x N pixels in one scene, its meshes instanced (:class:`PixelInstances`).
 
 Building Mitsuba dictionaries needs a Mitsuba variant set first
 (:func:`grasspixel.render.select_variant`); everything else is plain numpy.
@@ -29,6 +30,13 @@ if TYPE_CHECKING:  # imported on first use (grasspixel._lazy): the CLI builds it
         mesh_to_mitsuba,
     )
     from grasspixel.scene._mitsuba import SceneFrame
+    from grasspixel.scene.display import (
+        PixelInstances,
+        PixelPlacement,
+        build_display_scene,
+        display_design,
+        display_instances,
+    )
     from grasspixel.scene.camera import PAPER_ANGLES_DEG, PAPER_DISTANCES_M, PAPER_VIEWPOINTS, Camera, Viewpoint
     from grasspixel.scene.chart import ChartBoard, ChartPlacement, chart_board
     from grasspixel.scene.lighting import (
@@ -86,6 +94,11 @@ __all__ = [
     "build_chart_scene",
     "mesh_to_mitsuba",
     "SceneFrame",
+    "PixelInstances",
+    "PixelPlacement",
+    "display_design",
+    "display_instances",
+    "build_display_scene",
 ]
 
 __getattr__, __dir__ = lazy_exports(__name__, __file__)

@@ -39,6 +39,7 @@ import hashlib
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -132,6 +133,11 @@ class SceneDescription:
         World height of the foundation top.
     exposure
         Factor applied to every emitter (see the module docstring).
+    instances
+        A display's pixels (:class:`grasspixel.scene.display.PixelInstances`, built by
+        :func:`grasspixel.scene.display.build_display_scene`; ``geometry`` is then None and
+        ``pixel_window_px`` bounds every pixel's top); None: a single pixel (or a chart) scene, whose
+        description and cache key are what they were before displays existed.
     pixel_window_px, chart_window_px, chart_patch_boxes_px
         Full-frame windows ``(x0, y0, x1, y1)``: the bounding box of the projected foundation top,
         the bounding box of the projected card, and one box per patch, shape (24, 4) int: the
@@ -151,6 +157,7 @@ class SceneDescription:
     chart: ChartBoard | None
     pixel_top_height_m: float
     exposure: float
+    instances: Any = None
     pixel_window_px: Window | None = field(init=False)
     chart_window_px: Window | None = field(init=False)
     chart_patch_boxes_px: NDArray[np.int64] | None = field(init=False)
@@ -168,8 +175,10 @@ class SceneDescription:
         target = self.target_m
         pixel_window = None
         if self.design is not None:
-            pixel_window = bounding_window(self.camera.project(self.foundation_top_corners_m(), self.viewpoint, target),
-                                           self.camera, "pixel top")
+            corners = self.foundation_top_corners_m() if self.instances is None else np.concatenate(
+                [self.instances.top_corners_m(p, self.pixel_top_height_m) for p in self.instances.placements])
+            pixel_window = bounding_window(self.camera.project(corners, self.viewpoint, target), self.camera,
+                                           "pixel top")
         object.__setattr__(self, "pixel_window_px", pixel_window)
         chart_window, boxes = None, None
         if self.chart is not None:
@@ -195,7 +204,7 @@ class SceneDescription:
 
     @property
     def has_pixel(self) -> bool:
-        return self.geometry is not None
+        return self.geometry is not None or self.instances is not None
 
     @property
     def chart_patch_quads_px(self) -> NDArray[np.float64] | None:
@@ -272,6 +281,8 @@ class SceneDescription:
             shape_id = PIXEL_SHAPE_IDS[part]
             part_dict = self.materials.part_to_mitsuba(part, scene_unit_m=frame.unit_m)
             scene[shape_id] = mesh_to_mitsuba(shape_id, frame.points(vertices), faces, part_dict)
+        if self.instances is not None:
+            scene.update(self.instances.to_mitsuba(self.materials, frame, self.pixel_top_height_m))
         return scene
 
     def material_parameters(self, materials: GrassMaterials | None = None) -> dict[str, list[float]]:
@@ -288,6 +299,8 @@ class SceneDescription:
             )
         if not self.has_pixel:
             return {}
+        if self.instances is not None:
+            return self.instances.material_parameters(materials)
         return materials.parameter_values({p: PIXEL_SHAPE_IDS[p] for p in ("yellow", "green")})
 
     def with_materials(self, materials: GrassMaterials) -> "SceneDescription":
@@ -306,7 +319,7 @@ class SceneDescription:
         """The chart-only scene of this view (no pixel): one chart render per viewpoint/environment."""
         if self.chart is None:
             raise InputError("chart: this scene has no chart")
-        return dataclasses.replace(self, design=None, green_length_mm=None, geometry=None)
+        return dataclasses.replace(self, design=None, green_length_mm=None, geometry=None, instances=None)
 
     # --- description ---------------------------------------------------------------------------
     def mesh_sha256(self) -> str | None:
@@ -316,6 +329,8 @@ class SceneDescription:
 
     @cached_property
     def _mesh_sha256(self) -> str | None:
+        if self.instances is not None:
+            return self.instances.digest
         if self.geometry is None:
             return None
         digest = hashlib.sha256()
@@ -342,7 +357,13 @@ class SceneDescription:
             "pixel_top_height_m": self.pixel_top_height_m,
             "exposure": self.exposure,
         }
-        if self.has_pixel:
+        if self.instances is not None:
+            description["kind"] = "display"
+            description["design"] = {k: _json_value(v) for k, v in dataclasses.asdict(self.design).items()}
+            description["display"] = self.instances.describe()
+            description["mesh_sha256"] = self.mesh_sha256()
+            description["materials"] = self.materials.describe()
+        elif self.has_pixel:
             description["design"] = {k: _json_value(v) for k, v in dataclasses.asdict(self.design).items()}
             description["green_length_mm"] = self.green_length_mm
             description["mesh_sha256"] = self.mesh_sha256()
