@@ -420,6 +420,31 @@ def _mesh_object(name: str, vertices: NDArray[np.float64], faces: NDArray[np.int
     return obj
 
 
+def _display_pixels(scene: Any, frame: Any, static: dict) -> None:
+    """A display's pixels as linked duplicates: one mesh datablock per distinct part mesh
+    (:attr:`grasspixel.scene.display.PixelInstances.part_meshes`), one object per pixel and part
+    sharing it, moved to the pixel's place. Cycles builds each shared mesh's BVH once and instances it."""
+    bpy = _bpy()
+    from mathutils import Matrix  # bpy's own math module
+
+    instances = scene.instances
+    grass = {part: _diffuse_material(f"pixel_{part}_placeholder", [0.5] * 3) for part in ("yellow", "green")}
+    datablocks = {}
+    for group, (part, mesh) in instances.part_meshes.items():
+        vertices = frame.points(np.asarray(mesh.vertices, dtype=np.float64) * 1e-3 + [0.0, 0.0, scene.pixel_top_height_m])
+        obj = _mesh_object(group, vertices, mesh.faces, static.get(part) or grass[part])
+        datablocks[group] = obj.data
+        bpy.context.scene.collection.objects.unlink(obj)  # the datablock stays; the pixels' objects show it
+        bpy.data.objects.remove(obj)
+    for index, placement in enumerate(instances.placements):
+        matrix = np.eye(4)
+        matrix[:2, 3] = np.asarray(placement.offset_m) / frame.unit_m
+        for part, group in instances.pixel_groups[placement.mesh].items():
+            obj = bpy.data.objects.new(f"pixel_{index}_{part}", datablocks[group])
+            obj.matrix_world = Matrix(matrix.tolist())
+            bpy.context.scene.collection.objects.link(obj)
+
+
 def _rectangle(name: str, to_world: NDArray[np.float64], material):
     """Mitsuba's ``rectangle`` ([-1, 1]^2 in local x, y, normal +z) with the given 4 x 4 to_world."""
     corners = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [1, 1, 0, 1], [-1, 1, 0, 1]], dtype=np.float64)
@@ -762,14 +787,12 @@ class CyclesRenderer:
         if scene.chart is not None:
             _chart(scene.chart, frame)
         materials = scene.materials
+        static = {"pin": _pin_material(materials.pin_reflectance), "frame": _frame_material(materials.frame_alpha)}
         for part, (vertices, faces) in scene.pixel_parts_m().items():
-            if part == "pin":
-                material = _pin_material(materials.pin_reflectance)
-            elif part == "frame":
-                material = _frame_material(materials.frame_alpha)
-            else:
-                material = _diffuse_material(f"pixel_{part}_placeholder", [0.5] * 3)
+            material = static.get(part) or _diffuse_material(f"pixel_{part}_placeholder", [0.5] * 3)
             _mesh_object(f"pixel_{part}", frame.points(vertices), faces, material)
+        if getattr(scene, "instances", None) is not None:
+            _display_pixels(scene, frame, static)
         self._token = f"{id(self):x}-{time.time_ns():x}"
         bscene[_BUILD_PROPERTY] = self._token
         self._materials = None
@@ -778,10 +801,13 @@ class CyclesRenderer:
     def _set_grass_materials(self, scene: Any) -> None:
         bpy = _bpy()
         for part in ("yellow", "green"):
-            obj = bpy.data.objects.get(f"pixel_{part}")
-            if obj is None:
+            # the single pixel's mesh, or a display's distinct meshes of the part (_display_pixels)
+            meshes = [m for m in bpy.data.meshes if m.name == f"pixel_{part}" or m.name.startswith(f"display_{part}_")]
+            if not meshes:
                 continue
-            old = obj.data.materials[0]
-            spec = grass_material_spec(scene.materials, part, self.reading)
-            obj.data.materials[0] = _grass_material(f"pixel_{part}", spec)
-            bpy.data.materials.remove(old)
+            old = {m.materials[0].name for m in meshes}
+            material = _grass_material(f"pixel_{part}", grass_material_spec(scene.materials, part, self.reading))
+            for mesh in meshes:
+                mesh.materials[0] = material
+            for name in old:
+                bpy.data.materials.remove(bpy.data.materials[name])
