@@ -15,6 +15,8 @@ when first used, so that ``import grasspixel`` stays cheap (no numpy, no Mitsuba
   the calibration package, and calling it calls its :func:`~grasspixel.calibrate.calibrate`);
 - :func:`color_scale_mapping`, :func:`compare_series`, :func:`compare_mappings`: Eq. 4, Table 3 and
   Section 5.3.2; :func:`linear_control_lut`: the N-bit linear control table of a display (issue 26);
+- :func:`render_display`: a display of M x N pixels showing images, rendered and measured pixel by
+  pixel (:mod:`grasspixel.display`, issue 26);
 - :func:`run_experiment`: the whole Section 5 for an experiment (:mod:`grasspixel.experiment`).
 
 Examples
@@ -67,6 +69,9 @@ _PUBLIC: dict[str, tuple[str, str | None]] = {
     "compare_mappings": ("grasspixel.mapping.compare", "compare_mappings"),
     "SeriesComparison": ("grasspixel.mapping.compare", "SeriesComparison"),
     "MappingComparison": ("grasspixel.mapping.compare", "MappingComparison"),
+    # display
+    "render_display": ("grasspixel.display.render", "render_display"),
+    "DisplaySpec": ("grasspixel.display.render", "DisplaySpec"),
     # experiment
     "run_experiment": ("grasspixel.experiment.runner", "run_experiment"),
     "RunSummary": ("grasspixel.experiment.records", "RunSummary"),

@@ -54,6 +54,13 @@ One table is written from the control tables of a display (``lut``, issue 26):
   read back by :func:`read_lut_table` (a display controller's input); its JSON companion
   ``lut.json`` (:func:`lut_document`) holds each table's summary (keys in ``docs/display.md``).
 
+Two tables are written by a display showing an image (``display``, issue 26), one row per pixel:
+
+- ``lengths.csv`` (:data:`LENGTHS_COLUMNS`), from :class:`PixelLength`: the length a display
+  controller sets for each pixel; read back by :func:`read_lengths_table`;
+- ``pixels.csv`` (:data:`DISPLAY_PIXEL_COLUMNS`), from :class:`DisplayPixel`: each pixel's Lab
+  measured in the render against its level's target (:func:`display_pixels_text`).
+
 Their JSON companions (``mapping.json``, ``comparison.json``, ``chart_check.json``) are built here too
 (:func:`mapping_document`, :func:`comparison_document`, :func:`chart_check_document`); their keys
 are listed in ``docs/mapping.md``. This module only reads the mapping results' attributes, so it
@@ -118,6 +125,14 @@ __all__ = [
     "write_lut_table",
     "read_lut_table",
     "lut_document",
+    "LENGTHS_COLUMNS",
+    "DISPLAY_PIXEL_COLUMNS",
+    "PixelLength",
+    "lengths_table_text",
+    "write_lengths_table",
+    "read_lengths_table",
+    "DisplayPixel",
+    "display_pixels_text",
     "SENSITIVITY_COLUMNS",
     "SENSITIVITY_STATISTICS",
     "SensitivityRow",
@@ -1344,6 +1359,136 @@ def lut_document(tables: Sequence[LutTable], lab_table: str, version: str) -> di
                          "LutTable.from_lut")
     return {"grasspixel_version": version, "lab_table": lab_table,
             "luts": [{**_viewpoint_dict(*t.key), **t.summary} for t in tables]}
+
+
+# --------------------------------------------------------------------------------------------------
+# lengths.csv and pixels.csv: a display showing an image (issue 26)
+
+#: Columns of ``lengths.csv``: one row per display pixel, row-major.
+LENGTHS_COLUMNS = ("row", "col", "gray", "length_mm")
+#: Columns of ``pixels.csv``: one row per display pixel, row-major.
+DISPLAY_PIXEL_COLUMNS = ("row", "col", "gray", "level", "length_mm", "L", "a", "b", "target_L", "target_a",
+                         "target_b", "delta_e00")
+
+
+@dataclass(frozen=True)
+class PixelLength:
+    """One row of ``lengths.csv``: a display pixel (``row`` 0 is the image's top row, ``col`` 0 its
+    left column), the gray code it shows and the green-grass length a controller sets for it.
+
+    Examples
+    --------
+    >>> PixelLength(0, 1, 255, 15.0)
+    PixelLength(row=0, col=1, gray=255, length_mm=15.0)
+    """
+
+    row: int
+    col: int
+    gray: int
+    length_mm: float
+
+    def __post_init__(self) -> None:
+        from grasspixel.validation import check_quantity
+
+        for name in ("row", "col", "gray"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise InputError(f"{name}: {value!r} must be a whole number >= 0")
+            object.__setattr__(self, name, int(value))
+        object.__setattr__(self, "length_mm", check_quantity("length_mm", "length_mm", self.length_mm))
+
+
+def _check_grid(pixels: Sequence[Any], what: str) -> list:
+    """The pixels, checked to cover a whole rows x cols grid once each, sorted row-major."""
+    pixels = sorted(pixels, key=lambda p: (p.row, p.col))
+    if not pixels:
+        raise InputError(f"{what}: no pixels")
+    rows, cols = pixels[-1].row + 1, max(p.col for p in pixels) + 1
+    cells = [(p.row, p.col) for p in pixels]
+    if cells != [(r, c) for r in range(rows) for c in range(cols)]:
+        seen = set()
+        repeated = next((cell for cell in cells if cell in seen or seen.add(cell)), None)
+        problem = f"pixel {repeated} appears twice" if repeated else "some (row, col) of the grid are missing"
+        raise InputError(f"{what}: {problem}; expected every pixel of a {cols} x {rows} display once")
+    return pixels
+
+
+def lengths_table_text(pixels: Iterable[PixelLength]) -> str:
+    """``lengths.csv`` (:data:`LENGTHS_COLUMNS`): one row per pixel, row-major, lengths exact.
+
+    Examples
+    --------
+    >>> print(lengths_table_text([PixelLength(0, 0, 0, 0.0), PixelLength(0, 1, 255, 15.0)]), end="")
+    row,col,gray,length_mm
+    0,0,0,0.0
+    0,1,255,15.0
+    """
+    rows = [[p.row, p.col, p.gray, _number_cell(p.length_mm)] for p in _check_grid(list(pixels), "lengths_table_text")]
+    return _csv_text(LENGTHS_COLUMNS, rows)
+
+
+def write_lengths_table(path: str | os.PathLike, pixels: Iterable[PixelLength]) -> Path:
+    """Write ``lengths.csv`` (:func:`lengths_table_text`) atomically; returns ``path``."""
+    return write_text(path, lengths_table_text(pixels))
+
+
+def _whole(path: Path, row: _Row, column: str) -> int:
+    value = _number(path, row, column, low=0.0, allowed="a whole number >= 0")
+    if value != int(value):
+        raise DataFileError(f"{path}: row {row.line}, column {column}: {row.values[column]} is not a whole number")
+    return int(value)
+
+
+def read_lengths_table(path: str | os.PathLike) -> list[PixelLength]:
+    """Read ``lengths.csv`` (a display controller's input): every cell checked (whole row, col and
+    gray >= 0, the length rule), every pixel of a rows x cols grid once; row-major.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "lengths.csv"
+    >>> pixels = [PixelLength(0, 0, 0, 0.0), PixelLength(0, 1, 255, 15.0)]
+    >>> _ = write_lengths_table(p, pixels)
+    >>> read_lengths_table(p) == pixels
+    True
+    """
+    path = Path(path)
+    pixels = [PixelLength(_whole(path, row, "row"), _whole(path, row, "col"), _whole(path, row, "gray"),
+                          _ruled(path, row, "length_mm", "length_mm")) for row in _read_rows(path, LENGTHS_COLUMNS)]
+    try:
+        return _check_grid(pixels, str(path))
+    except InputError as error:
+        raise DataFileError(str(error)) from None
+
+
+@dataclass(frozen=True)
+class DisplayPixel:
+    """One row of ``pixels.csv``: a display pixel, its gray code, level, rendered length, the Lab
+    measured in the render, the table's target Lab of its level and dE00 between them."""
+
+    row: int
+    col: int
+    gray: int
+    level: int
+    length_mm: float
+    lab: tuple[float, float, float]
+    target_lab: tuple[float, float, float]
+    delta_e00: float
+
+
+def display_pixels_text(pixels: Iterable[DisplayPixel]) -> str:
+    """``pixels.csv`` (:data:`DISPLAY_PIXEL_COLUMNS`): one row per pixel, row-major, floats exact.
+
+    Examples
+    --------
+    >>> print(display_pixels_text([DisplayPixel(0, 0, 255, 255, 15.0, (40, -20, 30), (41, -20, 30), 0.8)]), end="")
+    row,col,gray,level,length_mm,L,a,b,target_L,target_a,target_b,delta_e00
+    0,0,255,255,15.0,40.0,-20.0,30.0,41.0,-20.0,30.0,0.8
+    """
+    rows = [[p.row, p.col, int(p.gray), int(p.level), _number_cell(p.length_mm), *(_number_cell(v) for v in p.lab),
+             *(_number_cell(v) for v in p.target_lab), _number_cell(p.delta_e00)]
+            for p in _check_grid(list(pixels), "display_pixels_text")]
+    return _csv_text(DISPLAY_PIXEL_COLUMNS, rows)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -39,8 +39,9 @@ from numpy.typing import ArrayLike, NDArray
 from grasspixel.errors import InputError
 from grasspixel.pixel import GrassPixelDesign, PixelGeometry, build_pixel
 
-__all__ = ["DISPLAY_MIN_POST_MM", "PixelPlacement", "PixelInstances", "display_design", "display_instances",
-           "build_display_scene", "mesh_key"]
+__all__ = ["DISPLAY_MIN_POST_MM", "PixelPlacement", "PixelInstances", "display_design", "pixel_offsets_m",
+           "top_corners_m", "extent_corners_m", "check_display_room", "display_instances", "build_display_scene",
+           "mesh_key"]
 
 #: Thinnest post (frame profile) of a display cell, mm: a pitch below the design's frame width
 #: narrows the posts and the top plate to fit between two foundations, down to a 1 mm aluminium wall
@@ -99,6 +100,30 @@ class PixelPlacement:
     col: int
     mesh: str
     offset_m: tuple[float, float]
+
+
+def top_corners_m(design: GrassPixelDesign, offset_m: ArrayLike, top_height_m: float) -> NDArray[np.float64]:
+    """The four world corners (4, 3) of the foundation top of a pixel at ``offset_m`` (x, y), in order (m)."""
+    hx, hy = design.foundation_width_mm / 2e3, design.foundation_depth_mm / 2e3
+    x, y = (float(v) for v in np.asarray(offset_m).reshape(2))
+    return np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]]) + [x, y, top_height_m]
+
+
+def extent_corners_m(design: GrassPixelDesign, rows: int, cols: int, pitch_mm: float,
+                     top_height_m: float) -> NDArray[np.float64]:
+    """The eight world corners (8, 3) of the box over a display's plate, up to its tallest grass (m)."""
+    half_x, half_y = rows * float(pitch_mm) / 2e3, cols * float(pitch_mm) / 2e3
+    height = max(design.yellow_height_mm, design.max_green_length_mm) * 1e-3
+    return np.array([[sx * half_x, sy * half_y, top_height_m + z] for z in (0.0, height)
+                     for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+
+
+def check_display_room(corners_m: ArrayLike, environment: Any) -> None:
+    """An InputError when a corner of the display's box lies outside the environment's room."""
+    for corner in np.asarray(corners_m, dtype=np.float64).reshape(-1, 3):
+        if not environment.contains(corner):
+            raise InputError(f"display: its corner at {np.round(corner, 3).tolist()} m is outside the room of "
+                             f"environment {environment.name!r}; use fewer pixels or a smaller pitch")
 
 
 def _digest(mesh: Any) -> str:
@@ -163,17 +188,11 @@ class PixelInstances:
 
     def top_corners_m(self, placement: PixelPlacement, top_height_m: float) -> NDArray[np.float64]:
         """The four world corners (4, 3) of a pixel's foundation top, in order around it (m)."""
-        design = self.design
-        hx, hy = design.foundation_width_mm / 2e3, design.foundation_depth_mm / 2e3
-        x, y = placement.offset_m
-        return np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]]) + [x, y, top_height_m]
+        return top_corners_m(self.design, placement.offset_m, top_height_m)
 
     def extent_corners_m(self, top_height_m: float) -> NDArray[np.float64]:
         """The eight world corners (8, 3) of the box over the display's plate, up to the tallest grass."""
-        half_x, half_y = self.rows * self.pitch_mm / 2e3, self.cols * self.pitch_mm / 2e3
-        height = max(self.design.yellow_height_mm, self.design.max_green_length_mm) * 1e-3
-        return np.array([[sx * half_x, sy * half_y, top_height_m + z] for z in (0.0, height)
-                         for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+        return extent_corners_m(self.design, self.rows, self.cols, self.pitch_mm, top_height_m)
 
     @cached_property
     def digest(self) -> str:
@@ -227,6 +246,19 @@ class PixelInstances:
         return values
 
 
+def pixel_offsets_m(rows: int, cols: int, pitch_mm: float) -> NDArray[np.float64]:
+    """World (x, y) of each pixel's foundation-top centre from the display's centre, (rows, cols, 2) m
+    (the layout of the module docstring).
+
+    Examples
+    --------
+    >>> pixel_offsets_m(1, 2, 100.0).tolist()
+    [[[0.0, -0.05], [0.0, 0.05]]]
+    """
+    row, col = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    return np.stack([(row - (rows - 1) / 2.0), (col - (cols - 1) / 2.0)], axis=-1) * float(pitch_mm) * 1e-3
+
+
 def display_instances(design: GrassPixelDesign, lengths_mm: ArrayLike, seeds: ArrayLike,
                       pitch_mm: float) -> PixelInstances:
     """The :class:`PixelInstances` of a display: ``lengths_mm`` and ``seeds`` are (rows, cols) arrays
@@ -239,6 +271,7 @@ def display_instances(design: GrassPixelDesign, lengths_mm: ArrayLike, seeds: Ar
                          f"{lengths.shape} and {seed_grid.shape}")
     cell = display_design(design, pitch_mm)
     rows, cols = lengths.shape
+    offsets = pixel_offsets_m(rows, cols, pitch_mm)
     geometries: dict[str, PixelGeometry] = {}
     placements = []
     for row in range(rows):
@@ -247,8 +280,7 @@ def display_instances(design: GrassPixelDesign, lengths_mm: ArrayLike, seeds: Ar
             key = mesh_key(length, seed)
             if key not in geometries:
                 geometries[key] = build_pixel(dataclasses.replace(cell, seed=seed), length)
-            offset = ((row - (rows - 1) / 2.0) * pitch_mm * 1e-3, (col - (cols - 1) / 2.0) * pitch_mm * 1e-3)
-            placements.append(PixelPlacement(row, col, key, offset))
+            placements.append(PixelPlacement(row, col, key, (float(offsets[row, col, 0]), float(offsets[row, col, 1]))))
     return PixelInstances(rows, cols, float(pitch_mm), geometries, tuple(placements))
 
 
@@ -263,10 +295,7 @@ def build_display_scene(instances: PixelInstances, viewpoint: Any, environment: 
     from grasspixel.scene.materials import GrassMaterials
 
     exposure_value = _check_common(environment, pixel_top_height_m, exposure)
-    for corner in instances.extent_corners_m(pixel_top_height_m):
-        if not environment.contains(corner):
-            raise InputError(f"display: its corner at {np.round(corner, 3).tolist()} m is outside the room of "
-                             f"environment {environment.name!r}; use fewer pixels or a smaller pitch")
+    check_display_room(instances.extent_corners_m(pixel_top_height_m), environment)
     return SceneDescription(design=instances.design, green_length_mm=None, geometry=None, viewpoint=viewpoint,
                             camera=camera or Camera(), environment=environment,
                             materials=materials or GrassMaterials(), chart=None,
