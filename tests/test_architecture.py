@@ -36,6 +36,7 @@ ALLOWED = {
                     "reference"} | BASE,
     "experiment": {"color", "pixel", "scene", "render", "measure", "photos", "tables", "mapping", "calibrate",
                    "reference", "report", "uncertainty"} | BASE,
+    "display": {"color", "pixel", "scene", "render", "measure", "tables"} | BASE,
 }
 
 

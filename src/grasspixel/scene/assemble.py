@@ -383,7 +383,8 @@ def _resolve_chart(chart, pixel_top_height_m, design, placement) -> ChartBoard |
     return chart_board(chart, pixel_top_height_m, half, placement)
 
 
-def _check_common(environment: Environment, pixel_top_height_m: float, exposure: float | None) -> float:
+def check_scene_inputs(environment: Environment, pixel_top_height_m: float, exposure: float | None) -> float:
+    """The exposure of a scene in ``environment`` (its default when None), the pixel-top height and exposure checked."""
     if not (math.isfinite(pixel_top_height_m) and pixel_top_height_m >= 0):
         raise InputError(f"pixel_top_height_m: {pixel_top_height_m!r} must be a finite number >= 0")
     booth_top = getattr(environment, "pixel_top_height_m", None)
@@ -439,7 +440,7 @@ def build_scene(
     geometry
         The pixel's meshes when already built (default: built here).
     """
-    exposure_value = _check_common(environment, pixel_top_height_m, exposure)
+    exposure_value = check_scene_inputs(environment, pixel_top_height_m, exposure)
     if geometry is None:
         geometry = build_pixel(design, green_length_mm)
     elif abs(geometry.green_length_mm - green_length_mm) > 1e-9 or geometry.design != design:
@@ -470,7 +471,7 @@ def build_chart_scene(
     chart_placement: ChartPlacement | None = None,
 ) -> SceneDescription:
     """The chart-only scene (no pixel) of one view; ``design`` only sets the frame clearance."""
-    exposure_value = _check_common(environment, pixel_top_height_m, exposure)
+    exposure_value = check_scene_inputs(environment, pixel_top_height_m, exposure)
     if chart is None:
         raise InputError("chart: a chart scene needs a chart")
     return SceneDescription(

@@ -290,11 +290,11 @@ def build_display_scene(instances: PixelInstances, viewpoint: Any, environment: 
     """The scene of a display seen from one viewpoint (no chart: the measurement's chart-only scene
     of the same viewpoint serves it, see the module docstring); a
     :class:`grasspixel.scene.SceneDescription` with ``instances``."""
-    from grasspixel.scene.assemble import SceneDescription, _check_common
+    from grasspixel.scene.assemble import SceneDescription, check_scene_inputs
     from grasspixel.scene.camera import Camera
     from grasspixel.scene.materials import GrassMaterials
 
-    exposure_value = _check_common(environment, pixel_top_height_m, exposure)
+    exposure_value = check_scene_inputs(environment, pixel_top_height_m, exposure)
     check_display_room(instances.extent_corners_m(pixel_top_height_m), environment)
     return SceneDescription(design=instances.design, green_length_mm=None, geometry=None, viewpoint=viewpoint,
                             camera=camera or Camera(), environment=environment,
