@@ -40,8 +40,9 @@ def _measurement(seed: int = 0, camera=None):
     from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
     from grasspixel.scene import GrassMaterials, Viewpoint
 
-    return ViewpointMeasurement("uniform", Viewpoint(3.0, 0.0), MeasurementSettings(spp=16, seed=seed, estimator="tiff"),
-                                materials=GrassMaterials(model="thin"), camera=camera or _camera())
+    settings = MeasurementSettings(spp=16, seed=seed, estimator="tiff")
+    return ViewpointMeasurement("uniform", Viewpoint(3.0, 0.0), settings, materials=GrassMaterials(model="thin"),
+                                camera=camera or _camera())
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +95,8 @@ def test_each_pixel_is_measured_in_the_crop_a_single_pixel_would_have(rendered):
 
 def _display_scene(lengths, seeds=((0, 0), (0, 0))):
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.scene import GrassMaterials, Viewpoint, build_display_scene, display_instances, environment_from_name
+    from grasspixel.scene import (GrassMaterials, Viewpoint, build_display_scene, display_instances,
+                                  environment_from_name)
 
     instances = display_instances(GrassPixelDesign(), lengths, seeds, 110.0)
     return build_display_scene(instances, Viewpoint(3.0, 0.0), environment_from_name("uniform"),
@@ -114,7 +116,8 @@ def test_mitsuba_holds_each_distinct_part_mesh_once(mitsuba):
     one = build_pixel(GrassPixelDesign(), 0.0).parts
     longest = build_pixel(GrassPixelDesign(), 15.0).parts
     # one pixel, plus the green grass and the pin of the second length: not four pixels
-    expected = sum(len(m.vertices) for m in one.values()) + len(longest["green"].vertices) + len(longest["pin"].vertices)
+    expected = (sum(len(m.vertices) for m in one.values()) + len(longest["green"].vertices)
+                + len(longest["pin"].vertices))
     assert held == expected == scene.instances.vertex_count()
     assert held < 0.6 * 4 * sum(len(m.vertices) for m in one.values())
     # the scene's own shapes are the instances: a pixel's four parts, four pixels, none a mesh
@@ -133,7 +136,8 @@ def test_materials_reach_every_instanced_grass(mitsuba):
     from grasspixel.scene import GrassMaterials
 
     scene = _display_scene([[0.0, 15.0], [15.0, 0.0]])
-    values = scene.with_materials(GrassMaterials(model="thin", green_scattering_color=(0.1, 0.9, 0.1))).material_parameters()
+    other = GrassMaterials(model="thin", green_scattering_color=(0.1, 0.9, 0.1))
+    values = scene.with_materials(other).material_parameters()
     groups = {key.split(".")[0] for key in values}
     assert groups == {g for g, (part, _) in scene.instances.part_meshes.items() if part in ("yellow", "green")}
 
@@ -272,7 +276,8 @@ def test_the_command_module_imports_no_heavy_module():
     # numpy comes with the options shared with render and sweep (grasspixel.commands.render), as there
     code = ("import sys, grasspixel.commands.display; "
             "print([m for m in ('scipy', 'colour', 'matplotlib', 'mitsuba', 'imageio') if m in sys.modules])")
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"
 
 
 @pytest.mark.slow

@@ -5,8 +5,9 @@ The display is ``--modules`` (COLUMNSxROWS) modules of ``--module-pixels`` (COLU
 image's gray value (the rows of LUT.csv for the viewpoint of ``--environment``, ``--distance-m`` and
 ``--angle-deg``), its meshes instanced. The display is rendered as a viewer at that viewpoint sees it
 and every pixel is measured in the render, as a single pixel is measured (crop, chart correction,
-estimator), against the table's target for its level. IMAGE may be a folder of images: an animation,
-one frame each. Writes into DIR, per frame: the picture (EXR, linear ACEScg; PNG), ``lengths.csv``
+estimator: its crop rendered at the measurement's spp), against the table's target for its level.
+IMAGE may be a folder of images: an animation, one frame each. Writes into DIR, per frame: the picture
+(the display's window at ``--picture-spp``, for looking: EXR, linear ACEScg; PNG), ``lengths.csv``
 (row, col, gray, length_mm: what a display controller loads), ``pixels.csv`` (measured against
 target Lab, dE00) and ``delta_e.png`` (the dE00 map); and ``display.json``. Every input is read and
 checked before the first render. See ``docs/display.md``.
@@ -18,6 +19,7 @@ import argparse
 from pathlib import Path
 
 from grasspixel.commands._options import add_progress_option
+from grasspixel.errors import InputError
 from grasspixel.commands.render import add_sampling_arguments, add_view_arguments
 
 __all__ = ["register", "run"]
@@ -39,6 +41,9 @@ def register(subparsers) -> None:
     parser.add_argument("--length-sigma-mm", type=float, default=0.0,
                         help="standard deviation of a Gaussian error of each pixel's length, mm (default 0)")
     parser.add_argument("--variation-seed", type=int, default=0, help="seed of the length errors (default 0)")
+    parser.add_argument("--picture-spp", type=int, default=4,
+                        help="spp of the display's picture, for looking (default 4; 0: none; each pixel is measured "
+                        "in renders of its own crop at the measurement's spp)")
     add_view_arguments(parser)
     add_sampling_arguments(parser)
     parser.add_argument("--cache", default=None,
@@ -60,6 +65,8 @@ def _prepare(args: argparse.Namespace):
 
     viewpoint = check_viewpoint_args(args)
     quality = check_sampling_args(args)
+    if args.picture_spp < 0:
+        raise InputError(f"--picture-spp: {args.picture_spp!r} must be a whole number >= 0 (0: no picture)")
     materials = materials_from_args(args)
     spec = DisplaySpec(parse_grid(args.modules, "--modules"), parse_grid(args.module_pixels, "--module-pixels"),
                        args.pitch_mm, args.blade_seed_per_pixel, args.length_sigma_mm, args.variation_seed)
@@ -83,10 +90,12 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     names = frame_names(len(images))
     frames, written = [], []
-    parts = measurement.settings.part_count
-    with _progress(not args.no_progress, len(images) * parts) as advance:
+    renders = spec.rows * spec.cols * measurement.settings.part_count + (args.picture_spp > 0)
+    with _progress(not args.no_progress, len(images) * renders) as bar:
         for index, ((stem, suffix), image) in enumerate(zip(names, images)):
-            frame = render_display([image], lut, spec, measurement, on_part=advance, start_frame=index)[0]
+            bar.frame(f"{stem} ({index + 1} of {len(images)})")
+            frame = render_display([image], lut, spec, measurement, on_part=bar.advance, start_frame=index,
+                                   picture_spp=args.picture_spp)[0]
             written += write_frame(out, frame, stem, suffix)
             frames.append((stem, frame))
             print(_summary_line(stem, frame), flush=True)
@@ -96,21 +105,36 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Bar:
+    """A rich progress bar of the frames' renders (a part each), its text naming the frame; or nothing."""
+
+    def __init__(self, progress=None, total: int = 0) -> None:
+        self.progress = progress
+        self.task = progress.add_task("display", total=total) if progress is not None else None
+
+    def frame(self, text: str) -> None:
+        if self.progress is not None:
+            self.progress.update(self.task, description=text)
+
+    def advance(self) -> None:
+        if self.progress is not None:
+            self.progress.advance(self.task)
+
+
 def _progress(enabled: bool, total: int):
-    """A context giving a function that advances a progress bar of the frames' renders by one."""
+    """A context giving the :class:`_Bar` of ``total`` renders (nothing shown unless ``enabled``)."""
     from contextlib import contextmanager
 
     @contextmanager
     def bar():
         if not enabled:
-            yield lambda: None
+            yield _Bar()
             return
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-        with Progress(TextColumn("display renders"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       transient=False) as progress:
-            task = progress.add_task("display", total=total)
-            yield lambda: progress.advance(task)
+            yield _Bar(progress, total)
 
     return bar()
 
@@ -143,7 +167,8 @@ def _write_record(out: Path, args: argparse.Namespace, lut, spec, measurement, f
         "rows": spec.rows, "cols": spec.cols, "settings": measurement.settings.as_dict(),
         "correction": {"method": correction.method, "residual_delta_e_mean": float(correction.residual_delta_e.mean())},
         "frames": [{"name": stem, "image": str(frame.image.path), "window_px": list(frame.window_px),
-                    "spp": frame.spp, "seconds": round(frame.seconds, 3), "vertices": frame.vertices,
+                    "spp": frame.spp, "picture_spp": frame.picture_spp, "seconds": round(frame.seconds, 3),
+                    "vertices": frame.vertices,
                     "triangles": frame.triangles, "distinct_lengths": int(len(np.unique(frame.length_mm))),
                     "mean_delta_e00": float(np.mean(frame.delta_e00)), "max_delta_e00": float(np.max(frame.delta_e00)),
                     "max_noise_de00": float(np.max(frame.noise_de00)),

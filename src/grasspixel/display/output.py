@@ -3,7 +3,8 @@
 For frame ``NAME`` (``frame`` for one image; ``frame_0000``, ``frame_0001`` ... for an animation, the
 number zero-padded to at least four digits, in the order of the image files):
 
-- ``NAME.exr``: the display's window, linear ACEScg float32 (:func:`grasspixel.render.output.write_exr`);
+- ``NAME.exr``: the display's picture (its window at the picture's spp), linear ACEScg float32
+  (:func:`grasspixel.render.output.write_exr`; none when the picture's spp is 0);
 - ``NAME.png``: the same through the package's display transform (sRGB, mean luminance to 18 %,
   :func:`grasspixel.render.output.write_png_preview`), for looking only;
 - ``lengths_SUFFIX.csv`` (``lengths.csv`` for one image): row, col, gray, length_mm, the lengths a
@@ -82,8 +83,9 @@ def write_frame(out: str | os.PathLike, frame: Any, stem: str, suffix: str) -> l
     pixels = [DisplayPixel(r, c, int(gray[r, c]), int(frame.levels[r, c]), float(frame.length_mm[r, c]),
                            tuple(frame.measured_lab[r, c]), tuple(frame.target_lab[r, c]),
                            float(frame.delta_e00[r, c])) for r, c in cells]
-    return [write_exr(folder / f"{stem}.exr", frame.picture),
-            write_png_preview(folder / f"{stem}.png", frame.picture, None),
+    pictures = [] if frame.picture is None else [write_exr(folder / f"{stem}.exr", frame.picture),
+                                                 write_png_preview(folder / f"{stem}.png", frame.picture, None)]
+    return pictures + [
             write_lengths_table(folder / f"lengths{suffix}.csv", lengths),
             write_text(folder / f"pixels{suffix}.csv", display_pixels_text(pixels)),
             write_delta_e_map(folder / f"delta_e{suffix}.png", frame.delta_e00, f"{frame.image.path.name}: dE00 "

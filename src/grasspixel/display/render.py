@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from grasspixel.errors import InputError
 
-__all__ = ["DisplaySpec", "DisplayFrame", "PixelView", "parse_grid", "select_lut", "display_window_px",
+__all__ = ["PICTURE_SPP", "DisplaySpec", "DisplayFrame", "PixelView", "parse_grid", "select_lut", "display_window_px",
            "pixel_windows_px", "check_layout", "frame_lengths_mm", "render_display"]
 
 
@@ -219,15 +219,16 @@ class DisplayFrame:
     levels, commanded_mm, length_mm, seeds
         Each pixel's control level, the table's length for it, the length rendered (with the
         length error) and its blade seed.
-    picture, window_px
-        The display's window (mean of the parts, linear ACEScg float32) and where it lies in the frame.
+    picture, window_px, picture_spp
+        The display's picture: its window rendered at ``picture_spp`` for looking (linear ACEScg float32;
+        None when ``picture_spp`` is 0), and where it lies in the camera's frame.
     pixel_windows_px
         Each pixel's measured crop, full-frame ``(x0, y0, x1, y1)``, row-major.
     measured_lab, target_lab, predicted_lab, delta_e00, noise_de00
         Each pixel's Lab measured in the render, the table's target and predicted Lab of its level,
         dE00 from measured to target, and the measured noise of its Lab (window and chart together).
     spp, seconds
-        Samples per pixel of the window (all parts together) and the frame's time.
+        Samples per pixel of each pixel's crop (all parts together) and the frame's time.
     vertices, triangles
         What the engine holds of the pixels: the distinct part meshes' vertices and triangles.
     """
@@ -237,7 +238,7 @@ class DisplayFrame:
     commanded_mm: NDArray[np.float64]
     length_mm: NDArray[np.float64]
     seeds: NDArray[np.int64]
-    picture: NDArray[np.float32]
+    picture: NDArray[np.float32] | None
     window_px: tuple[int, int, int, int]
     pixel_windows_px: list[tuple[int, int, int, int]]
     measured_lab: NDArray[np.float64]
@@ -246,42 +247,45 @@ class DisplayFrame:
     delta_e00: NDArray[np.float64]
     noise_de00: NDArray[np.float64]
     spp: int
+    picture_spp: int = 0
     seconds: float = 0.0
     vertices: int = 0
     triangles: int = 0
     scene_description: dict = field(default_factory=dict, repr=False)
 
 
-def _measure_pixels(measurement: Any, parts: list, window: tuple, crops: list) -> tuple[NDArray, NDArray]:
-    """(Lab (n, 3), noise (n,)) of each crop in the window's parts, by the measurement's estimator."""
+#: spp of the display's picture (for looking: each pixel's Lab comes from renders of its own crop, as
+#: the sweep's chart picture is drawn at ``grasspixel.commands.sweep.CHART_PREVIEW_SPP`` beside the
+#: renders of its patches). The whole display window at the measurement's spp would cost the window's
+#: area over a crop's, about 500 pixel measurements for an 8 x 8 display at 3 m (``bench/display.py``).
+PICTURE_SPP = 4
+
+
+def _measure_pixels(measurement: Any, scene: Any, crops: list,
+                    on_part: Callable[[], None] | None) -> tuple[NDArray, NDArray, int]:
+    """(Lab (n, 3), noise (n,), spp) of each pixel: its crop of ``scene`` rendered in the estimator's
+    parts at the measurement's spp, measured by its estimator through its chart correction."""
+    from grasspixel.measure.parts import split_seeds
+
     settings = measurement.settings
     estimator, clip = settings.estimator_object, settings.clip_level
     correction, part_corrections = measurement.corrections()
-    labs, noise = [], []
-    for x0, y0, x1, y1 in crops:
-        cut = [part[y0 - window[1]:y1 - window[1], x0 - window[0]:x1 - window[0]] for part in parts]
-        labs.append(estimator.measure(cut, None, correction, clip))
-        noise.append(math.hypot(*estimator.noise(cut, None, correction, part_corrections, clip)))
-    return np.array(labs), np.array(noise)
-
-
-def _render_frame(measurement: Any, scene: Any, on_part: Callable[[], None] | None) -> tuple[list, tuple, int]:
-    """The display window's independent parts at the measurement's spp (its estimator's count)."""
-    from grasspixel.measure.parts import split_seeds
-
     spp, _ = measurement.window_spp()
-    count = measurement.settings.part_count
-    window = display_window_px(scene)
-    parts = []
-    for seed in split_seeds(measurement.settings.seed, count):
-        parts.append(measurement.render(scene, window, spp // count, seed))
-        if on_part is not None:
-            on_part()
-    return parts, window, spp
+    count = settings.part_count
+    labs, noise = [], []
+    for crop in crops:
+        parts = []
+        for seed in split_seeds(settings.seed, count):
+            parts.append(measurement.render(scene, crop, spp // count, seed))
+            if on_part is not None:
+                on_part()
+        labs.append(estimator.measure(parts, None, correction, clip))
+        noise.append(math.hypot(*estimator.noise(parts, None, correction, part_corrections, clip)))
+    return np.array(labs), np.array(noise), int(spp)
 
 
 def _frame(measurement: Any, lut: Any, spec: DisplaySpec, image: Any, index: int,
-           on_part: Callable[[], None] | None) -> DisplayFrame:
+           on_part: Callable[[], None] | None, picture_spp: int) -> DisplayFrame:
     from grasspixel.color import delta_e00
     from grasspixel.display.images import gray_levels
     from grasspixel.scene.display import build_display_scene, display_instances
@@ -296,22 +300,27 @@ def _frame(measurement: Any, lut: Any, spec: DisplaySpec, image: Any, index: int
     scene = build_display_scene(instances, measurement.viewpoint, measurement.environment, measurement.materials,
                                 **measurement.scene_options)
     crops = pixel_windows_px(scene, measurement.settings.crop, measurement.settings.crop_size)
-    parts, window, spp = _render_frame(measurement, scene, on_part)
-    labs, noise = _measure_pixels(measurement, parts, window, crops)
+    labs, noise, spp = _measure_pixels(measurement, scene, crops, on_part)
+    window = display_window_px(scene)
+    picture = None
+    if picture_spp > 0:
+        picture = measurement.render(scene, window, int(picture_spp), measurement.settings.seed)
+        if on_part is not None:
+            on_part()
     shape3 = spec.shape + (3,)
     target = np.asarray(lut.target_labs)[levels]
     return DisplayFrame(image=image, levels=levels, commanded_mm=commanded, length_mm=lengths, seeds=seeds,
-                        picture=np.mean(parts, axis=0).astype(np.float32), window_px=window, pixel_windows_px=crops,
-                        measured_lab=labs.reshape(shape3), target_lab=target,
-                        predicted_lab=np.asarray(lut.predicted_labs)[levels],
+                        picture=picture, window_px=window, pixel_windows_px=crops, measured_lab=labs.reshape(shape3),
+                        target_lab=target, predicted_lab=np.asarray(lut.predicted_labs)[levels],
                         delta_e00=np.asarray(delta_e00(labs.reshape(shape3), target)),
-                        noise_de00=noise.reshape(spec.shape), spp=int(spp), seconds=time.perf_counter() - start,
-                        vertices=instances.vertex_count(), triangles=instances.triangle_count(),
-                        scene_description=scene.describe())
+                        noise_de00=noise.reshape(spec.shape), spp=spp, picture_spp=int(picture_spp),
+                        seconds=time.perf_counter() - start, vertices=instances.vertex_count(),
+                        triangles=instances.triangle_count(), scene_description=scene.describe())
 
 
 def render_display(images: Sequence[Any], lut: Any, spec: DisplaySpec, measurement: Any,
-                   on_part: Callable[[], None] | None = None, start_frame: int = 0) -> list[DisplayFrame]:
+                   on_part: Callable[[], None] | None = None, start_frame: int = 0,
+                   picture_spp: int = PICTURE_SPP) -> list[DisplayFrame]:
     """Render and measure the display showing each image (one frame per image).
 
     Parameters
@@ -329,6 +338,8 @@ def render_display(images: Sequence[Any], lut: Any, spec: DisplaySpec, measureme
         Called after each rendered part (progress).
     start_frame
         The animation frame number of the first image (it seeds the frame's length errors).
+    picture_spp
+        spp of the display's picture (:data:`PICTURE_SPP`; 0: no picture).
 
     Returns
     -------
@@ -344,7 +355,9 @@ def render_display(images: Sequence[Any], lut: Any, spec: DisplaySpec, measureme
             raise InputError(f"{image.path}: the image is {image.shape[1]} x {image.shape[0]} px; the display is "
                              f"{spec.cols} x {spec.rows} pixels")
     check_layout(spec, measurement)
-    return [_frame(measurement, lut, spec, image, start_frame + index, on_part)
+    if int(picture_spp) != picture_spp or picture_spp < 0:
+        raise InputError(f"picture_spp: {picture_spp!r} must be a whole number >= 0 (0: no picture)")
+    return [_frame(measurement, lut, spec, image, start_frame + index, on_part, int(picture_spp))
             for index, image in enumerate(images)]
 
 

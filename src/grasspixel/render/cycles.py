@@ -431,7 +431,8 @@ def _display_pixels(scene: Any, frame: Any, static: dict) -> None:
     grass = {part: _diffuse_material(f"pixel_{part}_placeholder", [0.5] * 3) for part in ("yellow", "green")}
     datablocks = {}
     for group, (part, mesh) in instances.part_meshes.items():
-        vertices = frame.points(np.asarray(mesh.vertices, dtype=np.float64) * 1e-3 + [0.0, 0.0, scene.pixel_top_height_m])
+        vertices = np.asarray(mesh.vertices, dtype=np.float64) * 1e-3 + [0.0, 0.0, scene.pixel_top_height_m]
+        vertices = frame.points(vertices)
         obj = _mesh_object(group, vertices, mesh.faces, static.get(part) or grass[part])
         datablocks[group] = obj.data
         bpy.context.scene.collection.objects.unlink(obj)  # the datablock stays; the pixels' objects show it
