@@ -93,6 +93,59 @@ def test_each_pixel_is_measured_in_the_crop_a_single_pixel_would_have(rendered):
     assert a[1] < c[1] and a[0] < b[0]
 
 
+def test_a_frames_files_say_what_was_rendered(rendered, tmp_path):
+    from grasspixel.display import write_frame
+    from grasspixel.render.output import read_exr
+    from grasspixel.tables import read_lengths_table
+
+    _, _, frame, _ = rendered
+    written = write_frame(tmp_path, frame, "frame_0003", "_0003")
+    assert [p.name for p in written] == ["frame_0003.exr", "frame_0003.png", "lengths_0003.csv", "pixels_0003.csv",
+                                         "delta_e_0003.png"]
+    assert np.array_equal(read_exr(tmp_path / "frame_0003.exr"), frame.picture)
+    lengths = read_lengths_table(tmp_path / "lengths_0003.csv")
+    assert [(p.row, p.col, p.gray, p.length_mm) for p in lengths] == [(0, 0, 0, 0.0), (0, 1, 1, 15.0), (1, 0, 1, 15.0),
+                                                                      (1, 1, 0, 0.0)]
+    rows = [line.split(",") for line in (tmp_path / "pixels_0003.csv").read_text().splitlines()[1:]]
+    assert np.allclose([[float(v) for v in r[5:8]] for r in rows], frame.measured_lab.reshape(-1, 3), rtol=0, atol=0)
+    assert np.allclose([float(r[-1]) for r in rows], frame.delta_e00.ravel(), rtol=0, atol=0)
+
+
+def test_an_animation_is_every_image_of_a_folder_in_name_order(tmp_path):
+    import imageio.v3 as iio
+
+    from grasspixel.display import frame_names, read_gray_images
+
+    for name, value in (("b.png", 2), ("a.png", 1), ("c.tif", 3)):
+        iio.imwrite(tmp_path / name, np.full((2, 2), value, dtype=np.uint8))
+    (tmp_path / "notes.txt").write_text("not an image")
+    images = read_gray_images(tmp_path, (2, 2))
+    assert [i.path.name for i in images] == ["a.png", "b.png", "c.tif"] and [int(i.codes[0, 0]) for i in images] == [1, 2, 3]
+    assert frame_names(3)[2] == ("frame_0002", "_0002") and frame_names(12345)[-1] == ("frame_12344", "_12344")
+
+
+def test_length_errors_are_seeded_per_frame_and_clipped_to_the_pixels_range():
+    from grasspixel.display import DisplaySpec
+    from grasspixel.display.render import frame_lengths_mm
+    from grasspixel.tables import LutTable
+
+    labs = [[70, -8, 51], [69, -12, 46], [68, -15, 41], [67, -19, 37]]
+    lut = LutTable("uniform", 3.0, 0.0, [0.0, 5.0, 7.5, 15.0], labs, labs, [0] * 4, [0, 3, 6, 10])
+    levels = np.array([[0, 1, 2, 3] * 4] * 32)
+    exact, same = frame_lengths_mm(levels, lut, DisplaySpec(), 15.0, 0)
+    assert same is exact and np.array_equal(exact, lut.lengths_mm[levels])
+    spec = DisplaySpec(length_sigma_mm=0.5, variation_seed=7)
+    commanded, first = frame_lengths_mm(levels, lut, spec, 15.0, 0)
+    _, again = frame_lengths_mm(levels, lut, spec, 15.0, 0)
+    _, second = frame_lengths_mm(levels, lut, spec, 15.0, 1)
+    assert np.array_equal(commanded, exact) and np.array_equal(first, again) and not np.array_equal(first, second)
+    assert first[levels == 0].min() == 0.0 and first[levels == 3].max() == 15.0
+    assert np.all((first >= 0.0) & (first <= 15.0))
+    errors = (first - commanded)[(levels == 1) | (levels == 2)]  # 10 sigma from either end: never clipped
+    assert abs(errors.mean()) < 4 * 0.5 / math.sqrt(errors.size)  # four standard errors
+    assert abs(errors.std() - 0.5) < 4 * 0.5 / math.sqrt(2 * errors.size)
+
+
 def _display_scene(lengths, seeds=((0, 0), (0, 0))):
     from grasspixel.pixel import GrassPixelDesign
     from grasspixel.scene import (GrassMaterials, Viewpoint, build_display_scene, display_instances,

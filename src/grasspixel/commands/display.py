@@ -172,6 +172,7 @@ def _write_record(out: Path, args: argparse.Namespace, lut, spec, measurement, f
                     "triangles": frame.triangles, "distinct_lengths": int(len(np.unique(frame.length_mm))),
                     "mean_delta_e00": float(np.mean(frame.delta_e00)), "max_delta_e00": float(np.max(frame.delta_e00)),
                     "max_noise_de00": float(np.max(frame.noise_de00)),
+                    "noise_de00": np.round(frame.noise_de00, 4).tolist(),
                     "pixel_windows_px": [list(w) for w in frame.pixel_windows_px]} for stem, frame in frames],
         "scene": frames[0][1].scene_description if frames else None,
     })

@@ -7,7 +7,7 @@ window of the display as the measurement renders a pixel's window (its estimator
 at the measurement's spp, through its render service and cache) and measures each pixel in it with the
 measurement's own crop, chart correction and estimator: the check that the table works on the display.
 
-Everything the measurement fixes comes from one :class:`grasspixel.measure.ViewpointMeasurement` of
+Everything the measurement fixes comes from one :class:`grasspixel.measure.measurement.ViewpointMeasurement` of
 the viewpoint (the one a sweep of the table's Lab series used, when it is given the same settings):
 
 - the spp of a pixel's window (its pilot rule, or the explicit spp): each display pixel's crop gets
@@ -84,8 +84,8 @@ class DisplaySpec:
         Seed of the length errors.
     """
 
-    modules: tuple[int, int] = (1, 1)
-    module_pixels: tuple[int, int] = (2, 2)
+    modules: tuple[int, int] = (4, 1)
+    module_pixels: tuple[int, int] = (2, 8)
     pitch_mm: float = 110.0
     blade_seed_per_pixel: bool = False
     length_sigma_mm: float = 0.0
@@ -332,7 +332,7 @@ def render_display(images: Sequence[Any], lut: Any, spec: DisplaySpec, measureme
     spec
         The display (:class:`DisplaySpec`).
     measurement
-        The :class:`grasspixel.measure.ViewpointMeasurement` of the viewpoint: environment, viewpoint,
+        The :class:`grasspixel.measure.measurement.ViewpointMeasurement` of the viewpoint: environment, viewpoint,
         settings, pixel design, materials, render service and cache, scene options (``camera``).
     on_part
         Called after each rendered part (progress).
