@@ -18,7 +18,7 @@ from grasspixel.cli import build_parser, main
 
 HEAVY = ("colour", "matplotlib", "scipy", "mitsuba", "drjit", "dask", "distributed", "bpy", "SALib")
 #: The commands that show progress bars (and so take --no-progress).
-PROGRESS_COMMANDS = ("calibrate", "demo", "measure", "report", "run", "sweep")
+PROGRESS_COMMANDS = ("calibrate", "demo", "display", "measure", "report", "run", "sweep")
 
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:
