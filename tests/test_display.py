@@ -156,33 +156,38 @@ def _display_scene(lengths, seeds=((0, 0), (0, 0))):
                                GrassMaterials(model="thin"), _camera())
 
 
-def test_mitsuba_holds_each_distinct_part_mesh_once(mitsuba):
-    """What the loaded Mitsuba scene holds: the vertex buffers of every shape it traverses (the meshes in
-    its shape groups; an instance holds a transform, no vertices) count the distinct meshes once."""
+def _held(pixels: int, lengths: list[float]) -> int:
+    """Vertices of the distinct grasses at ``lengths`` and of ``pixels`` frame cells and pins."""
     from grasspixel.pixel import GrassPixelDesign, build_pixel
+
+    parts = [build_pixel(GrassPixelDesign(), length).parts for length in lengths]
+    return (sum(len(p["yellow"].vertices) + len(p["green"].vertices) for p in parts)
+            + pixels * (len(parts[0]["frame"].vertices) + len(parts[0]["pin"].vertices)))
+
+
+def test_mitsuba_holds_each_distinct_grass_once(mitsuba):
+    """What the loaded Mitsuba scene holds: the vertex buffers of every shape it traverses (the grass
+    meshes in its shape groups and the merged frame and pins; an instance holds a transform, no
+    vertices) count each distinct grass once."""
     from grasspixel.render.engine import Renderer
 
     scene = _display_scene([[0.0, 15.0], [15.0, 0.0]])
     mi_scene, _, _ = Renderer(max_scenes=1).prepare(scene, scene.pixel_window_px, 1, 0, 8)
     params = mitsuba.traverse(mi_scene)
     held = sum(len(params[k]) // 3 for k in params.keys() if k.endswith("vertex_positions"))
-    one = build_pixel(GrassPixelDesign(), 0.0).parts
-    longest = build_pixel(GrassPixelDesign(), 15.0).parts
-    # one pixel, plus the green grass and the pin of the second length: not four pixels
-    expected = (sum(len(m.vertices) for m in one.values()) + len(longest["green"].vertices)
-                + len(longest["pin"].vertices))
-    assert held == expected == scene.instances.vertex_count()
-    assert held < 0.6 * 4 * sum(len(m.vertices) for m in one.values())
-    # the scene's own shapes are the instances: a pixel's four parts, four pixels, none a mesh
+    assert held == _held(4, [0.0, 15.0]) == scene.instances.vertex_count()
+    assert held < 0.55 * _held(4, [0.0, 15.0, 15.0, 0.0])  # two pixels' grass, not four
+    # the scene's own shapes: one instance per pixel, no mesh, and the merged frame cells and pins
     pixels = [s for s in mi_scene.shapes() if s.id().startswith("pixel_")]
-    assert len(pixels) == 4 * 4 and not any(s.is_mesh() for s in pixels)
+    assert len(pixels) == 4 and not any(s.is_mesh() for s in pixels)
+    assert sorted(s.id() for s in mi_scene.shapes() if s.id().startswith("display_")) == ["display_frame",
+                                                                                         "display_pin"]
 
 
-def test_blade_seed_per_pixel_builds_a_yellow_part_per_seed(mitsuba):
+def test_blade_seed_per_pixel_builds_a_grass_per_seed(mitsuba):
     scene = _display_scene([[7.5, 7.5], [7.5, 7.5]], [[0, 1], [2, 3]])
-    parts = [part for part, _ in scene.instances.part_meshes.values()]
-    assert parts.count("yellow") == 4 and parts.count("green") == 4 and parts.count("frame") == 1
-    assert parts.count("pin") == 1  # the pin depends on the length only
+    assert len(scene.instances.grass_groups) == 4
+    assert len(_display_scene([[7.5, 7.5], [7.5, 7.5]]).instances.grass_groups) == 1
 
 
 def test_materials_reach_every_instanced_grass(mitsuba):
@@ -191,8 +196,8 @@ def test_materials_reach_every_instanced_grass(mitsuba):
     scene = _display_scene([[0.0, 15.0], [15.0, 0.0]])
     other = GrassMaterials(model="thin", green_scattering_color=(0.1, 0.9, 0.1))
     values = scene.with_materials(other).material_parameters()
-    groups = {key.split(".")[0] for key in values}
-    assert groups == {g for g, (part, _) in scene.instances.part_meshes.items() if part in ("yellow", "green")}
+    assert {key.split(".")[0] for key in values} == set(scene.instances.grass_groups)
+    assert {key.split(".")[1] for key in values} == {"pixel_yellow", "pixel_green"}
 
 
 def test_a_single_pixel_scene_describes_itself_as_before():
@@ -206,9 +211,9 @@ def test_a_single_pixel_scene_describes_itself_as_before():
     assert scene.mesh_sha256() == scene._mesh_sha256  # the single pixel's own digest
 
 
-def test_cycles_holds_each_distinct_part_mesh_once():
-    """Cycles renders the linked duplicates: Blender's mesh datablocks are the distinct meshes, and the
-    pixels' objects share them."""
+def test_cycles_holds_each_distinct_grass_once():
+    """Cycles renders linked duplicates: Blender's grass mesh datablocks are the distinct grasses, and
+    the pixels' objects share them."""
     pytest.importorskip("bpy")
     from grasspixel.render.cycles import CyclesRenderer
 
@@ -219,9 +224,9 @@ def test_cycles_holds_each_distinct_part_mesh_once():
     import bpy
 
     meshes = [m for m in bpy.data.meshes if m.name.startswith("display_")]
-    assert sum(len(m.vertices) for m in meshes) == scene.instances.vertex_count()
-    assert len([o for o in bpy.data.objects if o.name.startswith("pixel_")]) == 16
-    assert {o.data.name for o in bpy.data.objects if o.name.startswith("pixel_")} == {m.name for m in meshes}
+    assert sum(len(m.vertices) for m in meshes) == scene.instances.vertex_count() == _held(4, [0.0, 15.0])
+    pixels = [o for o in bpy.data.objects if o.name.startswith("pixel_")]
+    assert len(pixels) == 8 and len({o.data.name for o in pixels}) == 4  # two grasses, two parts each
     assert image.shape == (8, 8, 3) and np.all(np.isfinite(image))
     renderer.clear()
 

@@ -421,29 +421,33 @@ def _mesh_object(name: str, vertices: NDArray[np.float64], faces: NDArray[np.int
 
 
 def _display_pixels(scene: Any, frame: Any, static: dict) -> None:
-    """A display's pixels as linked duplicates: one mesh datablock per distinct part mesh
-    (:attr:`grasspixel.scene.display.PixelInstances.part_meshes`), one object per pixel and part
-    sharing it, moved to the pixel's place. Cycles builds each shared mesh's BVH once and instances it."""
+    """A display's pixels: each distinct grass geometry as two mesh datablocks
+    (:attr:`grasspixel.scene.display.PixelInstances.grass_groups`) that the pixels' objects share,
+    moved to their places (linked duplicates: Cycles builds a shared mesh's BVH once and instances
+    it), and the merged frame cells and pins as one object each."""
     bpy = _bpy()
     from mathutils import Matrix  # bpy's own math module
 
     instances = scene.instances
+    lift = [0.0, 0.0, scene.pixel_top_height_m]
     grass = {part: _diffuse_material(f"pixel_{part}_placeholder", [0.5] * 3) for part in ("yellow", "green")}
     datablocks = {}
-    for group, (part, mesh) in instances.part_meshes.items():
-        vertices = np.asarray(mesh.vertices, dtype=np.float64) * 1e-3 + [0.0, 0.0, scene.pixel_top_height_m]
-        vertices = frame.points(vertices)
-        obj = _mesh_object(group, vertices, mesh.faces, static.get(part) or grass[part])
-        datablocks[group] = obj.data
-        bpy.context.scene.collection.objects.unlink(obj)  # the datablock stays; the pixels' objects show it
-        bpy.data.objects.remove(obj)
+    for group, meshes in instances.grass_groups.items():
+        for part, mesh in meshes.items():
+            vertices = frame.points(np.asarray(mesh.vertices, dtype=np.float64) * 1e-3 + lift)
+            obj = _mesh_object(f"display_{part}_{group}", vertices, mesh.faces, grass[part])
+            datablocks[group, part] = obj.data
+            bpy.context.scene.collection.objects.unlink(obj)  # the datablock stays; the pixels' objects show it
+            bpy.data.objects.remove(obj)
     for index, placement in enumerate(instances.placements):
         matrix = np.eye(4)
         matrix[:2, 3] = np.asarray(placement.offset_m) / frame.unit_m
-        for part, group in instances.pixel_groups[placement.mesh].items():
-            obj = bpy.data.objects.new(f"pixel_{index}_{part}", datablocks[group])
+        for part in ("yellow", "green"):
+            obj = bpy.data.objects.new(f"pixel_{index}_{part}", datablocks[instances.pixel_groups[placement.mesh], part])
             obj.matrix_world = Matrix(matrix.tolist())
             bpy.context.scene.collection.objects.link(obj)
+    for part, (vertices, faces) in instances.flat_meshes.items():
+        _mesh_object(f"display_{part}", frame.points(np.asarray(vertices) * 1e-3 + lift), faces, static[part])
 
 
 def _rectangle(name: str, to_world: NDArray[np.float64], material):

@@ -1,15 +1,14 @@
 """A display of M x N grass pixels in one scene, its meshes built once and instanced (issue 26).
 
-A display is many copies of a few meshes: every pixel has the same frame cell, pixels with one blade
-seed share their yellow part, and pixels at one length and seed share their green grass (and pixels
-at one length their pin). :class:`PixelInstances` holds each distinct pixel geometry once
-(``geometries``, keyed by length and blade seed) and the display as a tuple of
-:class:`PixelPlacement` (a mesh key and a translation); :func:`build_display_scene` puts it into a
-:class:`grasspixel.scene.SceneDescription` (its ``instances``). The engines load every *distinct part
-mesh* once (Mitsuba: one ``shapegroup`` per part mesh and one ``instance`` per pixel and part;
-Cycles: one mesh datablock per part mesh, shared by the pixels' objects), so an 8 x 8 display of one
-blade seed holds the triangles of one pixel plus one green grass and pin per distinct length, not
-64 pixels' (``tests/test_display.py`` counts what the engine holds).
+A display is many copies of a few meshes: pixels at one length and blade seed have the same grass.
+:class:`PixelInstances` holds each distinct pixel geometry once (``geometries``, keyed by length and
+blade seed) and the display as a tuple of :class:`PixelPlacement` (a mesh key and a translation);
+:func:`build_display_scene` puts it into a :class:`grasspixel.scene.SceneDescription` (its
+``instances``). The engines load each distinct grass geometry (yellow part and green grass, 55,000
+vertices) once and place it per pixel (Mitsuba: a ``shapegroup`` and one ``instance`` per pixel;
+Cycles: mesh datablocks shared by the pixels' objects); the frame cells and pins, 136 vertices a
+pixel, are merged into one mesh each. An 8 x 8 display showing four gray levels with one blade seed
+holds four pixels' grass, not 64 (``tests/test_display.py`` counts what the engines hold).
 
 Layout (the world frame of :mod:`grasspixel.scene.camera`): the display's centre is the world z axis,
 where a single pixel's foundation top is, so the camera aims at the display's centre and the
@@ -39,16 +38,17 @@ from numpy.typing import ArrayLike, NDArray
 from grasspixel.errors import InputError
 from grasspixel.pixel import GrassPixelDesign, PixelGeometry, build_pixel
 
-__all__ = ["DISPLAY_MIN_POST_MM", "PixelPlacement", "PixelInstances", "display_design", "pixel_offsets_m",
-           "top_corners_m", "extent_corners_m", "check_display_room", "display_instances", "build_display_scene",
+__all__ = ["DISPLAY_MIN_POST_MM", "GRASS_PARTS", "FLAT_PARTS", "PixelPlacement", "PixelInstances", "display_design",
+           "pixel_offsets_m", "top_corners_m", "extent_corners_m", "check_display_room", "display_instances", "build_display_scene",
            "mesh_key"]
 
 #: Thinnest post (frame profile) of a display cell, mm: a pitch below the design's frame width
 #: narrows the posts and the top plate to fit between two foundations, down to a 1 mm aluminium wall
 #: (an invented floor: thinner is not buildable with an extruded profile; plausible 0.5 - 5 mm).
 DISPLAY_MIN_POST_MM = 1.0
-#: The parts of a pixel, in the order of :attr:`grasspixel.pixel.PixelGeometry.parts`.
-_PARTS = ("yellow", "green", "pin", "frame")
+#: The parts of a pixel that are instanced (the grass), and those merged into one mesh for the display.
+GRASS_PARTS = ("yellow", "green")
+FLAT_PARTS = ("frame", "pin")
 
 
 def display_design(design: GrassPixelDesign, pitch_mm: float) -> GrassPixelDesign:
@@ -126,16 +126,24 @@ def check_display_room(corners_m: ArrayLike, environment: Any) -> None:
                              f"environment {environment.name!r}; use fewer pixels or a smaller pitch")
 
 
-def _digest(mesh: Any) -> str:
+def _digest(*meshes: Any) -> str:
     digest = hashlib.sha256()
-    digest.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
-    digest.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    for mesh in meshes:
+        digest.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+        digest.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
     return digest.hexdigest()
 
 
 @dataclass(frozen=True, eq=False)
 class PixelInstances:
     """The pixels of a display: each distinct geometry once, and where each pixel shows one.
+
+    The grass (the yellow part and the green grass: 55,000 vertices at the paper's design) is
+    instanced: one group of both meshes per distinct geometry (length and blade seed), placed once per
+    pixel. The frame cell and the pin (136 vertices together) are merged into one mesh each for the
+    whole display: Mitsuba's CPU variant traces an instance at a cost that grows with the number of
+    instances (a 4 x 4 display's crop: 7.0 s with four instances per pixel, 3.7 s with one, 2.2 s with
+    none; subsurface model, booth, 3 m, 8 spp, one thread), so the small parts are not worth one.
 
     Attributes
     ----------
@@ -145,6 +153,10 @@ class PixelInstances:
         Pixel geometry by :func:`mesh_key` (one per distinct length and blade seed).
     placements
         One :class:`PixelPlacement` per pixel, row-major.
+    grass_groups
+        ``{group id: {"yellow": mesh, "green": mesh}}``, one per distinct grass geometry.
+    pixel_groups
+        The group id of each geometry key.
     """
 
     rows: int
@@ -152,8 +164,8 @@ class PixelInstances:
     pitch_mm: float
     geometries: Mapping[str, PixelGeometry]
     placements: tuple[PixelPlacement, ...]
-    part_meshes: dict[str, tuple[str, Any]] = field(init=False, repr=False)
-    pixel_groups: dict[str, dict[str, str]] = field(init=False, repr=False)
+    grass_groups: dict[str, dict[str, Any]] = field(init=False, repr=False)
+    pixel_groups: dict[str, str] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if len(self.placements) != self.rows * self.cols:
@@ -161,30 +173,46 @@ class PixelInstances:
         missing = sorted({p.mesh for p in self.placements} - set(self.geometries))
         if missing:
             raise InputError(f"placements: mesh {missing[0]!r} is not one of the geometries")
-        meshes: dict[str, tuple[str, Any]] = {}
-        groups: dict[str, dict[str, str]] = {}
+        groups: dict[str, dict[str, Any]] = {}
+        keys: dict[str, str] = {}
         for key, geometry in self.geometries.items():
-            groups[key] = {}
-            for part in _PARTS:
-                mesh = geometry.parts[part]
-                group = f"display_{part}_{_digest(mesh)[:16]}"
-                meshes.setdefault(group, (part, mesh))
-                groups[key][part] = group
-        object.__setattr__(self, "part_meshes", meshes)
-        object.__setattr__(self, "pixel_groups", groups)
+            meshes = {part: geometry.parts[part] for part in GRASS_PARTS}
+            group = f"display_grass_{_digest(*meshes.values())[:16]}"
+            groups.setdefault(group, meshes)
+            keys[key] = group
+        object.__setattr__(self, "grass_groups", groups)
+        object.__setattr__(self, "pixel_groups", keys)
 
     @property
     def design(self) -> GrassPixelDesign:
         """The display cell's design (every geometry's but for the blade seed)."""
         return next(iter(self.geometries.values())).design
 
+    @cached_property
+    def flat_meshes(self) -> dict[str, tuple[NDArray[np.float64], NDArray[np.int64]]]:
+        """The frame cells and the pins of every pixel merged: ``{part: (vertices, faces)}``, vertices in
+        mm from the display's centre on the foundation-top plane."""
+        merged = {}
+        for part in FLAT_PARTS:
+            vertices, faces, count = [], [], 0
+            for placement in self.placements:
+                mesh = self.geometries[placement.mesh].parts[part]
+                vertices.append(np.asarray(mesh.vertices, dtype=np.float64)
+                                + [placement.offset_m[0] * 1e3, placement.offset_m[1] * 1e3, 0.0])
+                faces.append(np.asarray(mesh.faces, dtype=np.int64) + count)
+                count += len(mesh.vertices)
+            merged[part] = (np.concatenate(vertices), np.concatenate(faces))
+        return merged
+
     def vertex_count(self) -> int:
-        """Vertices of the distinct part meshes (what an instancing engine holds)."""
-        return int(sum(len(mesh.vertices) for _, mesh in self.part_meshes.values()))
+        """Vertices of the distinct grass meshes and of the merged frame and pins (what an engine holds)."""
+        grass = sum(len(m.vertices) for meshes in self.grass_groups.values() for m in meshes.values())
+        return int(grass + sum(len(v) for v, _ in self.flat_meshes.values()))
 
     def triangle_count(self) -> int:
-        """Triangles of the distinct part meshes."""
-        return int(sum(len(mesh.faces) for _, mesh in self.part_meshes.values()))
+        """Triangles of the distinct grass meshes and of the merged frame and pins."""
+        grass = sum(len(m.faces) for meshes in self.grass_groups.values() for m in meshes.values())
+        return int(grass + sum(len(f) for _, f in self.flat_meshes.values()))
 
     def top_corners_m(self, placement: PixelPlacement, top_height_m: float) -> NDArray[np.float64]:
         """The four world corners (4, 3) of a pixel's foundation top, in order around it (m)."""
@@ -196,10 +224,13 @@ class PixelInstances:
 
     @cached_property
     def digest(self) -> str:
-        """Digest of the distinct part meshes and of every placement."""
+        """Digest of the distinct grass meshes, the merged frame and pins, and every placement."""
         digest = hashlib.sha256()
-        for group in sorted(self.part_meshes):
+        for group in sorted(self.grass_groups):
             digest.update(group.encode())
+        for vertices, faces in self.flat_meshes.values():
+            digest.update(np.ascontiguousarray(vertices).tobytes())
+            digest.update(np.ascontiguousarray(faces).tobytes())
         for p in self.placements:
             digest.update(f"{p.row},{p.col},{p.mesh},{p.offset_m[0]!r},{p.offset_m[1]!r};".encode())
         return digest.hexdigest()
@@ -214,35 +245,34 @@ class PixelInstances:
         }
 
     def to_mitsuba(self, materials: Any, frame: Any, top_height_m: float) -> dict:
-        """Scene-dict entries: one ``shapegroup`` per distinct part mesh, one ``instance`` per pixel and part."""
+        """Scene-dict entries: a ``shapegroup`` of both grasses per distinct geometry, an ``instance`` of
+        it per pixel, and the merged frame cells and pins as two meshes."""
         from grasspixel.scene._mitsuba import transform
         from grasspixel.scene.assemble import mesh_to_mitsuba
 
+        def mesh(name: str, part: str, vertices_mm: Any, faces: Any) -> Any:
+            points = frame.points(np.asarray(vertices_mm, dtype=np.float64) * 1e-3 + [0.0, 0.0, top_height_m])
+            return mesh_to_mitsuba(name, points, faces, materials.part_to_mitsuba(part, scene_unit_m=frame.unit_m))
+
         entries: dict = {}
-        for group, (part, mesh) in self.part_meshes.items():
-            vertices = frame.points(np.asarray(mesh.vertices, dtype=np.float64) * 1e-3 + [0.0, 0.0, top_height_m])
-            shape_id = f"pixel_{part}"
-            part_dict = materials.part_to_mitsuba(part, scene_unit_m=frame.unit_m)
-            entries[group] = {"type": "shapegroup", "id": group,
-                              shape_id: mesh_to_mitsuba(shape_id, vertices, mesh.faces, part_dict)}
+        for group, meshes in self.grass_groups.items():
+            entries[group] = {"type": "shapegroup", "id": group}
+            for part, grass in meshes.items():
+                entries[group][f"pixel_{part}"] = mesh(f"pixel_{part}", part, grass.vertices, grass.faces)
         for index, placement in enumerate(self.placements):
             matrix = np.eye(4)
             matrix[:2, 3] = np.asarray(placement.offset_m) / frame.unit_m
-            for part, group in self.pixel_groups[placement.mesh].items():
-                entries[f"pixel_{index}_{part}"] = {"type": "instance", "to_world": transform(matrix),
-                                                    "shapegroup": {"type": "ref", "id": group}}
+            entries[f"pixel_{index}"] = {"type": "instance", "to_world": transform(matrix),
+                                         "shapegroup": {"type": "ref", "id": self.pixel_groups[placement.mesh]}}
+        for part, (vertices, faces) in self.flat_meshes.items():
+            entries[f"display_{part}"] = mesh(f"display_{part}", part, vertices, faces)
         return entries
 
     def material_parameters(self, materials: Any) -> dict[str, list[float]]:
-        """``mi.traverse`` keys and values of the grass colours of every yellow and green shape group."""
+        """``mi.traverse`` keys and values of the grass colours of every shape group."""
         values: dict[str, list[float]] = {}
-        for group, (part, _) in self.part_meshes.items():
-            if part not in ("yellow", "green"):
-                continue
-            path = f"{group}.pixel_{part}"
-            other = "green" if part == "yellow" else "yellow"
-            found = materials.parameter_values({part: path, other: "-"})
-            values.update({k: v for k, v in found.items() if k.startswith(path + ".")})
+        for group in self.grass_groups:
+            values.update(materials.parameter_values({part: f"{group}.pixel_{part}" for part in GRASS_PARTS}))
         return values
 
 
