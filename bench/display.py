@@ -5,7 +5,8 @@ Each case runs in a process of its own, so that its peak memory is its own: the 
 Mitsuba's meshes, acceleration structures and kernels). Every process first prepares the viewpoint's
 measurement (pilot renders, chart), which the first one renders into a render cache in a temporary
 folder and the others read from it; that preparation is measured on its own (``prepare``) and the
-case afterwards (``seconds``, and the peak of the whole process):
+case afterwards (``seconds``, its renders traced, never read from the cache; and the peak of the
+whole process):
 
 - ``baseline``: the preparation only (the peak of a process that renders nothing more);
 - ``pixel``: one pixel's window at 7.5 mm, measured as a sweep measures a length (the estimator's parts);
@@ -81,6 +82,10 @@ def _worker(case: str, args) -> dict:
     measurement = _measurement(args)
     spp, _ = measurement.window_spp()
     measurement.corrections()
+    from grasspixel.render.cache import RenderCache
+
+    # the case's own renders are traced, not read from the cache of an earlier run
+    measurement.service.cache = RenderCache(enabled=False, memory_entries=0)
     prepared = time.perf_counter() - start
     start = time.perf_counter()
     result = {"case": case, "prepare_seconds": round(prepared, 2), "spp": spp, "drjit_threads": threads}
