@@ -256,8 +256,8 @@ class DisplayFrame:
 
 #: spp of the display's picture (for looking: each pixel's Lab comes from renders of its own crop, as
 #: the sweep's chart picture is drawn at ``grasspixel.commands.sweep.CHART_PREVIEW_SPP`` beside the
-#: renders of its patches). The whole display window at the measurement's spp would cost the window's
-#: area over a crop's, about 500 pixel measurements for an 8 x 8 display at 3 m (``bench/display.py``).
+#: renders of its patches). The whole display window at the measurement's spp would cost its area over
+#: the crops', 8.2 times the 64 crops of an 8 x 8 display at 3 m (480,630 px against 58,632 px).
 PICTURE_SPP = 4
 
 
