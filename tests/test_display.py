@@ -340,10 +340,8 @@ def test_the_command_module_imports_no_heavy_module():
 
 @pytest.mark.slow
 def test_worked_example_of_docs_display_md(tmp_path, capsys, monkeypatch):
-    """The commands of "Rendering a display" run (about a minute at draft quality) and write what it says."""
-    import grasspixel.render.cache as cache
-
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    """The commands of "Rendering a display" run (a minute or two at draft quality) and write what they say."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))  # nothing reaches the user's render cache
     text = DISPLAY_DOC.read_text(encoding="utf-8")
     section = text[text.index("## Rendering a display"):]
     block = re.search(r"```console\n(.*?)```", section, re.S).group(1)
@@ -359,6 +357,5 @@ def test_worked_example_of_docs_display_md(tmp_path, capsys, monkeypatch):
         assert [p for p in printed if p.startswith("wrote")] == [s for s in shown if s.startswith("wrote")], line
         for path in [s.split(" ", 1)[1] for s in shown if s.startswith("wrote")]:
             assert (tmp_path / path).exists(), path
-    assert cache is not None
     pixels = (tmp_path / "display-out" / "pixels.csv").read_text().splitlines()
     assert len(pixels) == 1 + 4 and math.isfinite(float(pixels[1].split(",")[-1]))
