@@ -200,6 +200,24 @@ def test_materials_reach_every_instanced_grass(mitsuba):
     assert {key.split(".")[1] for key in values} == {"pixel_yellow", "pixel_green"}
 
 
+def test_a_colour_change_updates_the_loaded_display_as_a_fresh_load_renders_it(mitsuba):
+    """The engine writes new grass colours into every shape group of the loaded display (no reload),
+    and the image is the one a fresh load of the display with those colours gives, bit for bit."""
+    from grasspixel.render.engine import Renderer
+    from grasspixel.scene import GrassMaterials
+
+    scene = _display_scene([[0.0, 15.0], [15.0, 0.0]])
+    other = scene.with_materials(GrassMaterials(model="thin", green_scattering_color=(0.1, 0.9, 0.1)))
+    x0, y0, x1, y1 = scene.pixel_window_px
+    window = (x0, y0, x0 + 12, y0 + 12)
+    renderer = Renderer(max_scenes=2)
+    first = renderer.render_window(scene, window, 2, 3, 8)
+    updated = renderer.render_window(other, window, 2, 3, 8)
+    assert renderer.stats.loads == 1 and renderer.stats.parameter_updates == 1
+    assert np.array_equal(updated, Renderer(max_scenes=1).render_window(other, window, 2, 3, 8))
+    assert not np.array_equal(first, updated)
+
+
 def test_a_single_pixel_scene_describes_itself_as_before():
     """The cache keys of single-pixel and chart scenes do not know displays exist."""
     from grasspixel.pixel import GrassPixelDesign
