@@ -161,7 +161,8 @@ def test_renamed_options_keep_their_old_name_hidden_and_it_warns_once(capsys):
 def test_every_option_of_a_physical_quantity_names_its_unit():
     # the options whose values have a unit; a new one without its unit in the name fails here
     unitless_ok = {"--spp", "--seed", "--max-depth", "--levels", "--max-levels", "--bits", "--workers", "--crop-size",
-                   "--quality", "--model", "--engine", "--estimator", "--crop", "--correction", "--method"}
+                   "--quality", "--model", "--engine", "--estimator", "--crop", "--correction", "--method",
+                   "--variation-seed", "--picture-spp"}
     with_unit = re.compile(r"-(mm|m|deg|px|s|de00|stops)$")
     for name, parser in _subparsers().items():
         for action in parser._actions:

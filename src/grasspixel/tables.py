@@ -1767,30 +1767,6 @@ class AudienceRow:
     own_max_delta_e: float
     shared_r_squared: float
     shared_max_delta_e: float
-# lengths.csv and pixels.csv: a display showing an image (issue 26)
-
-#: Columns of ``lengths.csv``: one row per display pixel, row-major.
-LENGTHS_COLUMNS = ("row", "col", "gray", "length_mm")
-#: Columns of ``pixels.csv``: one row per display pixel, row-major.
-DISPLAY_PIXEL_COLUMNS = ("row", "col", "gray", "level", "length_mm", "L", "a", "b", "target_L", "target_a",
-                         "target_b", "delta_e00")
-
-
-@dataclass(frozen=True)
-class PixelLength:
-    """One row of ``lengths.csv``: a display pixel (``row`` 0 is the image's top row, ``col`` 0 its
-    left column), the gray code it shows and the green-grass length a controller sets for it.
-
-    Examples
-    --------
-    >>> PixelLength(0, 1, 255, 15.0)
-    PixelLength(row=0, col=1, gray=255, length_mm=15.0)
-    """
-
-    row: int
-    col: int
-    gray: int
-    length_mm: float
 
     def __post_init__(self) -> None:
         from grasspixel.validation import check_quantity
@@ -1858,6 +1834,37 @@ def read_audience_table(path: str | os.PathLike) -> list[AudienceRow]:
         seen[seat.key] = row.line
         rows.append(seat)
     return rows
+
+
+# --------------------------------------------------------------------------------------------------
+# lengths.csv and pixels.csv: a display showing an image (issue 26)
+
+#: Columns of ``lengths.csv``: one row per display pixel, row-major.
+LENGTHS_COLUMNS = ("row", "col", "gray", "length_mm")
+#: Columns of ``pixels.csv``: one row per display pixel, row-major.
+DISPLAY_PIXEL_COLUMNS = ("row", "col", "gray", "level", "length_mm", "L", "a", "b", "target_L", "target_a",
+                         "target_b", "delta_e00")
+
+
+@dataclass(frozen=True)
+class PixelLength:
+    """One row of ``lengths.csv``: a display pixel (``row`` 0 is the image's top row, ``col`` 0 its
+    left column), the gray code it shows and the green-grass length a controller sets for it.
+
+    Examples
+    --------
+    >>> PixelLength(0, 1, 255, 15.0)
+    PixelLength(row=0, col=1, gray=255, length_mm=15.0)
+    """
+
+    row: int
+    col: int
+    gray: int
+    length_mm: float
+
+    def __post_init__(self) -> None:
+        from grasspixel.validation import check_quantity
+
         for name in ("row", "col", "gray"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
@@ -1900,13 +1907,6 @@ def write_lengths_table(path: str | os.PathLike, pixels: Iterable[PixelLength]) 
     return write_text(path, lengths_table_text(pixels))
 
 
-def _whole(path: Path, row: _Row, column: str) -> int:
-    value = _number(path, row, column, low=0.0, allowed="a whole number >= 0")
-    if value != int(value):
-        raise DataFileError(f"{path}: row {row.line}, column {column}: {row.values[column]} is not a whole number")
-    return int(value)
-
-
 def read_lengths_table(path: str | os.PathLike) -> list[PixelLength]:
     """Read ``lengths.csv`` (a display controller's input): every cell checked (whole row, col and
     gray >= 0, the length rule), every pixel of a rows x cols grid once; row-major.
@@ -1921,7 +1921,7 @@ def read_lengths_table(path: str | os.PathLike) -> list[PixelLength]:
     True
     """
     path = Path(path)
-    pixels = [PixelLength(_whole(path, row, "row"), _whole(path, row, "col"), _whole(path, row, "gray"),
+    pixels = [PixelLength(_whole(path, row, "row", 0), _whole(path, row, "col", 0), _whole(path, row, "gray", 0),
                           _ruled(path, row, "length_mm", "length_mm")) for row in _read_rows(path, LENGTHS_COLUMNS)]
     try:
         return _check_grid(pixels, str(path))
