@@ -31,7 +31,7 @@ ALLOWED = {
     "mapping": {"color"} | BASE,
     "calibrate": {"color", "pixel", "scene", "render", "measure", "tables", "mapping"} | BASE,
     "report": {"color", "tables", "mapping"} | BASE,
-    "reference": {"color", "scene", "render", "measure", "photos"} | BASE,
+    "reference": {"color", "scene", "render", "measure", "photos", "tables"} | BASE,
     "uncertainty": {"color", "pixel", "scene", "render", "measure", "tables", "mapping", "calibrate",
                     "reference"} | BASE,
     "experiment": {"color", "pixel", "scene", "render", "measure", "photos", "tables", "mapping", "calibrate",

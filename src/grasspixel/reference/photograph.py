@@ -46,6 +46,7 @@ from grasspixel.measure.measurement import setting_default
 from grasspixel.reference.camera import CAMERA_SENSITIVITIES, CAMERAS, Development, SensorSettings, \
     camera_response, camera_sensitivities, describe_camera, develop, development_for, expose_raw, gray_card_exposure
 from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_radiance_spd
+from grasspixel.tables import viewpoint_stem
 
 __all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "PhotoJob", "WHITE_BALANCES", "default_spectra",
            "view_development", "reference_key", "photograph_views", "spectral_reference", "experiment_reference",
@@ -331,7 +332,7 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
     chart_raw = render(spectral_chart, chart_window, settings.chart_spp, seed)
     rng = np.random.default_rng([int(settings.seed), view_id])
     images, photos, crop, canvas = [], [], None, None
-    stem = f"{view.environment_name}_d{view.distance_m:.2f}_t{view.angle_deg:.2f}"
+    stem = viewpoint_stem(view.environment_name, view.distance_m, view.angle_deg)  # zero-padded: they sort
     for length in job.lengths_mm:
         scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, job.materials,
                                           chart=job.chart, pixel_top_height_m=settings.pixel_top_height_m), spectra)
