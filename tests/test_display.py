@@ -101,7 +101,16 @@ def test_a_frames_files_say_what_was_rendered(rendered, tmp_path):
     _, _, frame, _ = rendered
     written = write_frame(tmp_path, frame, "frame_0003", "_0003")
     assert [p.name for p in written] == ["frame_0003.exr", "frame_0003.png", "lengths_0003.csv", "pixels_0003.csv",
-                                         "delta_e_0003.png"]
+                                         "target_0003.png", "delta_e_0003.png"]
+    import imageio.v3 as iio
+
+    from grasspixel.display.output import TARGET_BLOCK_PX
+
+    target = iio.imread(tmp_path / "target_0003.png")  # one square per pixel, the two levels' colours
+    assert target.shape == (2 * TARGET_BLOCK_PX, 2 * TARGET_BLOCK_PX, 3)
+    corners = target[::TARGET_BLOCK_PX, ::TARGET_BLOCK_PX].reshape(-1, 3)
+    assert np.array_equal(corners[0], corners[3]) and np.array_equal(corners[1], corners[2])
+    assert not np.array_equal(corners[0], corners[1])
     assert np.array_equal(read_exr(tmp_path / "frame_0003.exr"), frame.picture)
     lengths = read_lengths_table(tmp_path / "lengths_0003.csv")
     assert [(p.row, p.col, p.gray, p.length_mm) for p in lengths] == [(0, 0, 0, 0.0), (0, 1, 1, 15.0), (1, 0, 1, 15.0),

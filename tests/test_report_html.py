@@ -346,3 +346,37 @@ def test_a_run_without_noise_csv_says_so_and_a_bad_one_is_one_error(tmp_path, ca
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "noise.csv: row 2, column window_noise_de00" in err[0]
     assert (root / "report.html").read_text(encoding="utf-8") == before
+
+
+def test_a_display_in_the_results_directory_is_shown_beside_its_target(tmp_path):
+    """Issue 26: the report shows the display's preview next to its target picture (and the dE00 map)."""
+    from grasspixel.color import acescg_to_lab
+    from grasspixel.display import write_target_picture
+
+    root = tmp_path / "r"
+    build_results_dir(root, images=False)
+    assert 'id="display"' not in build_report(root).read_text(encoding="utf-8")  # no display: no section
+    folder = root / "display"
+    folder.mkdir()
+    target_lab = np.array([[[60.0, -30.0, 50.0], [75.0, -10.0, 70.0]]])  # a 2 x 1 display (1 row, 2 cols)
+    write_target_picture(folder / "target.png", target_lab, block_px=3)
+    iio.imwrite(folder / "frame.png", np.full((4, 6, 3), 90, np.uint8))
+    iio.imwrite(folder / "delta_e.png", np.full((4, 6, 3), 20, np.uint8))
+    (folder / "display.json").write_text(json.dumps({
+        "rows": 1, "cols": 2, "distance_m": 3.0, "angle_deg": 0.0, "engine": "mitsuba",
+        "frames": [{"name": "frame", "image": "/somewhere/gray.png", "mean_delta_e00": 0.61, "max_delta_e00": 1.3}]}))
+    page = build_report(root).read_text(encoding="utf-8")
+    section = page[page.index('<section id="display">'):]
+    section = section[:section.index("</section>")]
+    images = re.findall(r'<img alt="([^"]+)" src="data:image/png;base64,([^"]+)"', section)
+    assert [alt for alt, _ in images] == ["target", "rendered preview", "dE00 map"]
+    assert "gray.png" in section and "0.61 / 1.30" in section and '<a href="#display">' in page
+    # the target picture holds each pixel's target colour: decoded back to Lab within 8-bit rounding
+    target = iio.imread(io.BytesIO(base64.b64decode(images[0][1])))
+    assert target.shape == (3, 6, 3)
+    from grasspixel.color import srgb_linear_to_acescg
+
+    decoded = target[1, [1, 4]].astype(np.float64) / 255.0
+    linear = np.where(decoded <= 0.04045, decoded / 12.92, ((decoded + 0.055) / 1.055) ** 2.4)
+    lab = acescg_to_lab(srgb_linear_to_acescg(linear))
+    assert np.all(delta_e00(lab, target_lab[0]) < 1.0)

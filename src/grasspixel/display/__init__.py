@@ -20,7 +20,7 @@ from grasspixel._lazy import lazy_exports
 
 if TYPE_CHECKING:  # imported on first use (grasspixel._lazy)
     from grasspixel.display.images import GRAY_SUFFIXES, GrayImage, gray_levels, read_gray_image, read_gray_images
-    from grasspixel.display.output import frame_names, write_delta_e_map, write_frame
+    from grasspixel.display.output import frame_names, write_delta_e_map, write_frame, write_target_picture
     from grasspixel.display.render import (
         DisplayFrame,
         DisplaySpec,
@@ -42,6 +42,7 @@ __all__ = [
     "frame_names",
     "write_delta_e_map",
     "write_frame",
+    "write_target_picture",
     "DisplayFrame",
     "DisplaySpec",
     "PixelView",

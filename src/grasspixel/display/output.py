@@ -24,7 +24,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["frame_names", "write_delta_e_map", "write_frame"]
+__all__ = ["frame_names", "write_delta_e_map", "write_target_picture", "write_frame", "TARGET_BLOCK_PX"]
+
+#: Side of each display pixel's square in ``target.png`` (px): an 8 x 8 display is 192 px wide.
+TARGET_BLOCK_PX = 24
 
 
 def frame_names(count: int) -> list[tuple[str, str]]:
@@ -69,6 +72,26 @@ def write_delta_e_map(path: str | os.PathLike, delta_e00: Any, title: str = "") 
     return Path(path)
 
 
+def write_target_picture(path: str | os.PathLike, target_lab: Any, block_px: int = TARGET_BLOCK_PX) -> Path:
+    """``target.png``: each display pixel as a square of the colour its level should show (the control
+    table's target Lab, D50, through ACEScg to sRGB at the exposure where L* = 100 is white), the
+    picture the rendered frame is checked against, row 0 on top.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, imageio.v3 as iio
+    >>> path = write_target_picture(pathlib.Path(tempfile.mkdtemp()) / "t.png", [[[100.0, 0.0, 0.0]]], 2)
+    >>> iio.imread(path).tolist()
+    [[[255, 255, 255], [255, 255, 255]], [[255, 255, 255], [255, 255, 255]]]
+    """
+    from grasspixel.color import lab_to_acescg
+    from grasspixel.render.output import write_png_preview
+
+    linear = lab_to_acescg(np.asarray(target_lab, dtype=np.float64))
+    blocks = np.repeat(np.repeat(linear, int(block_px), axis=0), int(block_px), axis=1)
+    return write_png_preview(path, blocks, 0.0)
+
+
 def write_frame(out: str | os.PathLike, frame: Any, stem: str, suffix: str) -> list[Path]:
     """Write one :class:`grasspixel.display.render.DisplayFrame`'s files (module docstring); returns them."""
     from grasspixel.render.output import write_exr, write_png_preview
@@ -88,5 +111,6 @@ def write_frame(out: str | os.PathLike, frame: Any, stem: str, suffix: str) -> l
     return pictures + [
             write_lengths_table(folder / f"lengths{suffix}.csv", lengths),
             write_text(folder / f"pixels{suffix}.csv", display_pixels_text(pixels)),
+            write_target_picture(folder / f"target{suffix}.png", frame.target_lab),
             write_delta_e_map(folder / f"delta_e{suffix}.png", frame.delta_e00, f"{frame.image.path.name}: dE00 "
                               f"to target, largest {float(np.max(frame.delta_e00)):.2f}")]

@@ -188,6 +188,8 @@ def _nav(results: Results, figures: FigureSet, audience: bool = False) -> str:
         items.insert(4, ("audience", "One setting for an audience"))
     if results.bands or results.next_measurements is not None:  # only a run given a study's bands has it
         items.insert(3, ("next", "What to photograph next"))
+    if results.display is not None:  # only a results directory with a display rendered into it
+        items.insert(items.index(("shape", "Colour change over length")), ("display", "The display"))
     sections = "<nav><ul>" + "".join(f'<li><a href="#{a}">{_e(t)}</a></li>' for a, t in items) + "</ul></nav>"
     # the anchors the page has: every figure, each Table 4 heading and each chart check row
     anchors = {f.name for f in figures.all()}
@@ -795,6 +797,35 @@ def _section_shape(results: Results, figures: FigureSet) -> str:
     )
 
 
+def _png_html(data: bytes | None, alt: str) -> str:
+    if data is None:
+        return "<em>missing</em>"
+    return f'<img alt="{_e(alt)}" src="data:image/png;base64,{base64.b64encode(data).decode("ascii")}">'
+
+
+def _section_display(results: Results) -> str:
+    """A display rendered into ``display/`` (``grasspixel display``): per frame the target picture (each
+    pixel's target colour from the control table) beside the rendered preview and the dE00 map."""
+    display = results.display
+    if display is None:
+        return ""
+    where = (f"{display.get('rows')} x {display.get('cols')} pixels, seen from d = {_fmt(display.get('distance_m'))} m, "
+             f"theta = {_fmt(display.get('angle_deg'))} deg, {_e(display.get('engine'))}")
+    parts = ['<section id="display"><h2>The display</h2>',
+             f'<p class="explain">The display of <code>display/</code> ({where}; docs/display.md): for each image, '
+             "the target (every pixel in the colour its gray level should show, the control table's target), "
+             "the rendered preview (a picture for looking, at its own low spp) and each pixel's dE00 between "
+             "the colour measured in the render and its target.</p>", _notes(results, None, "display"),
+             '<table><tr><th class="text">image</th><th>target</th><th>preview</th><th>dE00 to target</th>'
+             "<th>mean / largest dE00</th></tr>"]
+    for frame in display["frames"]:
+        parts.append(f'<tr><td class="text">{_e(frame.image)}</td><td>{_png_html(frame.target_png, "target")}</td>'
+                     f'<td>{_png_html(frame.picture_png, "rendered preview")}</td>'
+                     f'<td>{_png_html(frame.delta_e_png, "dE00 map")}</td>'
+                     f"<td>{_fmt(frame.mean_delta_e00)} / {_fmt(frame.max_delta_e00)}</td></tr>")
+    return "\n".join(parts) + "</table></section>"
+
+
 def render_html(results: Results, figures: FigureSet) -> str:
     """Compose ``report.html`` (a string) from the results and their rendered figures."""
     title = "grasspixel report" + (f" ({SYNTHETIC_NOTICE})" if results.synthetic_reference else "")
@@ -802,7 +833,8 @@ def render_html(results: Results, figures: FigureSet) -> str:
     body = "\n".join([
         _section_header(results), _nav(results, figures, bool(audience)), _section_table3(results),
         _section_fig8(results, figures), _section_mapping(results, figures), _section_next(results),
-        _section_viewpoints(results, figures), *([audience] if audience else []), _section_shape(results, figures),
+        _section_viewpoints(results, figures), *([audience] if audience else []), _section_display(results),
+        _section_shape(results, figures),
         _section_calibration(results),
         _section_chart(results), _section_noise(results), _section_settings(results),
     ])

@@ -167,6 +167,9 @@ class Results:
         The seats of ``audience.csv`` (:class:`grasspixel.tables.AudienceRow`; ``[display]``).
     audience_summary
         ``audience.json`` (None when the run had no ``[display]``).
+    display
+        A display rendered into the directory's ``display/`` folder (``grasspixel display ... --out
+        DIR/display``): its ``display.json`` and, per frame, :class:`DisplayFrameFiles`; None without.
     bands
         A sensitivity study's bands of the middle levels (:class:`grasspixel.tables.BandRow`) by
         viewpoint key and level (:func:`grasspixel.tables.band_index`); empty without a study.
@@ -191,6 +194,7 @@ class Results:
     notes: dict[str, list[str]] = field(default_factory=dict)
     audience: list[AudienceRow] = field(default_factory=list)
     audience_summary: dict | None = None
+    display: "dict | None" = None
     bands: dict[Key, dict[int, BandRow]] = field(default_factory=dict)
     bands_file: Path | None = None
     next_measurements: list[NextMeasurement] | None = None
@@ -476,6 +480,49 @@ def _load_noise(results: Results) -> None:
         results.noise.setdefault(viewpoint_key(*row.key), []).append(row)
 
 
+@dataclass(frozen=True)
+class DisplayFrameFiles:
+    """One frame of a display in ``display/``: its name, the image it shows, its mean and largest dE00
+    to the targets, and the PNG bytes of the rendered picture, the target picture and the dE00 map
+    (None where the file is missing)."""
+
+    name: str
+    image: str
+    mean_delta_e00: float
+    max_delta_e00: float
+    picture_png: bytes | None
+    target_png: bytes | None
+    delta_e_png: bytes | None
+
+
+def _load_display(results: Results) -> None:
+    """``display/display.json`` and each frame's pictures (docs/display.md, "Rendering a display")."""
+    folder = results.directory / "display"
+    path = folder / "display.json"
+    if not path.is_file():
+        return
+    summary = _read_json(path)
+    if not isinstance(summary, dict) or not isinstance(summary.get("frames"), list):
+        raise DataFileError(f"{path}: expected a JSON object with a 'frames' list (written by grasspixel display)")
+
+    def png(name: str) -> bytes | None:
+        file = folder / name
+        return file.read_bytes() if file.is_file() else None
+
+    frames = []
+    for entry in summary["frames"]:
+        name = str(entry.get("name", "frame")) if isinstance(entry, dict) else "frame"
+        suffix = name[len("frame"):] if name.startswith("frame") else ""
+        frames.append(DisplayFrameFiles(name, Path(str(entry.get("image", ""))).name,
+                                        float(entry.get("mean_delta_e00", math.nan)),
+                                        float(entry.get("max_delta_e00", math.nan)), png(f"{name}.png"),
+                                        png(f"target{suffix}.png"), png(f"delta_e{suffix}.png")))
+        if frames[-1].target_png is None:
+            results.note("display", f"display/target{suffix}.png is missing (a display rendered before the "
+                                    "target pictures were written): its frame is shown without it")
+    results.display = {**summary, "frames": frames}
+
+
 def _load_audience(results: Results) -> None:
     """``audience.json`` and ``audience.csv`` of a run with ``[display]`` (neither: nothing to show)."""
     path = results.directory / "audience.json"
@@ -568,6 +615,7 @@ def load_results(directory: str | os.PathLike, bands_file: str | os.PathLike | N
     _load_chart_check(results)
     _load_noise(results)
     _load_audience(results)
+    _load_display(results)
     try:
         _load_bands(results, bands_file)
     except InputError as error:  # a study of another number of levels
