@@ -91,3 +91,15 @@ def test_the_closing_summary_gives_each_viewpoint_with_units_and_feasibility(run
         assert ("not feasible" if not row["feasible"] else ", feasible,") in line
         levels = " / ".join("-" if v is None else f"{v:g}" for v in row["chosen_lengths_mm"])
         assert f"levels {levels} mm" in line
+
+
+def test_the_manifests_versions_import_no_renderer():
+    """Importing Mitsuba before the render stage sets up Dr.Jit's LLVM leaves a process with
+    scalar_rgb only: a chain that renders nothing once did so by writing its manifest."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from grasspixel.experiment.results import _versions; v = _versions(); "
+            "print(sorted(n for n in ('mitsuba', 'drjit', 'bpy') if n in sys.modules), 'mitsuba' in v)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["[]", "True"], done.stdout + done.stderr

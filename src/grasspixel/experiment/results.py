@@ -204,9 +204,15 @@ def jsonable(value: Any) -> Any:
 
 def _versions(cluster: dict[str, Any] | None = None) -> dict[str, str]:
     versions = {"grasspixel": __version__, "python": platform.python_version()}
-    for name in ("mitsuba", "drjit", "numpy", "colour"):
-        with contextlib.suppress(Exception):
-            versions[name] = __import__(name).__version__
+    # from the installed distributions, not by importing them: importing Mitsuba before the render
+    # stage has set up Dr.Jit's LLVM would leave the process with scalar_rgb only (a run that renders
+    # nothing, such as a chain with a closed-form simulator, writes a manifest too)
+    from importlib.metadata import PackageNotFoundError, version
+
+    for name, distribution in (("mitsuba", "mitsuba"), ("drjit", "drjit"), ("numpy", "numpy"),
+                               ("colour", "colour-science")):
+        with contextlib.suppress(PackageNotFoundError):
+            versions[name] = version(distribution)
     with contextlib.suppress(Exception):
         from grasspixel.render import active_variant
 
