@@ -301,13 +301,15 @@ def test_no_merge_conflict_markers_are_left_in_the_repository():
 
     root = PACKAGE.parent.parent
     listed = subprocess.run(["git", "ls-files"], cwd=root, capture_output=True, text=True)
-    if listed.returncode != 0:
-        import pytest
-
-        pytest.skip("not a git checkout")
+    if listed.returncode == 0:
+        names = listed.stdout.splitlines()
+    else:  # not a git checkout (a source archive): the project's own folders
+        names = [str(p.relative_to(root)) for folder in ("src", "tests", "docs", "bench", "examples")
+                 for p in (root / folder).rglob("*") if p.is_file()]
+    assert names, root
     markers = ("<<<<<<< ", ">>>>>>> ")
     found = []
-    for name in listed.stdout.splitlines():
+    for name in names:
         path = root / name
         if path.suffix not in {".py", ".md", ".toml", ".cfg", ".txt", ".yml", ".yaml", ""} or not path.is_file():
             continue
