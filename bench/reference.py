@@ -38,23 +38,25 @@ def main() -> int:
 
     from grasspixel.color import delta_e00
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.reference import ReferenceSettings, ReferenceView, spectral_reference
+    from grasspixel.reference import ReferenceSettings, spectral_reference
     from grasspixel.scene import GrassMaterials, environment_from_name
+    from grasspixel.scene.camera import read_viewpoint
 
     environment = environment_from_name(args.environment)
-    views = [ReferenceView(args.environment, environment, float(d), float(t))
-             for d, t in (pair.split(":") for pair in args.viewpoints.split(","))]
+    views = [read_viewpoint(pair, "--viewpoints", room=args.environment) for pair in args.viewpoints.split(",")]
     lengths = list(np.linspace(0.0, 15.0, args.lengths).round(4))
     settings = ReferenceSettings(pixel_spp=args.spp)
     windows = []
     with tempfile.TemporaryDirectory() as cache:
         start = time.perf_counter()
         series, _, info = spectral_reference(views, lengths, GrassPixelDesign(), GrassMaterials(model=args.model),
-                                             settings=settings, cache_dir=cache, progress=windows.append)
+                                             settings=settings, cache_dir=cache, progress=windows.append,
+                                             environments={args.environment: environment})
         first = time.perf_counter() - start
         start = time.perf_counter()
         _, _, again = spectral_reference(views, lengths, GrassPixelDesign(), GrassMaterials(model=args.model),
-                                         settings=settings, cache_dir=cache)
+                                         settings=settings, cache_dir=cache,
+                                         environments={args.environment: environment})
         second = time.perf_counter() - start
     result = {"viewpoints": args.viewpoints, "environment": args.environment, "lengths": len(lengths),
               "pixel_spp": args.spp, "windows_rendered": sum(windows), "photograph_s": round(first, 2),

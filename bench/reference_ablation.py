@@ -159,13 +159,13 @@ def main() -> int:
     from grasspixel.calibrate.objective import CalibrationTarget, length_key
     from grasspixel.measure.measurement import MeasurementSettings
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.reference import ReferenceSettings, ReferenceView, default_spectra, spectral_reference
+    from grasspixel.reference import ReferenceSettings, default_spectra, spectral_reference
     from grasspixel.render.cache import RenderCache
     from grasspixel.scene import GrassMaterials, environment_from_name
+    from grasspixel.scene.camera import read_viewpoint
 
     environment = environment_from_name(args.environment)
-    views = [ReferenceView(args.environment, environment, float(d), float(t))
-             for d, t in (pair.split(":") for pair in args.viewpoints.split(","))]
+    views = [read_viewpoint(pair, "--viewpoints", room=args.environment) for pair in args.viewpoints.split(",")]
     design, materials = GrassPixelDesign(), GrassMaterials(model=args.model)
     cache = RenderCache(args.cache)
     base_settings = ReferenceSettings(pixel_spp=args.spp, chart_spp=args.chart_spp)
@@ -176,7 +176,8 @@ def main() -> int:
         variant = variant_reference(name, base_settings, base_spectra)
         began = time.perf_counter()
         series, charts, info = spectral_reference(views, lengths, design, materials, settings=variant.settings,
-                                                  cache_dir=cache.directory, spectra=variant.spectra)
+                                                  cache_dir=cache.directory, spectra=variant.spectra,
+                                                  environments={args.environment: environment})
         photographed = time.perf_counter() - began
         twin_sampling = MeasurementSettings(quality="draft", spp=args.twin_spp * variant.twin_spp_factor, seed=0,
                                             chart="spydercheckr24", correction_method=variant.correction)

@@ -27,7 +27,7 @@ ALLOWED = {
     "scene": {"color", "pixel"} | BASE,
     "render": {"color", "pixel", "scene"} | BASE,
     "measure": {"color", "pixel", "scene", "render", "tables"} | BASE,
-    "photos": {"color", "tables", "measure"} | BASE,
+    "photos": {"color", "scene", "tables", "measure"} | BASE,
     "mapping": {"color"} | BASE,
     "calibrate": {"color", "pixel", "scene", "render", "measure", "tables", "mapping"} | BASE,
     "report": {"color", "tables", "mapping"} | BASE,
@@ -317,3 +317,50 @@ def test_no_merge_conflict_markers_are_left_in_the_repository():
             if line.startswith(markers) or line == "=======":
                 found.append(f"{name}:{number}")
     assert not found, found
+
+
+#: Classes with both a ``distance_m`` and an ``angle_deg`` field that are not camera positions: the
+#: rows and series of the results tables (one field per CSV column, written flat on purpose; their
+#: ``key`` is :attr:`grasspixel.scene.camera.Viewpoint.key`), the calibration's simulators (the
+#: viewpoint they render, as the calibration stage's protocol states it) and ``lut``'s filter of
+#: optional options. A new class that holds a position holds a ``Viewpoint`` instead.
+NOT_POSITIONS = {
+    "tables.py": {"LabSeries", "ChartMeasurement", "ViewpointMapping", "ViewpointComparison", "ChartCheck",
+                  "MappingRow", "ComparisonRow", "LengthNoise", "LutTable", "AudienceRow", "SensitivityRow",
+                  "BandRow", "NextMeasurement"},
+    "calibrate/objective.py": {"Simulator", "AnalyticSimulator"},
+    "commands/lut.py": {"LutRequest"},
+}
+
+
+def _position_classes(source: str) -> list[str]:
+    """Classes of ``source`` with both a ``distance_m`` and an ``angle_deg`` field (annotated)."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ClassDef):
+            fields = {s.target.id for s in node.body if isinstance(s, ast.AnnAssign) and isinstance(s.target, ast.Name)}
+            if {"distance_m", "angle_deg"} <= fields:
+                found.append(node.name)
+    return found
+
+
+def test_one_type_is_a_camera_position():
+    """One ``Viewpoint`` type (issue 23): a run's view, a seat, a photographed viewpoint and a photo
+    session's viewpoint are all grasspixel.scene.camera.Viewpoint (with its room), not classes of their
+    own with a distance and an angle."""
+    wrong = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        where = str(path.relative_to(PACKAGE))
+        allowed = NOT_POSITIONS.get(where, set()) | ({"Viewpoint"} if where == "scene/camera.py" else set())
+        wrong += [f"{where}: {name}" for name in _position_classes(path.read_text(encoding="utf-8"))
+                  if name not in allowed]
+    assert not wrong, "\n".join(wrong)
+    # the list of exceptions only shrinks: each still exists
+    for where, names in NOT_POSITIONS.items():
+        assert names <= set(_position_classes((PACKAGE / where).read_text(encoding="utf-8"))), where
+
+
+def test_the_position_check_sees_a_second_position_type():
+    source = ("from dataclasses import dataclass\n@dataclass\nclass View:\n    environment: str\n"
+              "    distance_m: float\n    angle_deg: float\n")
+    assert _position_classes(source) == ["View"]

@@ -57,7 +57,7 @@ def test_the_photo_session_template_loads_and_validates():
 
     session = parse_session(read_toml(EXAMPLES / "photo_session.toml", "photo session file"), EXAMPLES,
                             check_files=False)
-    assert [(v.distance_m, v.angle_deg) for v in session.viewpoints] == [(1.0, 0.0), (2.0, 30.0)]
+    assert [(v.viewpoint.distance_m, v.viewpoint.angle_deg) for v in session.viewpoints] == [(1.0, 0.0), (2.0, 30.0)]
     assert session.photo_count == 21 + 3
 
 

@@ -49,7 +49,7 @@ def _parse(display=None, **viewpoints):
        heights=st.lists(st.sampled_from([0.5, 1.1, 1.7, 3.0]), min_size=1, max_size=2, unique=True))
 def test_a_grid_of_seats_is_every_combination_in_order(distances, angles, heights):
     spec = _parse({"distances_m": distances, "angles_deg": angles, "eye_heights_m": heights}).display
-    assert [(s.distance_m, s.angle_deg, s.eye_height_m) for s in spec.seats] == [
+    assert [(s.distance_m, s.angle_deg, s.height_m) for s in spec.seats] == [
         (d, a, h) for d in distances for a in angles for h in heights]
     assert spec.environments == ("iso3664", "classroom") and spec.bits == 8 and spec.tolerance == 2.5
     assert spec.step_mm is None
@@ -104,7 +104,7 @@ def test_bad_display_sections_are_one_line_naming_the_key(display, viewpoints, m
 def test_an_explicit_list_of_seats_keeps_its_order_and_settings():
     spec = _parse({"seats": [[3.0, 60.0, 1.2], [1.0, -30.0, 0.6]], "environments": ["classroom"], "bits": 6,
                    "tolerance": 1.5, "step_mm": 0.25}).display
-    assert [(s.distance_m, s.angle_deg, s.eye_height_m) for s in spec.seats] == [(3.0, 60.0, 1.2), (1.0, -30.0, 0.6)]
+    assert [(s.distance_m, s.angle_deg, s.height_m) for s in spec.seats] == [(3.0, 60.0, 1.2), (1.0, -30.0, 0.6)]
     assert (spec.environments, spec.bits, spec.tolerance, spec.step_mm) == (("classroom",), 6, 1.5, 0.25)
     assert _parse().display is None
 
@@ -154,7 +154,7 @@ def audience_run(tmp_path_factory):
 def test_each_seat_is_swept_once_with_the_camera_at_its_eyes(audience_run):
     _, sweep, _ = audience_run
     # the viewpoint (the run's camera height), then only the two seats that are no viewpoint
-    assert sweep.calls == [(("iso3664", 3.0, 60.0), None, 1.7), (("iso3664", 3.0, 60.0), 1.2, 1.2),
+    assert sweep.calls == [(("iso3664", 3.0, 60.0), 1.7, 1.7), (("iso3664", 3.0, 60.0), 1.2, 1.2),
                            (("iso3664", 2.0, 30.0), 1.0, 1.0)]
 
 

@@ -119,13 +119,13 @@ def test_the_pixel_height_moves_the_scene_and_the_booth_lamps(runs):
 
 
 def test_a_viewpoint_task_pickled_as_dask_sends_it_gives_the_serial_numbers(runs):
-    from grasspixel.experiment.records import View
     from grasspixel.experiment.runner import ExperimentChain
     from grasspixel.experiment.tasks import ViewTask, run_view_task
+    from grasspixel.scene import Viewpoint
 
     config = dataclasses.replace(runs["table"][0], crop=_other_crop())
     serial, _, _ = _run(config, runs["base"] / "serial-both", runs["cache"])
-    task = ViewTask(ExperimentChain(config), View("iso3664", 3.0, 60.0), str(runs["base"] / "task"),
+    task = ViewTask(ExperimentChain(config), Viewpoint(3.0, 60.0, config.camera_height_m, room="iso3664"), str(runs["base"] / "task"),
                     str(runs["cache"]))
     result = run_view_task(pickle.loads(pickle.dumps(task)))
     assert np.array_equal(result.sweeps[0].series.labs, serial)
@@ -203,14 +203,16 @@ def test_the_spectral_photographs_take_the_runs_crop_and_pixel_height(tmp_path, 
     given = {}
 
     def photographs(views, lengths, design, materials, chart, settings, **options):
-        given.update(views=views, settings=settings)
+        given.update(views=views, settings=settings, environments=options["environments"])
         return [], [], {"key": "k", "cached": False, "warnings": [], "direct": {"design_seed": 1, "variant": "v"}}
 
     monkeypatch.setattr(photograph, "spectral_reference", photographs)
+    monkeypatch.setattr(photograph, "copy_photographs", lambda info, out_dir: out_dir)
     photograph.experiment_reference(config, state.views, state.environments, state.design, state.cache, tmp_path)
     settings = given["settings"]
     assert (settings.crop, settings.crop_size, settings.pixel_top_height_m) == (_other_crop(), 0.5, 1.0)
-    assert given["views"][0].environment.pixel_top_height_m == 1.0  # the booth's lamps above the raised pixel
+    # the booth's lamps above the raised pixel
+    assert given["environments"][given["views"][0].room].pixel_top_height_m == 1.0
     # the photographs of another crop or height are other photographs: their reference key differs
     default = photograph.ReferenceSettings()
     assert (default.crop, default.pixel_top_height_m) == (DEFAULT_CROP, DEFAULT_PIXEL_TOP_HEIGHT_M)
@@ -253,14 +255,14 @@ def test_the_spectral_session_crop_is_the_twins_window_at_the_runs_crop_and_heig
     from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
     from grasspixel.photos.session import load_session
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.reference import ReferenceSettings, ReferenceView, spectral_reference
+    from grasspixel.reference import ReferenceSettings, spectral_reference
     from grasspixel.reference.camera import SensorSettings
     from grasspixel.scene import GrassMaterials, Viewpoint, environment_from_name
 
     booth = environment_from_name("iso3664", 1.0)
     settings = ReferenceSettings(pixel_spp=1, chart_spp=1, sensor=SensorSettings(noise=False), crop=_other_crop(),
                                  crop_size=0.5, pixel_top_height_m=1.0, design_seed_offset=0)
-    _, _, info = spectral_reference([ReferenceView("iso3664", booth, 3.0, 60.0)], [0.0], GrassPixelDesign(),
+    _, _, info = spectral_reference([Viewpoint(3.0, 60.0, room="iso3664")], [0.0], GrassPixelDesign(),
                                     GrassMaterials(model="thin"), settings=settings, cache_dir=tmp_path / "cache")
     session = load_session(Path(info["folder"]) / "session.toml")
     canvas = info["direct"]["viewpoints"][0]["canvas_px"]

@@ -342,7 +342,7 @@ def test_viewpoints_may_have_photos_of_different_sizes(tmp_path):
     (tmp_path / "s.toml").write_text(SESSION_HEAD + '[[viewpoint.photo]]\nlength_mm = 0\nfile = "a.jpg"\n'
                                      + second + '[[viewpoint.photo]]\nlength_mm = 0\nfile = "b.png"\n')
     measurement = measure_session(load_session(tmp_path / "s.toml"))
-    assert [v.spec.distance_m for v in measurement.viewpoints] == [0.6, 1.2]
+    assert [v.spec.viewpoint.distance_m for v in measurement.viewpoints] == [0.6, 1.2]
 
 
 def test_a_plan_above_the_limit_says_its_estimate_and_yes_lets_it_through(folder):

@@ -298,12 +298,13 @@ def _luminance(values):
 def photographed(tmp_path_factory):
     """One small viewpoint photographed (a child process), then measured like real photos."""
     from grasspixel.pixel import GrassPixelDesign
-    from grasspixel.reference import ReferenceSettings, ReferenceView, spectral_reference
+    from grasspixel.reference import ReferenceSettings, spectral_reference
     from grasspixel.reference.camera import SensorSettings
-    from grasspixel.scene import GrassMaterials, environment_from_name
+    from grasspixel.reference.photograph import copy_photographs
+    from grasspixel.scene import GrassMaterials, Viewpoint
 
     cache = tmp_path_factory.mktemp("cache")
-    views = [ReferenceView("iso3664", environment_from_name("iso3664"), 3.0, 0.0)]
+    views = [Viewpoint(3.0, 0.0, room="iso3664")]  # the booth built from its room record
     arguments = (views, [0.0, 15.0], GrassPixelDesign(), GrassMaterials(model="thin"))
     # Sensor noise off: the photos of a viewpoint share one chart render, so without it the drift
     # correction of each photo to the 0 mm one is the identity in both measurements, and what is
@@ -311,8 +312,8 @@ def photographed(tmp_path_factory):
     # plantcv fit to 24 patches ~10 px wide follows each sampling's own noise (measured: 0.53 dE00
     # apart at 15 mm).
     settings = ReferenceSettings(pixel_spp=4, chart_spp=32, sensor=SensorSettings(noise=False))
-    first = spectral_reference(*arguments, settings=settings, cache_dir=cache,
-                               out_dir=tmp_path_factory.mktemp("run") / "reference")
+    first = spectral_reference(*arguments, settings=settings, cache_dir=cache)
+    copy_photographs(first[2], tmp_path_factory.mktemp("run") / "reference")
     ticks = []
     second = spectral_reference(*arguments, settings=settings, cache_dir=cache, progress=ticks.append)
     return first, second, ticks

@@ -2,9 +2,11 @@
 
 Every message names the key or option, the value and what is allowed, as one line. The rules of
 the physical quantities (:data:`RULES`: distance, angle, green length, camera height, samples per
-pixel, seed) are stated once here and applied by the command-line options, the experiment file
-and the table readers alike, so ``render --angle-deg 400`` is refused exactly as
-``viewpoints.angles_deg = [400]`` is; lengths given as a range must land on STOP
+pixel, seed) and of a room's name are stated once here and applied by the command-line options, the
+experiment file, the photo sessions and the table readers alike, so ``render --angle-deg 400`` is
+refused exactly as ``viewpoints.angles_deg = [400]`` and a session's ``angle_deg = 400`` are (a
+camera position is :class:`grasspixel.scene.camera.Viewpoint`, which checks its fields by these
+rules, read from any input by :func:`grasspixel.scene.camera.read_viewpoint`); lengths given as a range must land on STOP
 (:func:`lengths_from_range`); colour levels are limited by the number of lengths
 (:func:`check_levels`).
 
@@ -49,6 +51,8 @@ class Rule:
         Bounds (None: unbounded); ``low_open`` excludes ``low`` itself.
     integer
         Whole numbers only.
+    name
+        A name, not a number: a non-empty string (``low`` and ``high`` unused).
     why
         Why the bounds are what they are (documentation).
     """
@@ -59,6 +63,7 @@ class Rule:
     high: float | None
     low_open: bool = False
     integer: bool = False
+    name: bool = False
     why: str = ""
 
     def allowed(self) -> str:
@@ -70,7 +75,11 @@ class Rule:
         'a number >= -360 and <= 360 (deg)'
         >>> RULES["spp"].allowed()  # integers written out, not as 1.67772e+07
         'an integer >= 1 and <= 16777216 (samples)'
+        >>> RULES["room"].allowed()
+        'a non-empty name (room)'
         """
+        if self.name:
+            return f"a non-empty name ({self.unit})"
         kind = "an integer" if self.integer else "a number"
 
         def shown(bound: float) -> str:
@@ -83,8 +92,13 @@ class Rule:
             bounds.append(f"<= {shown(self.high)}")
         return f"{kind} {' and '.join(bounds)} ({self.unit})" if bounds else f"{kind} ({self.unit})"
 
-    def check(self, name: str, value: Any, error: type[Exception] = InputError) -> float:
-        """``value`` as a float (int for integer rules), or ``error`` naming ``name`` and the rule."""
+    def check(self, name: str, value: Any, error: type[Exception] = InputError) -> Any:
+        """``value`` as a float (int for integer rules, the string itself for a name rule), or
+        ``error`` naming ``name`` and the rule."""
+        if self.name:
+            if not isinstance(value, str) or not value.strip():
+                raise error(f"{name}: {value!r} is not allowed; expected {self.allowed()}")
+            return value
         ok = not isinstance(value, bool)
         try:
             number_value = float(value)
@@ -123,13 +137,17 @@ RULES: dict[str, Rule] = {
                              "1.7 m standing, up to 3 m standing on the top tier of a raked seating area"),
     "spp": Rule("samples per pixel", "samples", 1, 2**24, integer=True,
                 why="at least one sample; 2**24 is the render stage's MAX_SPP"),
+    "room": Rule("room", "room", None, None, name=True,
+                 why="the lighting environment a viewpoint is in, by name: a room of "
+                     "grasspixel.scene.lighting.ROOMS, an experiment's [[environments]] name or a photo "
+                     "session's label of the room it photographed"),
     "seed": Rule("sampler seed", "integer", 0, 2**32 - 1, integer=True,
                  why="Mitsuba's seeds are 32-bit unsigned integers"),
 }
 
 
 def check_quantity(quantity: str, name: str, value: Any, error: type[Exception] = InputError,
-                   high: float | None = None) -> float:
+                   high: float | None = None) -> Any:
     """Check ``value`` of option or key ``name`` against the rule of ``quantity``.
 
     ``high`` replaces the rule's upper bound where the input itself states a tighter one (a design
@@ -146,7 +164,7 @@ def check_quantity(quantity: str, name: str, value: Any, error: type[Exception] 
     """
     rule = RULES[quantity]
     if high is not None:
-        rule = Rule(rule.quantity, rule.unit, rule.low, high, rule.low_open, rule.integer, rule.why)
+        rule = Rule(rule.quantity, rule.unit, rule.low, high, rule.low_open, rule.integer, rule.name, rule.why)
     return rule.check(name, value, error)
 
 

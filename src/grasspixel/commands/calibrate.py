@@ -72,22 +72,18 @@ def register(subparsers) -> None:
 
 
 def parse_viewpoint(text: str, option: str = "--viewpoint") -> tuple[float, float]:
-    """``"D,T"`` -> (distance_m, angle_deg).
+    """``"D,T"`` -> (distance_m, angle_deg), by the one reader of viewpoints
+    (:func:`grasspixel.scene.camera.read_viewpoint`).
 
     Examples
     --------
     >>> parse_viewpoint("1,30")
     (1.0, 30.0)
     """
-    from grasspixel.validation import check_quantity
+    from grasspixel.scene.camera import read_viewpoint
 
-    parts = [p.strip() for p in str(text).split(",")]
-    try:
-        distance, angle = (float(p) for p in parts)
-    except ValueError:
-        raise InputError(f"{option}: {text!r} is not D,T (distance in m, angle in degrees), e.g. 1,30") from None
-    return (check_quantity("distance_m", f"{option} distance", distance),
-            check_quantity("angle_deg", f"{option} angle", angle))
+    view = read_viewpoint(str(text), option)
+    return (view.distance_m, view.angle_deg)
 
 
 

@@ -73,13 +73,12 @@ def materials_from_args(args: argparse.Namespace):
 
 
 def check_viewpoint_args(args: argparse.Namespace):
-    """A Viewpoint from ``--distance-m`` and ``--angle-deg`` (distance > 0)."""
-    from grasspixel.scene import Viewpoint
-    from grasspixel.validation import check_quantity
+    """A Viewpoint from ``--distance-m`` and ``--angle-deg``, by the one reader of viewpoints
+    (:func:`grasspixel.scene.camera.read_viewpoint`: the rules of ``grasspixel.validation.RULES``)."""
+    from grasspixel.scene.camera import read_viewpoint
 
-    distance = check_quantity("distance_m", "--distance-m", args.distance_m)
-    angle = check_quantity("angle_deg", "--angle-deg", args.angle_deg)
-    return Viewpoint(distance, angle)
+    return read_viewpoint({"distance_m": args.distance_m, "angle_deg": args.angle_deg}, "options",
+                          names={"distance_m": "--distance-m", "angle_deg": "--angle-deg"})
 
 
 def check_sampling_args(args: argparse.Namespace):

@@ -1,7 +1,7 @@
 """The audience of ``[display]``: one sweep per seat, every seat's own control table, one shared table.
 
 Each seat of the seating area is a viewpoint whose camera stands at the seat's eye height
-(:class:`~grasspixel.experiment.records.View` with ``height_m``). :func:`seat_plan` says, per
+(a :class:`~grasspixel.scene.camera.Viewpoint` whose ``height_m`` is the eye height). :func:`seat_plan` says, per
 environment and seat, what its sweep is:
 
 - a seat that *is* a viewpoint of the experiment (same environment, distance and angle, and the
@@ -20,6 +20,7 @@ minimizes the worst seat per level.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -28,19 +29,19 @@ from typing import Any, Sequence
 import numpy as np
 
 from grasspixel.errors import InputError
-from grasspixel.experiment.config import AudienceSpec, ExperimentConfig, Seat
-from grasspixel.experiment.records import Key, View
+from grasspixel.experiment.config import AudienceSpec, ExperimentConfig
+from grasspixel.experiment.records import Key
+from grasspixel.scene.camera import Viewpoint
 
 __all__ = ["PlannedSeat", "SeatSweep", "AudienceTables", "Audience", "seat_plan", "new_seats", "audience_result"]
 
 
 @dataclass(frozen=True)
 class PlannedSeat:
-    """One seat of one environment: its view, the viewpoint whose sweep it is (None: swept anew)
-    and the viewpoint whose calibration and chart it uses."""
+    """One seat of one environment: its view (the seat's eyes, in that room), the viewpoint whose
+    sweep it is (None: swept anew) and the viewpoint whose calibration and chart it uses."""
 
-    seat: Seat
-    view: View
+    view: Viewpoint
     same_as: Key | None
     nearest: Key
 
@@ -75,8 +76,8 @@ class Audience:
         """``audience.csv``'s rows (:class:`grasspixel.tables.AudienceRow`), environments with tables."""
         from grasspixel.tables import AudienceRow
 
-        return [AudienceRow(env.environment, s.planned.seat.distance_m, s.planned.seat.angle_deg,
-                            s.planned.seat.eye_height_m, fit.own.r_squared, fit.own.max_delta_e,
+        return [AudienceRow(env.environment, s.planned.view.distance_m, s.planned.view.angle_deg,
+                            s.planned.view.height_m, fit.own.r_squared, fit.own.max_delta_e,
                             fit.shared_r_squared, fit.shared_max_delta_e)
                 for env in self.environments if env.tables is not None
                 for s, fit in zip(env.seats, env.tables.seats)]
@@ -104,8 +105,8 @@ class Audience:
         spec = self.spec
         entries = []
         for env in self.environments:
-            seats = [{"distance_m": s.planned.seat.distance_m, "angle_deg": s.planned.seat.angle_deg,
-                      "eye_height_m": s.planned.seat.eye_height_m,
+            seats = [{"distance_m": s.planned.view.distance_m, "angle_deg": s.planned.view.angle_deg,
+                      "eye_height_m": s.planned.view.height_m,
                       "sweep_of": None if s.planned.same_as is None else _viewpoint_dict(s.planned.same_as),
                       "materials_of": _viewpoint_dict(s.planned.nearest)} for s in env.seats]
             if env.tables is not None:
@@ -122,13 +123,13 @@ def _viewpoint_dict(key: Key) -> dict[str, Any]:
     return {"environment": key[0], "distance_m": key[1], "angle_deg": key[2]}
 
 
-def _nearest(config: ExperimentConfig, environment: str, seat: Seat) -> Key:
+def _nearest(config: ExperimentConfig, environment: str, seat: Viewpoint) -> Key:
     """The viewpoint of ``environment`` whose camera is nearest the seat's eyes (first on ties)."""
     def position(distance_m: float, angle_deg: float, height_m: float) -> np.ndarray:
         theta = math.radians(angle_deg)
         return np.array([distance_m * math.cos(theta), distance_m * math.sin(theta), height_m])
 
-    eyes = position(seat.distance_m, seat.angle_deg, seat.eye_height_m)
+    eyes = position(seat.distance_m, seat.angle_deg, seat.height_m)
     gaps = [float(np.linalg.norm(position(d, a, config.camera_height_m) - eyes)) for d, a in config.viewpoints]
     d, a = config.viewpoints[int(np.argmin(gaps))]
     return (environment, d, a)
@@ -144,8 +145,8 @@ def seat_plan(config: ExperimentConfig) -> list[PlannedSeat]:
     for environment in spec.environments:
         for seat in spec.seats:
             key = (environment, seat.distance_m, seat.angle_deg)
-            same = (seat.distance_m, seat.angle_deg) in config.viewpoints and seat.eye_height_m == config.camera_height_m
-            planned.append(PlannedSeat(seat, View(*key, height_m=seat.eye_height_m), key if same else None,
+            same = (seat.distance_m, seat.angle_deg) in config.viewpoints and seat.height_m == config.camera_height_m
+            planned.append(PlannedSeat(dataclasses.replace(seat, room=environment), key if same else None,
                                        key if same else _nearest(config, environment, seat)))
     return planned
 
@@ -166,16 +167,16 @@ def audience_result(spec: AudienceSpec, sweeps: Sequence[SeatSweep]) -> Audience
 
     audience = Audience(spec)
     for environment in spec.environments:
-        seats = [s for s in sweeps if s.planned.view.environment == environment]
+        seats = [s for s in sweeps if s.planned.view.room == environment]
         entry = AudienceTables(environment, seats)
         try:
             entry.tables = audience_lut(seats[0].series.lengths_mm, [s.series.labs for s in seats], spec.bits,
                                         spec.step_mm, spec.tolerance)
         except InputError as error:  # "seat 3: labs: ..." names the seat by its place
             match = re.match(r"seat (\d+): (.*)", str(error), re.S)
-            seat = seats[int(match.group(1))].planned.seat if match else None
+            seat = seats[int(match.group(1))].planned.view if match else None
             entry.problem = str(error) if seat is None else (
-                f"seat d={seat.distance_m:g} m, theta={seat.angle_deg:g} deg, eyes at {seat.eye_height_m:g} m: "
+                f"seat d={seat.distance_m:g} m, theta={seat.angle_deg:g} deg, eyes at {seat.height_m:g} m: "
                 f"{match.group(2)}")
         audience.environments.append(entry)
     return audience

@@ -41,7 +41,7 @@ from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
 from grasspixel.measure.measurement import setting_default
 from grasspixel.validation import RULES, check_levels, check_quantity, read_lengths_mm
-from grasspixel.scene.camera import Camera
+from grasspixel.scene.camera import Camera, Viewpoint, read_viewpoint
 from grasspixel.scene.lighting import ROOMS
 from grasspixel.scene.materials import MATERIAL_MODELS
 from grasspixel.validation import check_keys, fail, number, string
@@ -49,7 +49,6 @@ from grasspixel.validation import check_keys, fail, number, string
 
 __all__ = [
     "EnvironmentSpec",
-    "Seat",
     "AudienceSpec",
     "SyntheticReferenceSpec",
     "UncertaintySpec",
@@ -292,24 +291,17 @@ class UncertaintySpec:
 
 
 @dataclass(frozen=True)
-class Seat:
-    """One seat of an audience: where a viewer's eyes are (the camera of its viewpoint)."""
-
-    distance_m: float
-    angle_deg: float
-    eye_height_m: float
-
-
-@dataclass(frozen=True)
 class AudienceSpec:
     """``[display]``: the seating area of an audience and the settings of its control tables.
 
-    ``seats`` in the order of the file (a grid: distance-major, then angle, then eye height);
+    ``seats`` in the order of the file (a grid: distance-major, then angle, then eye height), each
+    where a viewer's eyes are: a :class:`~grasspixel.scene.camera.Viewpoint` whose ``height_m`` is
+    the eye height (the ``eye_height_m`` rule) and whose room is each of ``environments`` in turn;
     ``environments`` the names of the run's environments the audience sits in; ``bits``,
     ``tolerance`` and ``step_mm`` as in :func:`grasspixel.mapping.linear_control_lut`.
     """
 
-    seats: tuple[Seat, ...]
+    seats: tuple[Viewpoint, ...]
     environments: tuple[str, ...]
     bits: int = 8
     tolerance: float = 3.0
@@ -583,14 +575,15 @@ def _environments(raw_envs: Any, base_dir: Path) -> tuple[EnvironmentSpec, ...]:
             for extra in ("rotation_deg", "scale"):
                 if extra in table:
                     raise ConfigError(f"{key}.{extra}: only allowed with 'hdri', not with a preset")
-            environments.append(EnvironmentSpec(name=string(f"{key}.name", table.get("name", preset)),
+            environments.append(EnvironmentSpec(name=check_quantity("room", f"{key}.name", table.get("name", preset),
+                                                                    ConfigError),
                                                 preset=preset))
         else:
             path = base_dir / string(f"{key}.hdri", table["hdri"])
             if not path.is_file():
                 raise ConfigError(f"{key}.hdri: file {str(path)!r} does not exist")
             environments.append(EnvironmentSpec(
-                name=string(f"{key}.name", table.get("name", path.stem)), hdri=path,
+                name=check_quantity("room", f"{key}.name", table.get("name", path.stem), ConfigError), hdri=path,
                 rotation_deg=number(f"{key}.rotation_deg", table.get("rotation_deg", 0.0), -360.0, 360.0),
                 scale=number(f"{key}.scale", table.get("scale", 1.0), 0.0, low_open=True)))
     names = [e.name for e in environments]
@@ -652,9 +645,13 @@ def _calibration(table: Any, lengths: Sequence[float], viewpoints: Sequence[tupl
     holdout_raw = calibration.get("holdout", [])
     if not isinstance(holdout_raw, list):
         raise fail("calibration.holdout", holdout_raw, "a list of [distance_m, angle_deg] pairs")
-    holdout = tuple(
-        tuple(_number_list(f"calibration.holdout[{i}]", pair, length=2)) for i, pair in enumerate(holdout_raw)
-    )
+    holdout = []
+    for i, pair in enumerate(holdout_raw):
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise fail(f"calibration.holdout[{i}]", pair, "a list of 2 numbers")
+        view = read_viewpoint(pair, f"calibration.holdout[{i}]", ConfigError)
+        holdout.append((view.distance_m, view.angle_deg))
+    holdout = tuple(holdout)
     for pair in holdout:
         if pair not in viewpoints:
             raise fail("calibration.holdout", list(pair), "a viewpoint of [viewpoints]")
@@ -736,7 +733,7 @@ def _uncertainty(table: Any, levels: int, tolerance: float) -> UncertaintySpec:
     return UncertaintySpec(names, ranges, settings)
 
 
-def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:
+def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Viewpoint, ...]:
     """``[display]``'s seats: the grid of distances, angles and eye heights, or the explicit list."""
     grid = [key for key in ("distances_m", "angles_deg", "eye_heights_m") if key in table]
     if "seats" in table:
@@ -751,11 +748,10 @@ def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:
             key = f"display.seats[{i}]"
             if not isinstance(seat, list) or len(seat) != 3:
                 raise fail(key, seat, "[distance_m, angle_deg, eye_height_m]")
-            seats.append(Seat(*(check_quantity(quantity, f"{key}[{j}]", value, ConfigError) for j, (quantity, value)
-                                in enumerate(zip(("distance_m", "angle_deg", "eye_height_m"), seat)))))
+            seats.append(read_viewpoint(seat, key, ConfigError, height_quantity="eye_height_m"))
         twice = [seat for i, seat in enumerate(seats) if seat in seats[:i]]
         if twice:
-            raise fail("display.seats", [twice[0].distance_m, twice[0].angle_deg, twice[0].eye_height_m],
+            raise fail("display.seats", [twice[0].distance_m, twice[0].angle_deg, twice[0].height_m],
                        "each seat once")
         return tuple(seats)
     for key in ("distances_m", "angles_deg"):
@@ -768,7 +764,7 @@ def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:
                           f"{camera_height_m:g}, is not allowed; expected {RULES['eye_height_m'].allowed()}")
     heights = (_quantity_list("eye_height_m", "display.eye_heights_m", table["eye_heights_m"])
                if "eye_heights_m" in table else (camera_height_m,))
-    return tuple(Seat(d, a, h) for d in distances for a in angles for h in heights)
+    return tuple(Viewpoint(d, a, h) for d in distances for a in angles for h in heights)
 
 
 def _display(table: Any, environments: Sequence[EnvironmentSpec], camera_height_m: float,
@@ -783,9 +779,9 @@ def _display(table: Any, environments: Sequence[EnvironmentSpec], camera_height_
     table = check_keys("display", table, SCHEMA["display"])
     seats = _seats(table, camera_height_m)
     for i, seat in enumerate(seats):
-        if seat.eye_height_m <= pixel_top_height_m:
+        if seat.height_m <= pixel_top_height_m:
             key = f"display.seats[{i}][2]" if "seats" in table else "display.eye_heights_m"
-            raise fail(key, seat.eye_height_m, f"an eye height above the pixel's foundation top at "
+            raise fail(key, seat.height_m, f"an eye height above the pixel's foundation top at "
                        f"{pixel_top_height_m:g} m ([viewpoints] pixel_top_height_m): the viewer looks down on it")
     names = [e.name for e in environments]
     chosen = table.get("environments", names)

@@ -202,7 +202,7 @@ def _new_seat_distances(config: Any) -> list[float]:
         return []
     from grasspixel.experiment.audience import new_seats
 
-    return [planned.seat.distance_m for planned in new_seats(config)]
+    return [planned.view.distance_m for planned in new_seats(config)]
 
 
 def _first_measurement(state: Any) -> Any:
@@ -210,7 +210,7 @@ def _first_measurement(state: Any) -> Any:
     from grasspixel.scene import Viewpoint
 
     first, simulator = state.views[0], state.simulator
-    return ViewpointMeasurement(state.environments[first.environment],
+    return ViewpointMeasurement(state.environments[first.room],
                                 Viewpoint(first.distance_m, first.angle_deg, height_m=simulator.height_m),
                                 simulator.sampling, design=simulator.design, materials=simulator.materials,
                                 pixel_top_height_m=simulator.pixel_top_height_m)

@@ -1,7 +1,8 @@
 """The data an experiment's steps pass on: the viewpoints, the run's state, and each step's result.
 
 Every step of :class:`grasspixel.experiment.runner.ExperimentChain` takes and returns these typed
-records (as pvlib's ``ModelChain`` keeps its results on documented objects): a :class:`View`, the
+records (as pvlib's ``ModelChain`` keeps its results on documented objects): the viewpoints
+(:class:`grasspixel.scene.camera.Viewpoint`, with their room, keyed by :attr:`~grasspixel.scene.camera.Viewpoint.key`), the
 :class:`RunState` of a run, the :class:`Reference` it compares with, the :class:`Calibration`, one
 :class:`SweepOutcome` per viewpoint, the :class:`Comparison` (Table 3, the chart check), the
 :class:`Mapping` (Section 5.3) and the :class:`RunSummary` a run ends with.
@@ -16,6 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from grasspixel.experiment.config import ExperimentConfig
+from grasspixel.scene.camera import Viewpoint
 from grasspixel.tables import CHART_CHECK_LIMIT_DELTA_E as _CHART_CHECK_LIMIT_DELTA_E
 from grasspixel.tables import image_stem  # the results directory's image names (re-exported)
 
@@ -26,7 +28,6 @@ __all__ = [
     "CHART_CHECK_LIMIT_DELTA_E",
     "Key",
     "image_stem",
-    "View",
     "SimulatorSettings",
     "RunState",
     "Reference",
@@ -48,38 +49,12 @@ REFERENCE_CHART_PATCHES = 24
 #: once, in :mod:`grasspixel.tables`, beside the record that applies it.
 CHART_CHECK_LIMIT_DELTA_E = _CHART_CHECK_LIMIT_DELTA_E
 
+#: A viewpoint in the results: ``(room, distance_m, angle_deg)``, :attr:`Viewpoint.key`.
 Key = tuple[str, float, float]
 
 
 # --------------------------------------------------------------------------------------------------
 # The data the steps pass on
-
-
-@dataclass(frozen=True)
-class View:
-    """One environment and camera position of a run.
-
-    Examples
-    --------
-    >>> View("iso3664", 1.0, 0.0).key, View("iso3664", 1.0, 0.0).label
-    (('iso3664', 1.0, 0.0), 'iso3664 d=1 theta=0')
-    """
-
-    environment: str
-    distance_m: float
-    angle_deg: float
-    height_m: float | None = None  # the camera's height; None: the run's (``[viewpoints] camera_height_m``)
-
-    @property
-    def key(self) -> Key:
-        """``(environment, distance_m, angle_deg)``, as :attr:`grasspixel.tables.LabSeries.key`."""
-        return (self.environment, self.distance_m, self.angle_deg)
-
-    @property
-    def label(self) -> str:
-        """Short text for the progress bar (a seat of ``[display]`` with its eye height)."""
-        height = "" if self.height_m is None else f" h={self.height_m:g}"
-        return f"{self.environment} d={self.distance_m:g} theta={self.angle_deg:g}{height}"
 
 
 @dataclass(frozen=True)
@@ -136,7 +111,7 @@ class RunState:
     cache: Any
     design: Any
     environments: dict[str, Any]
-    views: list[View]
+    views: list[Viewpoint]  # every viewpoint of the run, with its room, at the run's camera height
     simulator: SimulatorSettings
     progress: Any
     cluster: dict[str, Any] | None = None  # manifest record of a run on a Dask cluster
@@ -207,7 +182,7 @@ class SweepOutcome:
         Per length, the noise the measurement measured (``grasspixel.measure.measurement``).
     """
 
-    view: View
+    view: Viewpoint
     series: Any
     chart: Any
     chart_residual_delta_e: np.ndarray

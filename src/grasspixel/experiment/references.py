@@ -15,7 +15,8 @@ import numpy as np
 
 from grasspixel.errors import ConfigError
 from grasspixel.experiment.config import ExperimentConfig
-from grasspixel.experiment.records import Reference, RunState, View
+from grasspixel.experiment.records import Reference, RunState
+from grasspixel.scene.camera import Viewpoint
 
 __all__ = [
     "CLIENT_REFERENCE_METHODS",
@@ -56,14 +57,14 @@ def reference_from_measurements(state: RunState) -> Reference:
             if view.key not in table:
                 raise ConfigError(
                     f"measurements: the {name} table {str(path)!r} has no rows for environment "
-                    f"{view.environment!r} at d={view.distance_m:g} m, theta={view.angle_deg:g} deg; "
+                    f"{view.room!r} at d={view.distance_m:g} m, theta={view.angle_deg:g} deg; "
                     f"it has: " + ", ".join(f"{k[0]} d={k[1]:g} theta={k[2]:g}" for k in sorted(table))
                 )
         measured = series[view.key]
         missing = [v for v in config.lengths_mm if not np.any(np.isclose(measured.lengths_mm, v, atol=1e-6))]
         if missing:
             raise ConfigError(
-                f"measurements.lab: {view.environment} d={view.distance_m:g} m theta={view.angle_deg:g} deg "
+                f"measurements.lab: {view.room} d={view.distance_m:g} m theta={view.angle_deg:g} deg "
                 f"lacks the lengths {', '.join(f'{v:g}' for v in missing)} mm of [lengths]"
             )
         reference.series[view.key] = measured
@@ -75,7 +76,6 @@ def reference_from_twin(state: RunState) -> Reference:
     """Synthetic measurements: the simulator renders each viewpoint with the hidden materials of
     ``[synthetic_reference]`` and perturbs the images as a camera would."""
     from grasspixel.calibrate.twin import describe_perturbation, make_twin_reference
-    from grasspixel.scene import Viewpoint
 
     spec = state.config.synthetic_reference
     perturbation = camera_perturbation(spec)
@@ -89,9 +89,9 @@ def reference_from_twin(state: RunState) -> Reference:
     for view in state.views:
         state.progress.describe(f"reference  {view.label}")
         series, charts = make_twin_reference(
-            state.environments[view.environment],
+            state.environments[view.room],
             [Viewpoint(view.distance_m, view.angle_deg, height_m=state.simulator.height_m)], spec.yellow, spec.green,
-            state.lengths_mm, perturbation, seed=spec.seed, environment_name=view.environment,
+            state.lengths_mm, perturbation, seed=spec.seed, environment_name=view.room,
             **state.simulator.twin_options())
         reference.series[view.key], reference.charts[view.key] = series[0], charts[0]
     return reference
@@ -184,7 +184,7 @@ def reference_record(config: ExperimentConfig, reference: Reference) -> dict[str
             "keys_ignored": [f"synthetic_reference.{k}" for k in ignored], "settings": reference.settings}
 
 
-def prediction_target(view: View, lengths: Sequence[float], chart_name: str, reference_chart: Any = None) -> Any:
+def prediction_target(view: Viewpoint, lengths: Sequence[float], chart_name: str, reference_chart: Any = None) -> Any:
     """A prediction target: the datasheet chart as the correction target, no measured Lab.
 
     The evaluator only uses the target's chart in prediction mode; the Lab rows are a neutral
@@ -196,14 +196,14 @@ def prediction_target(view: View, lengths: Sequence[float], chart_name: str, ref
     from grasspixel.color import get_chart
     from grasspixel.tables import ChartMeasurement, LabSeries
 
-    series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(lengths, float),
+    series = LabSeries(view.room, view.distance_m, view.angle_deg, np.asarray(lengths, float),
                        np.tile([50.0, 0.0, 0.0], (len(lengths), 1)))
     if reference_chart is None:
         chart = get_chart(chart_name)
         patch_ids, rgb = tuple(chart.patch_ids), np.asarray(chart.reflectance_acescg, float)
     else:
         patch_ids, rgb = tuple(reference_chart.patch_ids), np.asarray(reference_chart.rgb, float)
-    measurement = ChartMeasurement(view.environment, view.distance_m, view.angle_deg, patch_ids, rgb)
+    measurement = ChartMeasurement(view.room, view.distance_m, view.angle_deg, patch_ids, rgb)
     return CalibrationTarget(series, measurement, (float(lengths[0]),))
 
 

@@ -138,7 +138,7 @@ def manifest(state: RunState, reference: Reference, started: str, finished: str,
         "renders": state.cache.stats.misses,
         "cache_hits": state.cache.stats.hits,
         "cache_dir": str(state.cache.directory),
-        "viewpoints": [{"environment": v.environment, "distance_m": v.distance_m, "angle_deg": v.angle_deg}
+        "viewpoints": [{"environment": v.room, "distance_m": v.distance_m, "angle_deg": v.angle_deg}
                        for v in state.views],
         "lengths_mm": state.lengths_mm,
         "levels": config.levels,

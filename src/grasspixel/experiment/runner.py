@@ -49,13 +49,14 @@ from grasspixel.experiment.plan import check_plan_limit, make_plan, record_run, 
 from grasspixel.experiment.progress import RunProgress, interrupt_message
 from grasspixel.experiment.records import (CHART_CHECK_LIMIT_DELTA_E, Calibration,
                                            Comparison, Key, Mapping, Reference, RunState, RunSummary,
-                                           SimulatorSettings, SweepOutcome, View)
+                                           SimulatorSettings, SweepOutcome)
 from grasspixel.experiment.references import (CLIENT_REFERENCE_METHODS, REFERENCE_METHODS, prediction_target,
                                               reference_labs_at, reference_method)
 from grasspixel.experiment.results import manifest, write_results
 from grasspixel.experiment.store import clean_up_interrupted, new_run_id, staged_results
 from grasspixel.experiment.tasks import ViewResult, ViewTask, run_view_task
 from grasspixel.fileio import write_json
+from grasspixel.scene.camera import Viewpoint
 
 __all__ = ["ExperimentChain", "run_experiment"]
 
@@ -124,7 +125,7 @@ class ExperimentChain:
         outcome = Calibration()
         if config.calibration_mode == "per-viewpoint":
             for key, evaluator in evaluators.items():
-                state.progress.describe(f"calibrate  {View(*key).label}")
+                state.progress.describe(f"calibrate  {Viewpoint.from_key(key).label}")
                 result = calibrate(evaluator, method=config.calibration_method)
                 outcome.results[key] = result
                 outcome.records.append(result.to_dict())
@@ -141,7 +142,7 @@ class ExperimentChain:
                 outcome.holdouts.append(prediction.to_dict())
         return outcome
 
-    def sweep(self, state: RunState, view: View, evaluator: Any, calibration: Any | None) -> SweepOutcome:
+    def sweep(self, state: RunState, view: Viewpoint, evaluator: Any, calibration: Any | None) -> SweepOutcome:
         """Step 3: render and measure every length of one viewpoint with the calibrated materials
         (the default materials without a calibration), corrected to the reference chart, through the
         one measurement (:class:`grasspixel.measure.measurement.ViewpointMeasurement`, as
@@ -149,16 +150,17 @@ class ExperimentChain:
         from grasspixel.scene import GrassMaterials
         from grasspixel.tables import ChartMeasurement, LabSeries
 
-        state.progress.describe(f"sweep      {view.label}")
+        seat = "" if view.height_m == state.simulator.height_m else f" h={view.height_m:g}"  # a seat's eyes
+        state.progress.describe(f"sweep      {view.label}{seat}")
         simulator = evaluator.simulator
         default = GrassMaterials()
         yellow = calibration.yellow if calibration is not None else default.yellow_scattering_color
         green = calibration.green if calibration is not None else default.green_scattering_color
         result = simulator.measurement.sweep(state.lengths_mm, materials=simulator.materials_with(yellow, green),
                                              target_chart_rgb=evaluator.reference_chart_rgb, chart_image_spp=0)
-        series = LabSeries(view.environment, view.distance_m, view.angle_deg, np.asarray(state.lengths_mm, float),
+        series = LabSeries(view.room, view.distance_m, view.angle_deg, np.asarray(state.lengths_mm, float),
                            result.series.labs)
-        chart = ChartMeasurement(view.environment, view.distance_m, view.angle_deg,
+        chart = ChartMeasurement(view.room, view.distance_m, view.angle_deg,
                                  tuple(evaluator.target.chart.patch_ids), result.chart.rgb)
         residual = np.asarray(evaluator.correction.residual_delta_e, float)  # fitted before the scenes go
         simulator.release()
@@ -237,7 +239,7 @@ class ExperimentChain:
         images: dict[float, np.ndarray] = {}
         for length in config.closeup_lengths_mm:
             state.progress.describe(f"close-up   {length:g} mm")
-            scene = build_scene(state.design, float(length), viewpoint, state.environments[first.environment],
+            scene = build_scene(state.design, float(length), viewpoint, state.environments[first.room],
                                 materials, chart=None, camera=camera, pixel_top_height_m=config.pixel_top_height_m)
             images[float(length)] = service.render_window(scene, None, config.closeup_spp, config.seed,
                                                           sampling.depth_for(scene))
@@ -271,19 +273,18 @@ class ExperimentChain:
 
     # ------------------------------------------------------------------------------------ the chain
 
-    def evaluator(self, state: RunState, view: View, reference: Reference, chart_of: Key | None = None) -> Any:
-        """The evaluator of one viewpoint: its simulator measured against its reference, or, in
-        prediction mode, against the datasheet chart (:func:`prediction_target`). A view with its
-        own ``height_m`` (a seat of ``[display]``) puts the camera there, and is measured against
-        the reference chart of the viewpoint ``chart_of`` when the run has one."""
+    def evaluator(self, state: RunState, view: Viewpoint, reference: Reference, chart_of: Key | None = None) -> Any:
+        """The evaluator of one viewpoint: its simulator (the camera at ``view.height_m``) measured
+        against its reference, or, in prediction mode, against the datasheet chart
+        (:func:`prediction_target`). A seat of ``[display]`` (``chart_of``: the viewpoint whose
+        calibration it uses) is measured against that viewpoint's reference chart when the run has one."""
         from grasspixel.calibrate import make_evaluator_factory
         from grasspixel.calibrate.objective import CalibrationTarget
 
         options = state.simulator.evaluator_options()
-        if view.height_m is not None:
-            options["height_m"] = view.height_m
-        factory = make_evaluator_factory(environment=state.environments[view.environment], **options)
-        if view.key in reference.series and view.height_m is None:
+        options["height_m"] = view.height_m
+        factory = make_evaluator_factory(environment=state.environments[view.room], **options)
+        if view.key in reference.series and chart_of is None:
             target = CalibrationTarget(reference.series[view.key], reference.charts[view.key],
                                        state.config.calibration_lengths_mm)
         else:
@@ -318,7 +319,8 @@ class ExperimentChain:
         cache = RenderCache(cache_dir)
         design = _design(config)
         environments = {spec.name: _environment(spec, config.pixel_top_height_m) for spec in config.environments}
-        views = [View(name, d, a) for name in environments for d, a in config.viewpoints]
+        views = [Viewpoint(d, a, config.camera_height_m, room=name) for name in environments
+                 for d, a in config.viewpoints]
         return RunState(config=config, out_dir=out, cache=cache, design=design, environments=environments,
                         views=views, simulator=SimulatorSettings.from_config(config, design, cache),
                         progress=progress)

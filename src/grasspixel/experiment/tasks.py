@@ -11,7 +11,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from grasspixel.experiment.progress import SilentProgress
-from grasspixel.experiment.records import Calibration, Reference, SweepOutcome, View
+from grasspixel.experiment.records import Calibration, Reference, SweepOutcome
+from grasspixel.scene.camera import Viewpoint
 
 __all__ = ["ViewTask", "ViewResult", "run_view_task"]
 
@@ -25,7 +26,7 @@ class ViewTask:
     """
 
     chain: Any  # the experiment's ExperimentChain (its replaced steps travel with it)
-    view: View
+    view: Viewpoint  # with its room
     out_dir: str
     cache_dir: str
     reference_only: bool = False

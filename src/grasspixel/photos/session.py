@@ -77,6 +77,7 @@ from grasspixel.photos.chart import (
     gray_card_exposure,
 )
 from grasspixel.measure.crop import MIN_CROP_SIZE
+from grasspixel.scene.camera import Viewpoint, read_viewpoint
 from grasspixel.photos.images import IMAGE_SUFFIXES, image_full_scale, load_image
 from grasspixel.measure.window import check_window, image_to_lab, window_mean
 from grasspixel.tables import ChartMeasurement, LabSeries
@@ -117,8 +118,8 @@ SESSION_KEYS = {
 #: Keys of a ``[[viewpoint]]`` table.
 VIEWPOINT_KEYS = {
     "environment": "name of the lighting environment (for example 'iso3664', 'classroom')",
-    "distance_m": "horizontal camera distance from the pixel axis in metres, > 0",
-    "angle_deg": "camera azimuth in degrees (0: across the slits, 90: along them)",
+    "distance_m": "horizontal camera distance from the pixel axis in metres, > 0 and <= 100",
+    "angle_deg": "camera azimuth in degrees, -360 to 360 (0: across the slits, 90: along them)",
     "chart": "chart type at this viewpoint (default: [session] chart)",
     "chart_corners": "outer corners of the four corner patches in the reference photo, "
     "[[x, y], [x, y], [x, y], [x, y]] top-left, top-right, bottom-right, bottom-left",
@@ -184,11 +185,10 @@ class GrayCardSpec:
 
 @dataclass(frozen=True)
 class ViewpointSpec:
-    """One environment and viewpoint with its photos (sorted by length)."""
+    """One viewpoint (a :class:`~grasspixel.scene.camera.Viewpoint` with its room, the session's
+    ``environment``) with its chart, crop and photos (sorted by length)."""
 
-    environment: str
-    distance_m: float
-    angle_deg: float
+    viewpoint: Viewpoint
     chart: str
     chart_corners: tuple[tuple[float, float], ...]
     crop: tuple[int, int, int, int]
@@ -198,7 +198,8 @@ class ViewpointSpec:
 
     def describe(self) -> str:
         """``environment, d = 1 m, angle = 30 deg`` for messages."""
-        return f"{self.environment}, d = {self.distance_m:g} m, angle = {self.angle_deg:g} deg"
+        view = self.viewpoint
+        return f"{view.room}, d = {view.distance_m:g} m, angle = {view.angle_deg:g} deg"
 
     def corners_for(self, photo: PhotoSpec) -> tuple[tuple[float, float], ...]:
         """The chart corners that apply to ``photo``."""
@@ -390,7 +391,7 @@ def parse_session(
     seen: dict[tuple[str, float, float], str] = {}
     for index, table in enumerate(viewpoints_data):
         viewpoint = _parse_viewpoint(f"viewpoint[{index}]", table, base, chart, reference, check_files)
-        identity = (viewpoint.environment, viewpoint.distance_m, viewpoint.angle_deg)
+        identity = viewpoint.viewpoint.key
         if identity in seen:
             raise ConfigError(
                 f"{viewpoint.key}: viewpoint ({viewpoint.describe()}) already given as {seen[identity]}; "
@@ -429,9 +430,10 @@ def _parse_viewpoint(
         if required not in table:
             raise ConfigError(f"{key}.{required}: missing; expected {VIEWPOINT_KEYS[required]}")
     size = number(f"{key}.crop_size", table.get("crop_size", 1.0), MIN_CROP_SIZE, 1.0)
-    environment = string(f"{key}.environment", table["environment"])
-    distance = number(f"{key}.distance_m", table["distance_m"], 0.0, low_open=True)
-    angle = number(f"{key}.angle_deg", table["angle_deg"])
+    # the one reader of viewpoints, by the rules of distance, angle and room (grasspixel.validation.RULES)
+    viewpoint = read_viewpoint({"distance_m": table["distance_m"], "angle_deg": table["angle_deg"],
+                                "room": table["environment"]}, key, ConfigError,
+                               names={"room": f"{key}.environment"})
     chart = _chart_name(f"{key}.chart", table.get("chart", default_chart))
     corners = _corners(f"{key}.chart_corners", table["chart_corners"])
     crop = _crop_or_corners(key, table, size, required=True)
@@ -447,7 +449,7 @@ def _parse_viewpoint(
     _check_photo_lengths(key, [p.length_mm for p in photos], reference)
     gray_card = _parse_gray_card(f"{key}.gray_card", table["gray_card"], base) if "gray_card" in table else None
     spec = ViewpointSpec(
-        environment=environment, distance_m=distance, angle_deg=angle, chart=chart,
+        viewpoint=viewpoint, chart=chart,
         chart_corners=corners, crop=crop, photos=tuple(photos), key=key, gray_card=gray_card,
     )
     if check_files:
@@ -768,7 +770,7 @@ class PhotoViewpoint:
     def lab_series(self) -> LabSeries:
         """The Lab table entry (one row per length)."""
         return LabSeries(
-            self.spec.environment, self.spec.distance_m, self.spec.angle_deg,
+            *self.spec.viewpoint.key,
             np.array([p.length_mm for p in self.photos]), np.array([p.lab for p in self.photos]),
         )
 
@@ -777,7 +779,7 @@ class PhotoViewpoint:
         """The reference chart table entry: the reference photo's patch means, linear ACEScg."""
         patches = self.reference.patches
         return ChartMeasurement(
-            self.spec.environment, self.spec.distance_m, self.spec.angle_deg,
+            *self.spec.viewpoint.key,
             patches.chart.patch_ids, patches.means,
         )
 

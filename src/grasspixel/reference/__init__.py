@@ -14,8 +14,8 @@ placement, a real camera's spectral sensitivities, sensor noise and a raw develo
 Every output made from it is a *synthetic reference, not real measurements* (kind "spectral").
 """
 
-from grasspixel.reference.photograph import (REFERENCE_NOTICE, ReferenceSettings, ReferenceView, default_spectra,
+from grasspixel.reference.photograph import (REFERENCE_NOTICE, ReferenceSettings, default_spectra,
                                              photograph_views, spectral_reference)
 
-__all__ = ["REFERENCE_NOTICE", "ReferenceSettings", "ReferenceView", "default_spectra", "photograph_views",
+__all__ = ["REFERENCE_NOTICE", "ReferenceSettings", "default_spectra", "photograph_views",
            "spectral_reference"]

@@ -36,7 +36,7 @@ import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,10 +46,12 @@ from grasspixel.measure.measurement import setting_default
 from grasspixel.reference.camera import CAMERA_SENSITIVITIES, CAMERAS, Development, SensorSettings, \
     camera_response, camera_sensitivities, describe_camera, develop, development_for, expose_raw, gray_card_exposure
 from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_radiance_spd
+from grasspixel.scene.camera import Viewpoint
 from grasspixel.tables import viewpoint_stem
 
-__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "PhotoJob", "WHITE_BALANCES", "default_spectra",
-           "view_development", "reference_key", "photograph_views", "spectral_reference", "experiment_reference",
+__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "view_environments", "PhotoJob", "WHITE_BALANCES", "default_spectra",
+           "view_development", "reference_key", "photograph_views", "spectral_reference", "copy_photographs",
+           "experiment_reference",
            "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
@@ -126,16 +128,27 @@ def view_development(environment_name: str, white_raw: Any, settings: ReferenceS
     return development
 
 
-@dataclass(frozen=True)
-class ReferenceView:
-    """One photographed viewpoint: environment (name and object), distance, azimuth and the camera's
-    height above the floor (the paper's tripod, 1.7 m, as :class:`grasspixel.scene.Viewpoint`)."""
+def view_environments(views: Sequence[Viewpoint], settings: ReferenceSettings,
+                      environments: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The lighting environment of each room the photographed ``views`` stand in, by room name.
 
-    environment_name: str
-    environment: Any
-    distance_m: float
-    angle_deg: float
-    height_m: float = 1.7
+    Every view names its room (:attr:`grasspixel.scene.camera.Viewpoint.room`); ``environments``
+    gives the environment of a room where it is not the room record's own (an experiment's
+    ``[[environments]]``: an HDRI with its rotation and scale); any other room is built from its
+    record (:func:`grasspixel.scene.lighting.environment_from_name`) with the pixel top at
+    ``settings.pixel_top_height_m``.
+    """
+    from grasspixel.scene.lighting import environment_from_name
+
+    given = dict(environments or {})
+    found: dict[str, Any] = {}
+    for view in views:
+        if view.room is None:
+            raise InputError(f"views: {view} names no room; a photographed viewpoint needs its room")
+        if view.room not in found:
+            found[view.room] = (given[view.room] if view.room in given
+                                else environment_from_name(view.room, settings.pixel_top_height_m))
+    return found
 
 
 def default_spectra(chart: str = "spydercheckr24", environment_name: str = "iso3664") -> SceneSpectra:
@@ -149,10 +162,11 @@ def default_spectra(chart: str = "spydercheckr24", environment_name: str = "iso3
                         hdri_light_spd=spectra.hdri_light_spd(environment_name))
 
 
-def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
+def reference_key(views: Sequence[Viewpoint], lengths_mm: Sequence[float], design: Any, materials: Any,
                   chart: str, settings: ReferenceSettings,
-                  spectra: SceneSpectra | None = None) -> str:
-    """SHA-256 of everything that determines the photographs (hex).
+                  spectra: SceneSpectra | None = None, environments: Mapping[str, Any] | None = None) -> str:
+    """SHA-256 of everything that determines the photographs (hex); ``environments`` as in
+    :func:`view_environments`.
 
     Mitsuba's version is read from the package metadata: importing Mitsuba (and Dr.Jit) here, before
     :func:`grasspixel.render.backend.ensure_mitsuba`, would start Dr.Jit without its LLVM path.
@@ -162,23 +176,24 @@ def reference_key(views: Sequence[ReferenceView], lengths_mm: Sequence[float], d
     from grasspixel import __version__
     from grasspixel.scene.assemble import SCENE_VERSION
 
+    lights = view_environments(views, settings, environments)
     payload = {
         "version": REFERENCE_VERSION, "grasspixel": __version__, "mitsuba": metadata.version("mitsuba"),
         "scene_version": SCENE_VERSION,
-        "views": [[v.environment_name, v.environment.describe(), v.distance_m, v.angle_deg, float(v.height_m)]
+        "views": [[v.room, lights[v.room].describe(), v.distance_m, v.angle_deg, float(v.height_m)]
                   for v in views],
         "lengths_mm": [float(v) for v in lengths_mm],
         "design": asdict(design), "materials": materials.describe(), "chart": chart,
         "settings": asdict(settings),
-        "spectra": [(spectra or default_spectra(chart, v.environment_name)).describe() for v in views],
+        "spectra": [(spectra or default_spectra(chart, v.room)).describe() for v in views],
     }
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _view_id(view: ReferenceView) -> int:
-    """A stable integer of a view (environment name, distance, azimuth), < 2**30."""
-    text = f"{view.environment_name}|{float(view.distance_m)!r}|{float(view.angle_deg)!r}"
+def _view_id(view: Viewpoint) -> int:
+    """A stable integer of a view (room, distance, azimuth), < 2**30."""
+    text = f"{view.room}|{float(view.distance_m)!r}|{float(view.angle_deg)!r}"
     return int(hashlib.sha256(text.encode()).hexdigest()[:7], 16)
 
 
@@ -242,7 +257,7 @@ class PhotoJob:
     Parameters
     ----------
     views, lengths_mm
-        The viewpoints and the green lengths photographed at each.
+        The viewpoints (each with its room) and the green lengths photographed at each.
     design, materials
         The twin's pixel design (its seed is offset for the photographed pixel) and material model.
     chart, settings
@@ -253,9 +268,11 @@ class PhotoJob:
         Render cache folder (None: the default).
     spectra
         :class:`~grasspixel.reference.spectral.SceneSpectra` (None: :func:`default_spectra`).
+    environments
+        The environment of each room of ``views`` (:func:`view_environments`).
     """
 
-    views: tuple[ReferenceView, ...]
+    views: tuple[Viewpoint, ...]
     lengths_mm: tuple[float, ...]
     design: Any
     materials: Any
@@ -264,6 +281,7 @@ class PhotoJob:
     out_dir: Path
     cache_dir: Any = None
     spectra: SceneSpectra | None = None
+    environments: Mapping[str, Any] = field(default_factory=dict)
 
 
 def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = None,
@@ -306,24 +324,25 @@ def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = Non
     return session
 
 
-def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
+def _photograph_view(job: PhotoJob, view: Viewpoint, photo_design: Any,
                      render: Callable[..., NDArray[np.float32]]) -> tuple[dict, dict]:
     """Photograph one viewpoint at every length: its session entry and its ``direct.json`` entry."""
     from grasspixel.render.engine import FRAME_HEIGHT_PX, FRAME_WIDTH_PX
     from grasspixel.render.output import write_tiff16
-    from grasspixel.scene import Viewpoint, build_chart_scene, build_scene
+    from grasspixel.scene import build_chart_scene, build_scene
     from grasspixel.measure.crop import pixel_crop, seen_pixel_window_px
 
     settings = job.settings
-    viewpoint = Viewpoint(distance_m=view.distance_m, angle_deg=view.angle_deg, height_m=view.height_m)
-    spectra = dataclasses.replace(job.spectra or default_spectra(job.chart, view.environment_name),
+    viewpoint = dataclasses.replace(view, room=None)  # the scene's camera; the scene holds the room's light
+    environment = job.environments[view.room]
+    spectra = dataclasses.replace(job.spectra or default_spectra(job.chart, view.room),
                                   sensitivities=camera_sensitivities(settings.camera))
-    spectral_chart = SpectralScene(build_chart_scene(viewpoint, view.environment, job.chart, design=photo_design,
+    spectral_chart = SpectralScene(build_chart_scene(viewpoint, environment, job.chart, design=photo_design,
                                                      pixel_top_height_m=settings.pixel_top_height_m), spectra)
     chart_scene = spectral_chart.description
-    white = white_radiance_spd(view.environment, spectra)
+    white = white_radiance_spd(environment, spectra)
     exposure = gray_card_exposure(white, settings.sensor, camera=settings.camera)
-    development = view_development(view.environment_name, camera_response(white, settings.camera), settings)
+    development = view_development(view.room, camera_response(white, settings.camera), settings)
     chart_window = tuple(int(v) for v in chart_scene.chart_window_px)
     # Seeds from the view itself, not its place in the list: a run over a subset of the views
     # (a held-out study) finds the same renders in the cache and draws the same sensor noise.
@@ -332,9 +351,9 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
     chart_raw = render(spectral_chart, chart_window, settings.chart_spp, seed)
     rng = np.random.default_rng([int(settings.seed), view_id])
     images, photos, crop, canvas = [], [], None, None
-    stem = viewpoint_stem(view.environment_name, view.distance_m, view.angle_deg)  # zero-padded: they sort
+    stem = viewpoint_stem(view.room, view.distance_m, view.angle_deg)  # zero-padded: they sort
     for length in job.lengths_mm:
-        scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, view.environment, job.materials,
+        scene = SpectralScene(build_scene(photo_design, float(length), viewpoint, environment, job.materials,
                                           chart=job.chart, pixel_top_height_m=settings.pixel_top_height_m), spectra)
         # the pixel as it is seen (its top and its grass up to the longest green, which bounds the
         # top's own box too), so that any crop of measure.crop lies inside the photographed region
@@ -360,7 +379,7 @@ def _photograph_view(job: PhotoJob, view: ReferenceView, photo_design: Any,
     boxes = np.asarray(chart_scene.chart_patch_boxes_px, dtype=np.float64) - np.array([canvas[0], canvas[1]] * 2)
     corners = (np.asarray(_chart_corners(chart_scene)) - np.array(canvas[:2])).tolist()
     labs, chart_means = _direct_lab(images, boxes, crop)
-    where = {"environment": view.environment_name, "distance_m": float(view.distance_m),
+    where = {"environment": view.room, "distance_m": float(view.distance_m),
              "angle_deg": float(view.angle_deg)}
     return ({**where, "crop": crop, "corners": corners, "photos": photos},
             {**where, "lengths_mm": [float(v) for v in job.lengths_mm], "lab": labs.tolist(),
@@ -425,32 +444,33 @@ def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) 
     return costs
 
 
-def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[float], design: Any, materials: Any,
+def spectral_reference(views: Sequence[Viewpoint], lengths_mm: Sequence[float], design: Any, materials: Any,
                        chart: str = "spydercheckr24", settings: ReferenceSettings = ReferenceSettings(),
                        cache_dir: Any = None,
-                       out_dir: str | os.PathLike | None = None,
                        progress: Callable[[int], None] | None = None,
-                       spectra: SceneSpectra | None = None) -> tuple[list, list, dict]:
+                       spectra: SceneSpectra | None = None,
+                       environments: Mapping[str, Any] | None = None) -> tuple[list, list, dict]:
     """The spectral reference of ``views``: photographs made (or found cached), then measured.
 
     Parameters
     ----------
     views, lengths_mm
-        What to photograph.
+        What to photograph: viewpoints with their rooms, and the lengths.
     design, materials
         The twin's pixel design (its seed is offset for the photographed pixel) and material model
         (the grass colours are replaced by the spectra).
     chart, settings
         Chart beside the pixel, :class:`ReferenceSettings`.
     cache_dir
-        Render cache folder; the photographs go to ``<cache>/spectral-reference/<key>``.
-    out_dir
-        When given, the photographs and ``session.toml`` are copied there (``reference/`` of a run).
+        Render cache folder; the photographs go to ``<cache>/spectral-reference/<key>``
+        (:func:`copy_photographs` copies them into a run's ``reference/``).
     progress
         Called with the number of windows rendered.
     spectra
         The scene's spectra for every view (default: :func:`default_spectra` of each view's
         environment); the camera's sensitivities are always ``settings.camera``'s.
+    environments
+        The environment of a room where it is not the room record's own (:func:`view_environments`).
 
     Returns
     -------
@@ -463,7 +483,8 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
     from grasspixel.render.cache import RenderCache
 
     cache = RenderCache(cache_dir)
-    key = reference_key(views, lengths_mm, design, materials, chart, settings, spectra)
+    lights = view_environments(views, settings, environments)
+    key = reference_key(views, lengths_mm, design, materials, chart, settings, spectra, lights)
     folder = Path(cache.directory) / "spectral-reference" / key[:24]
     complete = folder / "complete.json"
     cached = complete.is_file()
@@ -473,7 +494,8 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
             shutil.rmtree(folder)
         folder.mkdir(parents=True)
         costs = _photograph_in_child(PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart,
-                                      settings, folder, cache_dir=cache.directory, spectra=spectra), progress)
+                                      settings, folder, cache_dir=cache.directory, spectra=spectra,
+                                      environments=lights), progress)
         write_json(complete, {"key": key})
     child_s = time.perf_counter() - started  # the photographs' process, all in
     session = load_session(folder / "session.toml")
@@ -481,12 +503,17 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
     info = {"kind": "spectral", "notice": REFERENCE_NOTICE, "key": key, "folder": str(folder), "cached": cached,
             "costs": costs, "seconds": child_s,
             "direct": json.loads((folder / "direct.json").read_text()), "warnings": list(measured.warnings)}
-    if out_dir is not None:
-        target = Path(out_dir)
-        if target.exists():
-            shutil.rmtree(target)
-        shutil.copytree(folder, target, ignore=shutil.ignore_patterns("complete.json"))
     return measured.lab_series(), measured.charts(), info
+
+
+def copy_photographs(info: Mapping[str, Any], out_dir: str | os.PathLike) -> Path:
+    """Copy the photographs and ``session.toml`` of a :func:`spectral_reference` (its ``info``) into
+    ``out_dir`` (``reference/`` of a run), replacing what was there; returns ``out_dir``."""
+    target = Path(out_dir)
+    if target.exists():
+        shutil.rmtree(target)
+    shutil.copytree(Path(info["folder"]), target, ignore=shutil.ignore_patterns("complete.json"))
+    return target
 
 
 def experiment_reference(config: Any, views: Sequence[Any], environments: dict, design: Any, cache: Any,
@@ -494,8 +521,8 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
                          ) -> tuple[dict, dict, dict]:
     """The runner's ``reference`` step for ``[synthetic_reference] kind = "spectral"``.
 
-    Photographs every view of the run (``views``: the runner's viewpoints, with ``environment``,
-    ``distance_m`` and ``angle_deg``), writes the photographs and the session file to
+    Photographs every view of the run (``views``: the runner's viewpoints, each with its room;
+    ``environments``: the run's environments by room name), writes the photographs and the session file to
     ``<out_dir>/reference/`` and returns the measured Lab series and reference charts by
     ``(environment, distance_m, angle_deg)`` and the manifest's description of the reference.
     ``advance`` is called with the number of windows rendered; the photographing process's renders
@@ -511,11 +538,11 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
                                  sensor=SensorSettings(noise=bool(spec.sensor_noise)),
                                  crop=config.crop, crop_size=float(config.crop_size),
                                  pixel_top_height_m=float(config.pixel_top_height_m))
-    reference_views = [ReferenceView(v.environment, environments[v.environment], v.distance_m, v.angle_deg,
-                                     float(config.camera_height_m)) for v in views]
+    reference_views = [dataclasses.replace(v, height_m=float(config.camera_height_m)) for v in views]
     series, charts, info = spectral_reference(
         reference_views, lengths, design, materials, chart=config.chart, settings=settings,
-        cache_dir=cache.directory, out_dir=Path(out_dir) / "reference", progress=advance)
+        cache_dir=cache.directory, progress=advance, environments={v.room: environments[v.room] for v in views})
+    copy_photographs(info, Path(out_dir) / "reference")
     if info.get("costs"):  # the photographs' process, all in, is the cost of its renders (the plan's rates)
         from grasspixel.render.cache import RenderCost
 

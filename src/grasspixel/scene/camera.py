@@ -25,16 +25,21 @@ coordinates (docs/architecture.md, "Conventions"; ``grasspixel.measure.window``)
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
+from typing import Any, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasspixel.errors import InputError
 from grasspixel.scene._mitsuba import IDENTITY_FRAME, SceneFrame, require_mitsuba, transform
+from grasspixel.validation import RULES, check_quantity
 
 __all__ = [
     "Viewpoint",
+    "VIEWPOINT_PARTS",
+    "read_viewpoint",
     "PAPER_DISTANCES_M",
     "PAPER_ANGLES_DEG",
     "PAPER_VIEWPOINTS",
@@ -65,7 +70,13 @@ def _finite(name: str, value: float) -> float:
 
 @dataclass(frozen=True)
 class Viewpoint:
-    """A camera position of the paper: horizontal distance, azimuth and height.
+    """A camera position: horizontal distance, azimuth, height and the room it is in.
+
+    The one position type of the package: a scene's camera, a run's viewpoint (and a seat of
+    ``[display]``, at the seat's eye height), a photographed viewpoint of the spectral reference and
+    a photo session's viewpoint are all this record. Each field obeys its rule of
+    :data:`grasspixel.validation.RULES` (``distance_m``, ``angle_deg``, ``camera_height_m``,
+    ``room``); :func:`read_viewpoint` reads one from an option, a text ``"D,T"``, a list or a table.
 
     Parameters
     ----------
@@ -75,24 +86,50 @@ class Viewpoint:
         Azimuth theta: 0 puts the camera on +x (across the slits), 90 on +y (along the slits).
     height_m
         Camera height above the floor (z = 0); the paper fixes 1.7 m.
+    room
+        The name of the lighting environment the camera stands in (a room of
+        :data:`grasspixel.scene.lighting.ROOMS`, an experiment's ``[[environments]]`` name or a
+        session's label; :func:`grasspixel.scene.lighting.room_for` gives its record); None: a
+        position only (a scene's camera, whose environment the scene holds itself).
 
     Examples
     --------
     >>> Viewpoint(2.0, 90.0).position_m().round(6).tolist()
     [0.0, 2.0, 1.7]
+    >>> view = Viewpoint(1.0, 0.0, room="iso3664")
+    >>> view.key, view.label
+    (('iso3664', 1.0, 0.0), 'iso3664 d=1 theta=0')
     """
 
     distance_m: float
     angle_deg: float
     height_m: float = 1.7
+    room: str | None = None
 
     def __post_init__(self) -> None:
-        distance = _finite("distance_m", self.distance_m)
-        if distance <= 0:
-            raise InputError(f"distance_m: {self.distance_m!r} must be > 0 (metres from the pixel axis)")
-        object.__setattr__(self, "distance_m", distance)
-        object.__setattr__(self, "angle_deg", _finite("angle_deg", self.angle_deg))
-        object.__setattr__(self, "height_m", _finite("height_m", self.height_m))
+        for field_name, quantity in (("distance_m", "distance_m"), ("angle_deg", "angle_deg"),
+                                     ("height_m", "camera_height_m")):
+            object.__setattr__(self, field_name, check_quantity(quantity, field_name, getattr(self, field_name)))
+        if self.room is not None:
+            check_quantity("room", "room", self.room)
+
+    @classmethod
+    def from_key(cls, key: tuple[str, float, float], height_m: float = 1.7) -> "Viewpoint":
+        """The viewpoint of a key ``(room, distance_m, angle_deg)`` (:attr:`key`) at ``height_m``."""
+        room, distance_m, angle_deg = key
+        return cls(distance_m, angle_deg, height_m, room=room)
+
+    @property
+    def key(self) -> tuple[Any, float, float]:
+        """``(room, distance_m, angle_deg)``: the viewpoint in every table and dictionary of results
+        (:attr:`grasspixel.tables.LabSeries.key`); the height is the run's, not part of it."""
+        return (self.room, self.distance_m, self.angle_deg)
+
+    @property
+    def label(self) -> str:
+        """Short text for progress lines: ``iso3664 d=1 theta=0``."""
+        where = f"d={self.distance_m:g} theta={self.angle_deg:g}"
+        return where if self.room is None else f"{self.room} {where}"
 
     def position_m(self) -> NDArray[np.float64]:
         """Camera position in world metres, shape (3,)."""
@@ -102,8 +139,69 @@ class Viewpoint:
         )
 
     def describe(self) -> dict:
-        """JSON-able description."""
+        """JSON-able description of the position (part of a scene's description, so of every render
+        cache key). The room is not in it: a scene describes its environment itself."""
         return {"distance_m": self.distance_m, "angle_deg": self.angle_deg, "height_m": self.height_m}
+
+
+#: The parts of a viewpoint :func:`read_viewpoint` reads, with the rule of each.
+VIEWPOINT_PARTS = (("distance_m", "distance_m"), ("angle_deg", "angle_deg"), ("height_m", "camera_height_m"),
+                   ("room", "room"))
+
+
+def read_viewpoint(value: Any, name: str, error: type[Exception] = InputError, *, height_m: float = 1.7,
+                   room: str | None = None, names: Mapping[str, str] | None = None,
+                   height_quantity: str = "camera_height_m") -> Viewpoint:
+    """A :class:`Viewpoint` from any input: the one reader of viewpoints.
+
+    ``value`` is the text ``"D,T"`` or ``"D:T"`` (``--viewpoint 1,30``), a list ``[D, T]`` or ``[D, T, H]``
+    (``calibration.holdout``, ``display.seats``) or a table with ``distance_m``, ``angle_deg`` and
+    optionally ``height_m`` and ``room`` (command-line options, a session's ``[[viewpoint]]``).
+    Every part is checked by its rule of :data:`grasspixel.validation.RULES` (the height by
+    ``height_quantity``'s: a seat's ``eye_height_m``) and a bad one raises ``error`` naming it: by
+    ``names`` (part to option or key) where given, else ``NAME distance`` / ``NAME angle`` for text,
+    ``NAME[i]`` for a list and ``NAME.part`` for a table. ``height_m`` and ``room`` apply where the
+    input gives none.
+
+    Examples
+    --------
+    >>> read_viewpoint("1,30", "--viewpoint")
+    Viewpoint(distance_m=1.0, angle_deg=30.0, height_m=1.7, room=None)
+    >>> read_viewpoint({"distance_m": 2, "angle_deg": 0}, "viewpoint[0]", room="iso3664").key
+    ('iso3664', 2.0, 0.0)
+    >>> read_viewpoint("1,400", "--viewpoint")
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: --viewpoint angle: 400.0 is not allowed; expected a number >= -360 and <= 360 (deg)
+    """
+    given: dict[str, Any] = {"height_m": height_m, "room": room}
+    if isinstance(value, str):
+        parts = [p.strip() for p in re.split(r"[,:]", value)]
+        try:
+            distance, angle = (float(p) for p in parts)
+        except ValueError:
+            raise error(f"{name}: {value!r} is not D,T (distance in m, angle in degrees), e.g. 1,30") from None
+        given.update(distance_m=distance, angle_deg=angle)
+        keys = {"distance_m": f"{name} distance", "angle_deg": f"{name} angle", "height_m": f"{name} height",
+                "room": f"{name} room"}
+    elif isinstance(value, Mapping):
+        given.update({k: v for k, v in value.items() if v is not None})
+        keys = {part: f"{name}.{part}" for part, _ in VIEWPOINT_PARTS}
+    elif isinstance(value, (list, tuple)) and len(value) in (2, 3):
+        given.update(zip(("distance_m", "angle_deg", "height_m"), value))
+        keys = {part: f"{name}[{i}]" for i, (part, _) in enumerate(VIEWPOINT_PARTS)}
+    else:
+        raise error(f"{name}: {value!r} is not a viewpoint; expected D,T, [distance_m, angle_deg] or a table "
+                    "with distance_m and angle_deg")
+    keys.update(names or {})
+    checked = {}
+    for part, quantity in VIEWPOINT_PARTS:
+        if part == "height_m":
+            quantity = height_quantity
+        if part not in given:
+            raise error(f"{keys[part]}: missing; expected {RULES[quantity].allowed()}")
+        checked[part] = None if given[part] is None else check_quantity(quantity, keys[part], given[part], error)
+    return Viewpoint(**checked)
 
 
 #: The 12 viewpoints of Section 5.1.1 (d outer, theta inner).
