@@ -279,6 +279,11 @@ def test_crop_outside_the_image(session_dir, tmp_path, capsys):
     [
         (("angle_deg = 30", "angle = 30"), "viewpoint[0].angle: unknown key; allowed keys in [viewpoint[0]]: environment"),
         (("distance_m = 1.0", "distance_m = -1.0"), "viewpoint[0].distance_m: -1.0 is not allowed; expected a number > 0"),
+        # the rules of every input (grasspixel.validation.RULES): refused as an experiment's angles_deg = [400] is
+        (("angle_deg = 30", "angle_deg = 400"), "viewpoint[0].angle_deg: 400 is not allowed; expected a number >= -360 "
+                                                "and <= 360 (deg)"),
+        (('environment = "booth"', 'environment = " "'), "viewpoint[0].environment: ' ' is not allowed; expected a "
+                                                           "non-empty name (room)"),
         (('chart = "spydercheckr24"', 'chart = "spydercheckr24"\nexposure = 1'), "session.exposure: unknown key"),
         (('chart = "spydercheckr24"', 'correction = "magic"'), "session.correction: 'magic' is not allowed; expected one of 'plantcv'"),
         (("length_mm = 0.0", "length_mm = 7.5"), "length 7.5 mm has more than one photo"),

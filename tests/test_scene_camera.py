@@ -95,3 +95,63 @@ def test_projection_matches_mitsuba_sensor_within_half_a_pixel(mitsuba):
         worst = max(worst, float(np.abs(centroid - predicted).max()))
     print(f"worst projection error {worst:.4f} px")
     assert worst < 0.5, f"projection differs from Mitsuba by {worst:.3f} px"
+
+
+def test_a_viewpoint_carries_its_room_outside_its_description():
+    """The room names the viewpoint in the results (its key, as LabSeries.key) but is no part of the
+    position's description: a scene's description, and so every render cache key, is the same with
+    or without it (the scene describes its environment itself)."""
+    from grasspixel.scene import build_scene, environment_from_name
+    from grasspixel.pixel import GrassPixelDesign
+
+    view = Viewpoint(3.0, 60.0, room="iso3664")
+    assert (view.key, view.label) == (("iso3664", 3.0, 60.0), "iso3664 d=3 theta=60")
+    assert Viewpoint.from_key(view.key) == view
+    assert view.describe() == Viewpoint(3.0, 60.0).describe() == {"distance_m": 3.0, "angle_deg": 60.0,
+                                                                   "height_m": 1.7}
+    booth = environment_from_name("iso3664")
+    assert (build_scene(GrassPixelDesign(), 7.5, view, booth, chart=None).describe()
+            == build_scene(GrassPixelDesign(), 7.5, Viewpoint(3.0, 60.0), booth, chart=None).describe())
+
+
+@pytest.mark.parametrize("fields, message", [
+    ((0.0, 0.0), "distance_m: 0.0 is not allowed; expected a number > 0 and <= 100 (m)"),
+    ((1.0, 400.0), "angle_deg: 400.0 is not allowed; expected a number >= -360 and <= 360 (deg)"),
+    ((1.0, 0.0, -1.0), "height_m: -1.0 is not allowed; expected a number > 0 and <= 20 (m)"),
+    ((1.0, 0.0, 1.7, " "), "room: ' ' is not allowed; expected a non-empty name (room)"),
+])
+def test_a_viewpoint_obeys_the_one_rule_of_each_field(fields, message):
+    with pytest.raises(InputError) as error:
+        Viewpoint(*fields)
+    assert str(error.value) == message
+
+
+def test_one_reader_reads_every_form_of_a_viewpoint():
+    """Text (--viewpoint D,T; D:T), a list ([d, theta] or a seat's [d, theta, eye height]) and a table
+    (options, a session's [[viewpoint]]) give the same Viewpoint, each part checked by its rule and
+    named as the input names it."""
+    from grasspixel.errors import ConfigError
+    from grasspixel.scene.camera import read_viewpoint
+
+    expected = Viewpoint(2.0, 30.0)
+    assert read_viewpoint("2,30", "--viewpoint") == read_viewpoint(" 2 : 30 ", "--viewpoints") == expected
+    assert read_viewpoint([2, 30], "calibration.holdout[0]") == expected
+    assert read_viewpoint({"distance_m": 2, "angle_deg": 30, "room": "park"}, "v").key == ("park", 2.0, 30.0)
+    assert read_viewpoint([2, 30, 1.2], "display.seats[0]", height_quantity="eye_height_m").height_m == 1.2
+    cases = [
+        (("2,x", "--viewpoint"), {}, "--viewpoint: '2,x' is not D,T (distance in m, angle in degrees), e.g. 1,30"),
+        (("0,30", "--viewpoint"), {}, "--viewpoint distance: 0.0 is not allowed; expected a number > 0 and <= 100 (m)"),
+        (([2, 30, 9.0], "display.seats[1]"), {"height_quantity": "eye_height_m"},
+         "display.seats[1][2]: 9.0 is not allowed; expected a number >= 0.5 and <= 3 (m)"),
+        (({"distance_m": 2, "angle_deg": 400}, "viewpoint[0]"), {},
+         "viewpoint[0].angle_deg: 400 is not allowed; expected a number >= -360 and <= 360 (deg)"),
+        (({"distance_m": 2, "angle_deg": 0, "room": ""}, "viewpoint[0]"), {"names": {"room": "viewpoint[0].environment"}},
+         "viewpoint[0].environment: '' is not allowed; expected a non-empty name (room)"),
+        (({"distance_m": -1, "angle_deg": 0}, "options"), {"names": {"distance_m": "--distance-m"}},
+         "--distance-m: -1 is not allowed; expected a number > 0 and <= 100 (m)"),
+        (({"angle_deg": 0}, "viewpoint[0]"), {}, "viewpoint[0].distance_m: missing; expected a number > 0 and <= 100 (m)"),
+    ]
+    for (value, name), options, message in cases:
+        with pytest.raises(ConfigError) as error:
+            read_viewpoint(value, name, ConfigError, **options)
+        assert str(error.value) == message
