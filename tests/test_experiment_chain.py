@@ -45,7 +45,7 @@ def _config(tmp_path, **calibration):
 
 
 def _simulator(view):
-    return AnalyticSimulator(environment=view.environment, distance_m=view.distance_m, angle_deg=view.angle_deg,
+    return AnalyticSimulator(environment=view.room, distance_m=view.distance_m, angle_deg=view.angle_deg,
                              illuminant_rgb=(0.95, 1.0, 0.85 + 0.05 * view.distance_m))
 
 

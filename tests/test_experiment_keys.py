@@ -125,8 +125,8 @@ def test_a_viewpoint_task_pickled_as_dask_sends_it_gives_the_serial_numbers(runs
 
     config = dataclasses.replace(runs["table"][0], crop=_other_crop())
     serial, _, _ = _run(config, runs["base"] / "serial-both", runs["cache"])
-    task = ViewTask(ExperimentChain(config), Viewpoint(3.0, 60.0, config.camera_height_m, room="iso3664"), str(runs["base"] / "task"),
-                    str(runs["cache"]))
+    view = Viewpoint(3.0, 60.0, config.camera_height_m, room="iso3664")
+    task = ViewTask(ExperimentChain(config), view, str(runs["base"] / "task"), str(runs["cache"]))
     result = run_view_task(pickle.loads(pickle.dumps(task)))
     assert np.array_equal(result.sweeps[0].series.labs, serial)
     assert result.cache_stats["misses"] == 0  # the task's renders are the serial run's

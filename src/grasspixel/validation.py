@@ -6,9 +6,9 @@ pixel, seed) and of a room's name are stated once here and applied by the comman
 experiment file, the photo sessions and the table readers alike, so ``render --angle-deg 400`` is
 refused exactly as ``viewpoints.angles_deg = [400]`` and a session's ``angle_deg = 400`` are (a
 camera position is :class:`grasspixel.scene.camera.Viewpoint`, which checks its fields by these
-rules, read from any input by :func:`grasspixel.scene.camera.read_viewpoint`); lengths given as a range must land on STOP
-(:func:`lengths_from_range`); colour levels are limited by the number of lengths
-(:func:`check_levels`).
+rules, read from any input by :func:`grasspixel.scene.camera.read_viewpoint`); lengths given as a
+range must land on STOP (:func:`lengths_from_range`); colour levels are limited by the number of
+lengths (:func:`check_levels`).
 
 TOML checks (:func:`number`, :func:`string`, ...) raise :class:`ConfigError`; the quantity rules
 raise the error class they are given (:class:`InputError` for options by default).

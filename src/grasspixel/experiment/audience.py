@@ -1,8 +1,8 @@
 """The audience of ``[display]``: one sweep per seat, every seat's own control table, one shared table.
 
-Each seat of the seating area is a viewpoint whose camera stands at the seat's eye height
-(a :class:`~grasspixel.scene.camera.Viewpoint` whose ``height_m`` is the eye height). :func:`seat_plan` says, per
-environment and seat, what its sweep is:
+Each seat of the seating area is a viewpoint whose camera stands at the seat's eye height (a
+:class:`~grasspixel.scene.camera.Viewpoint` whose ``height_m`` is the eye height).
+:func:`seat_plan` says, per environment and seat, what its sweep is:
 
 - a seat that *is* a viewpoint of the experiment (same environment, distance and angle, and the
   eye height is ``[viewpoints] camera_height_m``) reuses that viewpoint's sweep: no render;

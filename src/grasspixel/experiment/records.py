@@ -2,10 +2,11 @@
 
 Every step of :class:`grasspixel.experiment.runner.ExperimentChain` takes and returns these typed
 records (as pvlib's ``ModelChain`` keeps its results on documented objects): the viewpoints
-(:class:`grasspixel.scene.camera.Viewpoint`, with their room, keyed by :attr:`~grasspixel.scene.camera.Viewpoint.key`), the
-:class:`RunState` of a run, the :class:`Reference` it compares with, the :class:`Calibration`, one
-:class:`SweepOutcome` per viewpoint, the :class:`Comparison` (Table 3, the chart check), the
-:class:`Mapping` (Section 5.3) and the :class:`RunSummary` a run ends with.
+(:class:`grasspixel.scene.camera.Viewpoint`, with their room, keyed by
+:attr:`~grasspixel.scene.camera.Viewpoint.key`), the :class:`RunState` of a run, the
+:class:`Reference` it compares with, the :class:`Calibration`, one :class:`SweepOutcome` per
+viewpoint, the :class:`Comparison` (Table 3, the chart check), the :class:`Mapping` (Section 5.3)
+and the :class:`RunSummary` a run ends with.
 """
 
 from __future__ import annotations

@@ -49,10 +49,9 @@ from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_rad
 from grasspixel.scene.camera import Viewpoint
 from grasspixel.tables import viewpoint_stem
 
-__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "view_environments", "PhotoJob", "WHITE_BALANCES", "default_spectra",
-           "view_development", "reference_key", "photograph_views", "spectral_reference", "copy_photographs",
-           "experiment_reference",
-           "REFERENCE_NOTICE"]
+__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "view_environments", "PhotoJob", "WHITE_BALANCES",
+           "default_spectra", "view_development", "reference_key", "photograph_views", "spectral_reference",
+           "copy_photographs", "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
 REFERENCE_VERSION = 5  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
