@@ -44,7 +44,13 @@ def _experiment(tmp_path, uncertainty: str = "") -> str:
     ('ranges = { crop = ["pixel", "middle"] }', "level 'middle' is not allowed; allowed: 'pixel', 'top'"),
     ('parameters = ["crop"]\nranges = { crop_size = [0.5, 0.9] }', "a range of a parameter listed in uncertainty.parameters"),
     ('sobol_base_samples = 48', "uncertainty.sobol_base_samples: 48 is not allowed; expected a power of 2"),
-    ('parameters = ["reference_camera"]', "reference_camera: acts on the spectral reference photographs"),
+    ('parameters = ["reference_camera"]', "uncertainty.calibrate: reference_camera acts on the spectral reference "
+     'photographs; a calibrating study photographs the spectral reference and calibrates the twin to it, which needs '
+     '[synthetic_reference] kind = "spectral" (this experiment\'s reference: none)'),
+    ('calibrate = true', 'needs [synthetic_reference] kind = "spectral" (this experiment\'s reference: none)'),
+    ('calibrate = "yes"', "uncertainty.calibrate: 'yes' is not allowed"),
+    ('parameters = ["reference_white_balance"]\ncalibrate = false', "uncertainty.calibrate: false, but "
+     "reference_white_balance acts on the spectral reference photographs, which only a calibrating study makes"),
     ('ranges = { yellow_rows_per_band = [4, 8] }', "yellow_rows_per_band: 8 cannot be applied"),
 ])
 def test_a_bad_range_is_one_line_and_exit_2_before_anything_is_written(tmp_path, capsys, uncertainty, message):
@@ -71,6 +77,43 @@ def test_the_dry_run_prints_the_plan_and_renders_nothing(tmp_path, capsys):
     assert f"plan: 25 sweeps at most (25 per viewpoint), {25 * per_sweep} renders at most ({per_sweep} per sweep" in text
     assert "about 12.5 min at 30.0 s per sweep" in text
     assert not (out / "cache").exists()
+
+
+SPECTRAL = '\n[synthetic_reference]\nkind = "spectral"\nspp = 2\n'
+
+
+def test_a_study_of_the_reference_plans_its_calibrations_and_photographs(tmp_path, capsys):
+    out = tmp_path / "out"
+    path = tmp_path / "exp.toml"
+    path.write_text(BASE + SPECTRAL + '\n[uncertainty]\nparameters = ["reference_camera", "reference_white_balance", '
+                    '"crop"]\nmorris_trajectories = 2\nsobol_parameters = 0\n')
+    assert main(["sensitivity", str(path), "--out", str(out), "--dry-run"]) == 0
+    from grasspixel.calibrate import FastSettings
+    from grasspixel.measure.measurement import MeasurementSettings
+    from grasspixel.measure.parts import CHART_PARTS
+
+    text = capsys.readouterr().out
+    parts = MeasurementSettings().part_count
+    # 1 nominal + 2 (3 + 1) Morris sweeps; each sweep 3 lengths and the chart, after a calibration of at
+    # most 17 points at the 2 calibration lengths; 4 references (2 cameras x 2 white balances), each
+    # photographed at the 2 calibration lengths and its chart once
+    calibration = FastSettings().points_at_most * 2 * parts
+    per_sweep = 3 * parts + 24 * CHART_PARTS + calibration
+    assert f"plan: 9 sweeps at most (9 per viewpoint), {9 * per_sweep + 12} renders at most ({per_sweep} per sweep" in text
+    assert f"of its {per_sweep} renders at most, {calibration} are the calibration's; 12 spectral renders" in text
+
+
+def test_a_twin_only_study_stays_uncalibrated_unless_asked(tmp_path):
+    from grasspixel.commands.sensitivity import make_simulator
+    from grasspixel.experiment.config import load_experiment
+    from grasspixel.uncertainty.simulators import CalibratingSimulator
+
+    path = tmp_path / "exp.toml"
+    for extra, calibrating in (('parameters = ["crop"]', False), ('parameters = ["crop"]\ncalibrate = true', True),
+                               ("", False), ('ranges = { reference_camera = ["Nikon 5100 (NPL)"] }', True)):
+        path.write_text(BASE + SPECTRAL + "\n[uncertainty]\n" + extra + "\n")
+        simulator = make_simulator(load_experiment(path))
+        assert isinstance(simulator, CalibratingSimulator) == calibrating, extra
 
 
 def test_the_command_module_imports_nothing_heavy():

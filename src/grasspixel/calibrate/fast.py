@@ -87,6 +87,16 @@ class FastSettings:
     smoothing: float = 1e-9
     initial_design: str = "center+corners"
 
+    @property
+    def points_at_most(self) -> int:
+        """Points rendered at most (the design, then one verification per iteration), each at
+        every calibration length of every viewpoint: the calibration's render budget.
+
+        >>> FastSettings().points_at_most
+        17
+        """
+        return len(_design(self.initial_design)) + int(self.max_iterations)
+
 
 def _tps(r: NDArray[np.float64]) -> NDArray[np.float64]:
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -4,7 +4,10 @@ A global sensitivity study (:mod:`grasspixel.uncertainty`) at the experiment's v
 plausible ranges of the values the paper never gave (``docs/uncertainty.md``; ``[uncertainty]`` of
 the experiment file picks the parameters, their ranges and the sampling): Morris screening, then
 Sobol indices on the few that matter, every simulation a length sweep of the twin through the render
-cache. It prints its plan (sweeps, renders, estimated minutes) before the study starts and writes
+cache. A study of the spectral reference's parameters (or ``[uncertainty] calibrate = true``)
+calibrates the twin to the reference photographs first in every simulation, as a run does
+(:func:`make_simulator`). It prints its plan (sweeps, renders, the calibrations' and the reference
+photographs' renders, estimated minutes) before the study starts and writes
 
 - ``sensitivity.csv``: parameter, range, effect on each level's length (mm), indices (long form);
 - ``bands.csv``: each level's chosen length at the nominal values and its 5 - 95 % band;
@@ -50,7 +53,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def baselines(config: Any) -> dict[tuple, tuple[Any, Any]]:
     """``(environment, distance_m, angle_deg)`` -> ``(Configuration, Viewpoint)`` of an experiment:
     its design, environment (the booth's lamps above the pixel top wherever it stands), materials,
-    measurement settings and pixel height, as a run of the experiment measures them."""
+    measurement settings (engine included) and pixel height, as a run of the experiment measures them,
+    and, with a spectral reference, the settings it is photographed with."""
     from grasspixel.errors import ConfigError
     from grasspixel.measure.measurement import MeasurementSettings
     from grasspixel.pixel import GrassPixelDesign
@@ -63,31 +67,50 @@ def baselines(config: Any) -> dict[tuple, tuple[Any, Any]]:
         raise ConfigError(f"design: {error}") from None
     materials = GrassMaterials(model=config.material_model, scattering_radius_mm=config.scattering_radius_mm)
     settings = MeasurementSettings(quality=config.quality_preset, spp=config.spp, seed=config.seed, chart=config.chart,
-                                   estimator=config.estimator, crop=config.crop, crop_size=config.crop_size)
+                                   estimator=config.estimator, crop=config.crop, crop_size=config.crop_size,
+                                   engine=config.engine)
+    reference = None
+    if config.synthetic_reference is not None and config.synthetic_reference.kind == "spectral":
+        from grasspixel.reference.photograph import experiment_reference_settings
+
+        reference = experiment_reference_settings(config)  # what the run photographs with
     out = {}
     for spec in config.environments:
         if spec.preset is not None:
             environment = environment_from_name(spec.preset, config.pixel_top_height_m)
         else:
             environment = hdri(spec.hdri, rotation_deg=spec.rotation_deg, scale=spec.scale)
-        configuration = Configuration(design, environment, materials, settings, config.pixel_top_height_m)
+        configuration = Configuration(design, environment, materials, settings, config.pixel_top_height_m, reference)
         for distance, angle in config.viewpoints:
             out[(spec.name, distance, angle)] = (configuration,
                                                  Viewpoint(distance, angle, height_m=config.camera_height_m))
     return out
 
 
+def make_simulator(config: Any) -> Any:
+    """The study's simulator: :class:`~grasspixel.uncertainty.simulators.CalibratingSimulator` (the
+    run's procedure: photograph, calibrate, sweep) when ``[uncertainty] calibrate`` resolves true,
+    else :class:`~grasspixel.uncertainty.simulators.SweepSimulator` (the uncalibrated twin)."""
+    from grasspixel.uncertainty.simulators import CalibratingSimulator, SweepSimulator
+
+    if config.uncertainty is not None and config.uncertainty.calibrate:
+        return CalibratingSimulator(baselines(config), config.lengths_mm, config.calibration_lengths_mm,
+                                    config.calibration_method)
+    return SweepSimulator(baselines(config), config.lengths_mm)
+
+
 def study_ranges(config: Any, simulator: Any) -> dict[tuple, dict[str, Any]]:
-    """The ranges of each viewpoint: the listed parameters (every one of the twin when none is listed)
-    that apply there (the booth's lamps not in the classroom, the thin model's transmissions only with
-    the thin model), the experiment's ranges over the registry's, each checked on the viewpoint's
-    baseline before anything renders."""
+    """The ranges of each viewpoint: the listed parameters (every one of the twin when none is listed,
+    and of the spectral reference in a calibrating study) that apply there (the booth's lamps not in
+    the classroom, the thin model's transmissions only with the thin model), the experiment's ranges
+    over the registry's, each checked on the viewpoint's baseline before anything renders."""
     from grasspixel.uncertainty.parameters import PARAMETERS, parameter_range, validate_ranges
 
     spec = config.uncertainty
     listed = spec.parameters if spec is not None else None
     overrides = spec.ranges if spec is not None else {}
-    names = list(listed) if listed is not None else [n for n, p in PARAMETERS.items() if p.stage == "twin"]
+    stages = ("twin", "reference") if spec is not None and spec.calibrate else ("twin",)
+    names = list(listed) if listed is not None else [n for n, p in PARAMETERS.items() if p.stage in stages]
     simulator.check(names)
     out = {}
     for key, (baseline, _) in simulator.baselines.items():
@@ -97,6 +120,19 @@ def study_ranges(config: Any, simulator: Any) -> dict[tuple, dict[str, Any]]:
     return out
 
 
+def plan_of(simulator: Any, ranges: dict, settings: Any) -> Any:
+    """The :class:`~grasspixel.uncertainty.study.StudyPlan` of a study: its sweeps, their renders and,
+    for a calibrating simulator, the calibrations' and the reference photographs' renders."""
+    from grasspixel.uncertainty.study import study_plan
+
+    first = next(iter(ranges))
+    calibration = getattr(simulator, "calibration_renders_per_simulation", None)
+    reference = getattr(simulator, "reference_renders", None)
+    return study_plan(list(ranges.values()), settings, simulator.renders_per_simulation(first),
+                      reference_renders=reference(ranges) if callable(reference) else 0,
+                      calibration_renders_per_simulation=calibration(first) if callable(calibration) else 0)
+
+
 def _print_plan(plan: Any, ranges: dict, settings: Any, seconds_per_sweep: float | None) -> None:
     varying = sorted({n for r in ranges.values() for n, v in r.items() if not v.held})
     print(f"plan: {plan.viewpoints} viewpoint(s), {len(varying)} parameter(s) varied; Morris {settings.morris_trajectories} "
@@ -104,6 +140,11 @@ def _print_plan(plan: Any, ranges: dict, settings: Any, seconds_per_sweep: float
     print(f"plan: {plan.simulations} sweeps at most ({', '.join(str(n) for n in plan.simulations_per_viewpoint)} per "
           f"viewpoint), {plan.renders} renders at most ({plan.renders_per_simulation} per sweep; the render cache "
           "skips any it has)")
+    if plan.calibration_renders_per_simulation or plan.reference_renders:
+        print(f"plan: each sweep of the twin calibrated first to the spectral reference: of its "
+              f"{plan.renders_per_simulation} renders at most, {plan.calibration_renders_per_simulation} are the "
+              f"calibration's; {plan.reference_renders} spectral renders of the reference photographs (each distinct "
+              "reference once per viewpoint)")
     if seconds_per_sweep is not None:
         print(f"plan: about {plan.minutes(seconds_per_sweep):.1f} min at {seconds_per_sweep:.1f} s per sweep")
 
@@ -114,8 +155,7 @@ def run(args: argparse.Namespace) -> int:
 
     from grasspixel.experiment.config import load_experiment
     from grasspixel.fileio import check_writable_dir
-    from grasspixel.uncertainty.simulators import SweepSimulator
-    from grasspixel.uncertainty.study import StudySettings, study_plan
+    from grasspixel.uncertainty.study import StudySettings
 
     if args.seconds_per_sweep is not None and not args.seconds_per_sweep > 0:
         from grasspixel.errors import InputError
@@ -125,10 +165,10 @@ def run(args: argparse.Namespace) -> int:
     out = check_writable_dir(args.out, "--out")
     settings = (config.uncertainty.settings if config.uncertainty is not None
                 else StudySettings(levels=config.levels, tolerance=config.tolerance))
-    simulator = SweepSimulator(baselines(config), config.lengths_mm)
+    simulator = make_simulator(config)
     ranges = study_ranges(config, simulator)
     first = next(iter(ranges))
-    plan = study_plan(list(ranges.values()), settings, simulator.renders_per_simulation(first))
+    plan = plan_of(simulator, ranges, settings)
     if config.spp is not None:  # a quality preset's spp is bounded by the preset
         from grasspixel.experiment.plan import check_command_limit
 
@@ -145,7 +185,9 @@ def run(args: argparse.Namespace) -> int:
         start = time.perf_counter()
         simulator.lab_series({n: r.value_at(0.0) for n, r in ranges[first].items() if r.held}, first)
         seconds = time.perf_counter() - start
-        print(f"plan: the first sweep took {seconds:.1f} s: about {plan.minutes(seconds):.1f} min in all")
+        what = ("simulation (its reference photographs, calibration and sweep)" if plan.calibration_renders_per_simulation
+                else "sweep")
+        print(f"plan: the first {what} took {seconds:.1f} s: about {plan.minutes(seconds):.1f} min in all")
     studies = _run(simulator, ranges, settings)
     _write(out, studies, plan, simulator)
     _print_next(studies)
@@ -206,4 +248,8 @@ def _write(out: Any, studies: list, plan: Any, simulator: Any) -> None:
                               for name, effect in dominant_parameters(studies)],
         "renders": simulator.renders, "cache_hits": simulator.cache_hits, "sweeps": simulator.sweeps,
         "sweep_seconds": simulator.seconds,
+        "calibrating": hasattr(simulator, "calibrations"),
+        "references": len(getattr(simulator, "references", {})),
+        "reference_seconds": getattr(simulator, "reference_seconds", 0.0),
+        "calibrations": getattr(simulator, "calibrations", []),
     })

@@ -201,7 +201,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     },
     "uncertainty": {
         "parameters": "names of grasspixel.uncertainty.PARAMETERS to vary (default: every one of the twin that "
-                      "applies at a viewpoint; docs/uncertainty.md)",
+                      "applies at a viewpoint, and of the spectral reference when calibrate; docs/uncertainty.md)",
         "ranges": "a table: parameter = [low, high] (continuous) or [level, ...] (discrete), overriding the "
                   "registry's plausible range; low = high (or one level) holds it there",
         "morris_trajectories": "Morris trajectories r, >= 2 (default 10; the screening costs r (k + 1) sweeps)",
@@ -211,6 +211,10 @@ SCHEMA: dict[str, dict[str, str]] = {
         "screening_share": "a parameter goes on to Sobol when its mu* reaches this share of an output's largest "
                            "(default 0.1)",
         "seed": "seed of the samples (default 0)",
+        "calibrate": "true: every simulation photographs the spectral reference, calibrates the twin to it and sweeps "
+                     "the calibrated twin, as a run does (needs [synthetic_reference] kind = \"spectral\"); false: "
+                     "sweeps of the uncalibrated twin (default: true exactly when a reference-stage parameter is "
+                     "studied; docs/uncertainty.md)",
         "bands": "a sensitivity study's bands.csv (grasspixel sensitivity): a run carries each chosen length's band "
                  "into mapping.csv and the report (the study needs this file's [mapping] levels)",
     },
@@ -280,15 +284,19 @@ class SyntheticReferenceSpec:
 class UncertaintySpec:
     """``[uncertainty]``: what the sensitivity study varies and how it samples.
 
-    ``parameters`` is None for every parameter of the twin that applies at a viewpoint; ``ranges``
-    holds the validated overrides (:class:`grasspixel.uncertainty.parameters.ParameterRange`);
-    ``settings`` the :class:`grasspixel.uncertainty.study.StudySettings` (with ``[mapping]``'s levels
-    and tolerance).
+    ``parameters`` is None for every parameter of the twin that applies at a viewpoint (and of the
+    spectral reference when ``calibrate``); ``ranges`` holds the validated overrides
+    (:class:`grasspixel.uncertainty.parameters.ParameterRange`); ``settings`` the
+    :class:`grasspixel.uncertainty.study.StudySettings` (with ``[mapping]``'s levels and tolerance);
+    ``calibrate`` whether each simulation calibrates the twin to the spectral reference first
+    (``[uncertainty] calibrate``, resolved: true exactly when a reference-stage parameter is
+    studied, where the key is absent).
     """
 
     parameters: tuple[str, ...] | None
     ranges: dict[str, Any]
     settings: Any
+    calibrate: bool = False
 
 
 @dataclass(frozen=True)
@@ -539,7 +547,8 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         pixel_top_height_m=pixel_top_height, **_measurement(data.get("measurement", {})),
         **_render(data.get("render", {})),
         **_report(data.get("report", {}), max_length),
-        uncertainty=_uncertainty(data["uncertainty"], levels, tolerance) if "uncertainty" in data else None,
+        uncertainty=(_uncertainty(data["uncertainty"], levels, tolerance, synthetic)
+                     if "uncertainty" in data else None),
         display=(_display(data["display"], environments, height, pixel_top_height, lengths, tolerance)
                  if "display" in data else None),
         bands=_bands(data.get("uncertainty", {}), base_dir, levels),
@@ -690,9 +699,10 @@ def _bands(table: Any, base_dir: Path, levels: int) -> Path | None:
     return path
 
 
-def _uncertainty(table: Any, levels: int, tolerance: float) -> UncertaintySpec:
+def _uncertainty(table: Any, levels: int, tolerance: float, synthetic: Any = None) -> UncertaintySpec:
     """``[uncertainty]``: the parameters (registry names), their ranges (each checked against its
-    parameter's rule by :func:`grasspixel.uncertainty.parameters.parameter_range`) and the sampling."""
+    parameter's rule by :func:`grasspixel.uncertainty.parameters.parameter_range`), the sampling and
+    whether the study calibrates (:func:`_study_calibrates`)."""
     from grasspixel.errors import InputError
     from grasspixel.uncertainty.parameters import PARAMETERS, parameter_range
     from grasspixel.uncertainty.study import StudySettings
@@ -733,7 +743,29 @@ def _uncertainty(table: Any, levels: int, tolerance: float) -> UncertaintySpec:
         settings = StudySettings(levels=levels, tolerance=tolerance, **sampling)
     except InputError as error:
         raise ConfigError(str(error)) from None
-    return UncertaintySpec(names, ranges, settings)
+    calibrate = _study_calibrates(table.get("calibrate"), names if names is not None else tuple(ranges), synthetic)
+    return UncertaintySpec(names, ranges, settings, calibrate)
+
+
+def _study_calibrates(value: Any, names: Sequence[str], synthetic: Any) -> bool:
+    """``[uncertainty] calibrate`` resolved: the given boolean, or (absent) whether one of ``names``
+    acts on the spectral reference; a calibrating study needs the spectral reference to make."""
+    from grasspixel.uncertainty.parameters import PARAMETERS
+
+    if value is not None and not isinstance(value, bool):
+        raise fail("uncertainty.calibrate", value, "true or false")
+    on_reference = [name for name in names if PARAMETERS[name].stage == "reference"]
+    if value is False and on_reference:
+        raise ConfigError(f"uncertainty.calibrate: false, but {on_reference[0]} acts on the spectral reference "
+                          "photographs, which only a calibrating study makes; set calibrate = true or leave it out")
+    calibrate = bool(on_reference) if value is None else value
+    kind = None if synthetic is None else synthetic.kind
+    if calibrate and kind != "spectral":
+        what = f"{on_reference[0]} acts on the spectral reference photographs; " if on_reference else ""
+        raise ConfigError(f"uncertainty.calibrate: {what}a calibrating study photographs the spectral reference and "
+                          f"calibrates the twin to it, which needs [synthetic_reference] kind = \"spectral\" "
+                          f"(this experiment's reference: {kind or 'none'})")
+    return calibrate
 
 
 def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:

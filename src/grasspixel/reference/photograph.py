@@ -49,8 +49,8 @@ from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_rad
 from grasspixel.tables import viewpoint_stem
 
 __all__ = ["REFERENCE_VERSION", "ReferenceSettings", "ReferenceView", "PhotoJob", "WHITE_BALANCES", "default_spectra",
-           "view_development", "reference_key", "photograph_views", "spectral_reference", "experiment_reference",
-           "REFERENCE_NOTICE"]
+           "view_development", "reference_key", "photograph_views", "spectral_reference", "experiment_reference_settings",
+           "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
 REFERENCE_VERSION = 5  # 2: the session keeps flagged patches (render noise); 3: the paper's crop (measure.crop);
@@ -489,6 +489,20 @@ def spectral_reference(views: Sequence[ReferenceView], lengths_mm: Sequence[floa
     return measured.lab_series(), measured.charts(), info
 
 
+def experiment_reference_settings(config: Any) -> ReferenceSettings:
+    """The :class:`ReferenceSettings` of an experiment's ``[synthetic_reference] kind = "spectral"``
+    (its seed, spp, blade-placement offset and sensor noise; the measurement's crop; the pixel's
+    height): what :func:`experiment_reference` photographs with, and what the sensitivity study's
+    calibrating simulator starts from before it sets a reference-stage parameter
+    (:class:`grasspixel.uncertainty.simulators.CalibratingSimulator`)."""
+    spec = config.synthetic_reference
+    return ReferenceSettings(seed=int(spec.seed), pixel_spp=int(spec.spp),
+                             design_seed_offset=int(spec.design_seed_offset),
+                             sensor=SensorSettings(noise=bool(spec.sensor_noise)),
+                             crop=config.crop, crop_size=float(config.crop_size),
+                             pixel_top_height_m=float(config.pixel_top_height_m))
+
+
 def experiment_reference(config: Any, views: Sequence[Any], environments: dict, design: Any, cache: Any,
                          out_dir: str | os.PathLike, advance: Callable[[float], None] | None = None
                          ) -> tuple[dict, dict, dict]:
@@ -503,14 +517,9 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
     """
     from grasspixel.scene import GrassMaterials
 
-    spec = config.synthetic_reference
     lengths = list(config.lengths_mm)
     materials = GrassMaterials(model=config.material_model, scattering_radius_mm=config.scattering_radius_mm)
-    settings = ReferenceSettings(seed=int(spec.seed), pixel_spp=int(spec.spp),
-                                 design_seed_offset=int(spec.design_seed_offset),
-                                 sensor=SensorSettings(noise=bool(spec.sensor_noise)),
-                                 crop=config.crop, crop_size=float(config.crop_size),
-                                 pixel_top_height_m=float(config.pixel_top_height_m))
+    settings = experiment_reference_settings(config)
     reference_views = [ReferenceView(v.environment, environments[v.environment], v.distance_m, v.angle_deg,
                                      float(config.camera_height_m)) for v in views]
     series, charts, info = spectral_reference(

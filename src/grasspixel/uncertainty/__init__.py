@@ -6,8 +6,10 @@
   validates a study's range; :func:`uncertainty_markdown` writes ``docs/uncertainty.md``.
 - :mod:`.study`: the global sensitivity study (SALib: Morris screening, then Sobol indices on the
   few parameters that matter) of the level lengths and dE00(0, 15 mm), and the bands.
-- :mod:`.simulators`: the simulator interface, the render simulator (the public sweep, with its
-  render cache) and the closed-form stand-in whose indices are known analytically (the tests').
+- :mod:`.simulators`: the simulator interface, the render simulator (the public sweep of the
+  uncalibrated twin, with its render cache), the calibrating one (the spectral reference
+  photographed, the twin calibrated to it, then swept: what the spectral reference's parameters
+  need) and the closed-form stand-in whose indices are known analytically (the tests').
 
 Nothing here is imported at ``import grasspixel.uncertainty`` beyond this list of names: the stage
 is loaded by the ``sensitivity`` command only when it runs.

@@ -17,8 +17,10 @@
   configuration (the booth's lamps do not light the classroom).
 
 Two parameters act on the spectral reference (:mod:`grasspixel.reference`), the photographs the
-twin is calibrated to, not on the twin's own renders; their ``stage`` is ``"reference"`` and the
-render simulator of :mod:`grasspixel.uncertainty.simulators` refuses them (it renders the twin).
+twin is calibrated to, not on the twin's own renders; their ``stage`` is ``"reference"``. Only the
+calibrating simulator of :mod:`grasspixel.uncertainty.simulators` (:class:`CalibratingSimulator`:
+photograph, calibrate, sweep, as a run does) applies them; the uncalibrated one
+(:class:`SweepSimulator`) refuses them.
 
 :func:`uncertainty_markdown` writes ``docs/uncertainty.md`` from the registry.
 """
@@ -724,6 +726,38 @@ def uncertainty_markdown() -> str:
         "`bands.csv` and `next_measurements.csv` (docs/architecture.md, \"Tables\"), a tornado and a band",
         "chart per viewpoint in `figures/`, `study.json`.",
         "",
+        "## Calibrating studies",
+        "",
+        "A run calibrates the twin to the reference photographs (at the calibration lengths, Section 4.3)",
+        "and sweeps the calibrated twin, so a value of the spectral reference (stage `reference` below: the",
+        "camera's sensitivities, the white balance) changes the photographs, hence the calibrated materials,",
+        "hence the level lengths. A *calibrating* study (`[uncertainty] calibrate = true`, docs/experiment.md;",
+        "`grasspixel.uncertainty.simulators.CalibratingSimulator`) makes every simulation that way: the",
+        "sample's values applied (the twin's to the twin, the reference's to the reference settings of",
+        "`[synthetic_reference] kind = \"spectral\"`), the spectral photographs of the viewpoint made at the",
+        "calibration lengths by the run's own photographer (`grasspixel.reference.photograph.spectral_reference`)",
+        "and measured as photographs, the twin with the sample's twin values calibrated to them by the run's",
+        "calibrator (`[calibration] method`; each viewpoint alone, the run's `per-viewpoint` mode, whatever the",
+        "experiment's mode), then the calibrated twin swept, corrected to the reference chart as the run's",
+        "sweep step corrects. The photographed pixel is the experiment's own (its design, materials and room)",
+        "whatever the twin's values: the real pixel is what it is, the twin's values are guesses about it.",
+        "Each distinct reference (camera, white balance) is photographed once per viewpoint (kept by",
+        "`reference_key`), and a configuration met twice is calibrated once. The plan counts the calibration's",
+        "renders in each sweep (at most: every point the calibrator may render) and the reference photographs'",
+        "spectral renders apart. A calibration out of reach of the search ranges stops the study with the",
+        "calibrator's one-line error.",
+        "",
+        "The choice: a study is calibrating exactly when it studies a parameter of stage `reference`, unless",
+        "`calibrate` says otherwise (`calibrate = false` with a reference parameter is refused, and so is a",
+        "calibrating study without a spectral reference to make). A study of twin parameters only stays",
+        "uncalibrated by default: cheaper (no calibration per simulation), and what its bands mean is",
+        "different. An uncalibrated band says how far the twin's own levels (prediction mode, the default",
+        "scattering colours) move with a guess; a calibrating band says how far the levels of the twin",
+        "calibrated to fixed photographs move with it, as the demo's and the paper's procedure chooses them.",
+        "The calibration can absorb what the scattering colours can mimic, so the two bands of one guess",
+        "may differ: a calibrating band is the one to put beside a calibrated run's mapping, an uncalibrated",
+        "one beside a prediction.",
+        "",
         "## The bands in a run",
         "",
         "`grasspixel run EXPERIMENT.toml --bands DIR/bands.csv` (or `[uncertainty] bands`), `grasspixel map",
@@ -739,9 +773,9 @@ def uncertainty_markdown() -> str:
         "",
         "## The parameters",
         "",
-        "Stage `twin`: the parameter changes the twin's renders (the render simulator applies it).",
+        "Stage `twin`: the parameter changes the twin's renders (every study applies it).",
         "Stage `reference`: it changes the spectral reference photographs only (`grasspixel.reference`),",
-        "which the render simulator does not make; it is listed so that the table is complete.",
+        "which only a calibrating study makes (above).",
         "",
         "| parameter | what | nominal | plausible range or levels | rule | stage | where | why | what would narrow it |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",

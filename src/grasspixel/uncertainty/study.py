@@ -169,11 +169,18 @@ def mapping_outputs(lengths_mm: Any, labs: Any, levels: int = 5, tolerance: floa
 @dataclass(frozen=True)
 class StudyPlan:
     """What a study will cost: simulations per viewpoint and renders in all (at most: Sobol takes the
-    most parameters ``sobol_parameters`` allows)."""
+    most parameters ``sobol_parameters`` allows).
+
+    ``renders_per_simulation`` counts a simulation's sweep and, for a calibrating study
+    (:class:`grasspixel.uncertainty.simulators.CalibratingSimulator`), its calibration
+    (``calibration_renders_per_simulation`` of them); ``reference_renders`` the spectral reference's
+    renders, made once per distinct reference and viewpoint, not per simulation."""
 
     viewpoints: int
     simulations_per_viewpoint: tuple[int, ...]
     renders_per_simulation: int
+    reference_renders: int = 0
+    calibration_renders_per_simulation: int = 0
 
     @property
     def simulations(self) -> int:
@@ -181,7 +188,7 @@ class StudyPlan:
 
     @property
     def renders(self) -> int:
-        return self.simulations * self.renders_per_simulation
+        return self.simulations * self.renders_per_simulation + self.reference_renders
 
     def minutes(self, seconds_per_simulation: float) -> float:
         return self.simulations * float(seconds_per_simulation) / 60.0
@@ -192,8 +199,10 @@ def _varying(ranges: Mapping[str, ParameterRange]) -> list[str]:
 
 
 def study_plan(ranges_by_view: Sequence[Mapping[str, ParameterRange]], settings: StudySettings,
-               renders_per_simulation: int = 1) -> StudyPlan:
-    """The cost of a study with these ranges at each viewpoint (nominal + Morris + the largest Sobol).
+               renders_per_simulation: int = 1, reference_renders: int = 0,
+               calibration_renders_per_simulation: int = 0) -> StudyPlan:
+    """The cost of a study with these ranges at each viewpoint (nominal + Morris + the largest Sobol);
+    the render counts as :class:`StudyPlan` holds them.
 
     Examples
     --------
@@ -210,7 +219,8 @@ def study_plan(ranges_by_view: Sequence[Mapping[str, ParameterRange]], settings:
         sobol_k = min(k, settings.sobol_parameters)
         sobol = settings.sobol_base_samples * (sobol_k + 2) if sobol_k else 0
         counts.append(1 + morris + sobol)
-    return StudyPlan(len(counts), tuple(counts), int(renders_per_simulation))
+    return StudyPlan(len(counts), tuple(counts), int(renders_per_simulation), int(reference_renders),
+                     int(calibration_renders_per_simulation))
 
 
 @dataclass
