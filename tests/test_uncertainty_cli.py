@@ -145,3 +145,27 @@ def test_a_tiny_study_renders_and_writes_its_files(tmp_path, monkeypatch):
     ranked = read_next_measurements_table(out / "next_measurements.csv")
     assert {m.parameter for m in ranked} <= {"crop", "lamp_size_m"}
     assert [m.parameter for m in ranked] == [n["parameter"] for n in study["next_measurements"]]
+
+
+@pytest.mark.slow
+def test_a_tiny_study_of_the_reference_camera_photographs_calibrates_and_sweeps(tmp_path, monkeypatch):
+    """The spectral reference's camera, the thin model at 4 spp (twin and photographs), three lengths,
+    the booth at 1 m: two references photographed, two calibrations, two sweeps."""
+    from grasspixel.tables import read_band_table, read_sensitivity_table
+
+    monkeypatch.setenv("GRASSPIXEL_DRJIT_THREADS", "1")
+    out = tmp_path / "out"
+    path = tmp_path / "exp.toml"
+    path.write_text(BASE.replace("spp = 2", "spp = 4") + SPECTRAL.replace("spp = 2", "spp = 4")
+                    + '\n[uncertainty]\nparameters = ["reference_camera"]\nmorris_trajectories = 2\n'
+                      'sobol_parameters = 0\n')
+    assert main(["sensitivity", str(path), "--out", str(out)]) == 0
+    study = json.loads((out / "study.json").read_text())
+    assert study["calibrating"] and study["references"] == 2
+    assert len(study["calibrations"]) == 2 and all(c["max_delta_e"] < 1.0 for c in study["calibrations"])
+    first, second = study["calibrations"]  # two references, two calibrated twins
+    assert (first["yellow"], first["green"]) != (second["yellow"], second["green"])
+    rows = read_sensitivity_table(out / "sensitivity.csv")
+    assert {r.parameter for r in rows} == {"reference_camera"}
+    for band in read_band_table(out / "bands.csv"):
+        assert band.low <= band.nominal <= band.high
