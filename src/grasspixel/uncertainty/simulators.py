@@ -208,8 +208,8 @@ class CalibratingSimulator(SweepSimulator):
         from grasspixel.reference.photograph import ReferenceView
 
         baseline, viewpoint = self.baselines[key]
-        return ReferenceView(str(key[0]), baseline.environment, float(key[1]), float(key[2]),
-                             float(viewpoint.height_m))
+        return ReferenceView(environment_name=str(key[0]), environment=baseline.environment, distance_m=float(key[1]),
+                             angle_deg=float(key[2]), height_m=float(viewpoint.height_m))
 
     def reference_settings(self, configuration: Configuration) -> Any:
         from grasspixel.reference.photograph import ReferenceSettings
