@@ -16,6 +16,7 @@ pytest.importorskip("bpy")
 from grasspixel.color import acescg_to_lab, delta_e00  # noqa: E402
 from grasspixel.errors import InputError  # noqa: E402
 from grasspixel.render.cycles import (  # noqa: E402
+    DEFAULT_SUBSURFACE_READING,
     SUBSURFACE_READINGS,
     CyclesRenderer,
     grass_material_spec,
@@ -80,15 +81,44 @@ def test_version_tag_names_blender_device_and_reading():
     assert tag != CyclesRenderer().version_tag()
 
 
-def test_the_two_readings_put_the_colour_in_different_inputs():
+def test_an_experiment_chooses_the_reading_in_render_and_it_reaches_the_engine(tmp_path):
+    """``[render] subsurface_reading``: a name of the registry, with the cycles engine only; it goes
+    into the measurement's settings and from there into the engine (and so into the cache key)."""
+    from grasspixel.errors import ConfigError
+    from grasspixel.experiment import parse_experiment
+    from grasspixel.measure.measurement import MeasurementSettings, ViewpointMeasurement
+
+    base = {"environments": [{"preset": "iso3664"}], "viewpoints": {"distances_m": [1.0], "angles_deg": [0.0]}}
+    assert parse_experiment({**base, "render": {"engine": "cycles"}}, tmp_path, default_name="e").subsurface_reading is None
+    config = parse_experiment({**base, "render": {"engine": "cycles", "subsurface_reading": "radius_color"}},
+                              tmp_path, default_name="e")
+    assert config.subsurface_reading == "radius_color"
+    with pytest.raises(ConfigError, match=r"render.subsurface_reading: 'albedo' .*subsurface_color"):
+        parse_experiment({**base, "render": {"engine": "cycles", "subsurface_reading": "albedo"}}, tmp_path,
+                         default_name="e")
+    with pytest.raises(ConfigError, match="render.subsurface_reading.*cycles engine"):
+        parse_experiment({**base, "render": {"subsurface_reading": "radius_color"}}, tmp_path, default_name="e")
+    with pytest.raises(InputError, match="subsurface_reading: 'albedo'"):
+        MeasurementSettings(engine="cycles", subsurface_reading="albedo")
+    settings = MeasurementSettings(engine="cycles", subsurface_reading="radius_color")
+    measurement = ViewpointMeasurement("iso3664", Viewpoint(1.0, 0.0), settings)
+    assert measurement.renderer.reading == "radius_color"
+    assert measurement.service.engine_tag().endswith("-radius_color")
+    default = ViewpointMeasurement("iso3664", Viewpoint(1.0, 0.0), MeasurementSettings(engine="cycles"))
+    assert default.renderer.reading == DEFAULT_SUBSURFACE_READING
+
+
+def test_the_readings_put_the_colour_in_different_inputs():
     materials = GrassMaterials(yellow_scattering_color=(1.5, 1.0, 0.0))
     a = grass_material_spec(materials, "yellow", "subsurface_color")
     b = grass_material_spec(materials, "yellow", "radius_color")
+    c = grass_material_spec(materials, "yellow", "both")
     assert a["base_color"] == [1.0, 1.0, 0.0] and a["radius"] == [1.0, 1.0, 1.0]  # clipped to 1
     assert b["radius"] == [1.5, 1.0, 0.0] and b["base_color"] == [0.8, 0.8, 0.8]
-    assert a["scale_mm"] == b["scale_mm"] == 0.1
+    assert c["base_color"] == [1.0, 1.0, 0.0] and c["radius"] == [1.5, 1.0, 0.0]
+    assert a["scale_mm"] == b["scale_mm"] == c["scale_mm"] == 0.1
     assert a["ior"] == 1.49 and a["roughness"] == 0.0  # Table 2 as given
-    assert set(SUBSURFACE_READINGS) == {"subsurface_color", "radius_color"}
+    assert set(SUBSURFACE_READINGS) == {"subsurface_color", "radius_color", "both"}
     for reading in SUBSURFACE_READINGS.values():
         assert reading.inputs.__doc__ and "invented" in reading.inputs.__doc__
 

@@ -161,6 +161,9 @@ SCHEMA: dict[str, dict[str, str]] = {
     "render": {
         "engine": "the render engine of the twin: mitsuba (default) or cycles (Blender Cycles, random-walk "
                   "sub-surface scattering as the paper's Redshift); grasspixel.render.service.ENGINES",
+        "subsurface_reading": "cycles only: which Principled BSDF input takes the paper's scattering colour in the "
+                              "sub-surface model, a name of grasspixel.render.cycles.SUBSURFACE_READINGS (default: "
+                              "the engine's, subsurface_color; docs/cycles.md)",
     },
     "measurement": {
         "estimator": "how a rendered window becomes one Lab: jackknife (the tiff measurement with its 1 / spp drift "
@@ -346,6 +349,7 @@ class ExperimentConfig:
     scattering_radius_mm: float = 0.1
     estimator: str = field(default_factory=lambda: setting_default("estimator"))
     engine: str = field(default_factory=lambda: setting_default("engine"))
+    subsurface_reading: str | None = None
     crop: str = field(default_factory=lambda: setting_default("crop"))
     crop_size: float = field(default_factory=lambda: setting_default("crop_size"))
     pixel_top_height_m: float = field(default_factory=lambda: DEFAULT_PIXEL_TOP_HEIGHT_M)
@@ -406,7 +410,16 @@ def _render(table: Any) -> dict[str, Any]:
     from grasspixel.render.service import ENGINES
 
     table = check_keys("render", table, SCHEMA["render"])
-    return {"engine": string("render.engine", table.get("engine", setting_default("engine")), tuple(ENGINES))}
+    engine = string("render.engine", table.get("engine", setting_default("engine")), tuple(ENGINES))
+    reading = table.get("subsurface_reading")
+    if reading is not None:
+        from grasspixel.render.cycles import SUBSURFACE_READINGS
+
+        reading = string("render.subsurface_reading", reading, tuple(SUBSURFACE_READINGS))
+        if engine != "cycles":
+            raise fail("render.subsurface_reading", reading, "no reading with engine = "
+                       f"{engine!r} (a reading is an option of the cycles engine)")
+    return {"engine": engine, "subsurface_reading": reading}
 
 
 def _pixel_top_height_m(views: dict[str, Any], camera_height_m: float) -> float:

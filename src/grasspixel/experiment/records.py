@@ -103,7 +103,8 @@ class SimulatorSettings:
 
         return cls(sampling=MeasurementSettings(quality=config.quality_preset, spp=config.spp, seed=config.seed,
                                                 chart=config.chart, estimator=config.estimator, crop=config.crop,
-                                                crop_size=config.crop_size, engine=config.engine),
+                                                crop_size=config.crop_size, engine=config.engine,
+                                                subsurface_reading=config.subsurface_reading),
                    design=design,
                    materials=GrassMaterials(model=config.material_model,
                                             scattering_radius_mm=config.scattering_radius_mm),

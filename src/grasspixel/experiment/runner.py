@@ -233,7 +233,8 @@ class ExperimentChain:
             materials = dataclasses.replace(materials, yellow_scattering_color=tuple(fitted.yellow),
                                             green_scattering_color=tuple(fitted.green))
         sampling = state.simulator.sampling
-        service = RenderService(sampling.engine, state.cache, max_scenes=1)  # one close-up scene loaded at a time
+        service = RenderService(sampling.engine, state.cache, max_scenes=1,
+                                subsurface_reading=sampling.subsurface_reading)  # one close-up scene loaded at a time
         images: dict[float, np.ndarray] = {}
         for length in config.closeup_lengths_mm:
             state.progress.describe(f"close-up   {length:g} mm")

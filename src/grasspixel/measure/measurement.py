@@ -122,6 +122,10 @@ class MeasurementSettings:
     engine
         The render engine, a name of :data:`grasspixel.render.service.ENGINES` (``mitsuba``, the
         default, or ``cycles``).
+    subsurface_reading
+        The Cycles engine's reading of the paper's scattering colour in the sub-surface model, a
+        key of :data:`grasspixel.render.cycles.SUBSURFACE_READINGS`; None: the engine's default
+        (the Mitsuba engine has no readings and ignores it).
     """
 
     quality: str | Quality = "default"
@@ -136,6 +140,7 @@ class MeasurementSettings:
     crop: str = DEFAULT_CROP
     crop_size: float = 1.0
     engine: str = DEFAULT_ENGINE
+    subsurface_reading: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "quality", get_quality(self.quality))
@@ -154,6 +159,10 @@ class MeasurementSettings:
         if self.crop not in CROPS:
             raise InputError(f"crop: {self.crop!r}; allowed: {', '.join(CROPS)}")
         object.__setattr__(self, "crop_size", check_crop_size(self.crop_size))
+        if self.subsurface_reading is not None:
+            from grasspixel.render.cycles import validate_subsurface_reading
+
+            validate_subsurface_reading(self.subsurface_reading, "subsurface_reading")
 
     def depth_for(self, scene: Any) -> int:
         """The path depth of ``scene``: explicit, else the quality's, else the scene's own
@@ -331,7 +340,8 @@ class ViewpointMeasurement:
         self.viewpoint = viewpoint
         self.design = GrassPixelDesign() if design is None else design
         self.materials = GrassMaterials() if materials is None else materials
-        self.service = RenderService(renderer if renderer is not None else self.settings.engine, cache, max_scenes=4)
+        self.service = RenderService(renderer if renderer is not None else self.settings.engine, cache, max_scenes=4,
+                                     subsurface_reading=self.settings.subsurface_reading)
         self.scene_options = dict(scene_options)
         self.chart_data = get_chart(self.settings.chart)
         self.target_chart_rgb = self._check_target(target_chart_rgb)

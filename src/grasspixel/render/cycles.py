@@ -69,6 +69,7 @@ __all__ = [
     "SubsurfaceReading",
     "SUBSURFACE_READINGS",
     "DEFAULT_SUBSURFACE_READING",
+    "validate_subsurface_reading",
     "READING_B_BASE_COLOR",
     "SUBSURFACE_SCALE_MM",
     "ALUMINIUM_ETA_RGB",
@@ -135,6 +136,21 @@ def _reading_radius_color(color: Sequence[float]) -> tuple[tuple[float, ...], tu
     return tuple(float(v) for v in READING_B_BASE_COLOR), radius
 
 
+def _reading_both(color: Sequence[float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Reading (c): the scattering colour is both the sub-surface (base) colour and the radius colour.
+
+    Base colour = the scattering colour clipped to [0, 1] (as reading a), radius colour = the
+    scattering colour itself (0 to 2, times the scale 0.1 mm: a channel's mean free path 0 to
+    0.2 mm), so a channel that scatters more also scatters deeper, and the range above 1 is not flat:
+    it lengthens the channel's mean free path at the clipped albedo. Redshift's standard material
+    has both a sub-surface colour and a radius colour; the paper names one colour. Still invented:
+    the clipping and putting the one colour into both inputs; no constant.
+    """
+    base = tuple(float(min(max(c, 0.0), 1.0)) for c in color)
+    radius = tuple(float(max(c, 0.0)) for c in color)
+    return base, radius
+
+
 #: The named readings of the paper's "scattering colour" (Table 1) for the sub-surface model.
 SUBSURFACE_READINGS: dict[str, SubsurfaceReading] = {
     "subsurface_color": SubsurfaceReading(
@@ -143,8 +159,28 @@ SUBSURFACE_READINGS: dict[str, SubsurfaceReading] = {
     "radius_color": SubsurfaceReading(
         "radius_color", "scattering colour = radius colour (scale 0.1 mm), base colour fixed 0.8",
         _reading_radius_color),
+    "both": SubsurfaceReading(
+        "both", "scattering colour = sub-surface colour (clipped to [0, 1]) and radius colour (scale 0.1 mm)",
+        _reading_both),
 }
 DEFAULT_SUBSURFACE_READING = "subsurface_color"
+
+
+def validate_subsurface_reading(name: Any, key: str = "reading") -> str:
+    """The reading ``name`` if :data:`SUBSURFACE_READINGS` has it, else an InputError naming ``key``.
+
+    Examples
+    --------
+    >>> validate_subsurface_reading("radius_color")
+    'radius_color'
+    >>> validate_subsurface_reading("albedo", "render.subsurface_reading")
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: render.subsurface_reading: 'albedo' is not a sub-surface reading; allowed: subsurface_color, radius_color, both
+    """
+    if not isinstance(name, str) or name not in SUBSURFACE_READINGS:
+        raise InputError(f"{key}: {name!r} is not a sub-surface reading; allowed: {', '.join(SUBSURFACE_READINGS)}")
+    return name
 
 
 # --- the thin model's closest Cycles equivalent ---------------------------------------------------
@@ -220,8 +256,7 @@ def grass_material_spec(materials: Any, part: str, reading: str) -> dict:
             "transmission_weight": materials.thin_yellow_transmission if yellow else materials.thin_green_transmission,
             "clear_fraction": materials.thin_yellow_clear_fraction if yellow else materials.thin_green_clear_fraction,
         }
-    if reading not in SUBSURFACE_READINGS:
-        raise InputError(f"reading: {reading!r} is not a sub-surface reading; allowed: {', '.join(SUBSURFACE_READINGS)}")
+    validate_subsurface_reading(reading)
     base, radius = SUBSURFACE_READINGS[reading].inputs(color)
     return {"kind": "subsurface", "ior": float(ior), "roughness": float(roughness), "base_color": list(base),
             "radius": list(radius), "scale_mm": SUBSURFACE_SCALE_MM}
@@ -681,8 +716,7 @@ class CyclesRenderer:
             raise InputError(f"device: {device!r}; allowed: {', '.join(CYCLES_DEVICES)}")
         if threads is not None and (int(threads) != threads or threads < 1):
             raise InputError(f"threads: {threads!r} must be an integer >= 1 (or None for every core)")
-        if reading not in SUBSURFACE_READINGS:
-            raise InputError(f"reading: {reading!r}; allowed: {', '.join(SUBSURFACE_READINGS)}")
+        validate_subsurface_reading(reading)
         self.device = device
         self.threads = int(threads) if threads is not None else (os.cpu_count() or 1)
         self.reading = reading

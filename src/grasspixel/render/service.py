@@ -162,6 +162,10 @@ class RenderService:
         Loaded scenes the engine keeps (Mitsuba).
     variant
         The Mitsuba variant to use (the spectral reference's); None: the package's choice.
+    subsurface_reading
+        The Cycles engine's reading of the scattering colour (a key of
+        :data:`grasspixel.render.cycles.SUBSURFACE_READINGS`); None: the engine's default. The
+        Mitsuba engine has one sub-surface model and ignores it.
 
     Examples
     --------
@@ -170,7 +174,7 @@ class RenderService:
     """
 
     def __init__(self, engine: Any = DEFAULT_ENGINE, cache: Any = None, max_scenes: int = 4,
-                 variant: str | None = None) -> None:
+                 variant: str | None = None, subsurface_reading: str | None = None) -> None:
         from grasspixel.render.cache import RenderCache
 
         if isinstance(engine, str):
@@ -182,6 +186,7 @@ class RenderService:
         self.cache = cache if cache is not None else RenderCache(enabled=False, memory_entries=0)
         self.max_scenes = int(max_scenes)
         self.variant = variant
+        self.subsurface_reading = subsurface_reading
         self.render_seconds = 0.0
 
     # --- the engine ------------------------------------------------------------------------------
@@ -192,6 +197,8 @@ class RenderService:
             cls = engine_class(self.engine_name)
             if self.engine_name == "mitsuba":
                 self._engine = cls(max_scenes=self.max_scenes, variant=self.variant)
+            elif self.subsurface_reading is not None:
+                self._engine = cls(reading=self.subsurface_reading)
             else:
                 self._engine = cls()
         return self._engine
