@@ -439,10 +439,11 @@ def _material_parameters() -> list[Parameter]:
                 narrowed_by="a photograph of one yellow blade against a lamp (how much light crosses it unscattered)"),
         _discrete("cycles_subsurface_reading", "Cycles: which input of the sub-surface model takes the "
                   "paper's scattering colour", _CYCLES_READING, _cycles_reading,
-                  ("subsurface_color", "radius_color"), _levels_of("grasspixel.render.cycles:SUBSURFACE_READINGS"),
+                  _levels_of("grasspixel.render.cycles:SUBSURFACE_READINGS")(),  # every reading: the registry
+                  _levels_of("grasspixel.render.cycles:SUBSURFACE_READINGS"),
                   "Table 1 gives a scattering colour per grass, Table 2 a radius 0.1, not which input of Redshift's "
-                  "sub-surface material took the colour; Cycles reads it as the base colour (a) or the radius "
-                  "colour (b) (docs/cycles.md).", applies_to=_is_cycles_subsurface,
+                  "sub-surface material took the colour; Cycles reads it as the base colour (a), the radius "
+                  "colour (b) or both (c); only (c) calibrates in both rooms at 1 m (docs/cycles.md).", applies_to=_is_cycles_subsurface,
                 narrowed_by="the paper's Redshift material settings, or a photograph of one blade against a lamp "
                             "(the colour of the light through it)"),
         _continuous("scattering_radius_mm", "mean free path inside both grasses", _MATERIALS + "scattering_radius_mm",
