@@ -41,7 +41,7 @@ from grasspixel.errors import ConfigError
 from grasspixel.fileio import read_toml
 from grasspixel.measure.measurement import setting_default
 from grasspixel.validation import RULES, check_levels, check_quantity, read_lengths_mm
-from grasspixel.scene.camera import Camera
+from grasspixel.scene.camera import Camera, Viewpoint, read_viewpoint
 from grasspixel.scene.lighting import ROOMS
 from grasspixel.scene.materials import MATERIAL_MODELS
 from grasspixel.validation import check_keys, fail, number, string
@@ -49,7 +49,6 @@ from grasspixel.validation import check_keys, fail, number, string
 
 __all__ = [
     "EnvironmentSpec",
-    "Seat",
     "AudienceSpec",
     "SyntheticReferenceSpec",
     "UncertaintySpec",
@@ -204,7 +203,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     },
     "uncertainty": {
         "parameters": "names of grasspixel.uncertainty.PARAMETERS to vary (default: every one of the twin that "
-                      "applies at a viewpoint; docs/uncertainty.md)",
+                      "applies at a viewpoint, and of the spectral reference when calibrate; docs/uncertainty.md)",
         "ranges": "a table: parameter = [low, high] (continuous) or [level, ...] (discrete), overriding the "
                   "registry's plausible range; low = high (or one level) holds it there",
         "morris_trajectories": "Morris trajectories r, >= 2 (default 10; the screening costs r (k + 1) sweeps)",
@@ -214,6 +213,10 @@ SCHEMA: dict[str, dict[str, str]] = {
         "screening_share": "a parameter goes on to Sobol when its mu* reaches this share of an output's largest "
                            "(default 0.1)",
         "seed": "seed of the samples (default 0)",
+        "calibrate": "true: every simulation photographs the spectral reference, calibrates the twin to it and sweeps "
+                     "the calibrated twin, as a run does (needs [synthetic_reference] kind = \"spectral\"); false: "
+                     "sweeps of the uncalibrated twin (default: true exactly when a reference-stage parameter is "
+                     "studied; docs/uncertainty.md)",
         "bands": "a sensitivity study's bands.csv (grasspixel sensitivity): a run carries each chosen length's band "
                  "into mapping.csv and the report (the study needs this file's [mapping] levels)",
     },
@@ -283,36 +286,33 @@ class SyntheticReferenceSpec:
 class UncertaintySpec:
     """``[uncertainty]``: what the sensitivity study varies and how it samples.
 
-    ``parameters`` is None for every parameter of the twin that applies at a viewpoint; ``ranges``
-    holds the validated overrides (:class:`grasspixel.uncertainty.parameters.ParameterRange`);
-    ``settings`` the :class:`grasspixel.uncertainty.study.StudySettings` (with ``[mapping]``'s levels
-    and tolerance).
+    ``parameters`` is None for every parameter of the twin that applies at a viewpoint (and of the
+    spectral reference when ``calibrate``); ``ranges`` holds the validated overrides
+    (:class:`grasspixel.uncertainty.parameters.ParameterRange`); ``settings`` the
+    :class:`grasspixel.uncertainty.study.StudySettings` (with ``[mapping]``'s levels and tolerance);
+    ``calibrate`` whether each simulation calibrates the twin to the spectral reference first
+    (``[uncertainty] calibrate``, resolved: true exactly when a reference-stage parameter is
+    studied, where the key is absent).
     """
 
     parameters: tuple[str, ...] | None
     ranges: dict[str, Any]
     settings: Any
-
-
-@dataclass(frozen=True)
-class Seat:
-    """One seat of an audience: where a viewer's eyes are (the camera of its viewpoint)."""
-
-    distance_m: float
-    angle_deg: float
-    eye_height_m: float
+    calibrate: bool = False
 
 
 @dataclass(frozen=True)
 class AudienceSpec:
     """``[display]``: the seating area of an audience and the settings of its control tables.
 
-    ``seats`` in the order of the file (a grid: distance-major, then angle, then eye height);
+    ``seats`` in the order of the file (a grid: distance-major, then angle, then eye height), each
+    where a viewer's eyes are: a :class:`~grasspixel.scene.camera.Viewpoint` whose ``height_m`` is
+    the eye height (the ``eye_height_m`` rule) and whose room is each of ``environments`` in turn;
     ``environments`` the names of the run's environments the audience sits in; ``bits``,
     ``tolerance`` and ``step_mm`` as in :func:`grasspixel.mapping.linear_control_lut`.
     """
 
-    seats: tuple[Seat, ...]
+    seats: tuple[Viewpoint, ...]
     environments: tuple[str, ...]
     bits: int = 8
     tolerance: float = 3.0
@@ -552,7 +552,8 @@ def parse_experiment(data: dict[str, Any], base_dir: Path, default_name: str = "
         pixel_top_height_m=pixel_top_height, **_measurement(data.get("measurement", {})),
         **_render(data.get("render", {})),
         **_report(data.get("report", {}), max_length),
-        uncertainty=_uncertainty(data["uncertainty"], levels, tolerance) if "uncertainty" in data else None,
+        uncertainty=(_uncertainty(data["uncertainty"], levels, tolerance, synthetic)
+                     if "uncertainty" in data else None),
         display=(_display(data["display"], environments, height, pixel_top_height, lengths, tolerance)
                  if "display" in data else None),
         bands=_bands(data.get("uncertainty", {}), base_dir, levels),
@@ -596,14 +597,15 @@ def _environments(raw_envs: Any, base_dir: Path) -> tuple[EnvironmentSpec, ...]:
             for extra in ("rotation_deg", "scale"):
                 if extra in table:
                     raise ConfigError(f"{key}.{extra}: only allowed with 'hdri', not with a preset")
-            environments.append(EnvironmentSpec(name=string(f"{key}.name", table.get("name", preset)),
+            environments.append(EnvironmentSpec(name=check_quantity("room", f"{key}.name", table.get("name", preset),
+                                                                    ConfigError),
                                                 preset=preset))
         else:
             path = base_dir / string(f"{key}.hdri", table["hdri"])
             if not path.is_file():
                 raise ConfigError(f"{key}.hdri: file {str(path)!r} does not exist")
             environments.append(EnvironmentSpec(
-                name=string(f"{key}.name", table.get("name", path.stem)), hdri=path,
+                name=check_quantity("room", f"{key}.name", table.get("name", path.stem), ConfigError), hdri=path,
                 rotation_deg=number(f"{key}.rotation_deg", table.get("rotation_deg", 0.0), -360.0, 360.0),
                 scale=number(f"{key}.scale", table.get("scale", 1.0), 0.0, low_open=True)))
     names = [e.name for e in environments]
@@ -665,9 +667,13 @@ def _calibration(table: Any, lengths: Sequence[float], viewpoints: Sequence[tupl
     holdout_raw = calibration.get("holdout", [])
     if not isinstance(holdout_raw, list):
         raise fail("calibration.holdout", holdout_raw, "a list of [distance_m, angle_deg] pairs")
-    holdout = tuple(
-        tuple(_number_list(f"calibration.holdout[{i}]", pair, length=2)) for i, pair in enumerate(holdout_raw)
-    )
+    holdout = []
+    for i, pair in enumerate(holdout_raw):
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise fail(f"calibration.holdout[{i}]", pair, "a list of 2 numbers")
+        view = read_viewpoint(pair, f"calibration.holdout[{i}]", ConfigError)
+        holdout.append((view.distance_m, view.angle_deg))
+    holdout = tuple(holdout)
     for pair in holdout:
         if pair not in viewpoints:
             raise fail("calibration.holdout", list(pair), "a viewpoint of [viewpoints]")
@@ -703,9 +709,10 @@ def _bands(table: Any, base_dir: Path, levels: int) -> Path | None:
     return path
 
 
-def _uncertainty(table: Any, levels: int, tolerance: float) -> UncertaintySpec:
+def _uncertainty(table: Any, levels: int, tolerance: float, synthetic: Any = None) -> UncertaintySpec:
     """``[uncertainty]``: the parameters (registry names), their ranges (each checked against its
-    parameter's rule by :func:`grasspixel.uncertainty.parameters.parameter_range`) and the sampling."""
+    parameter's rule by :func:`grasspixel.uncertainty.parameters.parameter_range`), the sampling and
+    whether the study calibrates (:func:`_study_calibrates`)."""
     from grasspixel.errors import InputError
     from grasspixel.uncertainty.parameters import PARAMETERS, parameter_range
     from grasspixel.uncertainty.study import StudySettings
@@ -746,10 +753,32 @@ def _uncertainty(table: Any, levels: int, tolerance: float) -> UncertaintySpec:
         settings = StudySettings(levels=levels, tolerance=tolerance, **sampling)
     except InputError as error:
         raise ConfigError(str(error)) from None
-    return UncertaintySpec(names, ranges, settings)
+    calibrate = _study_calibrates(table.get("calibrate"), names if names is not None else tuple(ranges), synthetic)
+    return UncertaintySpec(names, ranges, settings, calibrate)
 
 
-def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:
+def _study_calibrates(value: Any, names: Sequence[str], synthetic: Any) -> bool:
+    """``[uncertainty] calibrate`` resolved: the given boolean, or (absent) whether one of ``names``
+    acts on the spectral reference; a calibrating study needs the spectral reference to make."""
+    from grasspixel.uncertainty.parameters import PARAMETERS
+
+    if value is not None and not isinstance(value, bool):
+        raise fail("uncertainty.calibrate", value, "true or false")
+    on_reference = [name for name in names if PARAMETERS[name].stage == "reference"]
+    if value is False and on_reference:
+        raise ConfigError(f"uncertainty.calibrate: false, but {on_reference[0]} acts on the spectral reference "
+                          "photographs, which only a calibrating study makes; set calibrate = true or leave it out")
+    calibrate = bool(on_reference) if value is None else value
+    kind = None if synthetic is None else synthetic.kind
+    if calibrate and kind != "spectral":
+        what = f"{on_reference[0]} acts on the spectral reference photographs; " if on_reference else ""
+        raise ConfigError(f"uncertainty.calibrate: {what}a calibrating study photographs the spectral reference and "
+                          f"calibrates the twin to it, which needs [synthetic_reference] kind = \"spectral\" "
+                          f"(this experiment's reference: {kind or 'none'})")
+    return calibrate
+
+
+def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Viewpoint, ...]:
     """``[display]``'s seats: the grid of distances, angles and eye heights, or the explicit list."""
     grid = [key for key in ("distances_m", "angles_deg", "eye_heights_m") if key in table]
     if "seats" in table:
@@ -764,11 +793,10 @@ def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:
             key = f"display.seats[{i}]"
             if not isinstance(seat, list) or len(seat) != 3:
                 raise fail(key, seat, "[distance_m, angle_deg, eye_height_m]")
-            seats.append(Seat(*(check_quantity(quantity, f"{key}[{j}]", value, ConfigError) for j, (quantity, value)
-                                in enumerate(zip(("distance_m", "angle_deg", "eye_height_m"), seat)))))
+            seats.append(read_viewpoint(seat, key, ConfigError, height_quantity="eye_height_m"))
         twice = [seat for i, seat in enumerate(seats) if seat in seats[:i]]
         if twice:
-            raise fail("display.seats", [twice[0].distance_m, twice[0].angle_deg, twice[0].eye_height_m],
+            raise fail("display.seats", [twice[0].distance_m, twice[0].angle_deg, twice[0].height_m],
                        "each seat once")
         return tuple(seats)
     for key in ("distances_m", "angles_deg"):
@@ -781,7 +809,7 @@ def _seats(table: dict[str, Any], camera_height_m: float) -> tuple[Seat, ...]:
                           f"{camera_height_m:g}, is not allowed; expected {RULES['eye_height_m'].allowed()}")
     heights = (_quantity_list("eye_height_m", "display.eye_heights_m", table["eye_heights_m"])
                if "eye_heights_m" in table else (camera_height_m,))
-    return tuple(Seat(d, a, h) for d in distances for a in angles for h in heights)
+    return tuple(Viewpoint(d, a, h) for d in distances for a in angles for h in heights)
 
 
 def _display(table: Any, environments: Sequence[EnvironmentSpec], camera_height_m: float,
@@ -796,9 +824,9 @@ def _display(table: Any, environments: Sequence[EnvironmentSpec], camera_height_
     table = check_keys("display", table, SCHEMA["display"])
     seats = _seats(table, camera_height_m)
     for i, seat in enumerate(seats):
-        if seat.eye_height_m <= pixel_top_height_m:
+        if seat.height_m <= pixel_top_height_m:
             key = f"display.seats[{i}][2]" if "seats" in table else "display.eye_heights_m"
-            raise fail(key, seat.eye_height_m, f"an eye height above the pixel's foundation top at "
+            raise fail(key, seat.height_m, f"an eye height above the pixel's foundation top at "
                        f"{pixel_top_height_m:g} m ([viewpoints] pixel_top_height_m): the viewer looks down on it")
     names = [e.name for e in environments]
     chosen = table.get("environments", names)
