@@ -445,7 +445,7 @@ def _material_parameters() -> list[Parameter]:
                   _levels_of("grasspixel.render.cycles:SUBSURFACE_READINGS"),
                   "Table 1 gives a scattering colour per grass, Table 2 a radius 0.1, not which input of Redshift's "
                   "sub-surface material took the colour; Cycles reads it as the base colour (a), the radius "
-                  "colour (b) or both (c); only (c) calibrates in both rooms at 1 m (docs/cycles.md).", applies_to=_is_cycles_subsurface,
+                  "colour (b) or both (c); only (c) calibrates in the booth (docs/cycles.md).", applies_to=_is_cycles_subsurface,
                 narrowed_by="the paper's Redshift material settings, or a photograph of one blade against a lamp "
                             "(the colour of the light through it)"),
         _continuous("scattering_radius_mm", "mean free path inside both grasses", _MATERIALS + "scattering_radius_mm",
