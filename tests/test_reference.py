@@ -10,6 +10,7 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -353,3 +354,12 @@ def test_the_spectral_reference_is_rendered_once_and_then_found(photographed):
     assert info_again["cached"] and info_again["key"] == info["key"]
     assert ticks == []  # nothing rendered the second time
     np.testing.assert_array_equal(series[0].labs, series_again[0].labs)
+
+
+def test_each_viewpoint_measured_alone_is_the_whole_session_measured(photographed):
+    # The first call measures each viewpoint as the photographing process finishes it (the runner's
+    # pipeline); the second, cached, measures the whole session file: the same numbers, to the bit.
+    (series, charts, info), (series_again, charts_again, info_again), _ = photographed
+    np.testing.assert_array_equal(charts[0].rgb, charts_again[0].rgb)
+    assert info["warnings"] == info_again["warnings"]
+    assert not list(Path(info["folder"]).glob(".measuring-*"))  # the one-viewpoint session files are gone

@@ -29,12 +29,16 @@ class RunProgress:
     """A rich progress display over the named steps (a no-op when disabled)."""
 
     def __init__(self, total: int, console: Any, enabled: bool) -> None:
+        import threading
+
         self.total = total
         self.console = console
         self.enabled = enabled
         self.completed = 0.0
         self._progress = None
         self._task = None
+        # the spectral reference's thread counts its renders beside the twin's (PendingReference)
+        self._lock = threading.Lock()
 
     def __enter__(self) -> "RunProgress":
         if self.enabled:
@@ -74,12 +78,13 @@ class RunProgress:
 
     def advance(self, steps: float = 1.0) -> None:
         """Count finished work (a total the count passes grows with it: it was an estimate)."""
-        self.completed += steps
-        if self._progress is not None:
-            if self.completed > self.total:
-                self.total = int(round(self.completed))
-                self._progress.update(self._task, total=self.total)
-            self._progress.advance(self._task, steps)
+        with self._lock:
+            self.completed += steps
+            if self._progress is not None:
+                if self.completed > self.total:
+                    self.total = int(round(self.completed))
+                    self._progress.update(self._task, total=self.total)
+                self._progress.advance(self._task, steps)
 
 
 @contextlib.contextmanager

@@ -28,6 +28,8 @@ __all__ = [
     "reference_from_measurements",
     "reference_from_twin",
     "reference_from_spectral_photographs",
+    "PendingReference",
+    "settle_reference",
     "camera_perturbation",
     "prediction_target",
     "reference_labs_at",
@@ -101,7 +103,15 @@ def reference_from_spectral_photographs(state: RunState) -> Reference:
     """Synthetic measurements that differ from the twin as real photographs do: spectral transport,
     LED and chart spectra, a camera's sensitivities, noise and raw development
     (:mod:`grasspixel.reference`), measured like real photos. The photographs and their session
-    file go to the results directory's ``reference/``."""
+    file go to the results directory's ``reference/``.
+
+    The photographs are made in a process of their own, one viewpoint after the other, while this
+    one goes on: the reference comes back at once, its viewpoints' values arrive as each is measured
+    (:class:`PendingReference`; reading one waits for it), so the twin calibrates and sweeps one
+    viewpoint while the next is photographed. Its ``settings`` are set by
+    :func:`settle_reference`, which waits for the whole set. Each render has its own seed and the
+    same Dr.Jit thread count as before, so the numbers are those of one step after the other.
+    """
     import tempfile
 
     from grasspixel.reference.photograph import experiment_reference
@@ -109,10 +119,114 @@ def reference_from_spectral_photographs(state: RunState) -> Reference:
     state.progress.describe(f"reference  spectral photographs of {len(state.views)} viewpoints")
     # Written beside the run, copied into its staged results directory with the other files.
     scratch = Path(tempfile.mkdtemp(prefix="grasspixel-reference-"))
-    series, charts, info = experiment_reference(state.config, state.views, state.environments, state.design,
-                                                state.cache, scratch, state.progress.advance)
-    return Reference({v.key: series[v.key] for v in state.views}, {v.key: charts[v.key] for v in state.views},
-                     settings=info, files=scratch / "reference")
+    pending = PendingReference([v.key for v in state.views], lambda on_view: experiment_reference(
+        state.config, state.views, state.environments, state.design, state.cache, scratch, state.progress.advance,
+        on_view=on_view))
+    return Reference(pending.view_values("series"), pending.view_values("charts"), files=scratch / "reference")
+
+
+class PendingReference:
+    """A reference being made on a thread of its own: each viewpoint's values as soon as they are
+    measured, the whole set's description at the end.
+
+    ``make(on_view)`` makes the reference, calling ``on_view(key, series, chart)`` per viewpoint,
+    and returns ``(series by key, charts by key, settings)``; it runs on a daemon thread started
+    here. An error it raises is raised again wherever a value or the settings are waited for.
+    """
+
+    def __init__(self, keys: Sequence[Any], make: Callable[[Callable[..., None]], tuple[dict, dict, dict]]) -> None:
+        import threading
+
+        self.keys = list(keys)
+        self.values: dict[str, dict[Any, Any]] = {"series": {}, "charts": {}}
+        self.settings: dict[str, Any] | None = None
+        self.error: BaseException | None = None
+        self.done = False
+        self._condition = threading.Condition()
+        self._thread = threading.Thread(target=self._run, args=(make,), name="grasspixel-reference", daemon=True)
+        self._thread.start()
+
+    def _run(self, make: Callable[[Callable[..., None]], tuple[dict, dict, dict]]) -> None:
+        try:
+            series, charts, settings = make(self._arrived)
+        except BaseException as error:  # raised again in the thread that waits
+            with self._condition:
+                self.error, self.done = error, True
+                self._condition.notify_all()
+            return
+        with self._condition:
+            self.values["series"].update(series)
+            self.values["charts"].update(charts)
+            self.settings, self.done = settings, True
+            self._condition.notify_all()
+
+    def _arrived(self, key: Any, series: Any, chart: Any) -> None:
+        with self._condition:
+            self.values["series"][key] = series
+            self.values["charts"][key] = chart
+            self._condition.notify_all()
+
+    def wait(self, key: Any = None) -> None:
+        """Until viewpoint ``key`` is measured (None: until the whole reference is done)."""
+        with self._condition:
+            while not (self.done or (key is not None and key in self.values["series"])):
+                self._condition.wait(0.5)  # a timeout keeps Ctrl-C in the waiting thread prompt
+            if self.error is not None:
+                raise self.error
+
+    def view_values(self, name: str) -> "PendingValues":
+        """The ``series`` or ``charts`` by viewpoint, as a mapping that waits for each value."""
+        return PendingValues(self, name)
+
+
+class PendingValues(dict):
+    """A reference's values by viewpoint while they are being made: the keys are known (and
+    ``in``, ``len`` and iteration answer at once); reading a value waits for it. A ``dict`` that
+    holds the values that have arrived, so that code that copies it after
+    :func:`settle_reference` sees all of them."""
+
+    def __init__(self, pending: PendingReference, name: str) -> None:
+        super().__init__()
+        self.pending, self.name = pending, name
+
+    def __getitem__(self, key: Any) -> Any:
+        if not dict.__contains__(self, key):
+            self.pending.wait(key)
+            with self.pending._condition:
+                dict.update(self, self.pending.values[self.name])
+        return dict.__getitem__(self, key)
+
+    def get(self, key: Any, default: Any = None) -> Any:
+        return self[key] if key in self else default
+
+    def __contains__(self, key: Any) -> bool:
+        return key in self.pending.keys or dict.__contains__(self, key)
+
+    def __iter__(self):
+        return iter(self.pending.keys)
+
+    def __len__(self) -> int:
+        return len(self.pending.keys)
+
+    def keys(self):  # type: ignore[override]
+        return list(self.pending.keys)
+
+    def items(self):  # type: ignore[override]
+        return [(k, self[k]) for k in self.pending.keys]
+
+    def values(self):  # type: ignore[override]
+        return [self[k] for k in self.pending.keys]
+
+
+def settle_reference(reference: Reference) -> Reference:
+    """Wait for a reference being made (:class:`PendingReference`) and set its ``settings``; its
+    values become plain dicts. A reference made at once is returned as it is."""
+    if isinstance(reference.series, PendingValues):
+        pending = reference.series.pending
+        pending.wait()
+        reference.series, reference.charts = dict(reference.series.items()), dict(reference.charts.items())
+        reference.settings = pending.settings
+    return reference
 
 
 #: Reference methods a run on a cluster runs in the client, before the viewpoints' tasks: reading

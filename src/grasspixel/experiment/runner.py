@@ -51,7 +51,7 @@ from grasspixel.experiment.records import (CHART_CHECK_LIMIT_DELTA_E, Calibratio
                                            Comparison, Key, Mapping, Reference, RunState, RunSummary,
                                            SimulatorSettings, SweepOutcome)
 from grasspixel.experiment.references import (CLIENT_REFERENCE_METHODS, REFERENCE_METHODS, prediction_target,
-                                              reference_labs_at, reference_method)
+                                              reference_labs_at, reference_method, settle_reference)
 from grasspixel.experiment.results import manifest, write_results
 from grasspixel.experiment.store import clean_up_interrupted, new_run_id, staged_results
 from grasspixel.experiment.tasks import ViewResult, ViewTask, run_view_task
@@ -340,7 +340,7 @@ class ExperimentChain:
         joint = bool(self.config.has_reference and self.config.calibration_mode == "joint")
         given = None
         if reference_method(self.config) in CLIENT_REFERENCE_METHODS:
-            given = self.reference(state)  # read here (tables) or made here once for all viewpoints
+            given = settle_reference(self.reference(state))  # read here (tables) or made here once for all viewpoints
             state.reference_record = reference_record(state, given.settings or {})
         tasks = [ViewTask(self, view, str(state.out_dir), str(state.cache.directory), reference_only=joint,
                           reference=None if given is None else given.subset([view.key]))
@@ -386,9 +386,12 @@ class ExperimentChain:
             if cluster is not None and cluster.distributed:
                 reference, calibration, sweeps = self.run_on_cluster(state, cluster, console)
             else:
+                # A spectral reference is photographed meanwhile: each viewpoint is calibrated and
+                # swept as soon as its photographs are measured (PendingReference).
                 reference = self.reference(state)
-                state.reference_record = reference_record(state, reference.settings or {})
                 calibration, sweeps = self.calibrate_and_sweep(state, reference)
+                settle_reference(reference)
+                state.reference_record = reference_record(state, reference.settings or {})
             closeups = self.closeups(state, calibration) if self.config.closeups else {}
             audience = (self.audience(state, reference, calibration, sweeps)
                         if self.config.display is not None else None)

@@ -49,8 +49,8 @@ from grasspixel.reference.spectral import SceneSpectra, SpectralScene, white_rad
 from grasspixel.scene.camera import Viewpoint
 from grasspixel.tables import viewpoint_stem
 
-__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "view_environments", "PhotoJob", "WHITE_BALANCES",
-           "default_spectra", "view_development", "reference_key", "photograph_views", "spectral_reference",
+__all__ = ["REFERENCE_VERSION", "ReferenceSettings", "view_environments", "PhotoJob", "photographed_reference",
+           "WHITE_BALANCES", "default_spectra", "view_development", "reference_key", "photograph_views", "spectral_reference",
            "copy_photographs", "experiment_reference_settings", "experiment_reference", "REFERENCE_NOTICE"]
 
 #: Bumped whenever the photographs for the same inputs would change (part of the reference key).
@@ -284,12 +284,13 @@ class PhotoJob:
 
 
 def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = None,
-                     costs: dict | None = None) -> Path:
+                     costs: dict | None = None, on_view: Callable[[dict], None] | None = None) -> Path:
     """Render, expose, develop and write every photo of ``job`` into ``job.out_dir`` (spectral variant).
 
     Must run in a process whose Mitsuba variant is spectral (or not yet set). Returns the session
     file. ``progress`` is called with the number of windows rendered; ``costs`` (a dict) receives
-    the render cache's costs by kind (:attr:`grasspixel.render.cache.RenderCache.costs`).
+    the render cache's costs by kind (:attr:`grasspixel.render.cache.RenderCache.costs`);
+    ``on_view`` is called with each viewpoint's session entry as soon as its photos are written.
     """
     from grasspixel.fileio import write_json
     from grasspixel.render.backend import ensure_mitsuba, select_variant
@@ -312,6 +313,8 @@ def photograph_views(job: PhotoJob, progress: Callable[[int], None] | None = Non
     for view in job.views:
         entry, described = _photograph_view(job, view, photo_design, render)
         entries.append(entry)
+        if on_view is not None:
+            on_view(entry)
         direct.append(described)
     session = Path(job.out_dir) / "session.toml"
     _write_session(session, entries, job.chart, f"{job.settings.crop!r}, size {job.settings.crop_size:g}")
@@ -406,8 +409,11 @@ def _child_main(argv: Sequence[str]) -> int:
     def tick(count: int) -> None:
         print(f"progress {count}", flush=True)
 
+    def view_done(entry: dict) -> None:  # the parent measures this viewpoint while the next is rendered
+        print("view " + json.dumps(entry), flush=True)
+
     costs: dict = {}
-    photograph_views(job, progress=tick, costs=costs)
+    photograph_views(job, progress=tick, costs=costs, on_view=view_done)
     # what the renders cost (the parent's plan journal and the machine's render rates)
     print("costs " + json.dumps({k: [c.renders, c.samples, c.seconds] for k, c in costs.items()}), flush=True)
     print("done", flush=True)
@@ -415,16 +421,22 @@ def _child_main(argv: Sequence[str]) -> int:
     return 0
 
 
-def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) -> dict[str, list[float]]:
+def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None,
+                         on_view: Callable[[dict], None] | None = None) -> dict[str, list[float]]:
     """Run :func:`photograph_views` on ``job`` in a process of its own (Mitsuba's variant is
-    process-wide and this one renders RGB); its progress lines are passed on to ``progress``.
+    process-wide and this one renders RGB); its progress lines are passed on to ``progress``, each
+    finished viewpoint's session entry to ``on_view``.
     Returns the child's render costs by kind (``[renders, samples, seconds]``)."""
+    import atexit
     import pickle
     import subprocess
     import sys
 
     process = subprocess.Popen([sys.executable, "-m", "grasspixel.reference.photograph", "-"],
                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The parent may go on while the photographs are made (the runner's pipeline) and stop on an
+    # error of its own: the child must not outlive it (its renders already done stay cached).
+    atexit.register(_end_child, process)
     # The child reads the whole job before it prints anything, so writing it all first cannot block.
     process.stdin.buffer.write(pickle.dumps(job))
     process.stdin.close()
@@ -432,6 +444,8 @@ def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) 
     for line in process.stdout:
         if line.startswith("progress ") and progress is not None:
             progress(int(line.split()[1]))
+        if line.startswith("view ") and on_view is not None:
+            on_view(json.loads(line[len("view "):]))
         if line.startswith("costs "):
             costs = json.loads(line[len("costs "):])
         done = done or line.strip() == "done"
@@ -440,7 +454,15 @@ def _photograph_in_child(job: PhotoJob, progress: Callable[[int], None] | None) 
         tail = " | ".join(line for line in stderr.strip().splitlines()[-3:])
         raise RenderError(f"spectral reference: the photographing process failed (exit {process.returncode}): "
                           f"{tail}")
+    atexit.unregister(_end_child)
     return costs
+
+
+def _end_child(process: Any) -> None:
+    """At the parent's exit: end a photographing process that is still running."""
+    if process.poll() is None:
+        process.kill()
+        process.wait()
 
 
 def spectral_reference(views: Sequence[Viewpoint], lengths_mm: Sequence[float], design: Any, materials: Any,
@@ -477,13 +499,29 @@ def spectral_reference(views: Sequence[Viewpoint], lengths_mm: Sequence[float], 
         What ``grasspixel measure`` makes of the photographs, and a description (key, folder,
         whether it was cached, the camera).
     """
+    job = PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart, settings, Path(),
+                   cache_dir=cache_dir, spectra=spectra, environments=view_environments(views, settings, environments))
+    return photographed_reference(job, progress)
+
+
+def photographed_reference(job: PhotoJob, progress: Callable[[int], None] | None = None,
+                           on_view: Callable[[Any, Any], None] | None = None) -> tuple[list, list, dict]:
+    """:func:`spectral_reference` of ``job`` (its ``environments`` those of
+    :func:`view_environments`; its ``out_dir`` is replaced by the reference's folder in the render
+    cache, ``<cache>/spectral-reference/<key>``).
+
+    ``on_view`` is called with each viewpoint's ``(LabSeries, ChartMeasurement)``, in the order of
+    the job's views, as soon as it is measured: while the photographing process renders the next
+    viewpoint, so that a caller can start on this one (the runner's pipeline,
+    :func:`grasspixel.experiment.references.reference_from_spectral_photographs`).
+    """
     from grasspixel.fileio import write_json
-    from grasspixel.photos.session import load_session, measure_session
+    from grasspixel.photos.session import SessionMeasurement, load_session, measure_session
     from grasspixel.render.cache import RenderCache
 
-    cache = RenderCache(cache_dir)
-    lights = view_environments(views, settings, environments)
-    key = reference_key(views, lengths_mm, design, materials, chart, settings, spectra, lights)
+    cache = RenderCache(job.cache_dir)
+    key = reference_key(job.views, job.lengths_mm, job.design, job.materials, job.chart, job.settings, job.spectra,
+                        job.environments)
     folder = Path(cache.directory) / "spectral-reference" / key[:24]
     complete = folder / "complete.json"
     cached = complete.is_file()
@@ -492,17 +530,50 @@ def spectral_reference(views: Sequence[Viewpoint], lengths_mm: Sequence[float], 
         if folder.exists():
             shutil.rmtree(folder)
         folder.mkdir(parents=True)
-        costs = _photograph_in_child(PhotoJob(tuple(views), tuple(float(v) for v in lengths_mm), design, materials, chart,
-                                      settings, folder, cache_dir=cache.directory, spectra=spectra,
-                                      environments=lights), progress)
+        crop_text = f"{job.settings.crop!r}, size {job.settings.crop_size:g}"  # as photograph_views writes it
+        viewpoints: list[Any] = []
+        warnings: list[str] = []
+
+        def measure(entry: dict) -> None:  # one viewpoint, while the child renders the next
+            viewpoint, notes = _measure_entry(folder, entry, job.chart, crop_text)
+            viewpoints.append(viewpoint)
+            warnings.extend(notes)
+            if on_view is not None:
+                on_view(viewpoint.lab_series, viewpoint.chart)
+
+        costs = _photograph_in_child(dataclasses.replace(job, out_dir=folder, cache_dir=cache.directory), progress,
+                                     on_view=measure)
         write_json(complete, {"key": key})
+        # each viewpoint is measured alone, as measure_session measures it within the whole session
+        measured = SessionMeasurement(session=load_session(folder / "session.toml"), viewpoints=tuple(viewpoints),
+                                      warnings=tuple(warnings))
     child_s = time.perf_counter() - started  # the photographs' process, all in
-    session = load_session(folder / "session.toml")
-    measured = measure_session(session)
+    if cached:
+        measured = measure_session(load_session(folder / "session.toml"))
+        for viewpoint in measured.viewpoints if on_view is not None else ():
+            on_view(viewpoint.lab_series, viewpoint.chart)
     info = {"kind": "spectral", "notice": REFERENCE_NOTICE, "key": key, "folder": str(folder), "cached": cached,
             "costs": costs, "seconds": child_s,
             "direct": json.loads((folder / "direct.json").read_text()), "warnings": list(measured.warnings)}
     return measured.lab_series(), measured.charts(), info
+
+
+def _measure_entry(folder: Path, entry: dict, chart: str, crop_text: str) -> tuple[Any, tuple[str, ...]]:
+    """One viewpoint of a spectral reference measured as :func:`measure_session` measures it in the
+    whole session (its viewpoints are measured independently): from a session file of this
+    viewpoint alone, written beside ``session.toml`` (the photos' paths are relative to it) and
+    removed once read. Returns its ``PhotoViewpoint`` and warning lines."""
+    from grasspixel.photos.session import load_session, measure_session
+
+    path = folder / f".measuring-{viewpoint_stem(entry['environment'], entry['distance_m'], entry['angle_deg'])}.toml"
+    _write_session(path, [entry], chart, crop_text)
+    try:
+        # named as the whole session, so that a message about a photo names the file a user has
+        session = dataclasses.replace(load_session(path), path=folder / "session.toml")
+    finally:
+        path.unlink()
+    measured = measure_session(session)
+    return measured.viewpoints[0], measured.warnings
 
 
 def copy_photographs(info: Mapping[str, Any], out_dir: str | os.PathLike) -> Path:
@@ -530,8 +601,8 @@ def experiment_reference_settings(config: Any) -> ReferenceSettings:
 
 
 def experiment_reference(config: Any, views: Sequence[Any], environments: dict, design: Any, cache: Any,
-                         out_dir: str | os.PathLike, advance: Callable[[float], None] | None = None
-                         ) -> tuple[dict, dict, dict]:
+                         out_dir: str | os.PathLike, advance: Callable[[float], None] | None = None,
+                         on_view: Callable[[tuple, Any, Any], None] | None = None) -> tuple[dict, dict, dict]:
     """The runner's ``reference`` step for ``[synthetic_reference] kind = "spectral"``.
 
     Photographs every view of the run (``views``: the runner's viewpoints, each with its room;
@@ -539,7 +610,9 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
     ``<out_dir>/reference/`` and returns the measured Lab series and reference charts by
     ``(environment, distance_m, angle_deg)`` and the manifest's description of the reference.
     ``advance`` is called with the number of windows rendered; the photographing process's renders
-    and wall time go into ``cache.costs`` as kind ``spectral-reference:MODEL``.
+    and wall time go into ``cache.costs`` as kind ``spectral-reference:MODEL``. ``on_view`` is
+    called with each viewpoint's key, Lab series and chart as soon as it is measured
+    (:func:`photographed_reference`).
     """
     from grasspixel.scene import GrassMaterials
 
@@ -547,9 +620,12 @@ def experiment_reference(config: Any, views: Sequence[Any], environments: dict, 
     materials = GrassMaterials(model=config.material_model, scattering_radius_mm=config.scattering_radius_mm)
     settings = experiment_reference_settings(config)
     reference_views = [dataclasses.replace(v, height_m=float(config.camera_height_m)) for v in views]
-    series, charts, info = spectral_reference(
-        reference_views, lengths, design, materials, chart=config.chart, settings=settings,
-        cache_dir=cache.directory, progress=advance, environments={v.room: environments[v.room] for v in views})
+    measured = None if on_view is None else (
+        lambda s, c: on_view((s.environment, s.distance_m, s.angle_deg), s, c))
+    lights = view_environments(reference_views, settings, {v.room: environments[v.room] for v in views})
+    job = PhotoJob(tuple(reference_views), tuple(float(v) for v in lengths), design, materials, config.chart,
+                   settings, Path(), cache_dir=cache.directory, environments=lights)
+    series, charts, info = photographed_reference(job, advance, on_view=measured)
     copy_photographs(info, Path(out_dir) / "reference")
     if info.get("costs"):  # the photographs' process, all in, is the cost of its renders (the plan's rates)
         from grasspixel.render.cache import RenderCost
