@@ -175,9 +175,11 @@ def run(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     console.print(f"grasspixel demo{' --quick' if args.quick else ''}: the paper's experiment on its digital twin "
                   f"({SYNTHETIC_NOTICE}; reference: {args.reference}).")
+    from grasspixel.experiment.distributed import viewpoint_processes
+
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,
                              command_hint=f"grasspixel demo{' --quick' if args.quick else ''}", cluster=cluster,
-                             yes=args.yes)
+                             yes=args.yes, viewpoint_processes=viewpoint_processes())
     print_summary(summary, console)
     return 0

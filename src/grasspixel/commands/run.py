@@ -182,8 +182,11 @@ def run(args: argparse.Namespace) -> int:
     check_output_locations(args.out if args.out is not None else config.output, args.cache,
                            "--out" if args.out is not None else "experiment.output")
     console = Console(stderr=True)
+    from grasspixel.experiment.distributed import viewpoint_processes
+
     summary = run_experiment(config, out_dir=args.out, cache_dir=args.cache, console=console,
                              progress=not args.no_progress,
-                             command_hint=f"grasspixel run {args.experiment}", cluster=cluster, yes=args.yes)
+                             command_hint=f"grasspixel run {args.experiment}", cluster=cluster, yes=args.yes,
+                             viewpoint_processes=viewpoint_processes())
     print_summary(summary, console)
     return 0

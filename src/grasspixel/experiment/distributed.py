@@ -54,6 +54,7 @@ __all__ = [
     "available_cores",
     "check_scheduler_answers",
     "peak_rss_mib",
+    "viewpoint_processes",
     "map_tasks",
 ]
 
@@ -194,6 +195,42 @@ def drjit_threads_per_worker(workers: int, cores: int | None = None) -> int:
     """
     cores = cores if cores is not None else (os.cpu_count() or 1)
     return max(1, cores // max(1, workers))
+
+
+#: The environment variable that sets how many viewpoints a run here calibrates and sweeps at once.
+VIEWPOINT_PROCESSES_VARIABLE = "GRASSPIXEL_VIEWPOINT_PROCESSES"
+
+
+def viewpoint_processes(environ: Any = None, cores: int | None = None) -> int:
+    """How many viewpoints ``grasspixel run`` and ``demo`` calibrate and sweep at once, each in a
+    process of its own, without a cluster: ``GRASSPIXEL_VIEWPOINT_PROCESSES`` when set, else 2 on a
+    machine of 2 cores or more (the twin's Python between renders uses one core; two viewpoints
+    keep two busy, issue 23), else 1. Each process keeps Dr.Jit's thread count, so the numbers do
+    not depend on it.
+
+    Examples
+    --------
+    >>> viewpoint_processes({}, cores=2), viewpoint_processes({}, cores=1)
+    (2, 1)
+    >>> viewpoint_processes({"GRASSPIXEL_VIEWPOINT_PROCESSES": "1"}, cores=16)
+    1
+    >>> viewpoint_processes({"GRASSPIXEL_VIEWPOINT_PROCESSES": "two"})
+    Traceback (most recent call last):
+    ...
+    grasspixel.errors.InputError: GRASSPIXEL_VIEWPOINT_PROCESSES: 'two' is not allowed; allowed: an integer >= 1
+    """
+    environ = os.environ if environ is None else environ
+    value = environ.get(VIEWPOINT_PROCESSES_VARIABLE, "")
+    if not value:
+        cores = available_cores() if cores is None else int(cores)
+        return 2 if cores >= 2 else 1
+    try:
+        count = int(value)
+    except ValueError:
+        count = 0
+    if count < 1:
+        raise InputError(f"{VIEWPOINT_PROCESSES_VARIABLE}: {value!r} is not allowed; allowed: an integer >= 1")
+    return count
 
 
 def peak_rss_mib() -> float:

@@ -54,7 +54,7 @@ from grasspixel.experiment.references import (CLIENT_REFERENCE_METHODS, REFERENC
                                               reference_labs_at, reference_method, settle_reference)
 from grasspixel.experiment.results import manifest, write_results
 from grasspixel.experiment.store import clean_up_interrupted, new_run_id, staged_results
-from grasspixel.experiment.tasks import ViewResult, ViewTask, run_view_task
+from grasspixel.experiment.tasks import ViewResult, ViewTask, merge_task_cache, run_view_task, run_view_task_here
 from grasspixel.fileio import write_json
 from grasspixel.scene.camera import Viewpoint
 
@@ -296,6 +296,8 @@ class ExperimentChain:
         the other; jointly, every evaluator first, one fit, then the sweeps."""
         calibration, sweeps = Calibration(), []
         if not reference or state.config.calibration_mode == "per-viewpoint":
+            if self._in_processes(state):
+                return self.calibrate_and_sweep_in_processes(state, reference)
             for view in state.views:
                 evaluator = self.evaluator(state, view, reference)
                 if reference:
@@ -306,6 +308,50 @@ class ExperimentChain:
         calibration.extend(self.calibrate(state, evaluators))
         for view in state.views:
             sweeps.append(self.sweep(state, view, evaluators[view.key], calibration.results.get(view.key)))
+        return calibration, sweeps
+
+    #: Viewpoints calibrated and swept at once, each in a process of its own
+    #: (:meth:`calibrate_and_sweep_in_processes`); 1: one after the other in this process. ``run``
+    #: sets it; the command line's default is :func:`~grasspixel.experiment.distributed.viewpoint_processes`.
+    viewpoint_processes = 1
+
+    def _in_processes(self, state: RunState) -> bool:
+        """Whether steps 2 and 3 run in processes of their own: more than one viewpoint and
+        process, renders to do (a process's start and imports, about 5 s of CPU each, would be
+        most of a run whose renders are all cached) and a chain that can be pickled."""
+        plan = getattr(state, "plan", None)
+        return (self.viewpoint_processes > 1 and len(state.views) > 1 and plan is not None
+                and plan.to_render > 0 and _picklable(self))
+
+    def calibrate_and_sweep_in_processes(self, state: RunState,
+                                         reference: Reference) -> tuple[Calibration, list[SweepOutcome]]:
+        """Steps 2 and 3 per viewpoint, :attr:`viewpoint_processes` viewpoints at once, each in a
+        process of its own (one viewpoint's task, :func:`run_view_task`, as a cluster's worker runs
+        it), each submitted as soon as its reference is there (a spectral one arrives viewpoint by
+        viewpoint).
+
+        The twin's work between two renders (scenes, meshes, the calibrator, the measurement) is
+        Python on one core, so one viewpoint leaves a 2-core machine half idle (issue 23); two
+        overlap. Every render has its own seed and each process keeps Dr.Jit's thread count, so
+        the results, merged in viewpoint order, are those of one viewpoint after the other.
+        """
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        calibration, sweeps = Calibration(), []
+        processes = min(int(self.viewpoint_processes), len(state.views))
+        state.progress.describe(f"calibrate and sweep  {len(state.views)} viewpoints, {processes} at a time")
+        # spawn: a fresh interpreter sets Mitsuba up as this one did (a fork would copy Dr.Jit's threads)
+        with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [pool.submit(run_view_task_here, ViewTask(self, view, str(state.out_dir), str(state.cache.directory),
+                                                           reference=reference.subset([view.key])))
+                       for view in state.views]  # subset waits for that viewpoint's reference
+            for view, future in zip(state.views, futures):
+                result = future.result()
+                calibration.extend(result.calibration)
+                sweeps.extend(result.sweeps)
+                state.progress.advance(merge_task_cache(state.cache, result))
+                state.progress.describe(f"calibrated and swept  {view.label}")
         return calibration, sweeps
 
     def prepare(self, out_dir: str | Path | None, cache_dir: str | Path | None, progress: Any) -> RunState:
@@ -362,8 +408,8 @@ class ExperimentChain:
             reference.settings = reference.settings or result.reference.settings
             calibration.extend(result.calibration)
             sweeps.extend(result.sweeps)
-            for name, value in result.cache_stats.items():
-                setattr(state.cache.stats, name, getattr(state.cache.stats, name) + value)
+            merge_task_cache(state.cache, result, costs=False)  # the renders' seconds are the workers'
+
         state.cluster = {
             "scheduler": cluster.scheduler,
             "workers": cluster.workers,
@@ -375,11 +421,13 @@ class ExperimentChain:
 
     def run(self, out_dir: str | Path | None = None, cache_dir: str | Path | None = None, console: Any = None,
             progress: bool = True, report: bool = True, command_hint: str = "grasspixel run",
-            cluster: Any = None, yes: bool = False) -> RunSummary:
+            cluster: Any = None, yes: bool = False, viewpoint_processes: int = 1) -> RunSummary:
         """Run every step and write the results directory (see ``docs/experiment.md``); with a
         ``cluster`` (:class:`grasspixel.experiment.distributed.ClusterSettings`) steps 1-3 run on
         Dask workers (:meth:`run_on_cluster`); a plan above :data:`~grasspixel.experiment.plan.PLAN_LIMIT_S`
-        runs only with ``yes``. The run is the list of its steps."""
+        runs only with ``yes``; ``viewpoint_processes`` viewpoints are calibrated and swept at once
+        (:meth:`calibrate_and_sweep_in_processes`). The run is the list of its steps."""
+        self.viewpoint_processes = int(viewpoint_processes)
         state, console = self.start(out_dir, cache_dir, console, progress, cluster, yes)
         stopped = lambda: record_run(state, time.perf_counter() - state.started_wall_s, finished=False)  # noqa: E731
         with interrupt_message(console, command_hint, stopped), state.progress:
@@ -485,6 +533,7 @@ def run_experiment(
     command_hint: str = "grasspixel run",
     cluster: Any = None,
     yes: bool = False,
+    viewpoint_processes: int = 1,
 ) -> RunSummary:
     """Run an experiment and write its results directory (see ``docs/experiment.md``).
 
@@ -513,13 +562,29 @@ def run_experiment(
     yes
         Start a run whose plan is above :data:`grasspixel.experiment.plan.PLAN_LIMIT_S` (else an
         InputError that says the estimate, before any work).
+    viewpoint_processes
+        Viewpoints calibrated and swept at once, each in a process of its own (the same results;
+        ``grasspixel run`` and ``demo`` use :func:`grasspixel.experiment.distributed.viewpoint_processes`).
 
     Returns
     -------
     RunSummary
     """
     return ExperimentChain(config).run(out_dir=out_dir, cache_dir=cache_dir, console=console, progress=progress,
-                                       report=report, command_hint=command_hint, cluster=cluster, yes=yes)
+                                       report=report, command_hint=command_hint, cluster=cluster, yes=yes,
+                                       viewpoint_processes=viewpoint_processes)
+
+
+def _picklable(chain: ExperimentChain) -> bool:
+    """Whether the chain can travel to another process (steps replaced by lambdas cannot: such a
+    chain runs its viewpoints here, one after the other)."""
+    import pickle
+
+    try:
+        pickle.dumps(chain)
+    except Exception:  # pickle raises PicklingError, AttributeError or TypeError, by the object
+        return False
+    return True
 
 
 def _environment(spec: Any, pixel_top_height_m: float) -> Any:

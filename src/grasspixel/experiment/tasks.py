@@ -7,14 +7,14 @@ same seeds as a serial run and its results are the same.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from grasspixel.experiment.progress import SilentProgress
 from grasspixel.experiment.records import Calibration, Reference, SweepOutcome
 from grasspixel.scene.camera import Viewpoint
 
-__all__ = ["ViewTask", "ViewResult", "run_view_task"]
+__all__ = ["ViewTask", "ViewResult", "run_view_task", "run_view_task_here", "merge_task_cache"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,9 @@ class ViewResult:
     calibration: Calibration
     sweeps: list[SweepOutcome]
     cache_stats: dict[str, int]
+    #: The keys the task asked of the render cache, in order, with their kind and samples, and
+    #: what its renders cost by kind (``[renders, samples, seconds]``): the client's plan journal.
+    cache_record: dict[str, Any] = field(default_factory=dict)
 
 
 def run_view_task(task: ViewTask) -> ViewResult:
@@ -53,6 +56,38 @@ def run_view_task(task: ViewTask) -> ViewResult:
     calibration, sweeps = Calibration(), []
     if not task.reference_only:
         calibration, sweeps = chain.calibrate_and_sweep(state, reference)
-    stats = state.cache.stats
+    cache = state.cache
+    stats = cache.stats
+    record = {"keys": list(cache.keys_used), "work": dict(cache.work),
+              "costs": {kind: [c.renders, c.samples, c.seconds] for kind, c in cache.costs.items()}}
     return ViewResult(reference, calibration, sweeps, {"hits": stats.hits, "misses": stats.misses,
-                                                       "corrupt": stats.corrupt, "writes": stats.writes})
+                                                       "corrupt": stats.corrupt, "writes": stats.writes}, record)
+
+
+def run_view_task_here(task: ViewTask) -> ViewResult:
+    """:func:`run_view_task` in a process of the runner's own pool
+    (:meth:`~grasspixel.experiment.runner.ExperimentChain.calibrate_and_sweep_in_processes`), with
+    Dr.Jit's threads set as the parent set them (``GRASSPIXEL_DRJIT_THREADS``)."""
+    from grasspixel.experiment.distributed import apply_drjit_threads
+
+    apply_drjit_threads()
+    return run_view_task(task)
+
+
+def merge_task_cache(cache: Any, result: ViewResult, costs: bool = True) -> int:
+    """Add a task's render-cache counters and keys to the client's ``cache`` (so that its journal
+    and summary are a serial run's); with ``costs``, its renders' costs too. Returns the number of
+    keys new to ``cache`` (the progress display's units)."""
+    from grasspixel.render.cache import RenderCost
+
+    for name, value in result.cache_stats.items():
+        setattr(cache.stats, name, getattr(cache.stats, name) + value)
+    record = result.cache_record
+    keys = record.get("keys", [])
+    new = len(set(keys) - set(cache.keys_used))
+    cache.keys_used.extend(keys)
+    cache.work.update(record.get("work", {}))
+    for kind, (renders, samples, seconds) in (record.get("costs", {}) if costs else {}).items():
+        cost = cache.costs.setdefault(kind, RenderCost())
+        cost.renders, cost.samples, cost.seconds = cost.renders + renders, cost.samples + samples, cost.seconds + seconds
+    return new
