@@ -343,11 +343,14 @@ def _read_journal(path: Path) -> dict[str, Any] | None:
     return data
 
 
-def record_run(state: Any, wall_s: float, finished: bool = True) -> Path | None:
+def record_run(state: Any, wall_s: float, finished: bool = True, overlapped: bool = False) -> Path | None:
     """Write the journal of a run (the keys it asked for with their kind and samples, the spectral
     reference's folder, its overhead) and, for a finished run, add its costs to the machine's rate
     record; ``finished`` False for a run stopped before its end (Ctrl-C), whose keys are only those
-    it got to.
+    it got to. ``overlapped``: renders of several processes ran at once (the spectral photographs
+    beside the twin, viewpoints in processes of their own), so that their seconds add up to more
+    than the wall time they took and the wall time less them is no overhead: the record's overhead
+    (else the first-run default) is kept.
 
     A journal that cannot be written (a read-only cache folder) is skipped: it only improves the
     next plan.
@@ -362,9 +365,12 @@ def record_run(state: Any, wall_s: float, finished: bool = True) -> Path | None:
     overhead = max(0.0, float(wall_s) - rendered_s)
     reference = getattr(state, "reference_record", None)
     rates = RenderRates.load(cache.directory)
+    if overlapped:
+        overhead = (rates.overhead_s if rates.overhead_s is not None
+                    else FIRST_RUN_OVERHEAD_S[0] + FIRST_RUN_OVERHEAD_S[1] * len(getattr(state, "views", ())))
     if finished:
         rates.update(costs)
-        if getattr(state, "cluster", None) is None:  # on a cluster the renders' seconds are the workers'
+        if getattr(state, "cluster", None) is None and not overlapped:  # else the renders' seconds overlap
             rates.overhead_s = overhead
         rates.save()
     try:

@@ -340,6 +340,7 @@ class ExperimentChain:
 
         calibration, sweeps = Calibration(), []
         processes = min(int(self.viewpoint_processes), len(state.views))
+        self._overlapped = True
         state.progress.describe(f"calibrate and sweep  {len(state.views)} viewpoints, {processes} at a time")
         # spawn: a fresh interpreter sets Mitsuba up as this one did (a fork would copy Dr.Jit's threads)
         with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn")) as pool:
@@ -428,6 +429,7 @@ class ExperimentChain:
         runs only with ``yes``; ``viewpoint_processes`` viewpoints are calibrated and swept at once
         (:meth:`calibrate_and_sweep_in_processes`). The run is the list of its steps."""
         self.viewpoint_processes = int(viewpoint_processes)
+        self._overlapped = False  # renders of different processes ran at once (the plan's overhead)
         state, console = self.start(out_dir, cache_dir, console, progress, cluster, yes)
         stopped = lambda: record_run(state, time.perf_counter() - state.started_wall_s, finished=False)  # noqa: E731
         with interrupt_message(console, command_hint, stopped), state.progress:
@@ -438,7 +440,9 @@ class ExperimentChain:
                 # swept as soon as its photographs are measured (PendingReference).
                 reference = self.reference(state)
                 calibration, sweeps = self.calibrate_and_sweep(state, reference)
+                photographed = getattr(reference.series, "pending", None) is not None
                 settle_reference(reference)
+                self._overlapped |= photographed and not (reference.settings or {}).get("cached", True)
                 state.reference_record = reference_record(state, reference.settings or {})
             closeups = self.closeups(state, calibration) if self.config.closeups else {}
             audience = (self.audience(state, reference, calibration, sweeps)
@@ -447,7 +451,8 @@ class ExperimentChain:
         mapping = self.map(state, reference, sweeps, comparison)
         self.write(state, console, reference, calibration, sweeps, comparison, mapping, closeups, audience)
         report_path = self.report(state) if report else None
-        record_run(state, time.perf_counter() - state.started_wall_s)  # the report is part of the overhead
+        record_run(state, time.perf_counter() - state.started_wall_s,  # the report is part of the overhead
+                   overlapped=self._overlapped)
         return RunSummary(out_dir=state.out_dir, report=report_path, renders=state.cache.stats.misses,
                           cache_hits=state.cache.stats.hits, wall_s=time.perf_counter() - state.started_wall_s,
                           synthetic_reference=self.config.synthetic_reference is not None,
