@@ -202,11 +202,11 @@ def test_the_spectral_photographs_take_the_runs_crop_and_pixel_height(tmp_path, 
     state = ExperimentChain(config).prepare(tmp_path / "out", tmp_path / "cache", None)
     given = {}
 
-    def photographs(views, lengths, design, materials, chart, settings, **options):
-        given.update(views=views, settings=settings, environments=options["environments"])
+    def photographs(job, progress=None, on_view=None):
+        given.update(views=job.views, settings=job.settings, environments=job.environments)
         return [], [], {"key": "k", "cached": False, "warnings": [], "direct": {"design_seed": 1, "variant": "v"}}
 
-    monkeypatch.setattr(photograph, "spectral_reference", photographs)
+    monkeypatch.setattr(photograph, "photographed_reference", photographs)
     monkeypatch.setattr(photograph, "copy_photographs", lambda info, out_dir: out_dir)
     photograph.experiment_reference(config, state.views, state.environments, state.design, state.cache, tmp_path)
     settings = given["settings"]
