@@ -8,7 +8,7 @@ import pytest
 
 from grasspixel.errors import InputError
 from grasspixel.measure.measurement import MeasurementSettings
-from grasspixel.render.cycles import SUBSURFACE_READINGS, CyclesRenderer
+from grasspixel.render.cycles import DEFAULT_SUBSURFACE_READING, SUBSURFACE_READINGS, CyclesRenderer
 from grasspixel.scene import GrassMaterials
 from grasspixel.uncertainty.parameters import Configuration, apply_values, get_parameter, parameter_range
 from grasspixel.uncertainty.simulators import SweepSimulator
@@ -24,7 +24,7 @@ def _configuration(engine: str, model: str) -> Configuration:
 def test_the_reading_is_a_discrete_parameter_of_the_registry_s_readings_applying_to_cycles_subsurface_only():
     parameter = get_parameter(NAME)
     assert parameter.discrete and set(parameter.levels) == set(SUBSURFACE_READINGS)
-    assert parameter.nominal == "subsurface_color"  # read from CyclesRenderer's default
+    assert parameter.nominal == DEFAULT_SUBSURFACE_READING == "both"  # read from CyclesRenderer's default
     assert parameter.applies(_configuration("cycles", "subsurface"))
     assert not parameter.applies(_configuration("cycles", "thin"))
     assert not parameter.applies(_configuration("mitsuba", "subsurface"))
@@ -38,7 +38,7 @@ def test_the_simulator_renders_a_reading_with_a_cycles_engine_of_that_reading():
     simulator = SweepSimulator({}, [0.0, 15.0], renderer=base)
     nominal = _configuration("cycles", "subsurface")
     assert simulator.engine_for(nominal) is base
-    assert simulator.engine_for(apply_values(nominal, {NAME: "subsurface_color"})) is base
+    assert simulator.engine_for(apply_values(nominal, {NAME: DEFAULT_SUBSURFACE_READING})) is base
     other = simulator.engine_for(apply_values(nominal, {NAME: "radius_color"}))
     assert (other.reading, other.threads, other.device) == ("radius_color", 1, "CPU") and other is not base
     assert simulator.engine_for(apply_values(nominal, {NAME: "radius_color"})) is other  # one per reading

@@ -163,7 +163,12 @@ SUBSURFACE_READINGS: dict[str, SubsurfaceReading] = {
         "both", "scattering colour = sub-surface colour (clipped to [0, 1]) and radius colour (scale 0.1 mm)",
         _reading_both),
 }
-DEFAULT_SUBSURFACE_READING = "subsurface_color"
+#: The reading a Cycles engine uses unless told: ``both``, the one measured to calibrate to the
+#: spectral reference where the others do not (docs/cycles.md, "Which reading reaches the paper's
+#: data"): reading a's red channel has a ceiling at 1 that leaves the booth's 0 mm reference out of
+#: reach at every distance, reading b stays gray-blue over the whole search box (dE00 36 - 41),
+#: ``both`` calibrates in the booth at 1 and 3 m and in the classroom at 3 m.
+DEFAULT_SUBSURFACE_READING = "both"
 
 
 def validate_subsurface_reading(name: Any, key: str = "reading") -> str:
