@@ -195,11 +195,11 @@ def test_the_calibrating_simulator_photographs_with_the_run_s_own_settings(monke
     class Recorded(Exception):
         pass
 
-    def record(views, lengths_mm, design, materials, chart="spydercheckr24", settings=None, **_):
-        seen.append((views[0], tuple(lengths_mm), design, materials, chart, settings))
+    def record(job, progress=None, on_view=None):  # where the run's and the study's photographs are made
+        seen.append((job.views[0], tuple(job.lengths_mm), job.design, job.materials, job.chart, job.settings))
         raise Recorded
 
-    monkeypatch.setattr(photograph, "spectral_reference", record)
+    monkeypatch.setattr(photograph, "photographed_reference", record)
     key = next(iter(baselines(config)))
     run_view = Viewpoint(key[1], key[2], room=key[0])
     base = baselines(config)[key][0]
