@@ -11,8 +11,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+import os
+
 import numpy as np
 import pytest
+
+# The suite's runs calibrate and sweep their viewpoints one after the other in the test's process:
+# a run's default on a 2-core machine is two viewpoints at once, each in a fresh process
+# (grasspixel.experiment.distributed.viewpoint_processes), whose start-up (Python, Mitsuba, the
+# scene) is most of a tiny test run's time. The tests of that path set the variable themselves
+# (tests/test_experiment_processes.py compares 1 and 2 processes; tests/test_demo_smoke.py runs
+# the quick demo as a user gets it).
+os.environ.setdefault("GRASSPIXEL_VIEWPOINT_PROCESSES", "1")
 
 
 def assert_same_as_a_fresh_load(image, fresh_render: Callable[[], "np.ndarray"], loads: int = 2) -> None:

@@ -1,6 +1,7 @@
 """The one quick end-to-end smoke test: `grasspixel demo --quick`, checking what the outputs say."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -14,7 +15,13 @@ from grasspixel.tables import COMPARISON_COLUMNS, MAPPING_COLUMNS, read_chart_ta
 def demo_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("demo")
     out, cache = root / "out", root / "cache"
-    assert main(["demo", "--quick", "--out", str(out), "--cache", str(cache), "--no-progress"]) == 0
+    # as a user runs it: the machine's default of viewpoints at once (the suite's conftest sets 1)
+    before = os.environ.pop("GRASSPIXEL_VIEWPOINT_PROCESSES", None)
+    try:
+        assert main(["demo", "--quick", "--out", str(out), "--cache", str(cache), "--no-progress"]) == 0
+    finally:
+        if before is not None:
+            os.environ["GRASSPIXEL_VIEWPOINT_PROCESSES"] = before
     return out, cache
 
 
