@@ -107,11 +107,9 @@ class Viewpoint:
     room: str | None = None
 
     def __post_init__(self) -> None:
-        for field_name, quantity in (("distance_m", "distance_m"), ("angle_deg", "angle_deg"),
-                                     ("height_m", "camera_height_m")):
-            object.__setattr__(self, field_name, check_quantity(quantity, field_name, getattr(self, field_name)))
-        if self.room is not None:
-            check_quantity("room", "room", self.room)
+        for field_name, quantity in VIEWPOINT_PARTS:  # a room may be absent (a scene's camera)
+            if getattr(self, field_name) is not None or field_name != "room":
+                object.__setattr__(self, field_name, check_quantity(quantity, field_name, getattr(self, field_name)))
 
     @classmethod
     def from_key(cls, key: tuple[str, float, float], height_m: float = 1.7) -> "Viewpoint":
